@@ -1,0 +1,47 @@
+"""Array-namespace dispatch without importing JAX.
+
+The guidance, control, geodesy and observation math is written once and runs under
+``numpy`` on the vehicle and under ``jax.numpy`` in the simulator. A function picks the
+namespace from its arguments: if any leaf is a JAX array or tracer, ``jax.numpy``
+(imported only then); otherwise ``numpy``. This keeps ``jaxnav.onboard`` free of JAX.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+PI = math.pi
+TWO_PI = 2.0 * math.pi
+
+
+def _is_jax(value) -> bool:
+    module = type(value).__module__
+    return module.startswith("jax") or module.startswith("jaxlib")
+
+
+def _leaves(values):
+    for value in values:
+        if isinstance(value, (tuple, list)):
+            yield from _leaves(value)
+        elif isinstance(value, dict):
+            yield from _leaves(value.values())
+        else:
+            yield value
+
+
+def namespace(*values):
+    """Return ``jax.numpy`` if any (nested) argument is a JAX value, else ``numpy``."""
+    for value in _leaves(values):
+        if _is_jax(value):
+            import jax.numpy as jnp
+
+            return jnp
+    return np
+
+
+def wrap_angle(angle, xp=None):
+    """Wrap radians to (-pi, pi]; works elementwise on any array namespace."""
+    xp = xp or namespace(angle)
+    return PI - xp.mod(PI - angle, TWO_PI)

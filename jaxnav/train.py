@@ -1,0 +1,14 @@
+"""``python -m jaxnav.train``: the DQN trainer (issue 5). Not built yet."""
+
+import sys
+
+
+def main(argv=None) -> int:
+    print("jaxnav.train: the DQN trainer is not built yet (see the trainer issue); "
+          "the foundation (scenarios, world, LiDAR, vehicles, geodesy) is available as a library.",
+          file=sys.stderr)
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

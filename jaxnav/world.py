@@ -1,0 +1,143 @@
+"""The obstacle world: padded fixed-size primitive arrays with a validity mask.
+
+Two primitive kinds cover every obstacle shape: circles (centre, radius, velocity) and
+line segments (enclosing walls and the edges of boxes and polygons). Shapes are fixed at
+construction so one compiled program serves every layout; unused slots are masked.
+Functions are written over an array namespace (NumPy or JAX).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ._xp import namespace
+
+FAR = 1e9  # distance reported by an empty (masked) primitive slot, metres
+
+
+class World(NamedTuple):
+    """Obstacles of one environment. A NamedTuple is a JAX pytree without importing JAX.
+
+    circle_center:   (C, 2) float, metres ENU
+    circle_radius:   (C,)   float, metres
+    circle_velocity: (C, 2) float, m/s ENU (moving obstacles drift each step)
+    circle_valid:    (C,)   bool
+    seg_start:       (S, 2) float, metres ENU
+    seg_end:         (S, 2) float, metres ENU
+    seg_valid:       (S,)   bool
+    """
+
+    circle_center: object
+    circle_radius: object
+    circle_velocity: object
+    circle_valid: object
+    seg_start: object
+    seg_end: object
+    seg_valid: object
+
+    @property
+    def max_circles(self) -> int:
+        return self.circle_radius.shape[-1]
+
+    @property
+    def max_segments(self) -> int:
+        return self.seg_valid.shape[-1]
+
+
+def empty_world(max_circles: int, max_segments: int, dtype=np.float32) -> World:
+    """A world with no obstacles (all slots masked); at least one slot of each kind so
+    that reductions over primitives are never over an empty axis."""
+    c, s = max(int(max_circles), 1), max(int(max_segments), 1)
+    return World(
+        circle_center=np.zeros((c, 2), dtype),
+        circle_radius=np.zeros((c,), dtype),
+        circle_velocity=np.zeros((c, 2), dtype),
+        circle_valid=np.zeros((c,), bool),
+        seg_start=np.zeros((s, 2), dtype),
+        seg_end=np.zeros((s, 2), dtype),
+        seg_valid=np.zeros((s,), bool),
+    )
+
+
+def pack_world(circles, segments, max_circles: int, max_segments: int, dtype=np.float32) -> World:
+    """Host-side: pad lists of primitives into a World.
+
+    circles: sequence of (cx, cy, radius, vx, vy); segments: sequence of (x0, y0, x1, y1).
+    Raises ValueError if there are more primitives than slots.
+    """
+    circles = np.asarray(circles, dtype=np.float64).reshape(-1, 5)
+    segments = np.asarray(segments, dtype=np.float64).reshape(-1, 4)
+    if len(circles) > max_circles:
+        raise ValueError(f"world has {len(circles)} circles but only {max_circles} circle slots")
+    if len(segments) > max_segments:
+        raise ValueError(f"world has {len(segments)} segments but only {max_segments} segment slots")
+    world = empty_world(max_circles, max_segments, dtype)
+    nc, ns = len(circles), len(segments)
+    world.circle_center[:nc] = circles[:, 0:2]
+    world.circle_radius[:nc] = circles[:, 2]
+    world.circle_velocity[:nc] = circles[:, 3:5]
+    world.circle_valid[:nc] = True
+    world.seg_start[:ns] = segments[:, 0:2]
+    world.seg_end[:ns] = segments[:, 2:4]
+    world.seg_valid[:ns] = True
+    return world
+
+
+def advance(world: World, dt) -> World:
+    """Move the moving circles by their velocity over ``dt`` seconds."""
+    return world._replace(circle_center=world.circle_center + world.circle_velocity * dt)
+
+
+def point_segment_distance(point, seg_start, seg_end):
+    """Euclidean distance from ``point`` (..., 2) to segments (S, 2)-(S, 2) -> (S,)."""
+    xp = namespace(point, seg_start, seg_end)
+    edge = seg_end - seg_start
+    rel = point - seg_start
+    length_sq = xp.sum(edge * edge, axis=-1)
+    t = xp.clip(xp.sum(rel * edge, axis=-1) / xp.maximum(length_sq, 1e-12), 0.0, 1.0)
+    closest = seg_start + t[..., None] * edge
+    return xp.sqrt(xp.sum((point - closest) ** 2, axis=-1))
+
+
+def clearance(world: World, point):
+    """Signed distance (m) from ``point`` (2,) to the nearest obstacle surface.
+
+    Negative inside a circle; segments are zero-thickness so their distance is >= 0. A
+    footprint of radius r collides when ``clearance <= r``. Checked every control step
+    with speeds well under r / dt, so a vehicle cannot tunnel through a thin wall.
+    """
+    xp = namespace(world, point)
+    to_circle = xp.sqrt(xp.sum((world.circle_center - point) ** 2, axis=-1)) - world.circle_radius
+    to_circle = xp.where(world.circle_valid, to_circle, FAR)
+    to_segment = point_segment_distance(point, world.seg_start, world.seg_end)
+    to_segment = xp.where(world.seg_valid, to_segment, FAR)
+    return xp.minimum(xp.min(to_circle), xp.min(to_segment))
+
+
+def collides(world: World, point, footprint_radius):
+    """True when a disc footprint at ``point`` touches any primitive."""
+    return clearance(world, point) <= footprint_radius
+
+
+def box_segments(center, size, yaw_rad):
+    """Host-side: the 4 edges (x0, y0, x1, y1) of a box of ``size`` (length, width)."""
+    cx, cy = center
+    hx, hy = size[0] / 2.0, size[1] / 2.0
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    corners = [(hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)]
+    pts = [(cx + c * x - s * y, cy + s * x + c * y) for x, y in corners]
+    return polygon_segments(pts)
+
+
+def polygon_segments(points):
+    """Host-side: the closed ring of edges of a polygon given by its vertices."""
+    pts = [tuple(map(float, p)) for p in points]
+    return [(*pts[i], *pts[(i + 1) % len(pts)]) for i in range(len(pts))]
+
+
+def bounds_segments(bounds):
+    """Host-side: the 4 enclosing walls of [xmin, ymin, xmax, ymax]."""
+    x0, y0, x1, y1 = map(float, bounds)
+    return polygon_segments([(x0, y0), (x1, y0), (x1, y1), (x0, y1)])

@@ -1,0 +1,138 @@
+"""LiDAR ray casting against shapely's exact geometry (tolerance 1e-5 m, float64)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from jaxnav import lidar
+from jaxnav.world import bounds_segments, box_segments, pack_world, polygon_segments
+
+from .reference import ray_range, world_geometry
+
+TOL = 1e-5
+
+
+def _compare(world, origin, heading, params, beams=24):
+    ranges = lidar.scan(world, np.asarray(origin, float), heading, params, beams)
+    geom = world_geometry(world)
+    angles = heading + lidar.beam_angles(beams, params.fov)
+    ref = np.array([ray_range(geom, origin, a, params.max_range) for a in angles])
+    np.testing.assert_allclose(ranges, ref, atol=TOL)
+    return ranges
+
+
+def test_beam_layout_is_sector_centres_over_120_degrees():
+    angles = lidar.beam_angles(24, math.radians(120.0))
+    assert angles.shape == (24,)
+    np.testing.assert_allclose(np.diff(angles), math.radians(5.0))
+    np.testing.assert_allclose([angles[0], angles[-1]], [math.radians(-57.5), math.radians(57.5)])
+
+
+def test_nothing_hit_returns_max_range():
+    world = pack_world([], [], 4, 4, np.float64)
+    params = lidar.LidarParams(max_range=3.0)
+    np.testing.assert_array_equal(lidar.scan(world, np.zeros(2), 0.3, params), np.full(24, 3.0))
+    # Obstacles behind the sensor are not seen either.
+    world = pack_world([(-2.0, 0.0, 0.5, 0, 0)], [(-1.0, -5.0, -1.0, 5.0)], 4, 4, np.float64)
+    np.testing.assert_array_equal(lidar.scan(world, np.zeros(2), 0.0, params), np.full(24, 3.0))
+
+
+def test_circle_hit_analytic():
+    world = pack_world([(2.0, 0.0, 0.5, 0, 0)], [], 2, 2, np.float64)
+    d = lidar.cast_rays(world, np.zeros(2), np.array([[1.0, 0.0]]), 15.0)
+    assert abs(d[0] - 1.5) < 1e-12
+
+
+def test_ray_starting_inside_circle_reads_zero():
+    world = pack_world([(0.2, 0.0, 0.5, 0, 0)], [], 2, 2, np.float64)
+    ranges = _compare(world, (0.0, 0.0), 0.0, lidar.LidarParams(max_range=3.0))
+    np.testing.assert_array_equal(ranges, 0.0)
+
+
+def test_tangent_ray_touches_circle():
+    # Beam straight ahead along +x; circle of radius 1 centred at (2, 1) is tangent at (2, 0).
+    world = pack_world([(2.0, 1.0, 1.0, 0, 0)], [], 2, 2, np.float64)
+    d = lidar.cast_rays(world, np.zeros(2), np.array([[1.0, 0.0]]), 3.0)
+    assert abs(d[0] - 2.0) < 1e-6
+    # Just beyond tangency it misses.
+    world = pack_world([(2.0, 1.0 + 1e-6, 1.0, 0, 0)], [], 2, 2, np.float64)
+    d = lidar.cast_rays(world, np.zeros(2), np.array([[1.0, 0.0]]), 3.0)
+    assert d[0] == 3.0
+
+
+def test_parallel_and_collinear_segments():
+    params = lidar.LidarParams(max_range=5.0)
+    d = np.array([[1.0, 0.0]])
+    parallel = pack_world([], [(0.0, 1.0, 4.0, 1.0)], 2, 2, np.float64)
+    assert lidar.cast_rays(parallel, np.zeros(2), d, 5.0)[0] == 5.0
+    collinear = pack_world([], [(2.0, 0.0, 4.0, 0.0)], 2, 2, np.float64)
+    assert abs(lidar.cast_rays(collinear, np.zeros(2), d, 5.0)[0] - 2.0) < 1e-12
+    reversed_ = pack_world([], [(4.0, 0.0, 2.5, 0.0)], 2, 2, np.float64)
+    assert abs(lidar.cast_rays(reversed_, np.zeros(2), d, 5.0)[0] - 2.5) < 1e-12
+    on_it = pack_world([], [(-1.0, 0.0, 1.0, 0.0)], 2, 2, np.float64)
+    assert lidar.cast_rays(on_it, np.zeros(2), d, 5.0)[0] == 0.0
+    _compare(parallel, (0.0, 0.0), 0.0, params)
+
+
+def test_hit_exactly_at_max_range():
+    d = np.array([[1.0, 0.0]])
+    wall = pack_world([], [(3.0, -1.0, 3.0, 1.0)], 2, 2, np.float64)
+    assert lidar.cast_rays(wall, np.zeros(2), d, 3.0)[0] == 3.0
+    circle = pack_world([(4.0, 0.0, 1.0, 0, 0)], [], 2, 2, np.float64)
+    assert lidar.cast_rays(circle, np.zeros(2), d, 3.0)[0] == 3.0
+    beyond = pack_world([(4.0, 0.0, 0.5, 0, 0)], [], 2, 2, np.float64)
+    assert lidar.cast_rays(beyond, np.zeros(2), d, 3.0)[0] == 3.0
+
+
+def random_world(rng):
+    """8 circles, enclosing walls, 3 random boxes and a triangle (36 primitives)."""
+    circles = [(*rng.uniform(-6, 6, 2), rng.uniform(0.1, 1.0), 0, 0) for _ in range(8)]
+    segments = bounds_segments((-7, -7, 7, 7))
+    for _ in range(3):
+        segments += box_segments(rng.uniform(-6, 6, 2), rng.uniform(0.2, 1.5, 2), rng.uniform(-3, 3))
+    segments += polygon_segments([(1, 1), (2, 1.2), (1.5, 2.5)])
+    return pack_world(circles, segments, 8, 32, np.float64)
+
+
+def test_many_primitives_random_worlds_against_shapely():
+    rng = np.random.default_rng(1)
+    for _ in range(12):
+        params = lidar.LidarParams(max_range=float(rng.choice([3.0, 15.0])),
+                                   fov=math.radians(float(rng.choice([120.0, 270.0]))))
+        _compare(random_world(rng), rng.uniform(-5, 5, 2), float(rng.uniform(-3, 3)), params, 48)
+
+
+def test_batch_equals_single_under_jit_vmap():
+    import jax
+    import jax.numpy as jnp
+
+    rng = np.random.default_rng(2)
+    worlds = [pack_world([(*rng.uniform(-3, 3, 2), 0.5, 0, 0) for _ in range(4)],
+                         box_segments(rng.uniform(-3, 3, 2), (1.0, 0.5), 0.3), 4, 4) for _ in range(16)]
+    batched = jax.tree.map(lambda *xs: jnp.stack(xs), *worlds)
+    origins = jnp.asarray(rng.uniform(-1, 1, (16, 2)), jnp.float32)
+    headings = jnp.asarray(rng.uniform(-3, 3, 16), jnp.float32)
+    params = lidar.LidarParams(max_range=3.0)
+    fn = jax.jit(jax.vmap(lambda w, o, h: lidar.scan(w, o, h, params)))
+    out = fn(batched, origins, headings)
+    for i in range(16):
+        single = lidar.scan(worlds[i], np.asarray(origins[i], np.float64), float(headings[i]),
+                            params._replace(max_range=3.0))
+        np.testing.assert_allclose(out[i], single, atol=2e-5)
+
+
+def test_sensor_effects_noise_and_dropout():
+    import jax
+    import jax.numpy as jnp
+
+    ranges = jnp.full((10000,), 2.0)
+    params = lidar.LidarParams(max_range=3.0, noise_std=0.05, dropout_prob=0.1, dropout_nan=1.0)
+    out = np.asarray(lidar.apply_sensor_effects(jax.random.key(0), ranges, params))
+    dropped = np.isnan(out)
+    assert 0.08 < dropped.mean() < 0.12
+    assert abs(np.std(out[~dropped]) - 0.05) < 0.005 and abs(np.mean(out[~dropped]) - 2.0) < 0.005
+    out_max = np.asarray(lidar.apply_sensor_effects(jax.random.key(0), ranges, params._replace(dropout_nan=0.0)))
+    np.testing.assert_array_equal(out_max[dropped], 3.0)
+    off = lidar.apply_sensor_effects(jax.random.key(1), ranges, lidar.LidarParams(max_range=3.0))
+    np.testing.assert_array_equal(off, ranges)

@@ -1,0 +1,27 @@
+"""Import hygiene: the onboard-facing modules never import JAX or brax."""
+
+import subprocess
+import sys
+
+BLOCK = """
+import sys
+class Block:
+    def find_spec(self, name, path=None, target=None):
+        if name.split('.')[0] in {'jax', 'jaxlib', 'flax', 'optax', 'chex', 'orbax', 'brax'}:
+            raise ImportError('blocked: ' + name)
+sys.meta_path.insert(0, Block())
+"""
+
+
+def test_core_math_imports_without_jax():
+    code = BLOCK + "import jaxnav, jaxnav.geo, jaxnav.world, jaxnav.lidar, jaxnav.vehicles, jaxnav.scenarios\n" \
+        "from jaxnav.scenarios import load_scenario\nload_scenario('builtin:asv_lake').world(16, 16)\nprint('ok')"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "ok"
+
+
+def test_import_jaxnav_does_not_import_jax():
+    out = subprocess.run([sys.executable, "-c", "import jaxnav, sys; print('jax' in sys.modules)"],
+                         capture_output=True, text=True)
+    assert out.stdout.strip() == "False"
