@@ -1,0 +1,189 @@
+"""The tertiary controller (paper Algorithm 1, Fig. 2) and the observation of Eq. 6.
+
+Per control step (10 Hz):
+
+    gate = min(LiDAR) <= safety_threshold
+    at an agent tick (every ``agent_period_steps`` control steps, 1-2 Hz):
+        gate open   -> temporary waypoint = position + D * (cos, sin)(yaw + offset(action))
+                       (geo.destination_point in geodetic missions), held until the next tick
+        gate closed -> no temporary waypoint
+    between ticks the gate closing drops the temporary waypoint at once
+    active = gate & a temporary waypoint is held
+    active   -> LOS along (position at the tick -> temporary waypoint), aggressive heading gains
+    inactive -> ILOS/ALOS on the mission leg (integrator frozen while active)
+    the path manager keeps tracking mission progress in both modes, so after an
+    avoidance the vehicle re-affixes to the original mission leg.
+
+A gate that opens between ticks waits for the next tick (at most one agent period): the
+agent is only ever consulted on its own clock, in the simulator and on the vehicle alike.
+
+Observation (Eq. 6), 4 + B values in [0, 1] (B = agent beams, 24):
+    [0] theta_1: bearing of the current mission waypoint relative to heading, (theta + pi) / 2 pi
+    [1] d_1: distance to it / (DISTANCE_SCALE * max_range), clipped to 1
+    [2] theta_2: angle of the nearest LiDAR return relative to heading, theta / fov + 1/2
+    [3] d_2: nearest range / max_range
+    [4:] L_i: range_i / max_range, beams ascending CCW (right to left)
+Normalising by the vehicle's own LiDAR range is what lets one agent serve a 3 m ground
+robot and a 15 m vessel (paper 5.2). Pure functions over NumPy or JAX.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from . import ACTION_OFFSETS_DEG
+from ._xp import namespace, wrap_angle
+from .ilos import ILOS, GuidanceParams, GuidanceState, Path, guidance_step, los_heading
+from .ilos import initial_state as guidance_init
+from .pid import FrontseatParams, FrontseatState, frontseat_init, frontseat_step
+
+# The objective distance saturates at this many LiDAR ranges (60 m ground robot, 300 m vessel).
+DISTANCE_SCALE = 20.0
+OBS_HEADER = ("theta_goal", "dist_goal", "theta_obstacle", "dist_obstacle")
+ACTION_OFFSETS_RAD = tuple(math.radians(a) for a in ACTION_OFFSETS_DEG)
+
+
+def observation_size(num_beams: int) -> int:
+    return len(OBS_HEADER) + num_beams
+
+
+class AutonomyParams(NamedTuple):
+    safety_threshold: float = 1.0  # metres: the agent is consulted at or below this range
+    waypoint_distance: float = 2.0  # D, metres ahead of the vehicle
+    max_range: float = 3.0  # LiDAR range used to normalise the observation, metres
+    fov: float = math.radians(120.0)  # agent's field of view, radians
+    temp_lookahead: float = 1.0  # LOS lookahead towards a temporary waypoint, metres
+
+
+class AutonomyState(NamedTuple):
+    guidance: GuidanceState
+    frontseat: FrontseatState
+    temp_start: object  # (2,) metres: where the vehicle was when the temporary waypoint was made
+    temp_waypoint: object  # (2,) metres
+    has_temp: object  # () bool
+    active: object  # () bool, agent in command at the last control step
+
+
+def autonomy_init(position, heading, xp=None) -> AutonomyState:
+    xp = xp or namespace(position, heading)
+    position = xp.asarray(position)
+    dtype = position.dtype
+    return AutonomyState(
+        guidance=guidance_init(xp, dtype),
+        frontseat=frontseat_init(xp.asarray(heading, dtype), xp.zeros((), dtype), xp),
+        temp_start=position,
+        temp_waypoint=position,
+        has_temp=xp.asarray(False),
+        active=xp.asarray(False),
+    )
+
+
+def temporary_waypoint(position, heading, action, distance, xp=None):
+    """ENU point ``distance`` metres from ``position`` along heading + offset(action)."""
+    xp = xp or namespace(position, heading, action)
+    offsets = xp.asarray(ACTION_OFFSETS_RAD)
+    bearing = heading + offsets[action]
+    return xp.stack([position[0] + distance * xp.cos(bearing), position[1] + distance * xp.sin(bearing)])
+
+
+def temporary_waypoint_geodetic(lat_deg, lon_deg, compass_heading_deg, action, distance):
+    """Geodetic twin (paper Eq. 8-10): (lat, lon) of the temporary waypoint."""
+    from .geo import action_bearing, destination_point
+
+    return destination_point(lat_deg, lon_deg, action_bearing(compass_heading_deg, action), distance)
+
+
+def gate_open(params: AutonomyParams, ranges, xp=None):
+    """Algorithm 1's test: the minimum LiDAR range is at or below the safety threshold."""
+    xp = xp or namespace(ranges)
+    return xp.min(ranges) <= params.safety_threshold
+
+
+def build_observation(params: AutonomyParams, ranges, position, heading, objective, xp=None):
+    """Eq. 6 from a clean agent-resolution scan (B,) metres -> (4 + B,) in [0, 1].
+
+    ``ranges`` must already be finite and within [0, max_range] (see ``resample_scan``).
+    """
+    xp = xp or namespace(ranges, position, heading, objective)
+    num_beams = ranges.shape[-1]
+    to_goal = objective - position
+    theta_goal = wrap_angle(xp.arctan2(to_goal[1], to_goal[0]) - heading, xp)
+    dist_goal = xp.sqrt(xp.sum(to_goal * to_goal))
+    nearest = xp.argmin(ranges)
+    beam_angle = -params.fov / 2 + (nearest + 0.5) * (params.fov / num_beams)
+    scaled = xp.clip(ranges / params.max_range, 0.0, 1.0)
+    header = xp.stack([
+        (theta_goal + math.pi) / (2 * math.pi),
+        xp.clip(dist_goal / (DISTANCE_SCALE * params.max_range), 0.0, 1.0),
+        xp.clip(beam_angle / params.fov + 0.5, 0.0, 1.0),
+        xp.min(scaled),
+    ]).astype(scaled.dtype)
+    return xp.clip(xp.concatenate([header, scaled]), 0.0, 1.0)
+
+
+class ScanDiagnostics(NamedTuple):
+    invalid: object  # () int: negative or zero returns treated as no return
+    no_return: object  # () int: NaN / inf returns (no echo)
+    out_of_fov: object  # () int: beams outside the agent's field of view (ignored)
+
+
+def resample_scan(ranges, angle_min, angle_increment, num_beams: int, fov, max_range, xp=None):
+    """A real scan of any beam count and field of view -> the agent's ``num_beams`` sectors.
+
+    ranges: (N,) metres; beam i points at angle_min + i * angle_increment (rad, CCW,
+    relative to heading). Each agent sector takes the minimum of the raw beams that fall
+    in it; NaN/inf mean no return (max_range), values <= 0 are invalid and also treated as
+    no return (counted), values beyond max_range are capped. A sector no raw beam falls in
+    reads max_range. Returns (sector ranges (num_beams,), ScanDiagnostics).
+    """
+    xp = xp or namespace(ranges)
+    ranges = xp.asarray(ranges)
+    n = ranges.shape[-1]
+    angles = angle_min + angle_increment * xp.arange(n)
+    finite = xp.isfinite(ranges)
+    invalid = finite & (ranges <= 0.0)
+    clean = xp.where(finite & ~invalid, xp.minimum(ranges, max_range), max_range)
+    sector = xp.floor((angles + fov / 2) / (fov / num_beams)).astype(np.int32)
+    inside = (sector >= 0) & (sector < num_beams)
+    member = (sector[None, :] == xp.arange(num_beams)[:, None]) & inside[None, :]  # (B, N)
+    sectors = xp.min(xp.where(member, clean[None, :], max_range), axis=1)
+    diag = ScanDiagnostics(invalid=xp.sum(invalid), no_return=xp.sum(~finite), out_of_fov=xp.sum(~inside))
+    return sectors, diag
+
+
+def objective_waypoint(path: Path, guidance: GuidanceState, xp=None):
+    """The mission waypoint currently approached (the agent's objective)."""
+    xp = xp or namespace(path, guidance)
+    return xp.asarray(path.points)[xp.clip(guidance.leg, 1, path.count - 1)]
+
+
+def control_step(kind: str, autonomy: AutonomyParams, guidance_params: GuidanceParams, frontseat: FrontseatParams,
+                 state: AutonomyState, ranges, position, heading, speed, path: Path, action, tick, dt,
+                 law: str = ILOS):
+    """One 10 Hz step of Algorithm 1 + guidance + frontseat.
+
+    ranges: (B,) clean agent-resolution scan; position (2,), heading rad, speed m/s;
+    action: () int, the agent's latest decision (used only at a tick with the gate open);
+    tick: () bool, an agent prediction instant. Returns (command (2,), new state, info)
+    with info = (desired_heading, cross_track_error on the mission leg, active).
+    """
+    xp = namespace(state, ranges, position, heading, action, tick)
+    gate = gate_open(autonomy, ranges, xp)
+    new_temp = temporary_waypoint(position, heading, action, autonomy.waypoint_distance, xp)
+    set_now = tick & gate
+    temp_wp = xp.where(set_now, new_temp, state.temp_waypoint)
+    temp_start = xp.where(set_now, position, state.temp_start)
+    has_temp = xp.where(tick, gate, state.has_temp & gate)
+    active = gate & has_temp
+
+    psi_mission, y_e, guidance = guidance_step(guidance_params, state.guidance, position, path, dt, law,
+                                               integrate=~active)
+    psi_temp = los_heading(temp_start, temp_wp, position, autonomy.temp_lookahead, xp)
+    desired = xp.where(active, psi_temp, psi_mission)
+    command, fs = frontseat_step(kind, frontseat, state.frontseat, desired, heading, speed, dt, active)
+    new_state = AutonomyState(guidance=guidance, frontseat=fs, temp_start=temp_start, temp_waypoint=temp_wp,
+                              has_temp=has_temp, active=active)
+    return command, new_state, (desired, xp.abs(y_e), active)

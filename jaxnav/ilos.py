@@ -1,0 +1,149 @@
+"""Backseat guidance: path manager and LOS / ILOS / ALOS path following (paper Eq. 11).
+
+The mission path is the polyline through ``Path.points[:count]`` (laps unrolled and the
+loop closed by ``Scenario.mission_waypoints``). Leg k runs from point k-1 to point k.
+Conventions: ENU metres, yaw CCW from east. The cross-track error y_e is positive to
+the LEFT of the leg, so the laws below steer right (lower yaw) when y_e > 0:
+
+    pi_h  = atan2(leg)                               path-tangential angle
+    y_e   = -(x - x_k) sin(pi_h) + (y - y_k) cos(pi_h)
+    LOS   psi_d = pi_h - atan(y_e / Delta)
+    ILOS  psi_d = pi_h - atan((y_e + kappa y_int) / Delta)
+          y_int += h Delta y_e / (Delta^2 + (y_e + kappa y_int)^2)     (Fossen, MSS ILOSpsi)
+    ALOS  psi_d = pi_h - beta_hat - atan(y_e / Delta)
+          beta_hat += h gamma Delta y_e / sqrt(Delta^2 + y_e^2)         (Fossen 2023, Eq. 11)
+
+The desired heading is computed from the current state, then the state is updated
+(explicit Euler, as ILOSpsi). y_int and beta_hat are not reset at a leg switch; both are
+clamped (anti-windup) and frozen while ``integrate`` is false (the agent is in command,
+so the deliberate deviation must not wind them up). Pure functions over NumPy or JAX.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from ._xp import namespace, wrap_angle
+
+LOS, ILOS, ALOS = "los", "ilos", "alos"
+LAWS = (LOS, ILOS, ALOS)
+
+
+class Path(NamedTuple):
+    """Mission polyline. points: (W, 2) metres ENU, padded; count: () int, >= 2 valid."""
+
+    points: object
+    count: object
+
+
+class GuidanceParams(NamedTuple):
+    lookahead: float = 2.0  # Delta, metres (the maximum when dynamic)
+    kappa: float = 1.0  # ILOS integral gain (dimensionless)
+    gamma: float = 0.002  # ALOS adaptation gain, 1/(m s)
+    switch_radius: float = 1.0  # metres of along-track distance left at which the leg switches
+    max_integral: float = 20.0  # |y_int| bound, metres
+    max_sideslip: float = 0.6  # |beta_hat| bound, rad
+    lookahead_min: float = 2.0  # dynamic lookahead: Delta(y_e) = (Delta - min) exp(-decay y_e^2) + min
+    lookahead_decay: float = 0.0  # 1/m^2; 0 keeps Delta fixed
+
+
+class GuidanceState(NamedTuple):
+    """leg: () int, index of the waypoint being approached (1 .. count-1);
+    y_int: () metres (ILOS); beta_hat: () rad (ALOS); done: () bool, last waypoint reached."""
+
+    leg: object
+    y_int: object
+    beta_hat: object
+    done: object
+
+
+def initial_state(xp=None, dtype=None) -> GuidanceState:
+    """Approaching waypoint 1 (the vehicle starts at or near waypoint 0), integrators zero."""
+    import numpy as np
+
+    xp = xp or np
+    dtype = dtype or (np.float64 if xp is np else np.float32)
+    zero = xp.zeros((), dtype)
+    return GuidanceState(leg=xp.asarray(1, dtype=np.int32), y_int=zero, beta_hat=zero, done=xp.asarray(False))
+
+
+def leg_geometry(a, b, position, xp=None):
+    """(pi_h, y_e, along_left) of ``position`` relative to the leg a -> b."""
+    xp = xp or namespace(a, b, position)
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    pi_h = xp.arctan2(dy, dx)
+    c, s = xp.cos(pi_h), xp.sin(pi_h)
+    y_e = -(position[0] - a[0]) * s + (position[1] - a[1]) * c
+    along_left = (b[0] - position[0]) * c + (b[1] - position[1]) * s
+    return pi_h, y_e, along_left
+
+
+def los_heading(a, b, position, lookahead, xp=None):
+    """Plain LOS heading (rad) to follow the line a -> b (and its extension)."""
+    xp = xp or namespace(a, b, position)
+    pi_h, y_e, _ = leg_geometry(a, b, position, xp)
+    return wrap_angle(pi_h - xp.arctan(y_e / lookahead), xp)
+
+
+def active_leg(path: Path, leg, xp):
+    """Endpoints (a, b) of leg ``leg`` (clamped into the valid range)."""
+    k = xp.clip(leg, 1, path.count - 1)
+    points = xp.asarray(path.points)  # a NumPy constant may be indexed by a traced leg
+    return points[k - 1], points[k]
+
+
+def update_leg(params: GuidanceParams, state: GuidanceState, position, path: Path, xp=None) -> GuidanceState:
+    """Path manager: switch to the next leg when the along-track distance left is under the
+    switching radius (or the waypoint was passed). At most one switch per call, so a
+    vehicle cannot skip a leg; past the last waypoint ``done`` is set and the last leg kept."""
+    xp = xp or namespace(state, position, path)
+    a, b = active_leg(path, state.leg, xp)
+    _, _, along_left = leg_geometry(a, b, position, xp)
+    reached = along_left < params.switch_radius
+    last = state.leg >= path.count - 1
+    leg = xp.where(reached & ~last, state.leg + 1, state.leg)
+    done = state.done | (reached & last)
+    return state._replace(leg=leg, done=done)
+
+
+def lookahead_distance(params: GuidanceParams, y_e, xp):
+    """Fixed Delta, or the time-varying Delta(y_e) of Lekkas & Fossen when decay > 0."""
+    dynamic = (params.lookahead - params.lookahead_min) * xp.exp(-params.lookahead_decay * y_e * y_e) + params.lookahead_min
+    return xp.where(params.lookahead_decay > 0, dynamic, params.lookahead)
+
+
+def guidance_step(params: GuidanceParams, state: GuidanceState, position, path: Path, dt, law: str = ILOS,
+                  integrate=True):
+    """One guidance step -> (desired heading psi_d rad, cross-track error y_e m, new state).
+
+    ``law`` is static ('los' | 'ilos' | 'alos'). The leg is updated first, then y_e and
+    psi_d are computed on the (possibly new) leg, then the integrator is advanced.
+    """
+    if law not in LAWS:
+        raise ValueError(f"unknown guidance law {law!r}; choose one of {LAWS}")
+    xp = namespace(state, position, path)
+    state = update_leg(params, state, position, path, xp)
+    a, b = active_leg(path, state.leg, xp)
+    pi_h, y_e, _ = leg_geometry(a, b, position, xp)
+    delta = lookahead_distance(params, y_e, xp)
+    gate = xp.where(integrate, 1.0, 0.0)
+    if law == LOS:
+        psi_d = pi_h - xp.arctan(y_e / delta)
+        new = state
+    elif law == ILOS:
+        shifted = y_e + params.kappa * state.y_int
+        psi_d = pi_h - xp.arctan(shifted / delta)
+        y_int = state.y_int + gate * dt * delta * y_e / (delta * delta + shifted * shifted)
+        new = state._replace(y_int=xp.clip(y_int, -params.max_integral, params.max_integral))
+    else:
+        psi_d = pi_h - state.beta_hat - xp.arctan(y_e / delta)
+        beta = state.beta_hat + gate * dt * params.gamma * delta * y_e / xp.sqrt(delta * delta + y_e * y_e)
+        new = state._replace(beta_hat=xp.clip(beta, -params.max_sideslip, params.max_sideslip))
+    return wrap_angle(psi_d, xp), y_e, new
+
+
+def cross_track_error(path: Path, leg, position, xp=None):
+    """|y_e| (m) to the nominal mission leg ``leg`` (DESIGN.md definition)."""
+    xp = xp or namespace(path, leg, position)
+    a, b = active_leg(path, leg, xp)
+    return xp.abs(leg_geometry(a, b, position, xp)[1])

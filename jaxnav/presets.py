@@ -1,0 +1,131 @@
+"""Per-vehicle presets: everything physical and low-level (DESIGN.md "What a policy
+carries"): dynamics, LiDAR range, safety threshold, temporary-waypoint distance D,
+guidance and PID gains, cruise speed. An agent trained on one vehicle runs on another
+with that vehicle's preset and unchanged weights (the paper's cross-domain experiment).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from . import vehicles as V
+from .autonomy import AutonomyParams
+from .ilos import GuidanceParams
+from .lidar import LidarParams
+from .pid import FrontseatParams, PIDGains
+
+
+@dataclasses.dataclass(frozen=True)
+class VehiclePreset:
+    name: str
+    kind: str  # vehicles.DIFF_DRIVE | vehicles.VESSEL (static)
+    dynamics: object  # DiffDriveParams | VesselParams
+    lidar: LidarParams
+    guidance: GuidanceParams
+    frontseat: FrontseatParams
+    autonomy: AutonomyParams
+
+    @property
+    def footprint_radius(self) -> float:
+        return self.dynamics.radius
+
+
+def _vessel_frontseat(p: V.VesselParams, cruise, heading, heading_avoid, speed, slowdown=2.0):
+    return FrontseatParams(
+        heading=heading, heading_avoid=heading_avoid, speed=speed, cruise_speed=cruise, turn_slowdown=slowdown,
+        # Feedforward: the thrust that holds ``cruise`` in still water and air.
+        surge_linear=p.damping_linear[0], surge_quadratic=p.damping_quadratic[0] + p.wind_coefficients[0],
+        thruster_y=p.thruster_y, max_thrust=p.max_thrust, max_reverse_thrust=p.max_reverse_thrust,
+    )
+
+
+def _max_yaw_moment(p: V.VesselParams):
+    return p.thruster_y * (p.max_thrust + p.max_reverse_thrust)
+
+
+AGV = VehiclePreset(
+    name="agv",
+    kind=V.DIFF_DRIVE,
+    dynamics=V.AGV,
+    lidar=LidarParams(max_range=3.0),
+    guidance=GuidanceParams(lookahead=1.0, kappa=0.5, gamma=0.01, switch_radius=0.4, max_integral=5.0,
+                            lookahead_min=0.6),
+    frontseat=FrontseatParams(
+        heading=PIDGains(kp=3.0, ki=0.0, kd=0.05, out_min=-1.5, out_max=1.5, rate_limit=8.0),
+        heading_avoid=PIDGains(kp=5.0, ki=0.0, kd=0.05, out_min=-1.5, out_max=1.5, rate_limit=12.0),
+        speed=PIDGains(kp=0.5, ki=0.5, kd=0.0, out_min=-0.2, out_max=0.2, integral_limit=0.1),
+        cruise_speed=0.5, turn_slowdown=2.0,
+    ),
+    autonomy=AutonomyParams(safety_threshold=1.0, waypoint_distance=2.0, max_range=3.0, temp_lookahead=0.8),
+)
+
+_W = V.WAMV
+WAMV = VehiclePreset(
+    name="wamv",
+    kind=V.VESSEL,
+    dynamics=_W,
+    lidar=LidarParams(max_range=15.0),
+    # Tuned by sweeping benchmarks/path_following.py (Delta, gains, switching radius).
+    guidance=GuidanceParams(lookahead=6.0, kappa=0.25, gamma=0.005, switch_radius=2.0, max_integral=40.0,
+                            lookahead_min=4.0),
+    frontseat=_vessel_frontseat(
+        _W, cruise=1.5, slowdown=6.0,
+        heading=PIDGains(kp=400.0, ki=10.0, kd=300.0, out_min=-_max_yaw_moment(_W), out_max=_max_yaw_moment(_W),
+                         integral_limit=60.0),
+        heading_avoid=PIDGains(kp=700.0, ki=10.0, kd=700.0, out_min=-_max_yaw_moment(_W),
+                               out_max=_max_yaw_moment(_W), integral_limit=60.0),
+        speed=PIDGains(kp=150.0, ki=30.0, kd=0.0, out_min=-200.0, out_max=200.0, integral_limit=100.0),
+    ),
+    autonomy=AutonomyParams(safety_threshold=10.0, waypoint_distance=5.0, max_range=15.0, temp_lookahead=4.0),
+)
+
+_O = V.OTTER
+OTTER = VehiclePreset(
+    name="otter",
+    kind=V.VESSEL,
+    dynamics=_O,
+    lidar=LidarParams(max_range=15.0),
+    guidance=GuidanceParams(lookahead=5.0, kappa=0.5, gamma=0.004, switch_radius=2.5, max_integral=30.0,
+                            lookahead_min=3.0),
+    frontseat=_vessel_frontseat(
+        _O, cruise=1.5,
+        heading=PIDGains(kp=60.0, ki=2.0, kd=40.0, out_min=-_max_yaw_moment(_O), out_max=_max_yaw_moment(_O),
+                         integral_limit=10.0),
+        heading_avoid=PIDGains(kp=100.0, ki=2.0, kd=50.0, out_min=-_max_yaw_moment(_O), out_max=_max_yaw_moment(_O),
+                               integral_limit=10.0),
+        speed=PIDGains(kp=80.0, ki=20.0, kd=0.0, out_min=-80.0, out_max=80.0, integral_limit=40.0),
+    ),
+    autonomy=AutonomyParams(safety_threshold=7.0, waypoint_distance=3.0, max_range=15.0, temp_lookahead=2.5),
+)
+
+_B = V.BREAM
+BREAM = VehiclePreset(
+    name="bream",
+    kind=V.VESSEL,
+    dynamics=_B,
+    lidar=LidarParams(max_range=15.0),
+    guidance=GuidanceParams(lookahead=5.0, kappa=0.5, gamma=0.004, switch_radius=2.5, max_integral=30.0,
+                            lookahead_min=3.0),
+    frontseat=_vessel_frontseat(
+        _B, cruise=1.2,
+        heading=PIDGains(kp=120.0, ki=4.0, kd=100.0, out_min=-_max_yaw_moment(_B), out_max=_max_yaw_moment(_B),
+                         integral_limit=20.0),
+        heading_avoid=PIDGains(kp=200.0, ki=4.0, kd=120.0, out_min=-_max_yaw_moment(_B),
+                               out_max=_max_yaw_moment(_B), integral_limit=20.0),
+        speed=PIDGains(kp=80.0, ki=20.0, kd=0.0, out_min=-80.0, out_max=80.0, integral_limit=40.0),
+    ),
+    autonomy=AutonomyParams(safety_threshold=7.0, waypoint_distance=3.0, max_range=15.0, temp_lookahead=2.5),
+)
+
+PRESETS = {p.name: p for p in (AGV, WAMV, OTTER, BREAM)}
+DOMAIN_DEFAULT = {"agv": "agv", "asv": "wamv"}
+
+
+def get_preset(name: str) -> VehiclePreset:
+    if name not in PRESETS:
+        raise ValueError(f"unknown vehicle {name!r}; choose one of {sorted(PRESETS)}")
+    return PRESETS[name]
+
+
+del math

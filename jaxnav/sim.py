@@ -1,0 +1,130 @@
+"""One 10 Hz control step of the whole stack: LiDAR -> Algorithm 1 -> guidance -> PID ->
+dynamics -> moving obstacles -> collision. Shared by the environment, the evaluator and
+the benchmarks; written over an array namespace (the sensor-noise hook needs JAX)."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from . import lidar, vehicles
+from ._xp import namespace
+from .autonomy import AutonomyState, control_step
+from .ilos import ILOS, Path
+from .presets import VehiclePreset
+from .world import World, advance, clearance
+
+
+class SimState(NamedTuple):
+    vehicle: vehicles.VehicleState
+    autonomy: AutonomyState
+    world: World
+
+
+class Environment(NamedTuple):
+    """What the world does to the vehicle: wind and current (2,) m/s ENU."""
+
+    wind: object
+    current: object
+
+
+def speed_over_ground(kind, state: vehicles.VehicleState, current, xp):
+    if kind == vehicles.DIFF_DRIVE:
+        return state.velocity[0]
+    g = vehicles.ground_velocity(state, current, xp)
+    c, s = xp.cos(state.pose[2]), xp.sin(state.pose[2])
+    return c * g[0] + s * g[1]  # speed along the heading, what the speed loop holds
+
+
+def sim_step(preset: VehiclePreset, state: SimState, path: Path, env: Environment, action, tick, dt,
+             num_beams: int = lidar.DEFAULT_NUM_BEAMS, law: str = ILOS, ranges=None, dynamics=None,
+             lidar_params=None, guidance=None, frontseat=None, autonomy=None):
+    """Advance one control step. Parameter overrides (dynamics, lidar_params, ...) let the
+    environment pass vmapped, randomised numbers instead of the preset's constants.
+
+    ``ranges`` (B,) may be given (a noisy scan); otherwise a noise-free scan is cast.
+    Returns (new state, info dict: ranges, desired_heading, xte, active, collided, clearance).
+    """
+    xp = namespace(state, path, env, action, tick)
+    dynamics = preset.dynamics if dynamics is None else dynamics
+    lidar_params = preset.lidar if lidar_params is None else lidar_params
+    guidance = preset.guidance if guidance is None else guidance
+    frontseat = preset.frontseat if frontseat is None else frontseat
+    autonomy = preset.autonomy if autonomy is None else autonomy
+    pose = state.vehicle.pose
+    if ranges is None:
+        ranges = lidar.scan(state.world, pose[:2], pose[2], lidar_params, num_beams)
+    speed = speed_over_ground(preset.kind, state.vehicle, env.current, xp)
+    command, auto, (desired, xte, active) = control_step(
+        preset.kind, autonomy, guidance, frontseat, state.autonomy, ranges, pose[:2], pose[2], speed, path,
+        action, tick, dt, law)
+    vehicle = vehicles.step(preset.kind, dynamics, state.vehicle, command, env.wind, env.current, dt)
+    world = advance(state.world, dt)
+    gap = clearance(world, vehicle.pose[:2])
+    info = {"ranges": ranges, "desired_heading": desired, "xte": xte, "active": active,
+            "collided": gap <= dynamics.radius, "clearance": gap, "command": command}
+    return SimState(vehicle=vehicle, autonomy=auto, world=world), info
+
+
+def initial_sim_state(preset: VehiclePreset, world: World, position, heading, xp=None) -> SimState:
+    from .autonomy import autonomy_init
+
+    xp = xp or namespace(world, position, heading)
+    position = xp.asarray(position, dtype=world.circle_radius.dtype)
+    heading = xp.asarray(heading, dtype=position.dtype)
+    return SimState(vehicle=vehicles.initial_state(position, heading, xp),
+                    autonomy=autonomy_init(position, heading, xp), world=world)
+
+
+def scenario_inputs(scenario, max_circles: int = 16, max_segments: int = 64, max_waypoints: int | None = None):
+    """Host-side: (world, path, env, start position, start heading rad) as float32 NumPy."""
+    import math
+
+    import numpy as np
+
+    points = scenario.mission_waypoints().astype(np.float32)
+    width = max_waypoints or len(points)
+    if len(points) > width:
+        raise ValueError(f"scenario {scenario.name!r} has {len(points)} mission waypoints, more than {width}")
+    padded = np.concatenate([points, np.repeat(points[-1:], width - len(points), axis=0)])
+    path = Path(points=padded, count=np.int32(len(points)))
+    env = Environment(wind=np.asarray(scenario.wind, np.float32), current=np.asarray(scenario.current, np.float32))
+    world = scenario.world(max_circles, max_segments)
+    return world, path, env, np.asarray(scenario.start_position, np.float32), np.float32(
+        math.radians(scenario.start_heading_deg))
+
+
+def rollout(preset: VehiclePreset, state: SimState, path: Path, env: Environment, steps: int, dt: float = 0.1,
+            agent_period_steps: int = 5, policy=None, law: str = ILOS, num_beams: int = lidar.DEFAULT_NUM_BEAMS):
+    """Closed loop for ``steps`` control steps under ``jax.lax.scan`` (trace with jit).
+
+    policy: None (mission following only: the agent never answers, so the gate never
+    arms) or a function obs (4 + B,) -> action () int, called at each agent tick.
+    Returns (final state, per-step trace dict of pose, xte, active, collided, done,
+    temp_waypoint). Steps after the mission is done or after a collision are frozen.
+    """
+    import jax
+    import jax.numpy as jnp
+
+    from .autonomy import build_observation, objective_waypoint
+
+    def body(carry, t):
+        s, finished = carry
+        ranges = lidar.scan(s.world, s.vehicle.pose[:2], s.vehicle.pose[2], preset.lidar, num_beams)
+        tick = (t % agent_period_steps) == 0
+        if policy is None:
+            action = jnp.int32(2)
+            tick = jnp.asarray(False)
+        else:
+            obs = build_observation(preset.autonomy, ranges, s.vehicle.pose[:2], s.vehicle.pose[2],
+                                    objective_waypoint(path, s.autonomy.guidance))
+            action = policy(obs)
+        new, info = sim_step(preset, s, path, env, action, tick, dt, num_beams, law, ranges=ranges)
+        new = jax.tree.map(lambda a, b: jnp.where(finished, a, b), s, new)
+        done_now = new.autonomy.guidance.done | info["collided"]
+        trace = {"pose": new.vehicle.pose, "xte": info["xte"], "active": info["active"] & ~finished,
+                 "collided": info["collided"] & ~finished, "valid": ~finished, "leg": new.autonomy.guidance.leg,
+                 "temp_waypoint": new.autonomy.temp_waypoint, "circles": new.world.circle_center}
+        return (new, finished | done_now), trace
+
+    (final, _), trace = jax.lax.scan(body, (state, jnp.asarray(False)), jnp.arange(steps))
+    return final, trace

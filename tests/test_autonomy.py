@@ -1,0 +1,89 @@
+"""Algorithm 1 gating, temporary waypoints, the Eq. 6 observation and scan resampling."""
+
+import math
+
+import numpy as np
+import pytest
+
+from jaxnav import ACTION_OFFSETS_DEG, autonomy, geo, presets
+from jaxnav.autonomy import AutonomyParams, build_observation, gate_open, resample_scan
+from jaxnav.ilos import Path
+
+A = AutonomyParams(safety_threshold=1.0, waypoint_distance=2.0, max_range=3.0)
+
+
+def test_gate_opens_at_or_below_the_threshold():
+    assert gate_open(A, np.array([3.0, 1.0, 2.0]))
+    assert gate_open(A, np.array([3.0, 0.99, 2.0]))
+    assert not gate_open(A, np.array([3.0, 1.0001, 2.0]))
+
+
+@pytest.mark.parametrize("action", range(5))
+def test_action_to_waypoint_bearing_enu_and_geodetic(action):
+    heading = math.radians(30.0)
+    wp = autonomy.temporary_waypoint(np.array([5.0, -2.0]), heading, action, 2.0)
+    offset = math.radians(ACTION_OFFSETS_DEG[action])
+    np.testing.assert_allclose(wp, [5.0 + 2 * math.cos(heading + offset), -2.0 + 2 * math.sin(heading + offset)],
+                               atol=1e-12)
+    # Geodetic twin (Eq. 8-10) lands on the same point after ENU conversion, to a millimetre.
+    origin = (40.43, -86.86)
+    lat, lon = geo.enu_to_geodetic(5.0, -2.0, *origin)
+    lat2, lon2 = autonomy.temporary_waypoint_geodetic(lat, lon, geo.yaw_to_compass(heading), action, 2.0)
+    east, north = geo.geodetic_to_enu(lat2, lon2, *origin)
+    assert math.hypot(east - wp[0], north - wp[1]) < 1e-3
+
+
+def test_observation_layout_and_bounds():
+    rng = np.random.default_rng(0)
+    for _ in range(500):
+        ranges = rng.uniform(0, 3.0, 24)
+        obs = build_observation(A, ranges, rng.uniform(-500, 500, 2), rng.uniform(-10, 10), rng.uniform(-500, 500, 2))
+        assert obs.shape == (28,) and np.all((obs >= 0) & (obs <= 1)) and np.all(np.isfinite(obs))
+    ranges = np.full(24, 3.0)
+    ranges[5] = 0.6
+    obs = build_observation(A, ranges, np.zeros(2), 0.0, np.array([0.0, 6.0]))
+    assert abs(obs[0] - (math.pi / 2 + math.pi) / (2 * math.pi)) < 1e-9  # goal 90 deg to the left
+    assert abs(obs[1] - 6.0 / (autonomy.DISTANCE_SCALE * 3.0)) < 1e-9
+    assert abs(obs[2] - (5.5 / 24)) < 1e-9 and abs(obs[3] - 0.2) < 1e-9
+    np.testing.assert_allclose(obs[4:], ranges / 3.0)
+
+
+def test_resample_a_1081_beam_270_degree_scan():
+    n, fov_raw = 1081, math.radians(270.0)
+    inc = fov_raw / (n - 1)
+    raw = np.full(n, 10.0)
+    angles = -fov_raw / 2 + inc * np.arange(n)
+    raw[np.abs(angles - math.radians(10.0)) < math.radians(1.0)] = 1.2  # an obstacle 10 deg left
+    raw[np.abs(angles + math.radians(100.0)) < math.radians(2.0)] = 0.3  # outside the agent FOV
+    raw[500:505] = np.nan
+    raw[600:602] = np.inf
+    raw[700:703] = -1.0
+    raw[710] = 0.0
+    sectors, diag = resample_scan(raw, -fov_raw / 2, inc, 24, math.radians(120.0), 3.0)
+    assert sectors.shape == (24,)
+    assert int(diag.invalid) == 4 and int(diag.no_return) == 7
+    expected = np.full(24, 3.0)
+    expected[14] = 1.2  # sector 14 spans [10, 15) degrees
+    expected[13] = 1.2  # the 1-degree band reaches 9 degrees, inside sector 13 [5, 10)
+    np.testing.assert_allclose(sectors, expected)
+    # The agent-resolution scan of the same world through the full stack stays in [0, 1].
+    obs = build_observation(A, sectors, np.zeros(2), 0.0, np.array([5.0, 0.0]))
+    assert np.all((obs >= 0) & (obs <= 1))
+
+
+def test_control_step_arms_and_drops_the_temporary_waypoint():
+    preset = presets.AGV
+    path = Path(points=np.array([[0.0, 0.0], [20.0, 0.0]]), count=np.int32(2))
+    state = autonomy.autonomy_init(np.zeros(2), 0.0)
+    near = np.full(24, 3.0)
+    near[12] = 0.8
+    far = np.full(24, 3.0)
+    args = (preset.kind, preset.autonomy, preset.guidance, preset.frontseat)
+    _, s, (_, _, active) = autonomy.control_step(*args, state, near, np.zeros(2), 0.0, 0.5, path, 0, False, 0.1)
+    assert not active and not s.has_temp  # gate open between ticks: wait for the tick
+    _, s, (desired, _, active) = autonomy.control_step(*args, s, near, np.zeros(2), 0.0, 0.5, path, 0, True, 0.1)
+    assert active and s.has_temp
+    np.testing.assert_allclose(s.temp_waypoint, [2 * math.cos(math.radians(80)), 2 * math.sin(math.radians(80))])
+    assert abs(desired - math.radians(80.0)) < 1e-9  # LOS straight at the temporary waypoint
+    _, s, (desired, _, active) = autonomy.control_step(*args, s, far, np.zeros(2), 0.0, 0.5, path, 0, False, 0.1)
+    assert not active and not s.has_temp and desired == 0.0  # re-affixed to the mission leg
