@@ -14,9 +14,10 @@ sys.meta_path.insert(0, Block())
 
 
 def test_core_math_imports_without_jax():
-    code = BLOCK + "import jaxnav, jaxnav.geo, jaxnav.world, jaxnav.lidar, jaxnav.vehicles, jaxnav.scenarios, "
-        "jaxnav.ilos, jaxnav.pid, jaxnav.autonomy, jaxnav.presets, jaxnav.sim\n" \
-        "from jaxnav.scenarios import load_scenario\nload_scenario('builtin:asv_lake').world(16, 16)\nprint('ok')"
+    modules = "jaxnav, jaxnav.geo, jaxnav.world, jaxnav.lidar, jaxnav.vehicles, jaxnav.scenarios, " \
+        "jaxnav.ilos, jaxnav.pid, jaxnav.autonomy, jaxnav.presets, jaxnav.sim"
+    code = BLOCK + f"import {modules}\nfrom jaxnav.scenarios import load_scenario\n" \
+        "load_scenario('builtin:asv_lake').world(16, 16)\nprint('ok')"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"
