@@ -1,0 +1,281 @@
+"""The batched environment: the paper's MDP, gymnax-style, for thousands of envs under vmap.
+
+One RL step = one agent decision. Between two decisions the environment runs
+``agent_period_steps`` control steps (10 Hz) of the full stack (LiDAR -> Algorithm 1 ->
+ILOS -> PID -> dynamics), checking collisions at every control step.
+
+Observation: float32 (4 + num_beams,) in [0, 1], Eq. 6 (see ``autonomy``).
+Action: int32 () in 0..4 = HLT, LT, S, RT, HRT (heading offsets +80 .. -80 degrees).
+Reward per decision (Eq. 1-3): -100 on collision; else +50 per mission waypoint reached
+    plus R_theta R_d with R_theta = 5 (1 - 2 |theta| / pi) (theta: bearing of the
+    objective relative to heading) and R_d = 2 ** (D_c / D_g) (ROBOTIS DQN, the default)
+    or the paper's printed 2 D_c / D_g (``distance_reward_exponent = 0``); D_c is the
+    distance to the objective, D_g that distance when it became the objective.
+Terminated: collision or mission completed. Truncated: ``max_control_steps`` reached
+    (6,000 = the paper's episode limit). Auto-reset draws a fresh layout; ``info`` keeps
+    the true final observation and the finished episode's metrics.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from . import generator as G
+from . import lidar
+from .autonomy import AutonomyParams, build_observation, objective_waypoint, observation_size
+from .ilos import ILOS, GuidanceParams, Path
+from .lidar import LidarParams
+from .pid import FrontseatParams
+from .presets import VehiclePreset, get_preset
+from .scenarios import Scenario, builtin_names, load_scenario
+from .sim import Environment, SimState, initial_sim_state, sim_step
+from .world import World
+
+NUM_ACTIONS = 5
+
+
+@struct.dataclass
+class EnvParams:
+    """Tunable numbers (pytree leaves): vmap over a batch of these for domain randomisation."""
+
+    dynamics: object  # DiffDriveParams | VesselParams of the vehicle
+    lidar: LidarParams
+    guidance: GuidanceParams
+    frontseat: FrontseatParams
+    autonomy: AutonomyParams
+    generator: G.GeneratorParams
+    reward_goal: float = 50.0
+    reward_collision: float = -100.0
+    heading_reward_scale: float = 5.0
+    distance_reward_exponent: float = 1.0  # 1: 2 ** (Dc/Dg) (ROBOTIS); 0: 2 Dc/Dg (paper's print)
+    max_wind: float = 0.0  # m/s, uniform magnitude and direction per episode
+    max_current: float = 0.0  # m/s
+    ask_always: float = 1.0  # 1: the agent commands at every decision; 0: only when the gate is open
+    generator_prob: float = 0.75  # share of resets drawing a procedural layout (else a built-in)
+    max_control_steps: int = 6000
+    dt: float = 0.1
+
+
+class EpisodeMetrics(NamedTuple):
+    ret: jax.Array  # () float32, sum of rewards
+    length: jax.Array  # () int32, control steps
+    waypoints: jax.Array  # () int32, mission waypoints reached
+    collided: jax.Array  # () bool
+    completed: jax.Array  # () bool
+    xte_sum: jax.Array  # () float32, sum over control steps of |y_e| (m)
+    xte_active_sum: jax.Array  # () float32, the same over agent-in-command steps
+    active_steps: jax.Array  # () int32
+    xte_max: jax.Array  # () float32
+
+
+@struct.dataclass
+class EnvState:
+    sim: SimState  # vehicle, autonomy stack, world
+    path: Path  # points (W, 2), count ()
+    env: Environment  # wind (2,), current (2,)
+    ranges: jax.Array  # (B,) scan at the current pose (what the agent observes)
+    goal_distance: jax.Array  # () D_g, m
+    time: jax.Array  # () int32 control steps
+    metrics: EpisodeMetrics
+
+
+def _zero_metrics():
+    z, zi = jnp.float32(0.0), jnp.int32(0)
+    return EpisodeMetrics(z, zi, zi, jnp.bool_(False), jnp.bool_(False), z, z, zi, z)
+
+
+class NavEnv:
+    """Static configuration (Python values fixed at trace time) + pure reset/step.
+
+    vehicle: preset name ('agv', 'wamv', 'otter', 'bream'); num_beams: agent beams;
+    agent_period_steps: control steps per decision (5 = 2 Hz at 10 Hz control);
+    num_legs, slots_per_leg: procedural layout size; builtins: names of built-in
+    scenarios mixed into resets (default: every built-in of the vehicle's domain).
+    """
+
+    def __init__(self, vehicle: str = "agv", num_beams: int = lidar.DEFAULT_NUM_BEAMS, agent_period_steps: int = 5,
+                 num_legs: int = 4, slots_per_leg: int = 2, law: str = ILOS, builtins=None, max_circles: int = 16,
+                 max_segments: int = 40, max_waypoints: int = 10):
+        self.preset: VehiclePreset = get_preset(vehicle)
+        self.kind = self.preset.kind
+        self.num_beams = int(num_beams)
+        self.agent_period_steps = int(agent_period_steps)
+        self.num_legs, self.slots_per_leg = int(num_legs), int(slots_per_leg)
+        self.law = law
+        need_c, need_s = G.capacity(num_legs, slots_per_leg)
+        self.max_circles = max(max_circles, need_c)
+        self.max_segments = max(max_segments, need_s)
+        self.max_waypoints = max(max_waypoints, num_legs + 1)
+        domain = "agv" if vehicle == "agv" else "asv"
+        names = builtin_names(domain) if builtins is None else list(builtins)
+        self.builtin_scenarios = [load_scenario("builtin:" + n) for n in names]
+        self._builtin_bank = self._stack_scenarios(self.builtin_scenarios) if names else None
+
+    # ---------------------------------------------------------------- params and layouts
+
+    @property
+    def observation_size(self) -> int:
+        return observation_size(self.num_beams)
+
+    def default_params(self, **overrides) -> EnvParams:
+        p = self.preset
+        gen = G.GeneratorParams() if self.kind == "diff_drive" else G.GeneratorParams.for_vessel()
+        vessel = self.kind != "diff_drive"
+        base = dict(dynamics=p.dynamics, lidar=p.lidar, guidance=p.guidance, frontseat=p.frontseat,
+                    autonomy=p.autonomy, generator=gen, max_wind=6.0 if vessel else 0.0,
+                    max_current=0.3 if vessel else 0.0)
+        base.update(overrides)
+        return jax.tree.map(lambda x: jnp.asarray(x, jnp.float32) if isinstance(x, float) else x, EnvParams(**base))
+
+    def _stack_scenarios(self, scenarios):
+        items = [self.scenario_arrays(s) for s in scenarios]
+        return jax.tree.map(lambda *xs: jnp.stack(xs), *items)
+
+    def scenario_arrays(self, scenario: Scenario):
+        """(world, path, env, start position, start heading) of a scenario, padded to this env's sizes."""
+        from .sim import scenario_inputs
+
+        world, path, env, pos, heading = scenario_inputs(scenario, self.max_circles, self.max_segments,
+                                                         self.max_waypoints)
+        return jax.tree.map(jnp.asarray, (world, path, env, pos, heading))
+
+    def _random_layout(self, key, params: EnvParams):
+        k_gen, k_pick, k_which, k_wind, k_wdir, k_cur, k_cdir = jax.random.split(key, 7)
+        lay = G.generate(k_gen, params.generator, self.num_legs, self.slots_per_leg, self.max_circles,
+                         self.max_segments)
+        closed = jnp.concatenate([lay.waypoints, lay.waypoints[:1]])
+        pad = self.max_waypoints - closed.shape[0]
+        points = jnp.concatenate([closed, jnp.repeat(closed[-1:], pad, axis=0)])
+        gen = (lay.world, Path(points=points, count=jnp.int32(closed.shape[0])),
+               Environment(wind=jnp.zeros(2), current=jnp.zeros(2)), lay.start_position, lay.start_heading)
+        if self._builtin_bank is not None:
+            index = jax.random.randint(k_which, (), 0, len(self.builtin_scenarios))
+            fixed = jax.tree.map(lambda x: x[index], self._builtin_bank)
+            use_gen = jax.random.uniform(k_pick) < params.generator_prob
+            gen = jax.tree.map(lambda a, b: jnp.where(use_gen, a, b), gen, fixed)
+        world, path, env, pos, heading = gen
+        # Random wind and current on top of the scenario's own.
+        wind = env.wind + _random_vector(k_wind, k_wdir, params.max_wind)
+        current = env.current + _random_vector(k_cur, k_cdir, params.max_current)
+        return world, path, Environment(wind=wind, current=current), pos, heading
+
+    # ---------------------------------------------------------------- reset / step
+
+    def reset(self, key, params: EnvParams):
+        """-> (obs (4 + B,), state) of a fresh random layout."""
+        k_layout, k_scan = jax.random.split(key)
+        layout = self._random_layout(k_layout, params)
+        return self.reset_to(k_scan, params, *layout)
+
+    def reset_to(self, key, params: EnvParams, world: World, path: Path, env: Environment, position, heading):
+        """Reset onto a given layout (evaluation on a scenario: ``scenario_arrays``)."""
+        sim = initial_sim_state(self.preset, world, position, heading, jnp)
+        ranges = self._scan(key, sim, params)
+        goal = objective_waypoint(path, sim.autonomy.guidance, jnp)
+        state = EnvState(sim=sim, path=path, env=env, ranges=ranges,
+                         goal_distance=jnp.linalg.norm(goal - sim.vehicle.pose[:2]), time=jnp.int32(0),
+                         metrics=_zero_metrics())
+        return self._observe(state, params), state
+
+    def _scan(self, key, sim: SimState, params: EnvParams):
+        clean = lidar.scan(sim.world, sim.vehicle.pose[:2], sim.vehicle.pose[2], params.lidar, self.num_beams)
+        noisy = lidar.apply_sensor_effects(key, clean, params.lidar)
+        # The agent sees NaN (no echo) as max range, exactly as the onboard resampler does.
+        return jnp.where(jnp.isnan(noisy), params.lidar.max_range, noisy)
+
+    def _observe(self, state: EnvState, params: EnvParams):
+        pose = state.sim.vehicle.pose
+        goal = objective_waypoint(state.path, state.sim.autonomy.guidance, jnp)
+        return build_observation(params.autonomy, state.ranges, pose[:2], pose[2], goal, jnp).astype(jnp.float32)
+
+    def step_env(self, key, state: EnvState, action, params: EnvParams):
+        """One decision without auto-reset -> (obs, state, reward, terminated, truncated, info)."""
+        autonomy = params.autonomy
+        # "Ask always": the gate is held open so the agent commands at every decision.
+        autonomy = autonomy._replace(safety_threshold=jnp.where(params.ask_always > 0.5, jnp.inf,
+                                                                autonomy.safety_threshold))
+        keys = jax.random.split(key, self.agent_period_steps)
+        start_leg = state.sim.autonomy.guidance.leg
+
+        def substep(carry, inputs):
+            sim, ranges, stopped, m = carry
+            k, i = inputs
+            tick = i == 0
+            new_sim, info = sim_step(self.preset, sim, state.path, state.env, action, tick, params.dt,
+                                     self.num_beams, self.law, ranges=ranges, dynamics=params.dynamics,
+                                     lidar_params=params.lidar, guidance=params.guidance,
+                                     frontseat=params.frontseat, autonomy=autonomy)
+            live = ~stopped
+            new_sim = jax.tree.map(lambda a, b: jnp.where(live, b, a), sim, new_sim)
+            xte = info["xte"]
+            m = m._replace(
+                length=m.length + live.astype(jnp.int32),
+                xte_sum=m.xte_sum + jnp.where(live, xte, 0.0),
+                xte_active_sum=m.xte_active_sum + jnp.where(live & info["active"], xte, 0.0),
+                active_steps=m.active_steps + (live & info["active"]).astype(jnp.int32),
+                xte_max=jnp.where(live, jnp.maximum(m.xte_max, xte), m.xte_max),
+                collided=m.collided | (live & info["collided"]),
+            )
+            finished = new_sim.autonomy.guidance.done | m.collided | (state.time + i + 1 >= params.max_control_steps)
+            next_ranges = self._scan(k, new_sim, params)
+            return (new_sim, next_ranges, stopped | finished, m), info["active"] & live
+
+        (sim, ranges, _, metrics), active = jax.lax.scan(
+            substep, (state.sim, state.ranges, jnp.bool_(False), state.metrics),
+            (keys, jnp.arange(self.agent_period_steps)))
+        steps_taken = metrics.length - state.metrics.length
+        time = state.time + steps_taken
+        guidance = sim.autonomy.guidance
+        reached = (guidance.leg - start_leg) + (guidance.done & ~state.sim.autonomy.guidance.done).astype(jnp.int32)
+        collided = metrics.collided
+        completed = guidance.done
+
+        pose = sim.vehicle.pose
+        goal = objective_waypoint(state.path, guidance, jnp)
+        to_goal = goal - pose[:2]
+        distance = jnp.linalg.norm(to_goal)
+        goal_distance = jnp.where(guidance.leg != start_leg, distance, state.goal_distance)
+        theta = jnp.arctan2(jnp.sin(jnp.arctan2(to_goal[1], to_goal[0]) - pose[2]),
+                            jnp.cos(jnp.arctan2(to_goal[1], to_goal[0]) - pose[2]))
+        heading_reward = params.heading_reward_scale * (1.0 - 2.0 * jnp.abs(theta) / math.pi)
+        ratio = distance / jnp.maximum(goal_distance, 1e-3)
+        distance_reward = jnp.where(params.distance_reward_exponent > 0.5, 2.0 ** ratio, 2.0 * ratio)
+        reward = jnp.where(collided, params.reward_collision,
+                           params.reward_goal * reached + heading_reward * distance_reward).astype(jnp.float32)
+
+        terminated = collided | completed
+        truncated = (time >= params.max_control_steps) & ~terminated
+        metrics = metrics._replace(ret=metrics.ret + reward, waypoints=metrics.waypoints + reached,
+                                   completed=completed)
+        new_state = EnvState(sim=sim, path=state.path, env=state.env, ranges=ranges, goal_distance=goal_distance,
+                             time=time, metrics=metrics)
+        obs = self._observe(new_state, params)
+        info = {"agent_active": jnp.any(active), "waypoints_reached": reached, "collided": collided}
+        return obs, new_state, reward, terminated, truncated, info
+
+    def step(self, key, state: EnvState, action, params: EnvParams):
+        """One decision with auto-reset. ``info['final_obs']`` is the true last observation
+        and ``info['episode']`` the finished episode's metrics (valid where done)."""
+        k_step, k_reset = jax.random.split(key)
+        obs, new_state, reward, terminated, truncated, info = self.step_env(k_step, state, action, params)
+        done = terminated | truncated
+        reset_obs, reset_state = self.reset(k_reset, params)
+        info = dict(info, final_obs=obs, episode=new_state.metrics, done=done)
+        state_out = jax.tree.map(lambda a, b: jnp.where(done, a, b), reset_state, new_state)
+        obs_out = jnp.where(done, reset_obs, obs)
+        return obs_out, state_out, reward, terminated, truncated, info
+
+
+def _random_vector(k_mag, k_dir, max_norm):
+    magnitude = jax.random.uniform(k_mag, (), minval=0.0, maxval=1.0) * max_norm
+    direction = jax.random.uniform(k_dir, (), minval=-math.pi, maxval=math.pi)
+    return magnitude * jnp.stack([jnp.cos(direction), jnp.sin(direction)])
+
+
+del np

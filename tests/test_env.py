@@ -1,0 +1,130 @@
+"""The batched environment: batching, determinism, compile count, bounds, missions, collisions."""
+
+import chex
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxnav.env import NavEnv
+from jaxnav.scenarios import load_scenario
+
+ENV = NavEnv("agv")
+PARAMS = ENV.default_params()
+N = 3
+
+
+@pytest.fixture(scope="module")
+def batched_step():
+    return jax.jit(jax.vmap(ENV.step, (0, 0, 0, None)))
+
+
+def _rollout(step, key, actions):
+    keys = jax.random.split(key, N)
+    obs, state = jax.vmap(ENV.reset, (0, None))(keys, PARAMS)
+    out = []
+    for t, a in enumerate(actions):
+        step_keys = jax.vmap(lambda k: jax.random.fold_in(k, t))(keys)
+        obs, state, reward, term, trunc, info = step(step_keys, state, a, PARAMS)
+        out.append((obs, reward, term, trunc))
+    return out, state
+
+
+def test_vmap_equals_a_loop_of_single_steps(batched_step):
+    keys = jax.random.split(jax.random.key(1), N)
+    obs, state = jax.vmap(ENV.reset, (0, None))(keys, PARAMS)
+    actions = jnp.array([0, 2, 4], jnp.int32)
+    b_obs, b_state, b_rew, *_ = batched_step(keys, state, actions, PARAMS)
+    single = jax.jit(ENV.step)
+    for i in range(N):
+        s_i = jax.tree.map(lambda x: x[i], state)
+        o, s, r, *_ = single(keys[i], s_i, actions[i], PARAMS)
+        np.testing.assert_allclose(o, b_obs[i], atol=1e-5)
+        np.testing.assert_allclose(r, b_rew[i], atol=1e-4)
+        np.testing.assert_allclose(s.sim.vehicle.pose, b_state.sim.vehicle.pose[i], atol=1e-5)
+
+
+def test_same_key_same_trajectory_and_one_compile(batched_step):
+    actions = [jnp.array([t % 5, (t + 2) % 5, 1], jnp.int32) for t in range(20)]
+    def batch_step(keys, state, actions, params):
+        return jax.vmap(ENV.step, (0, 0, 0, None))(keys, state, actions, params)
+
+    counted = jax.jit(chex.assert_max_traces(batch_step, n=1))
+    a, sa = _rollout(counted, jax.random.key(7), actions)
+    b, sb = _rollout(counted, jax.random.key(7), actions)
+    for (oa, ra, *_), (ob, rb, *_) in zip(a, b):
+        np.testing.assert_array_equal(oa, ob)
+        np.testing.assert_array_equal(ra, rb)
+    c, _ = _rollout(batched_step, jax.random.key(8), actions)
+    assert not np.allclose(a[-1][0], c[-1][0])
+
+
+@pytest.mark.parametrize("vehicle", ["agv", "wamv", "bream", "otter"])
+def test_observations_bounded_and_finite_with_wind_and_noise(vehicle):
+    env = NavEnv(vehicle)
+    params = env.default_params()
+    params = params.replace(lidar=params.lidar._replace(noise_std=0.05, dropout_prob=0.05, dropout_nan=1.0),
+                            max_wind=8.0)
+
+    def run(key):
+        obs, state = env.reset(key, params)
+
+        def body(carry, k):
+            state = carry
+            k_a, k_s = jax.random.split(k)
+            action = jax.random.randint(k_a, (), 0, 5)
+            obs, state, reward, *_ = env.step(k_s, state, action, params)
+            return state, (obs, reward)
+
+        _, (obs_seq, rewards) = jax.lax.scan(body, state, jax.random.split(key, 150))
+        return obs_seq, rewards
+
+    obs, rewards = jax.jit(jax.vmap(run))(jax.random.split(jax.random.key(0), 8))
+    assert obs.shape == (8, 150, env.observation_size)
+    assert bool(jnp.all(jnp.isfinite(obs))) and bool(jnp.all((obs >= 0) & (obs <= 1)))
+    assert bool(jnp.all(jnp.isfinite(rewards)))
+
+
+def _scenario_episode(env, params, scenario, actions_fn, steps):
+    arrays = env.scenario_arrays(scenario)
+
+    def run(key):
+        obs, state = env.reset_to(key, params, *arrays)
+
+        def body(carry, k):
+            state, obs, done = carry
+            obs2, new, reward, term, trunc, info = env.step_env(k, state, actions_fn(obs), params)
+            new = jax.tree.map(lambda a, b: jnp.where(done, a, b), state, new)
+            return (new, obs2, done | term | trunc), (reward * (~done), term & ~done)
+
+        (state, _, _), (rewards, terms) = jax.lax.scan(body, (state, obs, jnp.bool_(False)),
+                                                       jax.random.split(key, steps))
+        return state, rewards, terms
+
+    return jax.jit(run)(jax.random.key(0))
+
+
+def test_mission_following_reaches_every_waypoint_and_metrics_add_up():
+    params = PARAMS.replace(ask_always=jnp.float32(0.0))
+    scenario = load_scenario("builtin:agv_square_clear")
+    state, rewards, terms = _scenario_episode(ENV, params, scenario, lambda obs: jnp.int32(2), 700)
+    m = state.metrics
+    assert bool(m.completed) and not bool(m.collided) and int(m.waypoints) == 4
+    assert int(terms.sum()) == 1
+    np.testing.assert_allclose(float(m.ret), float(rewards.sum()), rtol=1e-5)
+    assert int(m.length) == int(state.time) and int(m.active_steps) == 0
+    assert float(m.xte_sum) / int(m.length) < 0.05
+
+
+@pytest.mark.parametrize("obstacle", [
+    {"type": "circle", "center": [4.0, 0.0], "radius": 0.5},
+    {"type": "box", "center": [4.0, 0.0], "size": [0.6, 0.6], "yaw_deg": 10},
+    {"type": "polygon", "points": [[4.0, -0.5], [4.6, 0.0], [4.0, 0.5]]},
+])
+def test_collisions_are_detected_against_each_primitive(obstacle):
+    scenario = load_scenario({"waypoints": [[0, 0], [10, 0]], "obstacles": [obstacle]})
+    state, rewards, terms = _scenario_episode(ENV, PARAMS, scenario, lambda obs: jnp.int32(2), 60)
+    assert bool(state.metrics.collided) and int(terms.sum()) == 1
+    assert float(rewards[jnp.argmax(terms)]) == PARAMS.reward_collision
+    pose = np.asarray(state.sim.vehicle.pose)
+    assert pose[0] < 4.0  # stopped at the surface, no tunnelling through
