@@ -1,0 +1,82 @@
+"""Environment throughput in control steps per second (0.1 s of simulated time each).
+
+    python benchmarks/env_throughput.py [--vehicles agv wamv] [--envs 1 256 1024 4096 16384] [--json OUT]
+
+Full stack per control step: 24-beam LiDAR against the padded world (16 circle + 40
+segment slots = 56 primitives including the 4 walls), dynamics, ILOS + PID, Algorithm 1,
+collision check, sensor noise; random actions; auto-reset. Compile time is measured
+separately (the first call). Peak memory per env = the device buffers of the state and
+the step's outputs divided by the env count (XLA's temporaries on CPU are not counted).
+"""
+
+import argparse
+import json
+import os
+import platform
+import time
+
+import jax
+import jax.numpy as jnp
+
+from jaxnav.env import NavEnv
+
+
+def bench(vehicle, num_envs, decisions=20, repeats=3):
+    env = NavEnv(vehicle)
+    params = env.default_params()
+
+    def run(keys, state):
+        def body(carry, k):
+            state = carry
+            k_a, k_s = jax.random.split(k)
+            actions = jax.random.randint(k_a, (num_envs,), 0, 5)
+            step_keys = jax.random.split(k_s, num_envs)
+            _, state, reward, *_ = jax.vmap(env.step, (0, 0, 0, None))(step_keys, state, actions, params)
+            return state, reward.mean()
+
+        return jax.lax.scan(body, state, keys)
+
+    reset_keys = jax.random.split(jax.random.key(0), num_envs)
+    _, state = jax.jit(jax.vmap(env.reset, (0, None)))(reset_keys, params)
+    fn = jax.jit(run)
+    keys = jax.random.split(jax.random.key(1), decisions)
+    t0 = time.perf_counter()
+    state, _ = jax.block_until_ready(fn(keys, state))
+    compile_s = time.perf_counter() - t0
+    best = float("inf")
+    for r in range(repeats):
+        keys = jax.random.split(jax.random.key(2 + r), decisions)
+        t0 = time.perf_counter()
+        state, _ = jax.block_until_ready(fn(keys, state))
+        best = min(best, time.perf_counter() - t0)
+    control_steps = num_envs * decisions * env.agent_period_steps
+    state_bytes = sum(x.nbytes for x in jax.tree.leaves(state))
+    return {"vehicle": vehicle, "num_envs": num_envs, "control_steps_per_s": control_steps / best,
+            "decisions_per_s": num_envs * decisions / best, "compile_plus_first_run_s": compile_s,
+            "run_s": best, "state_bytes_per_env": state_bytes / num_envs}
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--vehicles", nargs="+", default=["agv", "wamv"])
+    parser.add_argument("--envs", nargs="+", type=int, default=[1, 256, 1024, 4096, 16384])
+    parser.add_argument("--decisions", type=int, default=20)
+    parser.add_argument("--json")
+    args = parser.parse_args()
+    rows = []
+    for v in args.vehicles:
+        for n in args.envs:
+            r = bench(v, n, args.decisions)
+            rows.append(r)
+            print(f"{v:5s} envs={n:6d} {r['control_steps_per_s']:12,.0f} control-steps/s  "
+                  f"compile+first={r['compile_plus_first_run_s']:.1f}s  state={r['state_bytes_per_env']:.0f} B/env",
+                  flush=True)
+    out = {"machine": f"{platform.machine()} {os.cpu_count()} cores", "device": str(jax.devices()[0]),
+           "jax": jax.__version__, "results": rows}
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(out, fh, indent=2)
+
+
+if __name__ == "__main__":
+    main()
