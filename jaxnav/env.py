@@ -23,7 +23,6 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 from flax import struct
 
 from . import generator as G
@@ -277,5 +276,3 @@ def _random_vector(k_mag, k_dir, max_norm):
     direction = jax.random.uniform(k_dir, (), minval=-math.pi, maxval=math.pi)
     return magnitude * jnp.stack([jnp.cos(direction), jnp.sin(direction)])
 
-
-del np

@@ -16,6 +16,8 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import numpy as np
+
 from ._xp import namespace
 from .world import World
 
@@ -44,8 +46,6 @@ class LidarParams(NamedTuple):
 
 def beam_angles(num_beams: int, fov, xp=None):
     """Beam angles (num_beams,) in radians relative to heading: sector centres of the FOV."""
-    import numpy as np
-
     xp = xp or namespace(fov)
     index = xp.arange(num_beams, dtype=np.float32 if xp is not np else np.float64)
     return -fov / 2.0 + (index + 0.5) * (fov / num_beams)

@@ -36,8 +36,6 @@ class PIDState(NamedTuple):
 
 
 def pid_init(measurement=0.0, xp=None) -> PIDState:
-    import numpy as np
-
     xp = xp or namespace(measurement)
     m = xp.asarray(measurement)
     return PIDState(integral=xp.zeros_like(m), prev_measurement=m, prev_output=xp.zeros_like(m))

@@ -7,7 +7,6 @@ with that vehicle's preset and unchanged weights (the paper's cross-domain exper
 from __future__ import annotations
 
 import dataclasses
-import math
 
 from . import vehicles as V
 from .autonomy import AutonomyParams
@@ -127,5 +126,3 @@ def get_preset(name: str) -> VehiclePreset:
         raise ValueError(f"unknown vehicle {name!r}; choose one of {sorted(PRESETS)}")
     return PRESETS[name]
 
-
-del math
