@@ -79,42 +79,34 @@ WAMV = VehiclePreset(
     autonomy=AutonomyParams(safety_threshold=10.0, waypoint_distance=5.0, max_range=15.0, temp_lookahead=4.0),
 )
 
+def _heading_gains(p: V.VesselParams, kp, ki, kd, integral_limit):
+    """Heading PID whose output (yaw moment, N m) saturates at what the thrusters can give."""
+    return PIDGains(kp=kp, ki=ki, kd=kd, out_min=-_max_yaw_moment(p), out_max=_max_yaw_moment(p),
+                    integral_limit=integral_limit)
+
+
+# Small vessels (Otter, BREAM) share guidance, speed loop and autonomy numbers; they differ
+# in dynamics, cruise speed and heading gains.
+_SMALL_VESSEL_GUIDANCE = GuidanceParams(lookahead=5.0, kappa=0.5, gamma=0.004, switch_radius=2.5, max_integral=30.0,
+                                        lookahead_min=3.0)
+_SMALL_VESSEL_SPEED = PIDGains(kp=80.0, ki=20.0, kd=0.0, out_min=-80.0, out_max=80.0, integral_limit=40.0)
+_SMALL_VESSEL_AUTONOMY = AutonomyParams(safety_threshold=7.0, waypoint_distance=3.0, max_range=15.0,
+                                        temp_lookahead=2.5)
+
 _O = V.OTTER
 OTTER = VehiclePreset(
-    name="otter",
-    kind=V.VESSEL,
-    dynamics=_O,
-    lidar=LidarParams(max_range=15.0),
-    guidance=GuidanceParams(lookahead=5.0, kappa=0.5, gamma=0.004, switch_radius=2.5, max_integral=30.0,
-                            lookahead_min=3.0),
-    frontseat=_vessel_frontseat(
-        _O, cruise=1.5,
-        heading=PIDGains(kp=60.0, ki=2.0, kd=40.0, out_min=-_max_yaw_moment(_O), out_max=_max_yaw_moment(_O),
-                         integral_limit=10.0),
-        heading_avoid=PIDGains(kp=100.0, ki=2.0, kd=50.0, out_min=-_max_yaw_moment(_O), out_max=_max_yaw_moment(_O),
-                               integral_limit=10.0),
-        speed=PIDGains(kp=80.0, ki=20.0, kd=0.0, out_min=-80.0, out_max=80.0, integral_limit=40.0),
-    ),
-    autonomy=AutonomyParams(safety_threshold=7.0, waypoint_distance=3.0, max_range=15.0, temp_lookahead=2.5),
+    name="otter", kind=V.VESSEL, dynamics=_O, lidar=LidarParams(max_range=15.0), guidance=_SMALL_VESSEL_GUIDANCE,
+    frontseat=_vessel_frontseat(_O, cruise=1.5, heading=_heading_gains(_O, 60.0, 2.0, 40.0, 10.0),
+                                heading_avoid=_heading_gains(_O, 100.0, 2.0, 50.0, 10.0), speed=_SMALL_VESSEL_SPEED),
+    autonomy=_SMALL_VESSEL_AUTONOMY,
 )
 
 _B = V.BREAM
 BREAM = VehiclePreset(
-    name="bream",
-    kind=V.VESSEL,
-    dynamics=_B,
-    lidar=LidarParams(max_range=15.0),
-    guidance=GuidanceParams(lookahead=5.0, kappa=0.5, gamma=0.004, switch_radius=2.5, max_integral=30.0,
-                            lookahead_min=3.0),
-    frontseat=_vessel_frontseat(
-        _B, cruise=1.2,
-        heading=PIDGains(kp=120.0, ki=4.0, kd=100.0, out_min=-_max_yaw_moment(_B), out_max=_max_yaw_moment(_B),
-                         integral_limit=20.0),
-        heading_avoid=PIDGains(kp=200.0, ki=4.0, kd=120.0, out_min=-_max_yaw_moment(_B),
-                               out_max=_max_yaw_moment(_B), integral_limit=20.0),
-        speed=PIDGains(kp=80.0, ki=20.0, kd=0.0, out_min=-80.0, out_max=80.0, integral_limit=40.0),
-    ),
-    autonomy=AutonomyParams(safety_threshold=7.0, waypoint_distance=3.0, max_range=15.0, temp_lookahead=2.5),
+    name="bream", kind=V.VESSEL, dynamics=_B, lidar=LidarParams(max_range=15.0), guidance=_SMALL_VESSEL_GUIDANCE,
+    frontseat=_vessel_frontseat(_B, cruise=1.2, heading=_heading_gains(_B, 120.0, 4.0, 100.0, 20.0),
+                                heading_avoid=_heading_gains(_B, 200.0, 4.0, 120.0, 20.0), speed=_SMALL_VESSEL_SPEED),
+    autonomy=_SMALL_VESSEL_AUTONOMY,
 )
 
 PRESETS = {p.name: p for p in (AGV, WAMV, OTTER, BREAM)}

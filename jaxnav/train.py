@@ -5,7 +5,7 @@ import sys
 
 def main(argv=None) -> int:
     print("jaxnav.train: the DQN trainer is not built yet (see the trainer issue); "
-          "the foundation (scenarios, world, LiDAR, vehicles, geodesy) is available as a library.",
+          "the foundation, guidance and control, and the batched environment (jaxnav.env) are available as a library.",
           file=sys.stderr)
     return 2
 
