@@ -28,7 +28,8 @@ from flax import struct
 from . import generator as G
 from . import lidar
 from .autonomy import AutonomyParams, build_observation, objective_waypoint, observation_size
-from .ilos import ILOS, GuidanceParams, Path
+from ._xp import wrap_angle
+from .ilos import ILOS, GuidanceParams, Path, pad_path
 from .lidar import LidarParams
 from .pid import FrontseatParams
 from .presets import VehiclePreset, get_preset
@@ -149,9 +150,7 @@ class NavEnv:
         lay = G.generate(k_gen, params.generator, self.num_legs, self.slots_per_leg, self.max_circles,
                          self.max_segments)
         closed = jnp.concatenate([lay.waypoints, lay.waypoints[:1]])
-        pad = self.max_waypoints - closed.shape[0]
-        points = jnp.concatenate([closed, jnp.repeat(closed[-1:], pad, axis=0)])
-        gen = (lay.world, Path(points=points, count=jnp.int32(closed.shape[0])),
+        gen = (lay.world, pad_path(closed, self.max_waypoints, jnp),
                Environment(wind=jnp.zeros(2), current=jnp.zeros(2)), lay.start_position, lay.start_heading)
         if self._builtin_bank is not None:
             index = jax.random.randint(k_which, (), 0, len(self.builtin_scenarios))
@@ -240,8 +239,7 @@ class NavEnv:
         to_goal = goal - pose[:2]
         distance = jnp.linalg.norm(to_goal)
         goal_distance = jnp.where(guidance.leg != start_leg, distance, state.goal_distance)
-        theta = jnp.arctan2(jnp.sin(jnp.arctan2(to_goal[1], to_goal[0]) - pose[2]),
-                            jnp.cos(jnp.arctan2(to_goal[1], to_goal[0]) - pose[2]))
+        theta = wrap_angle(jnp.arctan2(to_goal[1], to_goal[0]) - pose[2], jnp)
         heading_reward = params.heading_reward_scale * (1.0 - 2.0 * jnp.abs(theta) / math.pi)
         ratio = distance / jnp.maximum(goal_distance, 1e-3)
         distance_reward = jnp.where(params.distance_reward_exponent > 0.5, 2.0 ** ratio, 2.0 * ratio)

@@ -36,6 +36,17 @@ class Path(NamedTuple):
     count: object
 
 
+def pad_path(points, width: int, xp=None) -> Path:
+    """A Path of ``points`` (N, 2) padded to ``width`` rows by repeating the last point, so
+    that missions of different lengths share one static shape. ValueError if N > width."""
+    xp = xp or namespace(points)
+    count = points.shape[0]
+    if count > width:
+        raise ValueError(f"mission has {count} waypoints, more than the {width} this configuration holds")
+    padded = xp.concatenate([points, xp.repeat(points[-1:], width - count, axis=0)])
+    return Path(points=padded, count=xp.asarray(count, dtype="int32"))
+
+
 class GuidanceParams(NamedTuple):
     lookahead: float = 2.0  # Delta, metres (the maximum when dynamic)
     kappa: float = 1.0  # ILOS integral gain (dimensionless)

@@ -9,7 +9,7 @@ from typing import NamedTuple
 from . import lidar, vehicles
 from ._xp import namespace
 from .autonomy import AutonomyState, control_step
-from .ilos import ILOS, Path
+from .ilos import ILOS, Path, pad_path
 from .presets import VehiclePreset
 from .world import World, advance, clearance
 
@@ -82,11 +82,10 @@ def scenario_inputs(scenario, max_circles: int = 16, max_segments: int = 64, max
     import numpy as np
 
     points = scenario.mission_waypoints().astype(np.float32)
-    width = max_waypoints or len(points)
-    if len(points) > width:
-        raise ValueError(f"scenario {scenario.name!r} has {len(points)} mission waypoints, more than {width}")
-    padded = np.concatenate([points, np.repeat(points[-1:], width - len(points), axis=0)])
-    path = Path(points=padded, count=np.int32(len(points)))
+    try:
+        path = pad_path(points, max_waypoints or len(points), np)
+    except ValueError as err:
+        raise ValueError(f"scenario {scenario.name!r}: {err}") from None
     env = Environment(wind=np.asarray(scenario.wind, np.float32), current=np.asarray(scenario.current, np.float32))
     world = scenario.world(max_circles, max_segments)
     return world, path, env, np.asarray(scenario.start_position, np.float32), np.float32(
