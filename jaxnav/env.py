@@ -72,6 +72,7 @@ class EpisodeMetrics(NamedTuple):
     xte_active_sum: jax.Array  # () float32, the same over agent-in-command steps
     active_steps: jax.Array  # () int32
     xte_max: jax.Array  # () float32
+    distance: jax.Array  # () float32, path length driven (m)
 
 
 @struct.dataclass
@@ -87,7 +88,7 @@ class EnvState:
 
 def _zero_metrics():
     z, zi = jnp.float32(0.0), jnp.int32(0)
-    return EpisodeMetrics(z, zi, zi, jnp.bool_(False), jnp.bool_(False), z, z, zi, z)
+    return EpisodeMetrics(z, zi, zi, jnp.bool_(False), jnp.bool_(False), z, z, zi, z, z)
 
 
 class NavEnv:
@@ -219,6 +220,8 @@ class NavEnv:
                 active_steps=m.active_steps + (live & info["active"]).astype(jnp.int32),
                 xte_max=jnp.where(live, jnp.maximum(m.xte_max, xte), m.xte_max),
                 collided=m.collided | (live & info["collided"]),
+                distance=m.distance + jnp.where(live, jnp.linalg.norm(new_sim.vehicle.pose[:2] - sim.vehicle.pose[:2]),
+                                                0.0),
             )
             finished = new_sim.autonomy.guidance.done | m.collided | (state.time + i + 1 >= params.max_control_steps)
             next_ranges = self._scan(k, new_sim, params)

@@ -1,13 +1,380 @@
-"""``python -m jaxnav.train``: the DQN trainer (issue 5). Not built yet."""
+"""``python -m jaxnav.train``: train the DQN agent and write a run folder.
 
+    python -m jaxnav.train [--preset fast|paper] [--domain agv|asv] [--vehicle NAME]
+        [--num-envs N] [--total-steps N] [--seed S] [--num-seeds K] [--out DIR] [--resume]
+
+Run folder (default ``runs/<vehicle>-<preset>-s<seed>-<time>``):
+    config.json        the full TrainConfig
+    metrics.jsonl      one line per chunk (env steps, wall s, episodes, mean return,
+                       success rate, mean max-Q as in the paper's Fig. 6, loss, epsilon)
+    checkpoints/       Orbax checkpoints (every ``checkpoint_every`` decisions and at
+                       the end), each with the config JSON beside it
+    policy.npz         the exported greedy policy of seed 0 (policy_seed{K}.npz for others)
+    eval.json          a short evaluation on the built-in scenarios of the domain
+    training_curves.png  average max-Q and return vs training (paper Fig. 6)
+
+``--resume`` continues from the latest good checkpoint of ``--out``: parameters,
+optimiser, replay buffer, env states, keys and counters are all in the checkpoint, so a
+resumed run ends bit-identical to an uninterrupted one with the same config and seed.
+A checkpoint that cannot be read is skipped, with a warning, for the one before it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
 import sys
+import time
+import warnings
+
+CHECKPOINT_DIR = "checkpoints"
+
+
+class RunError(ValueError):
+    """A run folder or command line that cannot be used; the message names the problem."""
+
+
+# --------------------------------------------------------------------------- checkpoints
+
+
+def _manager(run_dir: str, keep: int, create: bool = True):
+    import orbax.checkpoint as ocp
+
+    options = ocp.CheckpointManagerOptions(max_to_keep=keep, create=create, enable_async_checkpointing=False)
+    return ocp.CheckpointManager(os.path.abspath(os.path.join(run_dir, CHECKPOINT_DIR)), options=options)
+
+
+def save_checkpoint(manager, step: int, state, config, metrics_lines: int):
+    import orbax.checkpoint as ocp
+
+    meta = {"config": config.to_json(), "config_sha256": config.digest(), "env_steps": step,
+            "metrics_lines": metrics_lines}
+    manager.save(step, args=ocp.args.Composite(state=ocp.args.StandardSave(state), meta=ocp.args.JsonSave(meta)))
+    manager.wait_until_finished()
+    # The config beside the checkpoint, readable without Orbax.
+    with open(os.path.join(str(manager.directory), f"config_{step}.json"), "w") as f:
+        json.dump(meta, f, indent=2)
+
+
+def restore_latest(manager, abstract_state, step: int | None = None):
+    """-> (state, meta) from the newest checkpoint that restores (or exactly ``step``)."""
+    import orbax.checkpoint as ocp
+
+    steps = sorted(manager.all_steps(), reverse=True)
+    if step is not None:
+        if step not in steps:
+            raise RunError(f"no checkpoint at step {step}; available: {sorted(steps)}")
+        steps = [step]
+    for candidate in steps:
+        try:
+            restored = manager.restore(candidate, args=ocp.args.Composite(
+                state=ocp.args.StandardRestore(abstract_state), meta=ocp.args.JsonRestore()))
+            return restored["state"], restored["meta"]
+        except Exception as err:  # noqa: BLE001 - any unreadable checkpoint is skipped, loudly
+            warnings.warn(f"checkpoint at step {candidate} could not be restored ({type(err).__name__}: "
+                          f"{str(err)[:200]}); trying the previous one", stacklevel=2)
+    raise RunError(f"{manager.directory}: no checkpoint could be restored")
+
+
+def _abstract(state):
+    import jax
+
+    return jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=getattr(x, "sharding", None)),
+                        state)
+
+
+def load_run_config(run_dir: str):
+    from .dqn import TrainConfig
+
+    path = os.path.join(run_dir, "config.json")
+    if not os.path.isfile(path):
+        raise RunError(f"{run_dir}: not a run folder (no config.json)")
+    try:
+        with open(path) as f:
+            return TrainConfig.from_json(json.load(f))
+    except (json.JSONDecodeError, TypeError, ValueError) as err:
+        raise RunError(f"{path}: unreadable config ({err})") from None
+
+
+def restore_for_export(run_dir: str, step: int | None = None):
+    """-> (config, state, step) of a run's checkpoint, for ``jaxnav.export``."""
+    import jax
+
+    from .dqn import Trainer
+
+    config = load_run_config(run_dir)
+    if not os.path.isdir(os.path.join(run_dir, CHECKPOINT_DIR)):
+        raise RunError(f"{run_dir}: no checkpoints folder")
+    trainer = Trainer(config)
+    abstract = _abstract(trainer.init(jax.random.PRNGKey(config.seed)))
+    manager = _manager(run_dir, config.keep_checkpoints, create=False)
+    state, meta = restore_latest(manager, abstract, step)
+    return config, state, int(meta["env_steps"])
+
+
+def policy_weights(state, seed: int = 0) -> dict:
+    import jax
+    import numpy as np
+
+    from .qnet import flatten_flax_params
+
+    params = jax.device_get(jax.tree.map(lambda x: x[seed], state.params))
+    return {k: np.asarray(v, np.float32) for k, v in flatten_flax_params(params).items()}
+
+
+def export_state(config, state, out: str, seed: int = 0, step: int | None = None) -> str:
+    from . import presets
+    from .export import build_manifest, save_policy
+
+    weights = policy_weights(state, seed)
+    p = presets.get_preset(config.vehicle)
+    manifest = build_manifest(weights, hidden=config.hidden, dueling=config.dueling, num_beams=24,
+                              vehicle=config.vehicle, domain=config.domain, autonomy=p.autonomy, lidar=p.lidar,
+                              agent_period_steps=config.agent_period_steps, dt=0.1, config_sha256=config.digest(),
+                              extra={"seed_index": seed, "env_steps": step})
+    return save_policy(out, weights, manifest)
+
+
+# --------------------------------------------------------------------------- the run
+
+
+def _chunk_line(chunk: int, env_steps: int, wall: float, metrics, config) -> dict:
+    import numpy as np
+
+    m = {k: np.asarray(v, np.float64) for k, v in metrics.items()}
+    episodes = np.maximum(m["episodes"], 1)
+    per_seed = {
+        "episodes": m["episodes"].astype(int).tolist(),
+        "mean_return": (m["return_sum"] / episodes).tolist(),
+        "success_rate": (m["successes"] / episodes).tolist(),
+        "collision_rate": (m["collisions"] / episodes).tolist(),
+        "mean_max_q": m["max_q"].tolist(),
+        "loss": m["loss"].tolist(),
+    }
+    has = m["episodes"] > 0
+    mean = lambda v: float(np.mean(np.asarray(v)[has])) if has.any() else None
+    return {
+        "chunk": chunk, "env_steps": env_steps, "control_steps": env_steps * config.agent_period_steps,
+        "wall_s": round(wall, 3), "episodes": int(m["episodes"].sum()),
+        "mean_return": mean(per_seed["mean_return"]), "success_rate": mean(per_seed["success_rate"]),
+        "collision_rate": mean(per_seed["collision_rate"]),
+        "mean_max_q": float(m["max_q"].mean()), "loss": float(m["loss"].mean()),
+        "epsilon": float(m["epsilon"].mean()), "updates": int(m["updates_done"].sum() // config.num_seeds),
+        "per_seed": per_seed,
+    }
+
+
+def _read_lines(path: str) -> list:
+    if not os.path.isfile(path):
+        return []
+    lines = []
+    with open(path) as f:
+        for line in f:
+            try:
+                lines.append(json.loads(line))
+            except json.JSONDecodeError:
+                break  # a line cut by a kill: everything after it is not trusted
+    return lines
+
+
+def run(config, out: str, resume: bool = False, progress: bool = True, finish: bool = True,
+        stop_after_chunks: int | None = None) -> dict:
+    """Train ``config`` into the run folder ``out``. ``stop_after_chunks`` ends early
+    (after a checkpoint), as a crash would: for tests of ``--resume``."""
+    import jax
+
+    from .dqn import Trainer
+
+    t_start = time.perf_counter()
+    config_path = os.path.join(out, "config.json")
+    if resume:
+        saved = load_run_config(out)
+        if saved != config:
+            changed = [f.name for f in dataclasses.fields(config) if getattr(saved, f.name) != getattr(config, f.name)]
+            raise RunError(f"--resume: the run in {out} was trained with a different config "
+                           f"({', '.join(changed)}); resume with the same options")
+    else:
+        if os.path.exists(config_path):
+            raise RunError(f"{out} already holds a run; pass --resume to continue it or choose another --out")
+        os.makedirs(out, exist_ok=True)
+        with open(config_path, "w") as f:
+            json.dump(config.to_json(), f, indent=2)
+
+    trainer = Trainer(config)
+    state = trainer.init(jax.random.PRNGKey(config.seed))
+    manager = _manager(out, config.keep_checkpoints)
+    metrics_path = os.path.join(out, "metrics.jsonl")
+    lines = []
+    if resume and manager.latest_step() is not None:
+        state, meta = restore_latest(manager, _abstract(state))
+        lines = _read_lines(metrics_path)[: int(meta["metrics_lines"])]
+        with open(metrics_path, "w") as f:
+            f.writelines(json.dumps(line) + "\n" for line in lines)
+    elif os.path.exists(metrics_path):
+        os.remove(metrics_path)  # a run that died before its first checkpoint starts over
+    env_steps = int(jax.device_get(state.env_steps[0]))
+    done_chunks = env_steps // trainer.steps_per_chunk
+    wall_offset = lines[-1]["wall_s"] if lines else 0.0
+
+    bar = _progress(config.total_steps, env_steps, progress)
+    chunk = done_chunks
+    with open(metrics_path, "a") as log:
+        while chunk < trainer.num_chunks:
+            state, metrics = trainer.run_chunk(state)
+            metrics = jax.device_get(metrics)
+            chunk += 1
+            old_steps, env_steps = env_steps, chunk * trainer.steps_per_chunk
+            line = _chunk_line(chunk, env_steps, wall_offset + time.perf_counter() - t_start, metrics, config)
+            log.write(json.dumps(line) + "\n")
+            log.flush()
+            lines.append(line)
+            last = chunk == trainer.num_chunks
+            if last or (env_steps // config.checkpoint_every) > (old_steps // config.checkpoint_every):
+                save_checkpoint(manager, env_steps, state, config, len(lines))
+            _advance(bar, line, env_steps - old_steps, config)
+            if stop_after_chunks is not None and chunk - done_chunks >= stop_after_chunks:
+                _close(bar)
+                return {"run": out, "stopped_at": env_steps}
+    _close(bar)
+    summary = {"run": out, "env_steps": env_steps, "control_steps": env_steps * config.agent_period_steps,
+               "train_wall_s": round(time.perf_counter() - t_start, 2)}
+    if finish:
+        summary.update(_finish(config, state, out, lines, env_steps))
+    summary["total_wall_s"] = round(time.perf_counter() - t_start, 2)
+    return summary
+
+
+def _finish(config, state, out, lines, env_steps) -> dict:
+    from .evaluate import Evaluator, evaluate_builtins
+    from .scenarios import builtin_names
+
+    policies = []
+    for seed in range(config.num_seeds):
+        name = "policy.npz" if seed == 0 else f"policy_seed{seed}.npz"
+        policies.append(export_state(config, state, os.path.join(out, name), seed, env_steps))
+    result = {"policy": policies[0]}
+    if config.eval_episodes > 0:
+        from .export import load_policy
+
+        evaluator = Evaluator(config.vehicle, config.eval_episodes, agent_period_steps=config.agent_period_steps)
+        names = builtin_names(config.domain)
+        evals = []
+        for seed, path in enumerate(policies):
+            weights, _ = load_policy(path)
+            for row in evaluate_builtins(weights, config.vehicle, names, config.eval_episodes, seed=1000 + seed,
+                                         evaluator=evaluator):
+                evals.append(dict(row, seed_index=seed, policy=os.path.basename(path)))
+        with open(os.path.join(out, "eval.json"), "w") as f:
+            json.dump(evals, f, indent=2)
+        result["eval"] = {r["scenario"]: {"success": r["success"], "collisions": r["collisions"],
+                                          "mean_xte_m": round(r["mean_xte_m"], 4)} for r in evals
+                          if r["seed_index"] == 0}
+        result["eval_success"] = sum(r["success"] for r in evals) / len(evals)
+    try:
+        from .plots import plot_training_curves
+
+        result["curves"] = plot_training_curves(lines, os.path.join(out, "training_curves.png"))
+    except ImportError:
+        print("jaxnav.train: matplotlib is not installed; skipping training_curves.png "
+              "(pip install 'jaxnav[plots]')", file=sys.stderr)
+    return result
+
+
+def _progress(total, initial, enabled):
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=total, initial=min(initial, total), unit="dec", unit_scale=True, dynamic_ncols=True,
+                file=sys.stderr, desc="train")
+
+
+def _advance(bar, line, steps, config):
+    if bar is None:
+        return
+    bar.update(min(steps, bar.total - bar.n))
+    fmt = lambda v, spec: "-" if v is None else format(v, spec)
+    bar.set_postfix_str(f"eps {line['epsilon']:.2f} ep {line['episodes']} ret {fmt(line['mean_return'], '.0f')} "
+                        f"succ {fmt(line['success_rate'], '.2f')} coll {fmt(line['collision_rate'], '.2f')} "
+                        f"maxQ {line['mean_max_q']:.1f}")
+
+
+def _close(bar):
+    if bar is not None:
+        bar.close()
+
+
+# --------------------------------------------------------------------------- CLI
+
+
+def build_parser():
+    from .dqn import PRESETS
+
+    parser = argparse.ArgumentParser(prog="python -m jaxnav.train", description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter,
+                                     epilog="Any other TrainConfig field: --set NAME=VALUE (JSON value), repeatable.")
+    parser.add_argument("--preset", default="fast", choices=sorted(PRESETS), help="base config (default: fast)")
+    parser.add_argument("--domain", choices=("agv", "asv"), default=None)
+    parser.add_argument("--vehicle", default=None, help="agv | wamv | otter | bream (default: the domain's first)")
+    parser.add_argument("--num-envs", type=int, default=None)
+    parser.add_argument("--total-steps", type=int, default=None, help="agent decisions summed over envs, per seed")
+    parser.add_argument("--seed", type=int, default=None)
+    parser.add_argument("--num-seeds", type=int, default=None)
+    parser.add_argument("--out", default=None, help="run folder (default: runs/<vehicle>-<preset>-s<seed>-<time>)")
+    parser.add_argument("--resume", action="store_true", help="continue the run in --out from its latest checkpoint")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a config field")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return parser
+
+
+def config_from_args(args):
+    from .dqn import TrainConfig, VEHICLES_BY_DOMAIN, preset
+
+    overrides = {}
+    fields = {f.name for f in dataclasses.fields(TrainConfig)}
+    for item in args.set:
+        name, sep, raw = item.partition("=")
+        if not sep or name not in fields:
+            raise RunError(f"--set {item!r}: expected NAME=VALUE with NAME a config field ({', '.join(sorted(fields))})")
+        try:
+            value = json.loads(raw)
+        except json.JSONDecodeError:
+            value = raw
+        overrides[name] = tuple(value) if isinstance(value, list) else value
+    for name in ("domain", "vehicle", "num_envs", "total_steps", "seed", "num_seeds"):
+        value = getattr(args, name)
+        if value is not None:
+            overrides[name] = value
+    if "domain" in overrides and "vehicle" not in overrides:
+        overrides["vehicle"] = VEHICLES_BY_DOMAIN.get(overrides["domain"], ("?",))[0]
+    if "vehicle" in overrides and "domain" not in overrides:
+        overrides["domain"] = "agv" if overrides["vehicle"] == "agv" else "asv"
+    try:
+        return preset(args.preset, **overrides)
+    except (TypeError, ValueError) as err:
+        raise RunError(str(err)) from None
 
 
 def main(argv=None) -> int:
-    print("jaxnav.train: the DQN trainer is not built yet (see the trainer issue); "
-          "the foundation, guidance and control, and the batched environment (jaxnav.env) are available as a library.",
-          file=sys.stderr)
-    return 2
+    args = build_parser().parse_args(argv)
+    try:
+        config = config_from_args(args)
+        if args.resume and not args.out:
+            raise RunError("--resume needs --out, the run folder to continue")
+        out = args.out or os.path.join(
+            "runs", f"{config.vehicle}-{args.preset}-s{config.seed}-{time.strftime('%Y%m%d-%H%M%S')}")
+        if args.resume and not os.path.isdir(out):
+            raise RunError(f"--resume: {out} does not exist")
+        summary = run(config, out, resume=args.resume, progress=not args.no_progress)
+    except RunError as err:
+        print(f"jaxnav.train: error: {err}", file=sys.stderr)
+        return 2
+    print(json.dumps(summary))
+    return 0
 
 
 if __name__ == "__main__":

@@ -1,0 +1,416 @@
+"""DQN over thousands of batched environments, one jitted program per chunk.
+
+``make_train(config)`` returns ``train(key) -> (TrainState, metrics)``; ``Trainer`` is
+the same machinery split into ``init`` and ``run_chunk`` so that the CLI's host loop
+(``jaxnav.train``) can show progress, log and checkpoint between chunks.
+
+One iteration (inside ``lax.scan``, vmapped over seeds):
+    epsilon-greedy actions for all N envs -> one decision of every env (auto-reset) ->
+    N transitions (obs, action, reward, true final obs, terminated) into the replay ->
+    ``updates_per_iteration`` gradient steps on uniform minibatches -> target update
+    when its period boundary is crossed.
+Bootstrapping uses (1 - terminated): a time-limit truncation still bootstraps from the
+true final observation (``info['final_obs']``), never from the next episode's reset.
+
+Counters: ``env_steps`` counts agent decisions summed over the envs of one seed (one
+decision = ``agent_period_steps`` control steps of 0.1 s); ``updates`` counts gradient
+steps.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from typing import Sequence
+
+import flashbax as fbx
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+import optax
+from flax import struct
+
+from .env import NUM_ACTIONS, NavEnv
+
+LOSSES = ("huber", "mse")
+OPTIMIZERS = ("adam", "rmsprop")
+EPSILON_SCHEDULES = ("linear", "per_episode")
+DOMAINS = ("agv", "asv")
+VEHICLES_BY_DOMAIN = {"agv": ("agv",), "asv": ("wamv", "otter", "bream")}
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    """Every number of a run. Frozen: ``dataclasses.replace`` makes a modified copy."""
+
+    domain: str = "agv"
+    vehicle: str = "agv"
+    num_envs: int = 256
+    total_steps: int = 1_000_000  # agent decisions summed over the envs (per seed)
+    num_seeds: int = 1
+    seed: int = 0
+    # network
+    hidden: tuple = (64, 64)
+    dropout: float = 0.0
+    dueling: bool = False
+    double: bool = True
+    # optimisation
+    loss: str = "huber"
+    optimizer: str = "adam"
+    learning_rate: float = 1e-3
+    rmsprop_decay: float = 0.9
+    max_grad_norm: float = 10.0
+    gamma: float = 0.99
+    batch_size: int = 256
+    buffer_size: int = 131_072
+    learning_starts: int = 10_000  # decisions collected before the first update
+    updates_per_iteration: int = 4  # replay ratio = updates * batch / num_envs
+    target_update_every: int = 250  # gradient steps between target updates
+    tau: float = 1.0  # 1: hard copy; < 1: Polyak averaging at each target update
+    # exploration
+    epsilon_schedule: str = "linear"
+    epsilon_start: float = 1.0
+    epsilon_end: float = 0.05
+    epsilon_fraction: float = 0.3  # linear: share of total_steps to reach epsilon_end
+    epsilon_decay: float = 0.99  # per_episode: epsilon *= decay at each episode of an env
+    # environment
+    ask_always: bool = True  # agent commands at every decision (else only when the gate is open)
+    agent_period_steps: int = 5  # control steps per decision (2 Hz at 10 Hz control)
+    max_control_steps: int = 3000  # per training episode (5 min); the paper used 6,000
+    # loop
+    iterations_per_chunk: int = 100
+    checkpoint_every: int = 250_000  # decisions; fired when a chunk crosses the boundary
+    keep_checkpoints: int = 3
+    eval_episodes: int = 4
+    devices: int = 0  # 0: all local devices; the env batch is split over them
+
+    def validate(self) -> "TrainConfig":
+        problems = []
+        if self.domain not in DOMAINS:
+            problems.append(f"domain {self.domain!r} is not one of {DOMAINS}")
+        elif self.vehicle not in VEHICLES_BY_DOMAIN[self.domain]:
+            problems.append(f"vehicle {self.vehicle!r} is not a {self.domain} vehicle "
+                            f"({', '.join(VEHICLES_BY_DOMAIN[self.domain])})")
+        for name in ("num_envs", "total_steps", "num_seeds", "batch_size", "buffer_size", "iterations_per_chunk",
+                     "updates_per_iteration", "target_update_every", "agent_period_steps", "max_control_steps",
+                     "checkpoint_every", "keep_checkpoints"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                problems.append(f"{name} must be a positive integer, got {value!r}")
+        for name in ("learning_starts", "eval_episodes", "devices", "seed"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+                problems.append(f"{name} must be a non-negative integer, got {value!r}")
+        if not self.hidden or any(not isinstance(w, int) or w < 1 for w in self.hidden):
+            problems.append(f"hidden must be a non-empty tuple of positive layer widths, got {self.hidden!r}")
+        checks = [("loss", LOSSES), ("optimizer", OPTIMIZERS), ("epsilon_schedule", EPSILON_SCHEDULES)]
+        for name, allowed in checks:
+            if getattr(self, name) not in allowed:
+                problems.append(f"{name} {getattr(self, name)!r} is not one of {allowed}")
+        ranges = [("dropout", 0.0, 0.95), ("gamma", 0.0, 1.0), ("tau", 1e-6, 1.0), ("epsilon_start", 0.0, 1.0),
+                  ("epsilon_end", 0.0, 1.0), ("epsilon_fraction", 1e-9, 1.0), ("epsilon_decay", 0.0, 1.0),
+                  ("rmsprop_decay", 0.0, 1.0)]
+        for name, lo, hi in ranges:
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not (lo <= value <= hi) or not math.isfinite(value):
+                problems.append(f"{name} must be in [{lo}, {hi}], got {value!r}")
+        for name in ("learning_rate", "max_grad_norm"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                problems.append(f"{name} must be a positive number, got {value!r}")
+        if problems:
+            raise ValueError("invalid training config: " + "; ".join(problems))
+        return self
+
+    def to_json(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, data: dict) -> "TrainConfig":
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown training config keys: {', '.join(unknown)}")
+        data = dict(data)
+        if "hidden" in data:
+            data["hidden"] = tuple(data["hidden"])
+        return cls(**data).validate()
+
+    def digest(self) -> str:
+        """SHA-256 of the canonical JSON: names a config in exports and checkpoints."""
+        return hashlib.sha256(json.dumps(self.to_json(), sort_keys=True).encode()).hexdigest()
+
+
+PRESETS = {
+    # What learns fastest on this machine (benchmarks/time_to_competence.py).
+    "fast": TrainConfig(),
+    # The paper / ROBOTIS TurtleBot3 DQN: 3 ReLU layers of 64, dropout 0.2, linear head,
+    # RMSprop 2.5e-4 rho 0.9, batch 64, MSE, hard target copy every 2,000 updates,
+    # epsilon 1.0 x0.99 per episode to 0.05, episodes of 6,000 control steps.
+    "paper": TrainConfig(hidden=(64, 64, 64), dropout=0.2, double=False, loss="mse", optimizer="rmsprop",
+                         learning_rate=2.5e-4, batch_size=64, updates_per_iteration=1, target_update_every=2000,
+                         epsilon_schedule="per_episode", max_control_steps=6000, learning_starts=64),
+}
+
+
+def preset(name: str, **overrides) -> TrainConfig:
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}")
+    return dataclasses.replace(PRESETS[name], **overrides).validate()
+
+
+# ----------------------------------------------------------------------------- network
+
+
+class QNetwork(nn.Module):
+    """obs (..., D) -> Q (..., A). ReLU Dense layers, dropout after the last hidden layer
+    (where ROBOTIS put it), a linear head or a dueling head (V + A - mean A). Layer names
+    match ``jaxnav.qnet``, which runs the same network on NumPy."""
+
+    hidden: Sequence[int] = (64, 64)
+    num_actions: int = NUM_ACTIONS
+    dropout: float = 0.0
+    dueling: bool = False
+
+    @nn.compact
+    def __call__(self, x, deterministic: bool = True):
+        for i, width in enumerate(self.hidden):
+            x = nn.relu(nn.Dense(width, name=f"hidden_{i}")(x))
+        if self.dropout > 0.0:
+            x = nn.Dropout(self.dropout, deterministic=deterministic)(x)
+        if self.dueling:
+            value = nn.Dense(1, name="value")(x)
+            advantage = nn.Dense(self.num_actions, name="advantage")(x)
+            return value + advantage - jnp.mean(advantage, axis=-1, keepdims=True)
+        return nn.Dense(self.num_actions, name="head")(x)
+
+
+def make_network(config: TrainConfig) -> QNetwork:
+    return QNetwork(hidden=tuple(config.hidden), dropout=float(config.dropout), dueling=bool(config.dueling))
+
+
+def make_optimizer(config: TrainConfig):
+    if config.optimizer == "adam":
+        opt = optax.adam(config.learning_rate)
+    else:
+        opt = optax.rmsprop(config.learning_rate, decay=config.rmsprop_decay)
+    return optax.chain(optax.clip_by_global_norm(config.max_grad_norm), opt)
+
+
+def crossed(old, new, every):
+    """A periodic event fires when a counter moves past a multiple of ``every``."""
+    return (new // every) > (old // every)
+
+
+def td_loss(network: QNetwork, config: TrainConfig, params, target_params, batch, key):
+    """Mean loss over a minibatch of transitions, and the mean max-Q of the batch."""
+    q = network.apply(params, batch["obs"], deterministic=False, rngs={"dropout": key})
+    q_taken = jnp.take_along_axis(q, batch["action"][:, None], axis=1)[:, 0]
+    q_next_target = network.apply(target_params, batch["next_obs"])
+    if config.double:
+        best = jnp.argmax(network.apply(params, batch["next_obs"]), axis=1)
+        next_value = jnp.take_along_axis(q_next_target, best[:, None], axis=1)[:, 0]
+    else:
+        next_value = jnp.max(q_next_target, axis=1)
+    target = batch["reward"] + config.gamma * (1.0 - batch["terminated"]) * jax.lax.stop_gradient(next_value)
+    error = q_taken - target
+    loss = optax.huber_loss(error).mean() if config.loss == "huber" else jnp.mean(0.5 * error ** 2)
+    return loss, jnp.mean(jnp.max(q, axis=1))
+
+
+# ----------------------------------------------------------------------------- state
+
+
+@struct.dataclass
+class TrainState:
+    params: object
+    target_params: object
+    opt_state: object
+    buffer: object  # flashbax item buffer state
+    env_state: object  # EnvState batched over envs
+    obs: jax.Array  # (N, D)
+    episodes: jax.Array  # (N,) int32 finished episodes per env (the paper's epsilon decay)
+    key: jax.Array
+    env_steps: jax.Array  # () int32 decisions so far (sum over envs)
+    updates: jax.Array  # () int32 gradient steps so far
+
+
+CHUNK_METRICS = ("episodes", "return_sum", "successes", "collisions", "waypoints", "length_sum", "loss", "max_q",
+                 "epsilon", "updates_done")
+
+
+class Trainer:
+    """Builds the env, network, optimiser, buffer and the jitted chunk of one config."""
+
+    def __init__(self, config: TrainConfig):
+        self.config = config.validate()
+        self.env = NavEnv(config.vehicle, agent_period_steps=config.agent_period_steps)
+        self.env_params = self.env.default_params(ask_always=1.0 if config.ask_always else 0.0,
+                                                  max_control_steps=config.max_control_steps)
+        self.network = make_network(config)
+        self.optimizer = make_optimizer(config)
+        self.obs_size = self.env.observation_size
+        capacity = max(config.buffer_size, config.batch_size, config.num_envs)
+        self.buffer = fbx.make_item_buffer(max_length=capacity, min_length=config.batch_size,
+                                           sample_batch_size=config.batch_size, add_sequences=True,
+                                           add_batches=False)
+        self.steps_per_chunk = config.num_envs * config.iterations_per_chunk
+        self.num_chunks = -(-config.total_steps // self.steps_per_chunk)
+        devices = jax.local_devices()
+        count = len(devices) if config.devices == 0 else config.devices
+        if count > len(devices):
+            raise ValueError(f"devices={count} but only {len(devices)} local devices are present")
+        if config.num_envs % count:
+            raise ValueError(f"num_envs={config.num_envs} must be divisible by the {count} devices used")
+        self.mesh = jax.make_mesh((count,), ("envs",), devices=devices[:count]) if count > 1 else None
+        self._chunk = jax.jit(self._chunk_impl, donate_argnums=0)
+        self._init = jax.jit(jax.vmap(self._init_one))
+
+    # ------------------------------------------------------------------ sharding
+
+    def _env_sharded(self, tree):
+        """Split the env axis (axis 1, after seeds) over the devices; everything else replicated."""
+        if self.mesh is None:
+            return tree
+        spec = jax.sharding.NamedSharding(self.mesh, jax.sharding.PartitionSpec(None, "envs"))
+        return jax.tree.map(lambda x: jax.lax.with_sharding_constraint(x, spec), tree)
+
+    def _constrain(self, state: TrainState) -> TrainState:
+        if self.mesh is None:
+            return state
+        env_state, obs, episodes = self._env_sharded((state.env_state, state.obs, state.episodes))
+        return state.replace(env_state=env_state, obs=obs, episodes=episodes)
+
+    # ------------------------------------------------------------------ init
+
+    def seed_keys(self, key):
+        """(num_seeds,) keys: seed s uses fold_in(key, s), so seeds differ in network init and exploration."""
+        return jax.vmap(lambda s: jax.random.fold_in(key, s))(jnp.arange(self.config.num_seeds))
+
+    def _init_one(self, key) -> TrainState:
+        k_net, k_env, k_loop = jax.random.split(key, 3)
+        dummy = jnp.zeros((1, self.obs_size), jnp.float32)
+        params = self.network.init(k_net, dummy)
+        obs, env_state = jax.vmap(self.env.reset, (0, None))(jax.random.split(k_env, self.config.num_envs),
+                                                            self.env_params)
+        item = {"obs": obs[0], "action": jnp.int32(0), "reward": jnp.float32(0.0), "next_obs": obs[0],
+                "terminated": jnp.float32(0.0)}
+        return TrainState(params=params, target_params=params, opt_state=self.optimizer.init(params),
+                          buffer=self.buffer.init(item), env_state=env_state, obs=obs,
+                          episodes=jnp.zeros(self.config.num_envs, jnp.int32), key=k_loop,
+                          env_steps=jnp.int32(0), updates=jnp.int32(0))
+
+    def init(self, key) -> TrainState:
+        """All seeds' initial states (leading axis = seed) from one key."""
+        state = self._init(self.seed_keys(key))
+        if self.mesh is not None:
+            spec = jax.sharding.NamedSharding(self.mesh, jax.sharding.PartitionSpec(None, "envs"))
+            repl = jax.sharding.NamedSharding(self.mesh, jax.sharding.PartitionSpec())
+            put = lambda tree, s: jax.tree.map(lambda x: jax.device_put(x, s), tree)
+            state = state.replace(**{f.name: put(getattr(state, f.name), spec if f.name in
+                                                 ("env_state", "obs", "episodes") else repl)
+                                     for f in dataclasses.fields(state)})
+        return state
+
+    # ------------------------------------------------------------------ one iteration
+
+    def epsilon(self, state: TrainState):
+        """(N,) exploration rate of each env."""
+        c = self.config
+        if c.epsilon_schedule == "per_episode":
+            eps = c.epsilon_start * c.epsilon_decay ** state.episodes.astype(jnp.float32)
+            return jnp.maximum(eps, c.epsilon_end)
+        frac = jnp.minimum(state.env_steps / (c.epsilon_fraction * c.total_steps), 1.0)
+        eps = c.epsilon_start + (c.epsilon_end - c.epsilon_start) * frac
+        return jnp.full(state.episodes.shape, eps, jnp.float32)
+
+    def _iteration(self, state: TrainState):
+        c = self.config
+        key, k_explore, k_random, k_step, k_update = jax.random.split(state.key, 5)
+        q = self.network.apply(state.params, state.obs)
+        eps = self.epsilon(state)
+        explore = jax.random.uniform(k_explore, (c.num_envs,)) < eps
+        random_actions = jax.random.randint(k_random, (c.num_envs,), 0, NUM_ACTIONS)
+        actions = jnp.where(explore, random_actions, jnp.argmax(q, axis=1)).astype(jnp.int32)
+        obs, env_state, reward, terminated, truncated, info = jax.vmap(self.env.step, (0, 0, 0, None))(
+            jax.random.split(k_step, c.num_envs), state.env_state, actions, self.env_params)
+        done = info["done"]
+        transitions = {"obs": state.obs, "action": actions, "reward": reward, "next_obs": info["final_obs"],
+                       "terminated": terminated.astype(jnp.float32)}
+        buffer = self.buffer.add(state.buffer, transitions)
+        env_steps = state.env_steps + c.num_envs
+        learn = env_steps >= max(c.learning_starts, c.batch_size)
+
+        def update(carry, k):
+            params, target_params, opt_state, updates = carry
+            k_sample, k_drop = jax.random.split(k)
+            batch = self.buffer.sample(buffer, k_sample).experience
+            (loss, max_q), grads = jax.value_and_grad(td_loss, argnums=2, has_aux=True)(
+                self.network, c, params, target_params, batch, k_drop)
+            step, opt_state_new = self.optimizer.update(grads, opt_state, params)
+            params_new = optax.apply_updates(params, step)
+            new_updates = updates + 1
+            sync = crossed(updates, new_updates, c.target_update_every)
+            target_new = optax.incremental_update(params_new, target_params, c.tau)
+            target_params = jax.tree.map(lambda t, n: jnp.where(sync, n, t), target_params, target_new)
+            new = (params_new, target_params, opt_state_new, new_updates)
+            carry = jax.tree.map(lambda a, b: jnp.where(learn, b, a), carry, new)
+            return carry, (loss, max_q)
+
+        (params, target_params, opt_state, updates), (losses, _) = jax.lax.scan(
+            update, (state.params, state.target_params, state.opt_state, state.updates),
+            jax.random.split(k_update, c.updates_per_iteration))
+        episode = info["episode"]
+        success = episode.completed & ~episode.collided
+        metrics = {
+            "episodes": jnp.sum(done), "return_sum": jnp.sum(jnp.where(done, episode.ret, 0.0)),
+            "successes": jnp.sum(done & success), "collisions": jnp.sum(done & episode.collided),
+            "waypoints": jnp.sum(jnp.where(done, episode.waypoints, 0)),
+            "length_sum": jnp.sum(jnp.where(done, episode.length, 0)),
+            "loss": jnp.where(learn, jnp.mean(losses), 0.0), "max_q": jnp.mean(jnp.max(q, axis=1)),
+            "epsilon": jnp.mean(eps), "updates_done": learn.astype(jnp.int32) * c.updates_per_iteration,
+        }
+        new_state = TrainState(params=params, target_params=target_params, opt_state=opt_state, buffer=buffer,
+                               env_state=env_state, obs=obs, episodes=state.episodes + done.astype(jnp.int32),
+                               key=key, env_steps=env_steps, updates=updates)
+        return new_state, metrics
+
+    def _chunk_impl(self, state: TrainState):
+        def body(s, _):
+            s, m = jax.vmap(self._iteration)(s)
+            return self._constrain(s), m
+
+        state, per_iteration = jax.lax.scan(body, self._constrain(state), None, self.config.iterations_per_chunk)
+        summed = {k: per_iteration[k].sum(0) for k in ("episodes", "return_sum", "successes", "collisions",
+                                                        "waypoints", "length_sum", "updates_done")}
+        learned = jnp.maximum((per_iteration["loss"] != 0).sum(0), 1)
+        summed["loss"] = per_iteration["loss"].sum(0) / learned
+        summed["max_q"] = per_iteration["max_q"].mean(0)
+        summed["epsilon"] = per_iteration["epsilon"][-1]
+        return state, summed
+
+    def run_chunk(self, state: TrainState):
+        """One jitted chunk (``iterations_per_chunk`` iterations of every seed). The input
+        state is donated: do not reuse it."""
+        return self._chunk(state)
+
+    def greedy_params(self, state: TrainState, seed: int = 0):
+        return jax.tree.map(lambda x: x[seed], state.params)
+
+
+def make_train(config: TrainConfig):
+    """-> ``train(key) -> (final TrainState, list of per-chunk metric dicts)``, no I/O."""
+    trainer = Trainer(config)
+
+    def train(key):
+        state = trainer.init(key)
+        history = []
+        for _ in range(trainer.num_chunks):
+            state, metrics = trainer.run_chunk(state)
+            history.append(jax.device_get(metrics))
+        return state, history
+
+    train.trainer = trainer
+    return train
