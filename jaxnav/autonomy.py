@@ -7,8 +7,13 @@ Per control step (10 Hz):
         gate open   -> temporary waypoint = position + D * (cos, sin)(yaw + offset(action))
                        (geo.destination_point in geodetic missions), held until the next tick
         gate closed -> no temporary waypoint
-    between ticks the gate closing drops the temporary waypoint at once
-    active = gate & a temporary waypoint is held
+    the temporary waypoint is held until the next tick, even if the gate closes in
+        between: with a 120 deg field of view an obstacle being passed leaves the scan
+        while still close, and dropping the waypoint at once hands the vehicle back to
+        the mission leg that runs through the obstacle (measured: the rule "turn away
+        from the nearest return" collides on agv_square/agv_arena with instant drop,
+        completes both when the waypoint is held; see the trainer issue's note)
+    active = a temporary waypoint is held
     active   -> LOS along (position at the tick -> temporary waypoint), aggressive heading gains
     inactive -> ILOS/ALOS on the mission leg (integrator frozen while active)
     the path manager keeps tracking mission progress in both modes, so after an
@@ -176,8 +181,8 @@ def control_step(kind: str, autonomy: AutonomyParams, guidance_params: GuidanceP
     set_now = tick & gate
     temp_wp = xp.where(set_now, new_temp, state.temp_waypoint)
     temp_start = xp.where(set_now, position, state.temp_start)
-    has_temp = xp.where(tick, gate, state.has_temp & gate)
-    active = gate & has_temp
+    has_temp = xp.where(tick, gate, state.has_temp)
+    active = has_temp
 
     psi_mission, y_e, guidance = guidance_step(guidance_params, state.guidance, position, path, dt, law,
                                                integrate=~active)

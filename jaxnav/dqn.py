@@ -25,13 +25,13 @@ import json
 import math
 from typing import Sequence
 
-import flashbax as fbx
 import flax.linen as nn
 import jax
 import jax.numpy as jnp
 import optax
 from flax import struct
 
+from . import replay as R
 from .env import NUM_ACTIONS, NavEnv
 
 LOSSES = ("huber", "mse")
@@ -228,7 +228,7 @@ class TrainState:
     params: object
     target_params: object
     opt_state: object
-    buffer: object  # flashbax item buffer state
+    buffer: R.Replay
     env_state: object  # EnvState batched over envs
     obs: jax.Array  # (N, D)
     episodes: jax.Array  # (N,) int32 finished episodes per env (the paper's epsilon decay)
@@ -252,10 +252,7 @@ class Trainer:
         self.network = make_network(config)
         self.optimizer = make_optimizer(config)
         self.obs_size = self.env.observation_size
-        capacity = max(config.buffer_size, config.batch_size, config.num_envs)
-        self.buffer = fbx.make_item_buffer(max_length=capacity, min_length=config.batch_size,
-                                           sample_batch_size=config.batch_size, add_sequences=True,
-                                           add_batches=False)
+        self.buffer_capacity = R.capacity_for(config.buffer_size, config.num_envs)
         self.steps_per_chunk = config.num_envs * config.iterations_per_chunk
         self.num_chunks = -(-config.total_steps // self.steps_per_chunk)
         devices = jax.local_devices()
@@ -298,7 +295,7 @@ class Trainer:
         item = {"obs": obs[0], "action": jnp.int32(0), "reward": jnp.float32(0.0), "next_obs": obs[0],
                 "terminated": jnp.float32(0.0)}
         return TrainState(params=params, target_params=params, opt_state=self.optimizer.init(params),
-                          buffer=self.buffer.init(item), env_state=env_state, obs=obs,
+                          buffer=R.init(item, self.buffer_capacity), env_state=env_state, obs=obs,
                           episodes=jnp.zeros(self.config.num_envs, jnp.int32), key=k_loop,
                           env_steps=jnp.int32(0), updates=jnp.int32(0))
 
@@ -339,14 +336,14 @@ class Trainer:
         done = info["done"]
         transitions = {"obs": state.obs, "action": actions, "reward": reward, "next_obs": info["final_obs"],
                        "terminated": terminated.astype(jnp.float32)}
-        buffer = self.buffer.add(state.buffer, transitions)
+        buffer = R.add(state.buffer, transitions)
         env_steps = state.env_steps + c.num_envs
         learn = env_steps >= max(c.learning_starts, c.batch_size)
 
         def update(carry, k):
             params, target_params, opt_state, updates = carry
             k_sample, k_drop = jax.random.split(k)
-            batch = self.buffer.sample(buffer, k_sample).experience
+            batch = R.sample(buffer, k_sample, c.batch_size)
             (loss, max_q), grads = jax.value_and_grad(td_loss, argnums=2, has_aux=True)(
                 self.network, c, params, target_params, batch, k_drop)
             step, opt_state_new = self.optimizer.update(grads, opt_state, params)

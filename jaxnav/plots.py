@@ -84,8 +84,8 @@ def plot_scenarios(weights, scenarios, path: str, vehicle: str | None = None) ->
             if ob.kind == "circle":
                 ax.add_patch(plt.Circle(ob.center, ob.radius, color="red", alpha=0.6))
             else:
-                for a, b in ob.segments():
-                    ax.plot([a[0], b[0]], [a[1], b[1]], color="red", lw=2)
+                for x0, y0, x1, y1 in ob.segments():
+                    ax.plot([x0, x1], [y0, y1], color="red", lw=2)
         moving = [i for i, ob in enumerate(o for o in scenario.obstacles if o.kind == "circle")
                   if any(v != 0 for v in ob.velocity)]
         for i in moving:

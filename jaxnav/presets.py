@@ -56,7 +56,9 @@ AGV = VehiclePreset(
         speed=PIDGains(kp=0.5, ki=0.5, kd=0.0, out_min=-0.2, out_max=0.2, integral_limit=0.1),
         cruise_speed=0.5, turn_slowdown=2.0,
     ),
-    autonomy=AutonomyParams(safety_threshold=1.0, waypoint_distance=2.0, max_range=3.0, temp_lookahead=0.8),
+    # Half the LiDAR range: at 0.5 m/s and a 2 Hz agent, 1.0 m left too little room to turn
+    # away from a 0.35 m box (measured with scripted avoidance on agv_square / agv_arena).
+    autonomy=AutonomyParams(safety_threshold=1.5, waypoint_distance=2.0, max_range=3.0, temp_lookahead=0.8),
 )
 
 _W = V.WAMV

@@ -86,4 +86,7 @@ def test_control_step_arms_and_drops_the_temporary_waypoint():
     np.testing.assert_allclose(s.temp_waypoint, [2 * math.cos(math.radians(80)), 2 * math.sin(math.radians(80))])
     assert abs(desired - math.radians(80.0)) < 1e-9  # LOS straight at the temporary waypoint
     _, s, (desired, _, active) = autonomy.control_step(*args, s, far, np.zeros(2), 0.0, 0.5, path, 0, False, 0.1)
-    assert not active and not s.has_temp and desired == 0.0  # re-affixed to the mission leg
+    assert active and s.has_temp  # the gate closed between ticks: the waypoint is held to the next tick
+    assert abs(desired - math.radians(80.0)) < 1e-9
+    _, s, (desired, _, active) = autonomy.control_step(*args, s, far, np.zeros(2), 0.0, 0.5, path, 0, True, 0.1)
+    assert not active and not s.has_temp and desired == 0.0  # at the tick: re-affixed to the mission leg
