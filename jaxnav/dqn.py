@@ -48,7 +48,7 @@ class TrainConfig:
     domain: str = "agv"
     vehicle: str = "agv"
     num_envs: int = 256
-    total_steps: int = 1_000_000  # agent decisions summed over the envs (per seed)
+    total_steps: int = 1_536_000  # agent decisions summed over the envs (per seed)
     num_seeds: int = 1
     seed: int = 0
     # network
@@ -76,9 +76,13 @@ class TrainConfig:
     epsilon_fraction: float = 0.3  # linear: share of total_steps to reach epsilon_end
     epsilon_decay: float = 0.99  # per_episode: epsilon *= decay at each episode of an env
     # environment
-    ask_always: bool = True  # agent commands at every decision (else only when the gate is open)
+    # Agent consulted only while the gate is open, as on the vehicle: measured to train better
+    # (benchmarks/time_to_competence.py; see the README) than commanding at every decision.
+    ask_always: bool = False
     agent_period_steps: int = 5  # control steps per decision (2 Hz at 10 Hz control)
     max_control_steps: int = 3000  # per training episode (5 min); the paper used 6,000
+    scenarios: tuple = ()  # fixed layouts mixed into resets (built-in names or JSON paths); () = the domain's built-ins
+    generator_prob: float = 0.75  # share of resets drawing a procedural layout instead
     # loop
     iterations_per_chunk: int = 100
     checkpoint_every: int = 250_000  # decisions; fired when a chunk crosses the boundary
@@ -109,7 +113,7 @@ class TrainConfig:
         for name, allowed in checks:
             if getattr(self, name) not in allowed:
                 problems.append(f"{name} {getattr(self, name)!r} is not one of {allowed}")
-        ranges = [("dropout", 0.0, 0.95), ("gamma", 0.0, 1.0), ("tau", 1e-6, 1.0), ("epsilon_start", 0.0, 1.0),
+        ranges = [("dropout", 0.0, 0.95), ("generator_prob", 0.0, 1.0), ("gamma", 0.0, 1.0), ("tau", 1e-6, 1.0), ("epsilon_start", 0.0, 1.0),
                   ("epsilon_end", 0.0, 1.0), ("epsilon_fraction", 1e-9, 1.0), ("epsilon_decay", 0.0, 1.0),
                   ("rmsprop_decay", 0.0, 1.0)]
         for name, lo, hi in ranges:
@@ -134,8 +138,9 @@ class TrainConfig:
         if unknown:
             raise ValueError(f"unknown training config keys: {', '.join(unknown)}")
         data = dict(data)
-        if "hidden" in data:
-            data["hidden"] = tuple(data["hidden"])
+        for name in ("hidden", "scenarios"):
+            if name in data:
+                data[name] = tuple(data[name])
         return cls(**data).validate()
 
     def digest(self) -> str:
@@ -220,6 +225,23 @@ def td_loss(network: QNetwork, config: TrainConfig, params, target_params, batch
     return loss, jnp.mean(jnp.max(q, axis=1))
 
 
+def sgd_step(network, optimizer, config: TrainConfig, carry, batch, key):
+    """One gradient step and the target update it may trigger.
+
+    carry = (params, target_params, opt_state, updates) -> (new carry, loss).
+    """
+    params, target_params, opt_state, updates = carry
+    (loss, _), grads = jax.value_and_grad(td_loss, argnums=2, has_aux=True)(
+        network, config, params, target_params, batch, key)
+    step, opt_state = optimizer.update(grads, opt_state, params)
+    params = optax.apply_updates(params, step)
+    new_updates = updates + 1
+    sync = crossed(updates, new_updates, config.target_update_every)
+    target_new = optax.incremental_update(params, target_params, config.tau)
+    target_params = jax.tree.map(lambda t, n: jnp.where(sync, n, t), target_params, target_new)
+    return (params, target_params, opt_state, new_updates), loss
+
+
 # ----------------------------------------------------------------------------- state
 
 
@@ -246,9 +268,11 @@ class Trainer:
 
     def __init__(self, config: TrainConfig):
         self.config = config.validate()
-        self.env = NavEnv(config.vehicle, agent_period_steps=config.agent_period_steps)
+        self.env = NavEnv(config.vehicle, agent_period_steps=config.agent_period_steps,
+                          builtins=list(config.scenarios) or None)
         self.env_params = self.env.default_params(ask_always=1.0 if config.ask_always else 0.0,
-                                                  max_control_steps=config.max_control_steps)
+                                                  max_control_steps=config.max_control_steps,
+                                                  generator_prob=float(config.generator_prob))
         self.network = make_network(config)
         self.optimizer = make_optimizer(config)
         self.obs_size = self.env.observation_size
@@ -261,7 +285,8 @@ class Trainer:
             raise ValueError(f"devices={count} but only {len(devices)} local devices are present")
         if config.num_envs % count:
             raise ValueError(f"num_envs={config.num_envs} must be divisible by the {count} devices used")
-        self.mesh = jax.make_mesh((count,), ("envs",), devices=devices[:count]) if count > 1 else None
+        self.mesh = (jax.make_mesh((count,), ("envs",), axis_types=(jax.sharding.AxisType.Auto,),
+                                   devices=devices[:count]) if count > 1 else None)
         self._chunk = jax.jit(self._chunk_impl, donate_argnums=0)
         self._init = jax.jit(jax.vmap(self._init_one))
 
@@ -341,20 +366,11 @@ class Trainer:
         learn = env_steps >= max(c.learning_starts, c.batch_size)
 
         def update(carry, k):
-            params, target_params, opt_state, updates = carry
             k_sample, k_drop = jax.random.split(k)
             batch = R.sample(buffer, k_sample, c.batch_size)
-            (loss, max_q), grads = jax.value_and_grad(td_loss, argnums=2, has_aux=True)(
-                self.network, c, params, target_params, batch, k_drop)
-            step, opt_state_new = self.optimizer.update(grads, opt_state, params)
-            params_new = optax.apply_updates(params, step)
-            new_updates = updates + 1
-            sync = crossed(updates, new_updates, c.target_update_every)
-            target_new = optax.incremental_update(params_new, target_params, c.tau)
-            target_params = jax.tree.map(lambda t, n: jnp.where(sync, n, t), target_params, target_new)
-            new = (params_new, target_params, opt_state_new, new_updates)
+            new, loss = sgd_step(self.network, self.optimizer, c, carry, batch, k_drop)
             carry = jax.tree.map(lambda a, b: jnp.where(learn, b, a), carry, new)
-            return carry, (loss, max_q)
+            return carry, (loss, 0.0)
 
         (params, target_params, opt_state, updates), (losses, _) = jax.lax.scan(
             update, (state.params, state.target_params, state.opt_state, state.updates),
@@ -397,9 +413,19 @@ class Trainer:
         return jax.tree.map(lambda x: x[seed], state.params)
 
 
+_TRAINERS: dict = {}
+
+
+def trainer_for(config: TrainConfig) -> Trainer:
+    """A cached Trainer per config, so that runs of one config in a process compile once."""
+    if config not in _TRAINERS:
+        _TRAINERS[config] = Trainer(config)
+    return _TRAINERS[config]
+
+
 def make_train(config: TrainConfig):
     """-> ``train(key) -> (final TrainState, list of per-chunk metric dicts)``, no I/O."""
-    trainer = Trainer(config)
+    trainer = trainer_for(config)
 
     def train(key):
         state = trainer.init(key)

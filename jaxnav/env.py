@@ -115,7 +115,9 @@ class NavEnv:
         self.max_waypoints = max(max_waypoints, num_legs + 1)
         domain = "agv" if vehicle == "agv" else "asv"
         names = builtin_names(domain) if builtins is None else list(builtins)
-        self.builtin_scenarios = [load_scenario("builtin:" + n) for n in names]
+        # Entries are built-in names, ``builtin:NAME`` or scenario JSON paths.
+        self.builtin_scenarios = [load_scenario(n if n.startswith("builtin:") or n.endswith(".json") else
+                                                "builtin:" + n) for n in names]
         self._builtin_bank = self._stack_scenarios(self.builtin_scenarios) if names else None
 
     # ---------------------------------------------------------------- params and layouts

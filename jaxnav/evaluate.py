@@ -102,8 +102,13 @@ def summarize(metrics, dt: float) -> dict:
 class Evaluator:
     """One compiled evaluator per (vehicle, episodes); reuse it across scenarios and policies."""
 
-    def __init__(self, vehicle: str, episodes: int = 4, num_beams: int = 24, agent_period_steps: int = 5):
+    def __init__(self, vehicle: str, episodes: int = 4, num_beams: int = 24, agent_period_steps: int = 5,
+                 agent_always: bool = False):
+        """agent_always: the agent commands at every decision (as in training with
+        ``ask_always``) instead of only while the gate is open."""
         from .env import NavEnv
+
+        self.agent_always = bool(agent_always)
 
         self.env = NavEnv(vehicle, num_beams=num_beams, agent_period_steps=agent_period_steps, builtins=[])
         self.episodes = int(episodes)
@@ -120,7 +125,8 @@ class Evaluator:
         if weights is None:
             # No agent: the gate can never open.
             autonomy = autonomy._replace(safety_threshold=-1.0)
-        params = env.default_params(ask_always=0.0, max_control_steps=max_steps, autonomy=autonomy)
+        params = env.default_params(ask_always=float(self.agent_always and weights is not None),
+                                    max_control_steps=max_steps, autonomy=autonomy)
         params = params.replace(autonomy=jax.tree.map(jnp.float32, params.autonomy))
         try:
             layout = env.scenario_arrays(scenario)

@@ -102,12 +102,12 @@ def restore_for_export(run_dir: str, step: int | None = None):
     """-> (config, state, step) of a run's checkpoint, for ``jaxnav.export``."""
     import jax
 
-    from .dqn import Trainer
+    from .dqn import trainer_for
 
     config = load_run_config(run_dir)
     if not os.path.isdir(os.path.join(run_dir, CHECKPOINT_DIR)):
         raise RunError(f"{run_dir}: no checkpoints folder")
-    trainer = Trainer(config)
+    trainer = trainer_for(config)
     abstract = _abstract(trainer.init(jax.random.PRNGKey(config.seed)))
     manager = _manager(run_dir, config.keep_checkpoints, create=False)
     state, meta = restore_latest(manager, abstract, step)
@@ -185,7 +185,7 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
     (after a checkpoint), as a crash would: for tests of ``--resume``."""
     import jax
 
-    from .dqn import Trainer
+    from .dqn import trainer_for
 
     t_start = time.perf_counter()
     config_path = os.path.join(out, "config.json")
@@ -202,7 +202,7 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
         with open(config_path, "w") as f:
             json.dump(config.to_json(), f, indent=2)
 
-    trainer = Trainer(config)
+    trainer = trainer_for(config)
     state = trainer.init(jax.random.PRNGKey(config.seed))
     manager = _manager(out, config.keep_checkpoints)
     metrics_path = os.path.join(out, "metrics.jsonl")

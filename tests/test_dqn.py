@@ -1,0 +1,123 @@
+"""The learning machinery: network parity with the NumPy forward pass, a probe MDP with
+known Q-values, config validation and immutability, seed independence, and a tiny
+end-to-end training run that learns a trivial mission."""
+
+import dataclasses
+import os
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxnav import qnet
+from jaxnav.dqn import PRESETS, QNetwork, TrainConfig, make_network, make_optimizer, make_train, preset, sgd_step
+from jaxnav.evaluate import Evaluator
+from jaxnav.scenarios import load_scenario
+from jaxnav.train import policy_weights
+
+DATA = os.path.join(os.path.dirname(__file__), "data")
+TURN_RIGHT = os.path.join(DATA, "agv_turn_right.json")
+
+
+@pytest.mark.parametrize("dueling", [False, True])
+def test_flax_network_equals_the_numpy_forward_pass(dueling):
+    net = QNetwork(hidden=(64, 64, 64), dropout=0.2, dueling=dueling)
+    params = net.init(jax.random.key(3), jnp.zeros((1, 28)))
+    obs = jax.random.uniform(jax.random.key(4), (10_000, 28))
+    expected = np.asarray(net.apply(params, obs))  # deterministic: dropout off
+    weights = {k: np.asarray(v) for k, v in qnet.flatten_flax_params(params).items()}
+    got = qnet.q_values(weights, np.asarray(obs))
+    np.testing.assert_allclose(got, expected, atol=1e-5)
+    np.testing.assert_array_equal(got.argmax(-1), expected.argmax(-1))
+
+
+def _probe_batch():
+    # s0 -> s1 for every action (reward 0, not terminal); s1 terminal, reward 1 only for
+    # action 2; s2 -> s1 cut by a time limit (terminated 0): it must still bootstrap.
+    eye = np.eye(28, dtype=np.float32)
+    s0, s1, s2 = eye[0], eye[1], eye[2]
+    rows = []
+    for a in range(5):
+        rows.append((s0, a, 0.0, s1, 0.0))
+        rows.append((s1, a, 1.0 if a == 2 else 0.0, s1, 1.0))
+        rows.append((s2, a, 0.0, s1, 0.0))
+    obs, act, rew, nxt, term = map(np.array, zip(*rows))
+    return {"obs": jnp.asarray(obs), "action": jnp.asarray(act, jnp.int32), "reward": jnp.asarray(rew, jnp.float32),
+            "next_obs": jnp.asarray(nxt), "terminated": jnp.asarray(term, jnp.float32)}
+
+
+@pytest.mark.parametrize("name", ["fast", "paper"])
+def test_probe_mdp_learns_the_known_q_values(name):
+    config = preset(name, learning_rate=3e-3, optimizer="adam", target_update_every=50, dropout=0.0)
+    net, opt = make_network(config), make_optimizer(config)
+    params = net.init(jax.random.key(0), jnp.zeros((1, 28)))
+    batch = _probe_batch()
+
+    @jax.jit
+    def fit(carry, key):
+        def body(c, k):
+            return sgd_step(net, opt, config, c, batch, k)
+        return jax.lax.scan(body, carry, jax.random.split(key, 4000))
+
+    (params, _, _, updates), _ = fit((params, params, opt.init(params), jnp.int32(0)), jax.random.key(1))
+    assert int(updates) == 4000
+    q = np.asarray(net.apply(params, batch["obs"]))
+    gamma = config.gamma
+    q_s1 = q[1::3]  # rows of s1, actions 0..4
+    np.testing.assert_allclose(np.diag(q_s1), [0, 0, 1, 0, 0], atol=0.03)
+    np.testing.assert_allclose(np.diag(q[0::3]), gamma, atol=0.03)  # Q(s0, a) = gamma * max Q(s1)
+    np.testing.assert_allclose(np.diag(q[2::3]), gamma, atol=0.03)  # truncation bootstraps
+
+
+def test_config_is_frozen_validated_and_never_mutated():
+    before = dataclasses.replace(PRESETS["fast"])
+    config = preset("fast", num_envs=8)
+    assert PRESETS["fast"] == before and config.num_envs == 8 and PRESETS["fast"].num_envs != 8
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        config.num_envs = 4
+    for bad, field in [({"num_envs": 0}, "num_envs"), ({"gamma": 1.5}, "gamma"), ({"loss": "l1"}, "loss"),
+                       ({"vehicle": "wamv"}, "vehicle"), ({"hidden": ()}, "hidden"), ({"learning_rate": -1.0},
+                                                                                        "learning_rate")]:
+        with pytest.raises(ValueError, match=field):
+            preset("fast", **bad)
+    assert TrainConfig.from_json(config.to_json()) == config
+    with pytest.raises(ValueError, match="unknown training config keys: bogus"):
+        TrainConfig.from_json(dict(config.to_json(), bogus=1))
+
+
+TINY = dict(num_envs=32, total_steps=32 * 50 * 6, iterations_per_chunk=50, learning_starts=500, batch_size=64,
+            buffer_size=8192, scenarios=(TURN_RIGHT,), generator_prob=0.0, max_control_steps=400,
+            epsilon_fraction=0.5, target_update_every=100, eval_episodes=0)
+
+
+@pytest.fixture(scope="module")
+def tiny_run():
+    config = preset("fast", **TINY)
+    train = make_train(config)
+    untrained = policy_weights(train.trainer.init(jax.random.PRNGKey(0)))
+    state, history = train(jax.random.PRNGKey(0))
+    return config, untrained, state, history
+
+
+def test_tiny_training_learns_a_trivial_mission(tiny_run):
+    config, untrained, state, history = tiny_run
+    evaluator = Evaluator("agv", 4, agent_always=True)  # the agent drives the whole mission
+    scenario = load_scenario(TURN_RIGHT)
+    before = evaluator.evaluate(untrained, scenario)["success"]
+    after = evaluator.evaluate(policy_weights(state), scenario)["success"]
+    assert before < 0.5 and after == 1.0
+    late = history[-1]
+    assert late["successes"][0] > 0.5 * late["episodes"][0]
+    assert int(state.env_steps[0]) == config.total_steps and int(state.updates[0]) > 0
+
+
+def test_seeds_differ_in_init_and_exploration():
+    config = preset("fast", **dict(TINY, num_seeds=2, total_steps=32 * 50))
+    train = make_train(config)
+    state = train.trainer.init(jax.random.PRNGKey(0))
+    k0 = jax.tree.leaves(state.params)
+    kernels = [x for x in k0 if x.ndim == 3]  # (seed, in, out); biases start at zero in both
+    assert kernels and all(not np.allclose(x[0], x[1]) for x in kernels)
+    state, _ = train.trainer.run_chunk(state)
+    assert not np.array_equal(np.asarray(state.obs[0]), np.asarray(state.obs[1]))

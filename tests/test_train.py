@@ -1,0 +1,170 @@
+"""The run folder: resume after a kill is bit-identical (also past a corrupt checkpoint),
+the CLIs refuse bad input with exit code 2, policy files refuse damage, and the env batch
+split over 2 host devices learns the same as one device."""
+
+import json
+import os
+import subprocess
+import sys
+
+import jax
+import numpy as np
+import pytest
+
+from jaxnav import evaluate, export, train
+from jaxnav.dqn import preset
+
+DATA = os.path.join(os.path.dirname(__file__), "data")
+TURN_RIGHT = os.path.join(DATA, "agv_turn_right.json")
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+TINY = preset("fast", num_envs=8, iterations_per_chunk=5, total_steps=8 * 5 * 4, checkpoint_every=40,
+              learning_starts=16, batch_size=16, buffer_size=64, updates_per_iteration=2, target_update_every=3,
+              scenarios=(TURN_RIGHT,), generator_prob=0.5, max_control_steps=60, eval_episodes=1,
+              keep_checkpoints=5)
+
+
+def _final_params(run_dir):
+    _, state, step = train.restore_for_export(run_dir)
+    return step, jax.tree.map(np.asarray, (state.params, state.opt_state, state.buffer, state.env_state, state.key))
+
+
+def test_resume_after_a_kill_is_bit_identical_even_past_a_corrupt_checkpoint(tmp_path):
+    whole, cut = str(tmp_path / "whole"), str(tmp_path / "cut")
+    train.run(TINY, whole, progress=False, finish=False)
+    train.run(TINY, cut, progress=False, finish=False, stop_after_chunks=2)
+    # The newest checkpoint (chunk 2) is damaged as a kill -9 mid-write might leave it.
+    newest = os.path.join(cut, "checkpoints", "80")
+    damaged = 0
+    for root, _, files in os.walk(newest):
+        for name in files:
+            if "state" in root:
+                open(os.path.join(root, name), "wb").close()
+                damaged += 1
+    assert damaged
+    with pytest.warns(UserWarning, match="step 80 could not be restored"):
+        train.run(TINY, cut, resume=True, progress=False, finish=False)
+    step_a, a = _final_params(whole)
+    step_b, b = _final_params(cut)
+    assert step_a == step_b == TINY.total_steps
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
+        np.testing.assert_array_equal(x, y)
+    lines = [json.loads(line) for line in open(os.path.join(cut, "metrics.jsonl"))]
+    assert [line["env_steps"] for line in lines] == [40, 80, 120, 160]
+
+
+def test_a_finished_run_folder_has_every_output(tmp_path):
+    out = str(tmp_path / "run")
+    summary = train.run(TINY, out, progress=False)
+    for name in ("config.json", "metrics.jsonl", "policy.npz", "eval.json", "training_curves.png"):
+        assert os.path.getsize(os.path.join(out, name)) > 0, name
+    with open(os.path.join(out, "training_curves.png"), "rb") as f:
+        assert f.read(8) == b"\x89PNG\r\n\x1a\n"
+    weights, manifest = export.load_policy(summary["policy"])
+    assert manifest["config_sha256"] == TINY.digest() and manifest["architecture"]["obs_size"] == 28
+    rows = json.load(open(os.path.join(out, "eval.json")))
+    keys = {"success", "collisions", "waypoints_reached", "mission_completed", "mean_xte_m", "mean_xte_active_m",
+            "max_xte_m", "sim_time_s", "distance_m", "active_fraction"}
+    assert rows and all(keys <= set(r) for r in rows)
+    # export CLI from the run folder gives the same weights
+    assert export.main(["--run", out, "--out", str(tmp_path / "p.npz")]) == 0
+    again, _ = export.load_policy(str(tmp_path / "p.npz"))
+    for k in weights:
+        np.testing.assert_array_equal(weights[k], again[k])
+    # an existing run is never overwritten
+    with pytest.raises(train.RunError, match="already holds a run"):
+        train.run(TINY, out, progress=False)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--num-envs", "0"], "num_envs must be a positive integer"),
+    (["--set", "bogus=1"], "bogus"),
+    (["--vehicle", "wamv", "--domain", "agv"], "not a agv vehicle"),
+    (["--resume"], "--resume needs --out"),
+    (["--preset", "fast", "--out", "/nonexistent/run", "--resume"], "does not exist"),
+])
+def test_train_cli_refuses_bad_input(argv, message, capsys):
+    assert train.main(argv + ["--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "Traceback" not in err and len(err.splitlines()) == 1
+
+
+def _policy(tmp_path, num_beams=24):
+    rng = np.random.default_rng(0)
+    obs = 4 + num_beams
+    weights = {"hidden_0/kernel": rng.normal(size=(obs, 8)).astype(np.float32),
+               "hidden_0/bias": np.zeros(8, np.float32),
+               "head/kernel": rng.normal(size=(8, 5)).astype(np.float32), "head/bias": np.zeros(5, np.float32)}
+    from jaxnav.presets import AGV
+
+    manifest = export.build_manifest(weights, hidden=(8,), dueling=False, num_beams=num_beams, vehicle="agv",
+                                     domain="agv", autonomy=AGV.autonomy, lidar=AGV.lidar, agent_period_steps=5,
+                                     dt=0.1)
+    return export.save_policy(str(tmp_path / f"p{num_beams}.npz"), weights, manifest), weights
+
+
+def test_policy_file_refuses_damage(tmp_path):
+    path, weights = _policy(tmp_path)
+    loaded, manifest = export.load_policy(path)
+    assert manifest["weights_sha256"] == export.weights_digest(weights)
+    blob = open(path, "rb").read()
+    truncated = tmp_path / "truncated.npz"
+    truncated.write_bytes(blob[: len(blob) // 2])
+    with pytest.raises(export.PolicyError, match="corrupt or truncated"):
+        export.load_policy(str(truncated))
+    tampered = dict(loaded, **{"head/bias": loaded["head/bias"] + 1})
+    np.savez(tmp_path / "tampered.npz", **tampered,
+             __manifest__=np.frombuffer(json.dumps(manifest).encode(), np.uint8))
+    with pytest.raises(export.PolicyError, match="SHA-256"):
+        export.load_policy(str(tmp_path / "tampered.npz"))
+    np.savez(tmp_path / "v9.npz", **loaded,
+             __manifest__=np.frombuffer(json.dumps(dict(manifest, format_version=9)).encode(), np.uint8))
+    with pytest.raises(export.PolicyError, match="format version 9"):
+        export.load_policy(str(tmp_path / "v9.npz"))
+    with pytest.raises(export.PolicyError, match="no such policy file"):
+        export.load_policy(str(tmp_path / "missing.npz"))
+
+
+def test_evaluate_cli_reports_and_refuses(tmp_path, capsys):
+    path, _ = _policy(tmp_path)
+    assert evaluate.main(["--policy", path, "--scenario", "builtin:agv_square_clear", "--episodes", "1",
+                          "--json", str(tmp_path / "e.json")]) == 0
+    row = json.loads(capsys.readouterr().out.strip().splitlines()[0])
+    assert row["scenario"] == "agv_square_clear" and 0.0 <= row["success"] <= 1.0
+    bad_scenario = tmp_path / "bad.json"
+    bad_scenario.write_text('{"name": "x", "domain": "agv", "waypoints": [[0, 0]]}')
+    wrong_beams, _ = _policy(tmp_path, num_beams=16)
+    for argv, message in [(["--policy", str(tmp_path / "nope.npz")], "no such policy file"),
+                          (["--policy", "none", "--scenario", str(bad_scenario)], "waypoints"),
+                          (["--policy", "none", "--vehicle", "tank"], "unknown vehicle"),
+                          (["--policy", wrong_beams], "expects 16 LiDAR beams")]:
+        assert evaluate.main(argv) == 2, argv
+        err = capsys.readouterr().err.strip()
+        assert message in err and "Traceback" not in err and len(err.splitlines()) == 1, err
+
+
+TWO_DEVICES = """
+import os
+os.environ["XLA_FLAGS"] = "--xla_force_host_platform_device_count=2"
+import dataclasses, jax, numpy as np
+from jaxnav.dqn import make_train, preset
+assert len(jax.devices()) == 2
+cfg = preset("fast", num_envs=8, iterations_per_chunk=5, total_steps=8 * 5 * 3, learning_starts=16,
+             batch_size=16, buffer_size=64, updates_per_iteration=2, max_control_steps=60,
+             scenarios=({scenario!r},), generator_prob=0.5)
+one, _ = make_train(dataclasses.replace(cfg, devices=1))(jax.random.PRNGKey(0))
+two, _ = make_train(dataclasses.replace(cfg, devices=2))(jax.random.PRNGKey(0))
+assert len(two.obs.sharding.device_set) == 2, two.obs.sharding
+worst = max(float(np.max(np.abs(np.asarray(a) - np.asarray(b))))
+            for a, b in zip(jax.tree.leaves(one.params), jax.tree.leaves(two.params)))
+obs = float(np.max(np.abs(np.asarray(one.obs) - np.asarray(two.obs))))
+print("max param diff", worst, "obs diff", obs)
+assert worst < 1e-4 and obs < 1e-4
+"""
+
+
+def test_two_host_devices_learn_the_same_as_one():
+    env = dict(os.environ, PYTHONPATH=ROOT)
+    proc = subprocess.run([sys.executable, "-c", TWO_DEVICES.format(scenario=TURN_RIGHT)], capture_output=True,
+                          text=True, env=env, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr[-3000:]
