@@ -59,7 +59,7 @@ class TrainConfig:
     # optimisation
     loss: str = "huber"
     optimizer: str = "adam"
-    learning_rate: float = 1e-3
+    learning_rate: float = 3e-4  # 1e-3 was competent once then unstable (time_to_competence)
     rmsprop_decay: float = 0.9
     max_grad_norm: float = 10.0
     gamma: float = 0.99
@@ -88,6 +88,8 @@ class TrainConfig:
     checkpoint_every: int = 250_000  # decisions; fired when a chunk crosses the boundary
     keep_checkpoints: int = 3
     eval_episodes: int = 4
+    validate_every: int = 6  # chunks between validations on procedural layouts (0: off, export the last)
+    validation_layouts: int = 32
     devices: int = 0  # 0: all local devices; the env batch is split over them
 
     def validate(self) -> "TrainConfig":
@@ -103,7 +105,7 @@ class TrainConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 problems.append(f"{name} must be a positive integer, got {value!r}")
-        for name in ("learning_starts", "eval_episodes", "devices", "seed"):
+        for name in ("learning_starts", "eval_episodes", "devices", "seed", "validate_every", "validation_layouts"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 problems.append(f"{name} must be a non-negative integer, got {value!r}")

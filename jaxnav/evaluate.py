@@ -46,10 +46,14 @@ def make_evaluator(env, episodes: int):
     from .qnet import q_values
 
     def run(weights, key, params, layout, max_decisions):
-        world, path, environment, position, heading = layout
+        """layout None: each episode draws its own procedural layout (validation)."""
         k_reset, k_loop = jax.random.split(key)
-        reset = jax.vmap(env.reset_to, (0, None, None, None, None, None, None))
-        obs, state = reset(jax.random.split(k_reset, episodes), params, world, path, environment, position, heading)
+        reset_keys = jax.random.split(k_reset, episodes)
+        if layout is None:
+            obs, state = jax.vmap(env.reset, (0, None))(reset_keys, params)
+        else:
+            reset = jax.vmap(env.reset_to, (0, None, None, None, None, None, None))
+            obs, state = reset(reset_keys, params, *layout)
         step = jax.vmap(env.step_env, (0, 0, 0, None))
 
         def act(o):
@@ -137,6 +141,21 @@ class Evaluator:
         metrics = self._run(w, jax.random.key(seed), params, layout, jnp.int32(decisions))
         result = summarize(jax.device_get(metrics), dt)
         return {"scenario": scenario.name, "vehicle": env.preset.name, **result}
+
+
+    def validate(self, weights, seed: int = 0, max_control_steps: int = 3000) -> float:
+        """Success rate over ``episodes`` procedural layouts (never the built-ins): the
+        trainer's model selection, kept apart from the built-in missions it reports on."""
+        import jax
+        import jax.numpy as jnp
+
+        env = self.env
+        params = env.default_params(ask_always=0.0, max_control_steps=max_control_steps, generator_prob=1.0,
+                                    max_wind=0.0, max_current=0.0)
+        w = {k: jnp.asarray(v) for k, v in weights.items()}
+        decisions = -(-max_control_steps // env.agent_period_steps)
+        metrics = jax.device_get(self._run(w, jax.random.key(seed), params, None, jnp.int32(decisions)))
+        return float(np.mean(np.asarray(metrics.completed) & ~np.asarray(metrics.collided)))
 
 
 def evaluate_builtins(weights, vehicle: str, names, episodes: int = 4, seed: int = 0, evaluator=None) -> list:

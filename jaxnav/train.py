@@ -9,7 +9,9 @@ Run folder (default ``runs/<vehicle>-<preset>-s<seed>-<time>``):
                        success rate, mean max-Q as in the paper's Fig. 6, loss, epsilon)
     checkpoints/       Orbax checkpoints (every ``checkpoint_every`` decisions and at
                        the end), each with the config JSON beside it
-    policy.npz         the exported greedy policy of seed 0 (policy_seed{K}.npz for others)
+    policy.npz         seed 0's greedy policy with the best validation success (procedural
+                       layouts, never the built-ins) -- also best.npz; policy_last.npz the
+                       last one; policy_seed{K}.npz the last policy of the other seeds
     eval.json          a short evaluation on the built-in scenarios of the domain
     training_curves.png  average max-Q and return vs training (paper Fig. 6)
 
@@ -124,7 +126,7 @@ def policy_weights(state, seed: int = 0) -> dict:
     return {k: np.asarray(v, np.float32) for k, v in flatten_flax_params(params).items()}
 
 
-def export_state(config, state, out: str, seed: int = 0, step: int | None = None) -> str:
+def export_state(config, state, out: str, seed: int = 0, step: int | None = None, validation=None) -> str:
     from . import presets
     from .export import build_manifest, save_policy
 
@@ -133,7 +135,7 @@ def export_state(config, state, out: str, seed: int = 0, step: int | None = None
     manifest = build_manifest(weights, hidden=config.hidden, dueling=config.dueling, num_beams=24,
                               vehicle=config.vehicle, domain=config.domain, autonomy=p.autonomy, lidar=p.lidar,
                               agent_period_steps=config.agent_period_steps, dt=0.1, config_sha256=config.digest(),
-                              extra={"seed_index": seed, "env_steps": step})
+                              extra={"seed_index": seed, "env_steps": step, "validation": validation})
     return save_policy(out, weights, manifest)
 
 
@@ -218,6 +220,16 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
     done_chunks = env_steps // trainer.steps_per_chunk
     wall_offset = lines[-1]["wall_s"] if lines else 0.0
 
+    validator, best_path = None, os.path.join(out, "best.npz")
+    best = {"score": -1.0, "env_steps": 0}
+    if config.validate_every and config.validation_layouts:
+        from .evaluate import Evaluator
+
+        validator = Evaluator(config.vehicle, config.validation_layouts, agent_period_steps=config.agent_period_steps)
+        if resume and os.path.isfile(best_path):
+            from .export import load_policy
+
+            best = load_policy(best_path)[1]["extra"]["validation"]
     bar = _progress(config.total_steps, env_steps, progress)
     chunk = done_chunks
     with open(metrics_path, "a") as log:
@@ -227,6 +239,13 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
             chunk += 1
             old_steps, env_steps = env_steps, chunk * trainer.steps_per_chunk
             line = _chunk_line(chunk, env_steps, wall_offset + time.perf_counter() - t_start, metrics, config)
+            if validator is not None and (chunk % config.validate_every == 0 or chunk == trainer.num_chunks):
+                # Seed 0 on fixed procedural layouts (the same every time); the best so far is kept.
+                score = validator.validate(policy_weights(state, 0), seed=config.seed + 12345)
+                line["validation_success"] = score
+                if score >= best["score"]:
+                    best = {"score": score, "env_steps": env_steps}
+                    export_state(config, state, best_path, 0, env_steps, validation=best)
             log.write(json.dumps(line) + "\n")
             log.flush()
             lines.append(line)
@@ -241,19 +260,25 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
     summary = {"run": out, "env_steps": env_steps, "control_steps": env_steps * config.agent_period_steps,
                "train_wall_s": round(time.perf_counter() - t_start, 2)}
     if finish:
-        summary.update(_finish(config, state, out, lines, env_steps))
+        summary.update(_finish(config, state, out, lines, env_steps, best_path if validator else None))
     summary["total_wall_s"] = round(time.perf_counter() - t_start, 2)
     return summary
 
 
-def _finish(config, state, out, lines, env_steps) -> dict:
+def _finish(config, state, out, lines, env_steps, best_path=None) -> dict:
+    import shutil
+
     from .evaluate import Evaluator, evaluate_builtins
     from .scenarios import builtin_names
 
     policies = []
     for seed in range(config.num_seeds):
-        name = "policy.npz" if seed == 0 else f"policy_seed{seed}.npz"
+        name = "policy_last.npz" if seed == 0 else f"policy_seed{seed}.npz"
         policies.append(export_state(config, state, os.path.join(out, name), seed, env_steps))
+    # policy.npz: seed 0's best validated policy (or its last one without validation).
+    shutil.copyfile(best_path if best_path and os.path.isfile(best_path) else policies[0],
+                    os.path.join(out, "policy.npz"))
+    policies[0] = os.path.join(out, "policy.npz")
     result = {"policy": policies[0]}
     if config.eval_episodes > 0:
         from .export import load_policy

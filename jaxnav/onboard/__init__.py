@@ -1,0 +1,217 @@
+"""NumPy-only runtime for the vehicle computer (Jetson): the paper's Figure 2 stack.
+
+Imports NumPy and the project's array-namespace modules only (never JAX, Flax, Optax,
+Brax, Chex or Orbax): the guidance, PID, Algorithm 1, observation and Q-network code
+are the very functions the simulator runs, here under NumPy.
+
+    agent = Agent("policy.npz")
+    auto = Autonomy(agent, vehicle="wamv", mission=[(lat, lon), ...], loop=True)
+    out = auto.step(t, lat, lon, compass_deg, speed_mps, ranges, angle_min, angle_increment, scan_time)
+    out["command"]  # (v, omega) for the ground robot, (T_left, T_right) N for a vessel
+
+Defined behaviour on bad sensor data (every case is counted in ``out["diagnostics"]``):
+- ranges NaN/inf: no return (max range); <= 0: invalid, treated as no return.
+- a scan of another length than the first one seen, an empty or non-1-D scan, or non-
+  finite scan metadata: rejected; the last good scan is used while it is younger than
+  ``max_scan_age_s``; after that the vehicle is commanded to stop (zero speed /
+  zero thrust) and ``mode`` is "stale_scan" until a good scan arrives.
+- a scan timestamp older than ``max_scan_age_s``: the same as a missing scan.
+- a GPS fix implying a speed above ``max_fix_speed_mps``: rejected and the position
+  dead-reckoned from the last one; ``max_fix_rejects`` rejections in a row accept the
+  new fix (the vehicle really is there). Non-finite fixes are always rejected.
+- heading outside [0, 360): wrapped; a non-finite heading reuses the last one.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .. import geo
+from ..autonomy import autonomy_init, build_observation, control_step, gate_open, objective_waypoint, resample_scan
+from ..export import check_observation, load_policy
+from ..ilos import ILOS, pad_path
+from ..presets import get_preset
+from ..qnet import q_values
+
+
+class Agent:
+    """The exported Q-network: observation (4 + B,) -> (action, Q-values (5,))."""
+
+    def __init__(self, path: str):
+        self.weights, self.manifest = load_policy(path)
+        self.path = path
+        self.num_beams = int(self.manifest["observation"]["num_beams"])
+
+    def q(self, obs):
+        return q_values(self.weights, np.asarray(obs, np.float32), np)
+
+    def act(self, obs):
+        q = self.q(obs)
+        return int(np.argmax(q)), q
+
+
+class Diagnostics(NamedTuple):
+    invalid_returns: int = 0
+    no_returns: int = 0
+    out_of_fov: int = 0
+    rejected_scans: int = 0
+    stale_scan: bool = False
+    rejected_fixes: int = 0
+    dead_reckoned: bool = False
+    heading_wrapped: bool = False
+    heading_invalid: bool = False
+
+
+class Autonomy:
+    """Stateful onboard stack (state held between calls).
+
+    vehicle: preset name (its LiDAR range, safety threshold, D, gains, cruise speed);
+    mission: [(lat, lon), ...] degrees, or ENU metres with ``frame="enu"``;
+    origin: ENU origin (lat, lon) (default: the first mission waypoint).
+    """
+
+    def __init__(self, agent: Agent | None, vehicle: str, mission, loop: bool = False, laps: int = 1,
+                 frame: str = "geodetic", origin=None, agent_period_s: float | None = None, law: str = ILOS,
+                 max_scan_age_s: float = 1.0, max_fix_speed_mps: float = 15.0, max_fix_rejects: int = 5,
+                 dt: float = 0.1):
+        self.preset = get_preset(vehicle)
+        self.agent = agent
+        self.max_scan_age = float(max_scan_age_s)
+        self.max_fix_speed = float(max_fix_speed_mps)
+        self.max_fix_rejects = int(max_fix_rejects)
+        self.law = law
+        self.dt = float(dt)
+        if agent is not None:
+            check_observation(agent.manifest, 24, agent.path)
+            trained = agent.manifest["trained_with"]
+            period = agent_period_s if agent_period_s is not None else trained["agent_period_steps"] * self.dt
+        else:
+            period = agent_period_s if agent_period_s is not None else 0.5
+        self.agent_period_s = float(period)
+        self.num_beams = 24
+        points = np.asarray(mission, np.float64)
+        if points.ndim != 2 or points.shape[1] != 2 or len(points) < 2 or not np.all(np.isfinite(points)):
+            raise ValueError("mission must be at least two finite (lat, lon) or (x, y) points")
+        self.frame = frame
+        if frame == "geodetic":
+            self.origin = tuple(points[0]) if origin is None else tuple(origin)
+            east, north = geo.geodetic_to_enu(points[:, 0], points[:, 1], *self.origin)
+            points = np.stack([east, north], axis=1)
+        elif frame != "enu":
+            raise ValueError(f"frame must be 'geodetic' or 'enu', got {frame!r}")
+        legs = [points] * laps
+        if loop:
+            legs = [np.concatenate([points, points[:1]])] + [np.concatenate([points[1:], points[:1]])] * (laps - 1)
+        full = np.concatenate(legs)
+        self.path = pad_path(full, len(full), np)
+        self.state = None
+        self.last_tick = -math.inf
+        self.last_scan = None
+        self.last_scan_time = -math.inf
+        self.scan_length = None
+        self.position = None
+        self.last_fix_time = None
+        self.heading = 0.0
+        self.rejects = 0
+        self.action = 2
+
+    # ------------------------------------------------------------------ sensors
+
+    def _position(self, t, a, b, speed, diag):
+        if self.frame == "geodetic":
+            east, north = geo.geodetic_to_enu(float(a), float(b), *self.origin) if np.isfinite([a, b]).all() else (
+                math.nan, math.nan)
+            fix = np.array([east, north])
+        else:
+            fix = np.array([a, b], np.float64)
+        if self.position is None:
+            if not np.all(np.isfinite(fix)):
+                raise ValueError("the first GPS fix must be finite")
+            self.position, self.last_fix_time = fix, t
+            return diag
+        elapsed = max(t - self.last_fix_time, self.dt)
+        predicted = self.position + speed * elapsed * np.array([math.cos(self.heading), math.sin(self.heading)])
+        jump = np.linalg.norm(fix - self.position) if np.all(np.isfinite(fix)) else math.inf
+        if jump > self.max_fix_speed * elapsed + 1.0 and (self.rejects < self.max_fix_rejects or not np.isfinite(jump)):
+            self.rejects += 1
+            self.position, self.last_fix_time = predicted, t
+            return diag._replace(rejected_fixes=self.rejects, dead_reckoned=True)
+        self.rejects = 0
+        self.position, self.last_fix_time = fix, t
+        return diag
+
+    def _scan(self, t, ranges, angle_min, angle_increment, scan_time, diag):
+        p = self.preset
+        ranges = np.asarray(ranges, np.float64) if ranges is not None else np.zeros(0)
+        ok = ranges.ndim == 1 and ranges.size > 0 and np.isfinite([angle_min, angle_increment]).all()
+        if ok and self.scan_length is None:
+            self.scan_length = ranges.size
+        ok = ok and ranges.size == self.scan_length
+        stamp = t if scan_time is None else float(scan_time)
+        ok = ok and np.isfinite(stamp) and (t - stamp) <= self.max_scan_age
+        if ok:
+            sectors, d = resample_scan(ranges, angle_min, angle_increment, self.num_beams, p.autonomy.fov,
+                                       p.lidar.max_range, np)
+            self.last_scan, self.last_scan_time = sectors, stamp
+            diag = diag._replace(invalid_returns=int(d.invalid), no_returns=int(d.no_return),
+                                 out_of_fov=int(d.out_of_fov))
+        else:
+            diag = diag._replace(rejected_scans=1)
+        if self.last_scan is None or t - self.last_scan_time > self.max_scan_age:
+            return None, diag._replace(stale_scan=True)
+        return self.last_scan, diag
+
+    # ------------------------------------------------------------------ one call
+
+    def step(self, t, lat_or_x, lon_or_y, compass_deg, speed, ranges, angle_min, angle_increment,
+             scan_time=None) -> dict:
+        """t: seconds; fix in the mission frame; compass_deg clockwise from north; speed m/s
+        along the heading; ranges (N,) metres with beam i at angle_min + i * angle_increment
+        (rad, CCW from the bow). Returns mode, command, desired heading/speed, temporary
+        waypoint, action and diagnostics."""
+        p = self.preset
+        diag = Diagnostics()
+        if not np.isfinite(compass_deg):
+            diag = diag._replace(heading_invalid=True)
+            yaw = self.heading
+        else:
+            if not 0.0 <= compass_deg < 360.0:
+                diag = diag._replace(heading_wrapped=True)
+            yaw = float(geo.compass_to_yaw(float(compass_deg) % 360.0))
+        speed = float(speed) if np.isfinite(speed) else 0.0
+        diag = self._position(t, lat_or_x, lon_or_y, speed, diag)
+        self.heading = yaw
+        position = self.position
+        if self.state is None:
+            self.state = autonomy_init(position, yaw, np)
+        sectors, diag = self._scan(t, ranges, angle_min, angle_increment, scan_time, diag)
+        if sectors is None:
+            # No trustworthy picture of the surroundings: stop, hold the state.
+            return {"mode": "stale_scan", "command": [0.0, 0.0], "desired_heading_deg": None, "action": None,
+                    "temp_waypoint": None, "mission_done": bool(self.state.guidance.done),
+                    "diagnostics": diag._asdict()}
+        tick = (t - self.last_tick) >= self.agent_period_s - 1e-9
+        if tick:
+            self.last_tick = t
+        q = None
+        if tick and self.agent is not None and gate_open(p.autonomy, sectors, np):
+            goal = objective_waypoint(self.path, self.state.guidance, np)
+            obs = build_observation(p.autonomy, sectors, position, yaw, goal, np)
+            self.action, q = self.agent.act(obs)
+        autonomy = p.autonomy if self.agent is not None else p.autonomy._replace(safety_threshold=-1.0)
+        command, self.state, (desired, xte, active) = control_step(
+            p.kind, autonomy, p.guidance, p.frontseat, self.state, sectors, position, yaw, speed, self.path,
+            np.int32(self.action), np.bool_(tick), self.dt, self.law)
+        temp = None
+        if bool(active):
+            tw = self.state.temp_waypoint
+            temp = list(map(float, geo.enu_to_geodetic(tw[0], tw[1], *self.origin))) if self.frame == "geodetic" \
+                else [float(tw[0]), float(tw[1])]
+        return {"mode": "avoid" if bool(active) else "mission", "command": [float(c) for c in command],
+                "desired_heading_deg": float(geo.yaw_to_compass(desired)), "cruise_speed": float(
+                    p.frontseat.cruise_speed), "action": self.action if bool(active) else None,
+                "q_values": None if q is None else [float(v) for v in q], "temp_waypoint": temp,
+                "xte_m": float(xte), "mission_done": bool(self.state.guidance.done), "diagnostics": diag._asdict()}

@@ -1,0 +1,122 @@
+"""``python -m jaxnav.onboard``: check a policy on recorded or synthetic data (NumPy only).
+
+    python -m jaxnav.onboard --policy P.npz --replay LOG.jsonl
+    python -m jaxnav.onboard --policy P.npz|none --selftest [--scenario builtin:NAME] [--vehicle NAME]
+
+Replay log format (JSON lines). Line 1, the header:
+    {"vehicle": "wamv", "mission": [[lat, lon], ...], "loop": false, "laps": 1}
+then one line per control step (10 Hz):
+    {"t": s, "lat": deg, "lon": deg, "heading_deg": compass deg, "speed": m/s,
+     "ranges": [m, ...], "angle_min": rad, "angle_increment": rad, "scan_time": s (optional)}
+Prints one JSON line of commands per input line.
+
+``--selftest`` flies the mission of a scenario (default builtin:asv_course_clear for
+vessels, builtin:agv_square_clear for the ground robot) in a NumPy simulation of the
+vehicle and LiDAR, feeding the runtime geodetic fixes and compass headings, and prints
+a summary (completed, collided, steps).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+import numpy as np
+
+from . import Agent, Autonomy
+from .. import geo, lidar, vehicles
+from ..export import PolicyError
+from ..presets import get_preset
+from ..scenarios import ScenarioError, load_scenario
+from ..world import clearance
+
+
+def selftest(agent, scenario_spec: str | None, vehicle: str | None) -> dict:
+    """Closed loop in NumPy: simulated vehicle + LiDAR -> Autonomy (geodetic) -> commands."""
+    default = "builtin:agv_square_clear" if vehicle in (None, "agv") else "builtin:asv_course_clear"
+    scenario = load_scenario(scenario_spec or default)
+    vehicle = vehicle or scenario.vehicle
+    preset = get_preset(vehicle)
+    origin = scenario.origin or (40.43, -86.86)
+    points = scenario.mission_waypoints()
+    lat, lon = geo.enu_to_geodetic(points[:, 0], points[:, 1], *origin)
+    auto = Autonomy(agent, vehicle, np.stack([lat, lon], 1), origin=origin)
+    world = scenario.world(16, 64)
+    state = vehicles.initial_state(np.asarray(scenario.start_position, np.float64),
+                                   math.radians(scenario.start_heading_deg), np)
+    half = preset.lidar.fov / 2
+    step_angle = preset.lidar.fov / 24
+    wind, current = np.asarray(scenario.wind, float), np.asarray(scenario.current, float)
+    steps = int(scenario.time_limit_s / 0.1)
+    collided, out = False, {}
+    for k in range(steps):
+        t = k * 0.1
+        pose = state.pose
+        ranges = lidar.scan(world, pose[:2], pose[2], preset.lidar, 24)
+        f_lat, f_lon = geo.enu_to_geodetic(pose[0], pose[1], *origin)
+        if preset.kind == vehicles.DIFF_DRIVE:
+            speed = state.velocity[0]
+        else:
+            g = vehicles.ground_velocity(state, current, np)
+            speed = math.cos(pose[2]) * g[0] + math.sin(pose[2]) * g[1]
+        out = auto.step(t, f_lat, f_lon, geo.yaw_to_compass(pose[2]), speed, ranges, -half + step_angle / 2,
+                        step_angle)
+        if out["mission_done"]:
+            break
+        state = vehicles.step(preset.kind, preset.dynamics, state, np.asarray(out["command"]), wind, current, 0.1)
+        world = world._replace(circle_center=world.circle_center + 0.1 * world.circle_velocity)
+        if clearance(world, state.pose[:2]) <= preset.dynamics.radius:
+            collided = True
+            break
+    return {"scenario": scenario.name, "vehicle": vehicle, "completed": bool(out.get("mission_done")),
+            "collided": collided, "steps": k + 1, "sim_time_s": round((k + 1) * 0.1, 1)}
+
+
+def replay(agent, path: str):
+    with open(path) as f:
+        lines = [line for line in f if line.strip()]
+    if not lines:
+        raise ValueError(f"{path}: empty log")
+    try:
+        header = json.loads(lines[0])
+        auto = Autonomy(agent, header.get("vehicle", "wamv"), header["mission"], loop=header.get("loop", False),
+                        laps=header.get("laps", 1))
+    except (json.JSONDecodeError, KeyError, TypeError) as err:
+        raise ValueError(f"{path}:1: bad header ({err}); expected {{\"vehicle\", \"mission\": [[lat, lon], ...]}}")
+    for number, line in enumerate(lines[1:], start=2):
+        try:
+            r = json.loads(line)
+            out = auto.step(r["t"], r["lat"], r["lon"], r["heading_deg"], r.get("speed", 0.0), r.get("ranges"),
+                            r.get("angle_min", 0.0), r.get("angle_increment", 0.0), r.get("scan_time"))
+        except (json.JSONDecodeError, KeyError, TypeError) as err:
+            out = {"mode": "bad_record", "error": f"line {number}: {type(err).__name__}: {err}"}
+        print(json.dumps(dict(out, t=r.get("t") if isinstance(r, dict) else None)), flush=True)
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m jaxnav.onboard", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--policy", required=True, help="exported policy .npz, or 'none'")
+    parser.add_argument("--replay", default=None, help="JSON-lines sensor log (format in --help)")
+    parser.add_argument("--selftest", action="store_true")
+    parser.add_argument("--scenario", default=None)
+    parser.add_argument("--vehicle", default=None)
+    args = parser.parse_args(argv)
+    try:
+        agent = None if args.policy == "none" else Agent(args.policy)
+        if args.selftest:
+            print(json.dumps(selftest(agent, args.scenario, args.vehicle)))
+        elif args.replay:
+            replay(agent, args.replay)
+        else:
+            raise ValueError("give --replay LOG.jsonl or --selftest")
+    except (PolicyError, ScenarioError, ValueError, OSError) as err:
+        print(f"jaxnav.onboard: error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

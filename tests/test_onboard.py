@@ -1,0 +1,111 @@
+"""The NumPy onboard runtime: runs with JAX blocked, matches the JAX policy's actions, and
+has defined behaviour on bad sensor data."""
+
+import json
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from jaxnav import export
+from jaxnav.presets import AGV, WAMV
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+BLOCK = """
+import sys
+class Block:
+    def find_spec(self, name, path=None, target=None):
+        if name.split('.')[0] in {'jax', 'jaxlib', 'flax', 'optax', 'chex', 'orbax', 'brax'}:
+            raise ImportError('blocked: ' + name)
+sys.meta_path.insert(0, Block())
+"""
+
+
+@pytest.fixture(scope="module")
+def policy_file(tmp_path_factory):
+    import jax
+    import jax.numpy as jnp
+
+    from jaxnav.dqn import QNetwork
+    from jaxnav.qnet import flatten_flax_params
+
+    net = QNetwork(hidden=(64, 64))
+    params = net.init(jax.random.key(0), jnp.zeros((1, 28)))
+    weights = {k: np.asarray(v, np.float32) for k, v in flatten_flax_params(params).items()}
+    manifest = export.build_manifest(weights, hidden=(64, 64), dueling=False, num_beams=24, vehicle="agv",
+                                     domain="agv", autonomy=AGV.autonomy, lidar=AGV.lidar, agent_period_steps=5,
+                                     dt=0.1)
+    path = str(tmp_path_factory.mktemp("policy") / "p.npz")
+    export.save_policy(path, weights, manifest)
+    return path, net, params
+
+
+def test_onboard_runs_with_jax_blocked(policy_file):
+    path, _, _ = policy_file
+    code = BLOCK + ("import json\nfrom jaxnav.onboard.__main__ import selftest\nfrom jaxnav.onboard import Agent\n"
+                    f"print(json.dumps(selftest(Agent({path!r}), 'builtin:agv_square_clear', 'agv')))\n"
+                    "import sys\nassert not any(m.split('.')[0] in ('jax', 'flax') for m in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    assert result["completed"] and not result["collided"]
+
+
+def test_onboard_actions_equal_the_jax_policy(policy_file):
+    import jax
+
+    from jaxnav.onboard import Agent
+
+    path, net, params = policy_file
+    agent = Agent(path)
+    obs = np.asarray(jax.random.uniform(jax.random.key(5), (10_000, 28)), np.float32)
+    q_jax = np.asarray(net.apply(params, obs))
+    q_np = agent.q(obs)
+    np.testing.assert_allclose(q_np, q_jax, atol=1e-5)
+    assert np.array_equal(q_np.argmax(1), q_jax.argmax(1))
+
+
+def test_onboard_defined_behaviour_on_bad_sensor_data(policy_file):
+    from jaxnav.onboard import Agent, Autonomy
+
+    auto = Autonomy(Agent(policy_file[0]), "agv", [(0.0, 0.0), (20.0, 0.0)], frame="enu")
+    inc = math.radians(5.0)
+    good = np.full(24, 3.0)
+    out = auto.step(0.0, 0.0, 0.0, 90.0, 0.0, good, -math.radians(57.5), inc)
+    assert out["mode"] == "mission" and len(out["command"]) == 2
+    bad = good.copy()
+    bad[:3] = [np.nan, np.inf, 0.0]
+    bad[10] = 1.0  # a real close return: the gate opens
+    out = auto.step(0.1, 0.05, 0.0, 450.0, 0.5, bad, -math.radians(57.5), inc)
+    d = out["diagnostics"]
+    assert d["invalid_returns"] == 1 and d["no_returns"] == 2 and d["heading_wrapped"]
+    out = auto.step(0.2, 0.1, 0.0, float("nan"), 0.5, good[:10], -math.radians(57.5), inc)
+    assert out["diagnostics"]["rejected_scans"] == 1 and out["diagnostics"]["heading_invalid"]
+    assert out["mode"] in ("mission", "avoid")  # the last good scan is still fresh
+    out = auto.step(0.3, 500.0, 0.0, 90.0, 0.5, good, -math.radians(57.5), inc)  # GPS jump of 500 m
+    assert out["diagnostics"]["dead_reckoned"] and auto.position[0] < 1.0
+    out = auto.step(2.0, 0.2, 0.0, 90.0, 0.5, good, -math.radians(57.5), inc, scan_time=0.5)  # stale scan
+    assert out["mode"] == "stale_scan" and out["command"] == [0.0, 0.0]
+    out = auto.step(2.1, 0.2, 0.0, 90.0, 0.5, good, -math.radians(57.5), inc)
+    assert out["mode"] == "mission" and all(np.isfinite(out["command"]))
+
+
+def test_onboard_cli(policy_file, tmp_path):
+    log = tmp_path / "log.jsonl"
+    records = [{"vehicle": "wamv", "mission": [[40.43, -86.86], [40.4305, -86.86]]}]
+    for k in range(5):
+        records.append({"t": k * 0.1, "lat": 40.43, "lon": -86.86, "heading_deg": 0.0, "speed": 1.0,
+                        "ranges": [15.0] * 90, "angle_min": -math.pi / 2, "angle_increment": math.pi / 90})
+    log.write_text("\n".join(json.dumps(r) for r in records))
+    run = lambda *a: subprocess.run([sys.executable, "-m", "jaxnav.onboard", *a], capture_output=True, text=True,
+                                    cwd=ROOT)
+    out = run("--policy", policy_file[0], "--replay", str(log))
+    assert out.returncode == 0, out.stderr
+    lines = [json.loads(x) for x in out.stdout.splitlines()]
+    assert len(lines) == 5 and all(x["mode"] == "mission" for x in lines)
+    out = run("--policy", str(tmp_path / "missing.npz"), "--selftest")
+    assert out.returncode == 2 and "no such policy file" in out.stderr and "Traceback" not in out.stderr
+    assert WAMV.kind == "vessel"
