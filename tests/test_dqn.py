@@ -88,7 +88,8 @@ def test_config_is_frozen_validated_and_never_mutated():
 
 TINY = dict(num_envs=32, total_steps=32 * 50 * 6, iterations_per_chunk=50, learning_starts=500, batch_size=64,
             buffer_size=8192, scenarios=(TURN_RIGHT,), generator_prob=0.0, max_control_steps=400,
-            epsilon_fraction=0.5, target_update_every=100, eval_episodes=0)
+            epsilon_fraction=0.5, target_update_every=100, eval_episodes=0, learning_rate=1e-3,
+            ask_always=True)  # no obstacles: the agent must be asked to act at all
 
 
 @pytest.fixture(scope="module")
