@@ -261,10 +261,6 @@ class TrainState:
     updates: jax.Array  # () int32 gradient steps so far
 
 
-CHUNK_METRICS = ("episodes", "return_sum", "successes", "collisions", "waypoints", "length_sum", "loss", "max_q",
-                 "epsilon", "updates_done")
-
-
 class Trainer:
     """Builds the env, network, optimiser, buffer and the jitted chunk of one config."""
 
@@ -372,9 +368,9 @@ class Trainer:
             batch = R.sample(buffer, k_sample, c.batch_size)
             new, loss = sgd_step(self.network, self.optimizer, c, carry, batch, k_drop)
             carry = jax.tree.map(lambda a, b: jnp.where(learn, b, a), carry, new)
-            return carry, (loss, 0.0)
+            return carry, loss
 
-        (params, target_params, opt_state, updates), (losses, _) = jax.lax.scan(
+        (params, target_params, opt_state, updates), losses = jax.lax.scan(
             update, (state.params, state.target_params, state.opt_state, state.updates),
             jax.random.split(k_update, c.updates_per_iteration))
         episode = info["episode"]

@@ -131,7 +131,6 @@ class Evaluator:
             autonomy = autonomy._replace(safety_threshold=-1.0)
         params = env.default_params(ask_always=float(self.agent_always and weights is not None),
                                     max_control_steps=max_steps, autonomy=autonomy)
-        params = params.replace(autonomy=jax.tree.map(jnp.float32, params.autonomy))
         try:
             layout = env.scenario_arrays(scenario)
         except ValueError as err:

@@ -12,16 +12,9 @@ import pytest
 
 from jaxnav import export
 from jaxnav.presets import AGV, WAMV
+from tests.blocker import BLOCK
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-BLOCK = """
-import sys
-class Block:
-    def find_spec(self, name, path=None, target=None):
-        if name.split('.')[0] in {'jax', 'jaxlib', 'flax', 'optax', 'chex', 'orbax', 'brax'}:
-            raise ImportError('blocked: ' + name)
-sys.meta_path.insert(0, Block())
-"""
 
 
 @pytest.fixture(scope="module")

@@ -3,14 +3,7 @@
 import subprocess
 import sys
 
-BLOCK = """
-import sys
-class Block:
-    def find_spec(self, name, path=None, target=None):
-        if name.split('.')[0] in {'jax', 'jaxlib', 'flax', 'optax', 'chex', 'orbax', 'brax'}:
-            raise ImportError('blocked: ' + name)
-sys.meta_path.insert(0, Block())
-"""
+from tests.blocker import BLOCK
 
 
 def test_core_math_imports_without_jax():
