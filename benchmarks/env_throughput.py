@@ -1,16 +1,19 @@
 """Environment throughput in control steps per second (0.1 s of simulated time each).
 
-    python benchmarks/env_throughput.py [--vehicles agv wamv] [--envs 1 256 1024 4096 16384] [--json OUT]
+    python benchmarks/env_throughput.py [--vehicles agv wamv] [--envs 1 256 1024 4096 16384]
+        [--reset-fraction 0.0625] [--json OUT]
 
 Full stack per control step: 24-beam LiDAR against the padded world (16 circle + 40
 segment slots = 56 primitives including the 4 walls), dynamics, ILOS + PID, Algorithm 1,
-collision check, sensor noise; random actions; auto-reset. Compile time is measured
+collision check, sensor noise; random actions; auto-reset. ``--reset-fraction F`` draws ceil(F N) fresh layouts
+per decision (optimistic resets, ``NavEnv.batch_step``); 1 draws one per env. Compile time is measured
 separately (the first call). Peak memory per env = the device buffers of the state and
 the step's outputs divided by the env count (XLA's temporaries on CPU are not counted).
 """
 
 import argparse
 import json
+import math
 import os
 import platform
 import time
@@ -21,17 +24,17 @@ import jax.numpy as jnp
 from jaxnav.env import NavEnv
 
 
-def bench(vehicle, num_envs, decisions=20, repeats=3):
+def bench(vehicle, num_envs, decisions=20, repeats=3, reset_fraction=1.0):
     env = NavEnv(vehicle)
     params = env.default_params()
+    num_resets = max(1, math.ceil(reset_fraction * num_envs))
 
     def run(keys, state):
         def body(carry, k):
             state = carry
             k_a, k_s = jax.random.split(k)
             actions = jax.random.randint(k_a, (num_envs,), 0, 5)
-            step_keys = jax.random.split(k_s, num_envs)
-            _, state, reward, *_ = jax.vmap(env.step, (0, 0, 0, None))(step_keys, state, actions, params)
+            _, state, reward, _, _, info = env.batch_step(k_s, state, actions, params, num_resets)
             return state, reward.mean()
 
         return jax.lax.scan(body, state, keys)
@@ -51,7 +54,7 @@ def bench(vehicle, num_envs, decisions=20, repeats=3):
         best = min(best, time.perf_counter() - t0)
     control_steps = num_envs * decisions * env.agent_period_steps
     state_bytes = sum(x.nbytes for x in jax.tree.leaves(state))
-    return {"vehicle": vehicle, "num_envs": num_envs, "control_steps_per_s": control_steps / best,
+    return {"vehicle": vehicle, "num_envs": num_envs, "resets_per_decision": num_resets, "control_steps_per_s": control_steps / best,
             "decisions_per_s": num_envs * decisions / best, "compile_plus_first_run_s": compile_s,
             "run_s": best, "state_bytes_per_env": state_bytes / num_envs}
 
@@ -61,12 +64,13 @@ def main():
     parser.add_argument("--vehicles", nargs="+", default=["agv", "wamv"])
     parser.add_argument("--envs", nargs="+", type=int, default=[1, 256, 1024, 4096, 16384])
     parser.add_argument("--decisions", type=int, default=20)
+    parser.add_argument("--reset-fraction", type=float, default=1 / 16)
     parser.add_argument("--json")
     args = parser.parse_args()
     rows = []
     for v in args.vehicles:
         for n in args.envs:
-            r = bench(v, n, args.decisions)
+            r = bench(v, n, args.decisions, reset_fraction=args.reset_fraction)
             rows.append(r)
             print(f"{v:5s} envs={n:6d} {r['control_steps_per_s']:12,.0f} control-steps/s  "
                   f"compile+first={r['compile_plus_first_run_s']:.1f}s  state={r['state_bytes_per_env']:.0f} B/env",

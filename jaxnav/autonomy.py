@@ -116,7 +116,7 @@ def build_observation(params: AutonomyParams, ranges, position, heading, objecti
     num_beams = ranges.shape[-1]
     to_goal = objective - position
     theta_goal = wrap_angle(xp.arctan2(to_goal[1], to_goal[0]) - heading, xp)
-    dist_goal = xp.sqrt(xp.sum(to_goal * to_goal))
+    dist_goal = xp.sqrt(to_goal[0] * to_goal[0] + to_goal[1] * to_goal[1])
     nearest = xp.argmin(ranges)
     beam_angle = -params.fov / 2 + (nearest + 0.5) * (params.fov / num_beams)
     scaled = xp.clip(ranges / params.max_range, 0.0, 1.0)

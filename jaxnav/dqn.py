@@ -83,6 +83,10 @@ class TrainConfig:
     max_control_steps: int = 3000  # per training episode (5 min); the paper used 6,000
     scenarios: tuple = ()  # fixed layouts mixed into resets (built-in names or JSON paths); () = the domain's built-ins
     generator_prob: float = 0.75  # share of resets drawing a procedural layout instead
+    # Fresh layouts drawn per decision, as a share of num_envs (optimistic resets,
+    # NavEnv.batch_step): a reset costs about a decision; 1/16 still exceeds the envs
+    # that finish per decision in the default run (at most ~5 of 256 measured).
+    reset_fraction: float = 0.0625
     # loop
     iterations_per_chunk: int = 100
     checkpoint_every: int = 250_000  # decisions; fired when a chunk crosses the boundary
@@ -115,7 +119,8 @@ class TrainConfig:
         for name, allowed in checks:
             if getattr(self, name) not in allowed:
                 problems.append(f"{name} {getattr(self, name)!r} is not one of {allowed}")
-        ranges = [("dropout", 0.0, 0.95), ("generator_prob", 0.0, 1.0), ("gamma", 0.0, 1.0), ("tau", 1e-6, 1.0), ("epsilon_start", 0.0, 1.0),
+        ranges = [("dropout", 0.0, 0.95), ("generator_prob", 0.0, 1.0), ("reset_fraction", 1e-9, 1.0),
+                  ("gamma", 0.0, 1.0), ("tau", 1e-6, 1.0), ("epsilon_start", 0.0, 1.0),
                   ("epsilon_end", 0.0, 1.0), ("epsilon_fraction", 1e-9, 1.0), ("epsilon_decay", 0.0, 1.0),
                   ("rmsprop_decay", 0.0, 1.0)]
         for name, lo, hi in ranges:
@@ -276,6 +281,7 @@ class Trainer:
         self.obs_size = self.env.observation_size
         self.buffer_capacity = R.capacity_for(config.buffer_size, config.num_envs)
         self.steps_per_chunk = config.num_envs * config.iterations_per_chunk
+        self.num_resets = max(1, math.ceil(config.reset_fraction * config.num_envs))
         self.num_chunks = -(-config.total_steps // self.steps_per_chunk)
         devices = jax.local_devices()
         count = len(devices) if config.devices == 0 else config.devices
@@ -354,8 +360,8 @@ class Trainer:
         explore = jax.random.uniform(k_explore, (c.num_envs,)) < eps
         random_actions = jax.random.randint(k_random, (c.num_envs,), 0, NUM_ACTIONS)
         actions = jnp.where(explore, random_actions, jnp.argmax(q, axis=1)).astype(jnp.int32)
-        obs, env_state, reward, terminated, truncated, info = jax.vmap(self.env.step, (0, 0, 0, None))(
-            jax.random.split(k_step, c.num_envs), state.env_state, actions, self.env_params)
+        obs, env_state, reward, terminated, truncated, info = self.env.batch_step(
+            k_step, state.env_state, actions, self.env_params, self.num_resets)
         done = info["done"]
         transitions = {"obs": state.obs, "action": actions, "reward": reward, "next_obs": info["final_obs"],
                        "terminated": terminated.astype(jnp.float32)}

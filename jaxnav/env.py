@@ -35,7 +35,7 @@ from .pid import FrontseatParams
 from .presets import VehiclePreset, get_preset
 from .scenarios import Scenario, builtin_names, load_scenario
 from .sim import Environment, SimState, initial_sim_state, sim_step
-from .world import World
+from .world import World, dot2
 
 NUM_ACTIONS = 5
 
@@ -180,7 +180,7 @@ class NavEnv:
         ranges = self._scan(key, sim, params)
         goal = objective_waypoint(path, sim.autonomy.guidance, jnp)
         state = EnvState(sim=sim, path=path, env=env, ranges=ranges,
-                         goal_distance=jnp.linalg.norm(goal - sim.vehicle.pose[:2]), time=jnp.int32(0),
+                         goal_distance=_norm2(goal - sim.vehicle.pose[:2]), time=jnp.int32(0),
                          metrics=_zero_metrics())
         return self._observe(state, params), state
 
@@ -222,7 +222,7 @@ class NavEnv:
                 active_steps=m.active_steps + (live & info["active"]).astype(jnp.int32),
                 xte_max=jnp.where(live, jnp.maximum(m.xte_max, xte), m.xte_max),
                 collided=m.collided | (live & info["collided"]),
-                distance=m.distance + jnp.where(live, jnp.linalg.norm(new_sim.vehicle.pose[:2] - sim.vehicle.pose[:2]),
+                distance=m.distance + jnp.where(live, _norm2(new_sim.vehicle.pose[:2] - sim.vehicle.pose[:2]),
                                                 0.0),
             )
             finished = new_sim.autonomy.guidance.done | m.collided | (state.time + i + 1 >= params.max_control_steps)
@@ -242,7 +242,7 @@ class NavEnv:
         pose = sim.vehicle.pose
         goal = objective_waypoint(state.path, guidance, jnp)
         to_goal = goal - pose[:2]
-        distance = jnp.linalg.norm(to_goal)
+        distance = _norm2(to_goal)
         goal_distance = jnp.where(guidance.leg != start_leg, distance, state.goal_distance)
         theta = wrap_angle(jnp.arctan2(to_goal[1], to_goal[0]) - pose[2], jnp)
         heading_reward = params.heading_reward_scale * (1.0 - 2.0 * jnp.abs(theta) / math.pi)
@@ -272,6 +272,36 @@ class NavEnv:
         state_out = jax.tree.map(lambda a, b: jnp.where(done, a, b), reset_state, new_state)
         obs_out = jnp.where(done, reset_obs, obs)
         return obs_out, state_out, reward, terminated, truncated, info
+
+
+    def batch_step(self, key, state: EnvState, action, params: EnvParams, num_resets: int | None = None):
+        """``step`` over a batch (leading axis N) with optimistic resets (as Craftax's
+        OptimisticResetVecEnvWrapper): only ``num_resets`` fresh layouts are drawn per
+        decision (default N, i.e. exact) and handed to the envs that finished, in order;
+        if more than ``num_resets`` finish at once the extra ones share the first fresh
+        layout. The reset costs as much as a decision, so drawing N/16 saves most of it.
+
+        key: one key; state, action (N,): batched; params: shared. Returns batched
+        (obs, state, reward, terminated, truncated, info) as ``step``."""
+        num_envs = action.shape[0]
+        num_resets = num_envs if num_resets is None else max(1, min(int(num_resets), num_envs))
+        k_step, k_reset = jax.random.split(key)
+        obs, new_state, reward, terminated, truncated, info = jax.vmap(self.step_env, (0, 0, 0, None))(
+            jax.random.split(k_step, num_envs), state, action, params)
+        done = terminated | truncated
+        reset_obs, reset_state = jax.vmap(self.reset, (0, None))(jax.random.split(k_reset, num_resets), params)
+        if num_resets < num_envs:
+            finished = jnp.nonzero(done, size=num_resets, fill_value=num_envs)[0]
+            which = jnp.zeros(num_envs, jnp.int32).at[finished].set(jnp.arange(num_resets), mode="drop")
+            reset_obs, reset_state = jax.tree.map(lambda x: x[which], (reset_obs, reset_state))
+        info = dict(info, final_obs=obs, episode=new_state.metrics, done=done)
+        pick = lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b)
+        state_out = jax.tree.map(pick, reset_state, new_state)
+        return pick(reset_obs, obs), state_out, reward, terminated, truncated, info
+
+
+def _norm2(v):
+    return jnp.sqrt(dot2(v, v))
 
 
 def _random_vector(k_mag, k_dir, max_norm):

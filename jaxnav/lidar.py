@@ -61,40 +61,46 @@ def cast_rays(world: World, origin, directions, max_range):
     dx, dy = directions[:, 0:1], directions[:, 1:2]  # (B, 1)
 
     # Circles: |o + t d - c|^2 = r^2  ->  t = b -+ sqrt(b^2 - q), b = d.(c - o), q = |c - o|^2 - r^2.
+    # A masked slot gets q = inf: no real root and not inside, so it never hits (folding
+    # the mask into a per-circle term spares a (B, C) select).
     ocx = (world.circle_center[:, 0] - origin[0])[None, :]  # (1, C)
     ocy = (world.circle_center[:, 1] - origin[1])[None, :]
-    b = dx * ocx + dy * ocy  # (B, C)
     q = ocx**2 + ocy**2 - world.circle_radius[None, :] ** 2
+    q = xp.where(world.circle_valid[None, :], q, xp.inf)
+    inside = q <= 0.0
+    b = dx * ocx + dy * ocy  # (B, C)
     disc = b * b - q
     t_enter = b - xp.sqrt(xp.maximum(disc, 0.0))
-    inside = q <= 0.0
     hit_circle = (disc >= 0.0) & (t_enter >= 0.0)
     t_circle = xp.where(inside, 0.0, xp.where(hit_circle, t_enter, xp.inf))
-    t_circle = xp.where(world.circle_valid[None, :], t_circle, xp.inf)
 
     # Segments: o + t d = a + u e  ->  t = (w x e)/(d x e), u = (w x d)/(d x e), w = a - o.
+    # Per-segment terms are (1, S); the (B, S) work is kept to a few multiplies, one
+    # reciprocal and selects (this loop is most of the simulator's time).
     ex = (world.seg_end[:, 0] - world.seg_start[:, 0])[None, :]
     ey = (world.seg_end[:, 1] - world.seg_start[:, 1])[None, :]
     wx = (world.seg_start[:, 0] - origin[0])[None, :]
     wy = (world.seg_start[:, 1] - origin[1])[None, :]
-    denom = _cross(dx, dy, ex, ey)  # (B, S)
-    w_cross_e = _cross(wx, wy, ex, ey)
-    w_cross_d = _cross(wx, wy, dx, dy)
     seg_len = xp.sqrt(ex**2 + ey**2)
-    parallel = xp.abs(denom) <= _PARALLEL_EPS * xp.maximum(seg_len, 1e-12)
-    safe = xp.where(parallel, 1.0, denom)
-    t_cross = w_cross_e / safe
-    u_cross = w_cross_d / safe
+    w_cross_e = _cross(wx, wy, ex, ey)
+    # A masked slot is "always parallel, never collinear", so it never hits.
+    valid = world.seg_valid[None, :]
+    parallel_tol = xp.where(valid, _PARALLEL_EPS * xp.maximum(seg_len, 1e-12), xp.inf)
+    collinear_tol = xp.where(valid, _PARALLEL_EPS * xp.maximum(seg_len, 1.0), -1.0)
+    denom = _cross(dx, dy, ex, ey)  # (B, S)
+    w_cross_d = _cross(wx, wy, dx, dy)
+    parallel = xp.abs(denom) <= parallel_tol
+    inv = 1.0 / xp.where(parallel, 1.0, denom)
+    t_cross = w_cross_e * inv
+    u_cross = w_cross_d * inv
     hit_cross = (~parallel) & (t_cross >= 0.0) & (u_cross >= 0.0) & (u_cross <= 1.0)
     # A beam running along a collinear segment first meets its nearer end (or 0 if the
-    # sensor is on it); a merely parallel one never meets it.
-    collinear = parallel & (xp.abs(w_cross_d) <= _PARALLEL_EPS * xp.maximum(seg_len, 1.0))
+    # sensor is on it: the ends straddle it); a merely parallel one never meets it.
+    collinear = parallel & (xp.abs(w_cross_d) <= collinear_tol)
     t_a = wx * dx + wy * dy
-    t_b = (wx + ex) * dx + (wy + ey) * dy
-    straddles = (t_a <= 0.0) & (t_b >= 0.0) | (t_b <= 0.0) & (t_a >= 0.0)
-    t_near_end = xp.where(straddles, 0.0, xp.minimum(xp.where(t_a >= 0, t_a, xp.inf), xp.where(t_b >= 0, t_b, xp.inf)))
+    t_b = t_a + (ex * dx + ey * dy)
+    t_near_end = xp.where(xp.maximum(t_a, t_b) >= 0.0, xp.maximum(xp.minimum(t_a, t_b), 0.0), xp.inf)
     t_segment = xp.where(hit_cross, t_cross, xp.where(collinear, t_near_end, xp.inf))
-    t_segment = xp.where(world.seg_valid[None, :], t_segment, xp.inf)
 
     nearest = xp.minimum(xp.min(t_circle, axis=1), xp.min(t_segment, axis=1))
     return xp.minimum(nearest, max_range)

@@ -90,15 +90,22 @@ def advance(world: World, dt) -> World:
     return world._replace(circle_center=world.circle_center + world.circle_velocity * dt)
 
 
+def dot2(a, b):
+    """Dot product over a last axis of size 2, written out: XLA's CPU backend runs a
+    reduction over a 2-wide axis as a generic reduce, measured ~10x slower than this
+    (1 ms per 4096 x 40 distances)."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]
+
+
 def point_segment_distance(point, seg_start, seg_end):
     """Euclidean distance from ``point`` (..., 2) to segments (S, 2)-(S, 2) -> (S,)."""
     xp = namespace(point, seg_start, seg_end)
     edge = seg_end - seg_start
     rel = point - seg_start
-    length_sq = xp.sum(edge * edge, axis=-1)
-    t = xp.clip(xp.sum(rel * edge, axis=-1) / xp.maximum(length_sq, 1e-12), 0.0, 1.0)
-    closest = seg_start + t[..., None] * edge
-    return xp.sqrt(xp.sum((point - closest) ** 2, axis=-1))
+    length_sq = dot2(edge, edge)
+    t = xp.clip(dot2(rel, edge) / xp.maximum(length_sq, 1e-12), 0.0, 1.0)
+    gap = rel - t[..., None] * edge
+    return xp.sqrt(dot2(gap, gap))
 
 
 def clearance(world: World, point):
@@ -109,7 +116,8 @@ def clearance(world: World, point):
     with speeds well under r / dt, so a vehicle cannot tunnel through a thin wall.
     """
     xp = namespace(world, point)
-    to_circle = xp.sqrt(xp.sum((world.circle_center - point) ** 2, axis=-1)) - world.circle_radius
+    offset = world.circle_center - point
+    to_circle = xp.sqrt(dot2(offset, offset)) - world.circle_radius
     to_circle = xp.where(world.circle_valid, to_circle, FAR)
     to_segment = point_segment_distance(point, world.seg_start, world.seg_end)
     to_segment = xp.where(world.seg_valid, to_segment, FAR)

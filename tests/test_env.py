@@ -128,3 +128,30 @@ def test_collisions_are_detected_against_each_primitive(obstacle):
     assert float(rewards[jnp.argmax(terms)]) == PARAMS.reward_collision
     pose = np.asarray(state.sim.vehicle.pose)
     assert pose[0] < 4.0  # stopped at the surface, no tunnelling through
+
+
+def test_batch_step_optimistic_resets_go_to_the_finished_envs_in_order():
+    num_envs, num_resets = 5, 2
+    obs, state = jax.vmap(ENV.reset, (0, None))(jax.random.split(jax.random.key(3), num_envs), PARAMS)
+    # Envs 0, 2 and 3 hit the time limit on this decision; 1 and 4 go on.
+    ending = jnp.array([True, False, True, True, False])
+    state = state.replace(time=jnp.where(ending, PARAMS.max_control_steps - 1, 0).astype(jnp.int32))
+    actions = jnp.full(num_envs, 2, jnp.int32)
+    key = jax.random.key(11)
+    out_obs, out_state, _, terminated, truncated, info = jax.jit(ENV.batch_step, static_argnums=4)(
+        key, state, actions, PARAMS, num_resets)
+    np.testing.assert_array_equal(info["done"], ending)
+    # Reference: the same per-env decisions and the same fresh layouts, by hand.
+    k_step, k_reset = jax.random.split(key)
+    ref_obs, ref_state, *_ = jax.vmap(ENV.step_env, (0, 0, 0, None))(jax.random.split(k_step, num_envs), state,
+                                                                      actions, PARAMS)
+    fresh_obs, fresh_state = jax.vmap(ENV.reset, (0, None))(jax.random.split(k_reset, num_resets), PARAMS)
+    expected = {0: ("fresh", 0), 1: ("step", 1), 2: ("fresh", 1), 3: ("fresh", 0), 4: ("step", 4)}
+    for i, (source, j) in expected.items():
+        want_obs, want_pose = ((fresh_obs[j], fresh_state.sim.vehicle.pose[j]) if source == "fresh" else
+                               (ref_obs[j], ref_state.sim.vehicle.pose[j]))
+        # Separately compiled programs may round differently (fusion): 1e-6 tolerance.
+        np.testing.assert_allclose(out_obs[i], want_obs, atol=1e-6)
+        np.testing.assert_allclose(out_state.sim.vehicle.pose[i], want_pose, atol=1e-6)
+    np.testing.assert_allclose(info["final_obs"], ref_obs, atol=1e-6)
+    assert int(out_state.time[0]) == 0 and int(out_state.time[1]) == int(ref_state.time[1])

@@ -102,3 +102,65 @@ def test_onboard_cli(policy_file, tmp_path):
     out = run("--policy", str(tmp_path / "missing.npz"), "--selftest")
     assert out.returncode == 2 and "no such policy file" in out.stderr and "Traceback" not in out.stderr
     assert WAMV.kind == "vessel"
+
+
+PARITY_JAX = """
+import sys
+import numpy as np
+import jax
+jax.config.update("jax_enable_x64", True)
+import jax.numpy as jnp
+from jaxnav import export, qnet
+from jaxnav.presets import get_preset
+from jaxnav.scenarios import load_scenario
+from jaxnav.sim import initial_sim_state, rollout, scenario_inputs
+
+policy_path, name, steps, out = sys.argv[1:5]
+weights, _ = export.load_policy(policy_path)
+scenario = load_scenario(name)
+preset = get_preset(scenario.vehicle)
+world, path, env, position, heading = scenario_inputs(scenario, 16, 64)
+as64 = lambda tree: jax.tree.map(lambda x: jnp.asarray(x, jnp.float64) if np.asarray(x).dtype.kind == "f"
+                                 else jnp.asarray(x), tree)
+world, path, env = as64(world), as64(path), as64(env)
+state = initial_sim_state(preset, world, jnp.asarray(position, jnp.float64), jnp.float64(heading), jnp)
+w = {k: jnp.asarray(v) for k, v in weights.items()}
+policy = lambda obs: jnp.argmax(qnet.q_values(w, obs.astype(jnp.float32), jnp)).astype(jnp.int32)
+_, trace = jax.jit(lambda s: rollout(preset, s, path, env, int(steps), policy=policy))(state)
+np.savez(out, pose=np.asarray(trace["pose"]), valid=np.asarray(trace["valid"]), active=np.asarray(trace["active"]))
+"""
+
+
+@pytest.mark.parametrize("geodetic", [False, True], ids=["enu", "geodetic"])
+def test_closed_loop_onboard_matches_the_jax_simulator_step_for_step(policy_file, tmp_path, geodetic):
+    """The same mission driven through the NumPy ``Autonomy`` (fed fixes, compass and a
+    raw scan, as on the vehicle) and through the JAX simulator (x64) stays within 1e-4 m."""
+    from jaxnav import geo
+    from jaxnav.onboard import Agent, Autonomy
+    from jaxnav.onboard.__main__ import simulate
+    from jaxnav.scenarios import load_scenario
+
+    path, _, _ = policy_file
+    name, steps = "builtin:agv_square", 900
+    out = tmp_path / "jax.npz"
+    subprocess.run([sys.executable, "-c", PARITY_JAX, path, name, str(steps), str(out)], check=True, cwd=ROOT,
+                   capture_output=True)
+    reference = np.load(out)
+    scenario = load_scenario(name)
+    points = scenario.mission_waypoints()
+    origin = (40.43, -86.86)
+    if geodetic:
+        lat, lon = geo.enu_to_geodetic(points[:, 0], points[:, 1], *origin)
+        auto = Autonomy(Agent(path), "agv", np.stack([lat, lon], 1), origin=origin)
+    else:
+        auto = Autonomy(Agent(path), "agv", points, frame="enu", origin=origin)
+    onboard = simulate(auto, scenario, steps, geodetic=geodetic)
+    # The JAX rollout still steps the vehicle on the step that ends the mission; compare
+    # the steps both took.
+    n = min(onboard["steps"], int(reference["valid"].sum()))
+    assert n >= 300, n
+    assert onboard["active"][:n].sum() >= 10  # the agent really was in command for a while
+    np.testing.assert_array_equal(onboard["active"][:n], reference["active"][:n])
+    gap = np.max(np.linalg.norm(onboard["poses"][:n, :2] - reference["pose"][:n, :2], axis=1))
+    print(f"parity: {n} steps, {int(onboard['active'][:n].sum())} agent steps, max gap {gap:.2e} m")
+    assert gap <= 1e-4, gap

@@ -32,45 +32,61 @@ from ..scenarios import ScenarioError, load_scenario
 from ..world import clearance
 
 
-def selftest(agent, scenario_spec: str | None, vehicle: str | None) -> dict:
-    """Closed loop in NumPy: simulated vehicle + LiDAR -> Autonomy (geodetic) -> commands."""
-    default = "builtin:agv_square_clear" if vehicle in (None, "agv") else "builtin:asv_course_clear"
-    scenario = load_scenario(scenario_spec or default)
-    vehicle = vehicle or scenario.vehicle
-    preset = get_preset(vehicle)
-    origin = scenario.origin or (40.43, -86.86)
-    points = scenario.mission_waypoints()
-    lat, lon = geo.enu_to_geodetic(points[:, 0], points[:, 1], *origin)
-    auto = Autonomy(agent, vehicle, np.stack([lat, lon], 1), origin=origin)
+def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool = True) -> dict:
+    """Closed loop in NumPy (float64): simulated vehicle + noise-free LiDAR -> ``auto`` ->
+    commands -> vehicle dynamics, on ``scenario`` for ``steps`` control steps (default its
+    time limit). Feeds ``auto`` geodetic fixes (origin: ``auto.origin``) or ENU metres.
+
+    Returns completed, collided, steps and ``poses`` (T, 3): the vehicle pose (x, y m, yaw
+    rad ENU) after each control step that was taken, and ``active`` (T,) bool.
+    """
+    preset = auto.preset
     world = scenario.world(16, 64)
     state = vehicles.initial_state(np.asarray(scenario.start_position, np.float64),
-                                   math.radians(scenario.start_heading_deg), np)
-    half = preset.lidar.fov / 2
+                                   np.float64(math.radians(scenario.start_heading_deg)), np)
+    # The simulated scan has the agent's own beams at the sector centres.
     step_angle = preset.lidar.fov / 24
+    angle_min = -preset.lidar.fov / 2 + step_angle / 2
     wind, current = np.asarray(scenario.wind, float), np.asarray(scenario.current, float)
-    steps = int(scenario.time_limit_s / 0.1)
-    collided, out = False, {}
+    steps = int(round(scenario.time_limit_s / auto.dt)) if steps is None else int(steps)
+    collided, out, poses, active = False, {}, [], []
     for k in range(steps):
-        t = k * 0.1
+        t = k * auto.dt
         pose = state.pose
         ranges = lidar.scan(world, pose[:2], pose[2], preset.lidar, 24)
-        f_lat, f_lon = geo.enu_to_geodetic(pose[0], pose[1], *origin)
+        fix = geo.enu_to_geodetic(pose[0], pose[1], *auto.origin) if geodetic else (pose[0], pose[1])
         if preset.kind == vehicles.DIFF_DRIVE:
             speed = state.velocity[0]
         else:
             g = vehicles.ground_velocity(state, current, np)
             speed = math.cos(pose[2]) * g[0] + math.sin(pose[2]) * g[1]
-        out = auto.step(t, f_lat, f_lon, geo.yaw_to_compass(pose[2]), speed, ranges, -half + step_angle / 2,
-                        step_angle)
+        out = auto.step(t, fix[0], fix[1], geo.yaw_to_compass(pose[2]), speed, ranges, angle_min, step_angle)
         if out["mission_done"]:
             break
-        state = vehicles.step(preset.kind, preset.dynamics, state, np.asarray(out["command"]), wind, current, 0.1)
-        world = world._replace(circle_center=world.circle_center + 0.1 * world.circle_velocity)
+        state = vehicles.step(preset.kind, preset.dynamics, state, np.asarray(out["command"]), wind, current, auto.dt)
+        world = world._replace(circle_center=world.circle_center + auto.dt * world.circle_velocity)
+        poses.append(np.array(state.pose, np.float64))
+        active.append(out["mode"] == "avoid")
         if clearance(world, state.pose[:2]) <= preset.dynamics.radius:
             collided = True
             break
-    return {"scenario": scenario.name, "vehicle": vehicle, "completed": bool(out.get("mission_done")),
-            "collided": collided, "steps": k + 1, "sim_time_s": round((k + 1) * 0.1, 1)}
+    return {"completed": bool(out.get("mission_done")), "collided": collided, "steps": len(poses),
+            "poses": np.array(poses).reshape(-1, 3), "active": np.array(active, bool)}
+
+
+def selftest(agent, scenario_spec: str | None, vehicle: str | None) -> dict:
+    """Closed loop in NumPy: simulated vehicle + LiDAR -> Autonomy (geodetic) -> commands."""
+    default = "builtin:agv_square_clear" if vehicle in (None, "agv") else "builtin:asv_course_clear"
+    scenario = load_scenario(scenario_spec or default)
+    vehicle = vehicle or scenario.vehicle
+    origin = scenario.origin or (40.43, -86.86)
+    points = scenario.mission_waypoints()
+    lat, lon = geo.enu_to_geodetic(points[:, 0], points[:, 1], *origin)
+    auto = Autonomy(agent, vehicle, np.stack([lat, lon], 1), origin=origin)
+    result = simulate(auto, scenario)
+    return {"scenario": scenario.name, "vehicle": vehicle, "completed": result["completed"],
+            "collided": result["collided"], "steps": result["steps"],
+            "sim_time_s": round(result["steps"] * auto.dt, 1)}
 
 
 def replay(agent, path: str):

@@ -1,0 +1,159 @@
+"""The paper's Table 2 (its simulation rows and the simulated twins of its field tests) and
+the cross-domain transfer matrix, as Markdown and JSON.
+
+    python benchmarks/paper_table.py [--agv-short RUN] [--agv-long RUN] [--asv RUN]
+        [--work DIR] [--episodes 4] [--seed 0] [--json OUT] [--markdown OUT]
+
+Policies: the exported ``policy.npz`` of run folders (``python -m jaxnav.train``); a run
+that is not given is trained into ``--work`` first: the ground robot after a short and a
+long training (the paper's 50 vs 350 episodes: 1/6 of the default steps vs the default)
+and, for the transfer matrix, an agent trained on the vessel (``--domain asv``).
+
+Table rows: every agent row uses the agent trained on the ground robot, as the paper did,
+run through Algorithm 1 with sensor noise; ``--episodes`` seeded episodes per row; the
+"no obstacle" rows run the same agent on the obstacle-free twin (the gate never opens).
+Columns: mean XTE, mean XTE while the agent is in command, max XTE (metres, the nominal
+leg, every control step), collisions (episodes), success; the paper's numbers beside.
+
+Transfer matrix: each agent's success rate and mean XTE over all built-in missions of
+each domain (agv: the ground robot; asv: WAM-V, and BREAM on the lake missions).
+"""
+
+import argparse
+import dataclasses
+import json
+import os
+import platform
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from jaxnav.dqn import VEHICLES_BY_DOMAIN, preset  # noqa: E402
+from jaxnav.evaluate import Evaluator  # noqa: E402
+from jaxnav.export import load_policy  # noqa: E402
+from jaxnav.scenarios import builtin_names, load_scenario  # noqa: E402
+
+# Paper Table 2: (test, our scenario, which agent, mean XTE, mean XTE activated, max XTE).
+PAPER_ROWS = [
+    ("agv_sim_50_eps", "agv_arena", "agv_short", 1.10, 1.14, 3.40),
+    ("agv_sim_350_eps", "agv_arena", "agv_long", 0.68, 0.89, 1.85),
+    ("agv_sim_no_obstacle", "agv_arena_clear", "agv_long", 0.16, None, 0.34),
+    ("agv_real (sim twin)", "agv_square", "agv_long", 1.80, 1.93, 2.70),
+    ("agv_real_no_obstacle (sim twin)", "agv_square_clear", "agv_long", 0.56, None, 2.91),
+    ("asv_sim_with_wind", "asv_course", "agv_long", 5.99, 7.78, 15.59),
+    ("asv_sim_with_wind_no_obstacle", "asv_course_clear", "agv_long", 3.01, None, 4.98),
+    ("asv_real_square (sim twin)", "asv_lake", "agv_long", 1.39, 4.88, 7.75),
+    ("asv_real_triangle (sim twin, drifting boat)", "asv_triangle", "agv_long", 1.81, 5.66, 7.80),
+    ("asv_real_no_obstacle (sim twin)", "asv_lake_clear", "agv_long", 0.75, None, 7.90),
+]
+
+
+def _train(name: str, work: str, domain: str, steps_fraction: float, seed: int) -> str:
+    from jaxnav.train import run
+
+    out = os.path.join(work, name)
+    if os.path.exists(os.path.join(out, "policy.npz")):
+        return out
+    vehicle = VEHICLES_BY_DOMAIN[domain][0]
+    config = preset("fast", domain=domain, vehicle=vehicle, seed=seed)
+    config = dataclasses.replace(config, total_steps=int(config.total_steps * steps_fraction)).validate()
+    print(f"training {name}: {config.vehicle}, {config.total_steps:,} decisions -> {out}", flush=True)
+    run(config, out, progress=False)
+    return out
+
+
+def _policy(run_dir: str):
+    path = os.path.join(run_dir, "policy.npz") if os.path.isdir(run_dir) else run_dir
+    weights, manifest = load_policy(path)
+    return path, weights
+
+
+class Evaluators:
+    """One compiled evaluator per vehicle, shared by every row."""
+
+    def __init__(self, episodes: int):
+        self.episodes = episodes
+        self.cache = {}
+
+    def __call__(self, weights, scenario_name: str, seed: int) -> dict:
+        scenario = load_scenario("builtin:" + scenario_name)
+        if scenario.vehicle not in self.cache:
+            self.cache[scenario.vehicle] = Evaluator(scenario.vehicle, self.episodes)
+        return self.cache[scenario.vehicle].evaluate(weights, scenario, seed)
+
+
+def _fmt(x):
+    return "—" if x is None else f"{x:.2f}"
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--agv-short", default=None, metavar="RUN")
+    parser.add_argument("--agv-long", default=None, metavar="RUN")
+    parser.add_argument("--asv", default=None, metavar="RUN")
+    parser.add_argument("--work", default="runs/paper_table")
+    parser.add_argument("--episodes", type=int, default=4)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--json", default=None)
+    parser.add_argument("--markdown", default=None)
+    args = parser.parse_args()
+    t0 = time.perf_counter()
+    runs = {"agv_short": args.agv_short or _train("agv_short", args.work, "agv", 1 / 6, args.seed),
+            "agv_long": args.agv_long or _train("agv_long", args.work, "agv", 1.0, args.seed),
+            "asv": args.asv or _train("asv", args.work, "asv", 1.0, args.seed)}
+    policies = {name: _policy(r) for name, r in runs.items()}
+    evaluate = Evaluators(args.episodes)
+
+    rows = []
+    for test, scenario, agent, p_mean, p_active, p_max in PAPER_ROWS:
+        r = evaluate(policies[agent][1], scenario, args.seed)
+        rows.append({"test": test, "scenario": scenario, "vehicle": r["vehicle"], "agent": agent,
+                     "policy": policies[agent][0], "mean_xte_m": r["mean_xte_m"],
+                     "mean_xte_active_m": r["mean_xte_active_m"] if r["active_fraction"] > 0 else None,
+                     "max_xte_m": r["max_xte_m"], "collisions": r["collisions"], "success": r["success"],
+                     "active_fraction": r["active_fraction"], "episodes": r["episodes"],
+                     "paper": {"mean_xte_m": p_mean, "mean_xte_active_m": p_active, "max_xte_m": p_max},
+                     "mean_xte_at_most_half_paper": r["mean_xte_m"] <= 0.5 * p_mean})
+        print(f"{test:45s} {r['vehicle']:5s} xte {r['mean_xte_m']:.2f} (paper {p_mean:.2f})  "
+              f"collisions {r['collisions']}  success {r['success']:.2f}", flush=True)
+
+    transfer = []
+    for agent in ("agv_long", "asv"):
+        for domain in ("agv", "asv"):
+            results = [evaluate(policies[agent][1], n, args.seed) for n in builtin_names(domain)]
+            transfer.append({"agent": agent, "domain": domain,
+                             "success": float(np.mean([r["success"] for r in results])),
+                             "collisions": int(sum(r["collisions"] for r in results)),
+                             "mean_xte_m": float(np.mean([r["mean_xte_m"] for r in results])),
+                             "scenarios": [{k: r[k] for k in ("scenario", "vehicle", "success", "collisions",
+                                                              "mean_xte_m")} for r in results]})
+
+    lines = ["| Test | Scenario (vehicle) | mean XTE m (paper) | mean XTE active m (paper) | max XTE m (paper) "
+             "| collisions | success |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        p = r["paper"]
+        lines.append(f"| {r['test']} | {r['scenario']} ({r['vehicle']}) | {_fmt(r['mean_xte_m'])} "
+                     f"({_fmt(p['mean_xte_m'])}) | {_fmt(r['mean_xte_active_m'])} ({_fmt(p['mean_xte_active_m'])}) "
+                     f"| {_fmt(r['max_xte_m'])} ({_fmt(p['max_xte_m'])}) | {r['collisions']} / {r['episodes']} "
+                     f"| {r['success']:.2f} |")
+    lines += ["", "| Agent trained on | evaluated on | success | collisions | mean XTE m |", "|---|---|---|---|---|"]
+    for t in transfer:
+        lines.append(f"| {t['agent']} | {t['domain']} | {t['success']:.2f} | {t['collisions']} | "
+                     f"{t['mean_xte_m']:.2f} |")
+    markdown = "\n".join(lines)
+    print(markdown)
+    out = {"machine": f"{platform.machine()} {os.cpu_count()} cores", "episodes": args.episodes, "seed": args.seed,
+           "runs": runs, "rows": rows, "transfer": transfer, "wall_s": time.perf_counter() - t0}
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(out, fh, indent=2)
+    if args.markdown:
+        with open(args.markdown, "w") as fh:
+            fh.write(markdown + "\n")
+
+
+if __name__ == "__main__":
+    main()
