@@ -9,6 +9,7 @@ namespace from its arguments: if any leaf is a JAX array or tracer, ``jax.numpy`
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 
@@ -33,12 +34,22 @@ def _leaves(values):
 
 def namespace(*values):
     """Return ``jax.numpy`` if any (nested) argument is a JAX value, else ``numpy``."""
+    if "jax" not in sys.modules:
+        # No JAX value can exist (the vehicle's case): skip the walk over the arguments,
+        # measured as a quarter of an onboard decision.
+        return np
     for value in _leaves(values):
         if _is_jax(value):
             import jax.numpy as jnp
 
             return jnp
     return np
+
+
+def clip(x, lo, hi, xp):
+    """``xp.clip`` as max-then-min: the same values (NaN propagates), but NumPy's clip on
+    scalars costs ~8 us a call against ~1 us for this (measured onboard)."""
+    return xp.minimum(xp.maximum(x, lo), hi)
 
 
 def wrap_angle(angle, xp=None):

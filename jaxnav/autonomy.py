@@ -40,7 +40,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import ACTION_OFFSETS_DEG
-from ._xp import namespace, wrap_angle
+from ._xp import clip as _clip, namespace, wrap_angle
 from .ilos import ILOS, GuidanceParams, GuidanceState, Path, guidance_step, los_heading
 from .ilos import initial_state as guidance_init
 from .pid import FrontseatParams, FrontseatState, frontseat_init, frontseat_step
@@ -119,14 +119,14 @@ def build_observation(params: AutonomyParams, ranges, position, heading, objecti
     dist_goal = xp.sqrt(to_goal[0] * to_goal[0] + to_goal[1] * to_goal[1])
     nearest = xp.argmin(ranges)
     beam_angle = -params.fov / 2 + (nearest + 0.5) * (params.fov / num_beams)
-    scaled = xp.clip(ranges / params.max_range, 0.0, 1.0)
+    scaled = _clip(ranges / params.max_range, 0.0, 1.0, xp)
     header = xp.stack([
         (theta_goal + math.pi) / (2 * math.pi),
-        xp.clip(dist_goal / (DISTANCE_SCALE * params.max_range), 0.0, 1.0),
-        xp.clip(beam_angle / params.fov + 0.5, 0.0, 1.0),
+        _clip(dist_goal / (DISTANCE_SCALE * params.max_range), 0.0, 1.0, xp),
+        _clip(beam_angle / params.fov + 0.5, 0.0, 1.0, xp),
         xp.min(scaled),
     ]).astype(scaled.dtype)
-    return xp.clip(xp.concatenate([header, scaled]), 0.0, 1.0)
+    return _clip(xp.concatenate([header, scaled]), 0.0, 1.0, xp)
 
 
 class ScanDiagnostics(NamedTuple):
@@ -135,26 +135,42 @@ class ScanDiagnostics(NamedTuple):
     out_of_fov: object  # () int: beams outside the agent's field of view (ignored)
 
 
-def resample_scan(ranges, angle_min, angle_increment, num_beams: int, fov, max_range, xp=None):
+def scan_sectors(num_raw: int, angle_min, angle_increment, num_beams: int, fov, xp=None):
+    """Agent sector (num_raw,) int32 of each raw beam i at angle_min + i * angle_increment
+    (rad, CCW, relative to heading); -1 for a beam outside the agent's field of view.
+    Depends on the scan geometry only, so the vehicle computes it once per sensor."""
+    xp = xp or namespace(angle_min, angle_increment, fov)
+    angles = angle_min + angle_increment * xp.arange(num_raw)
+    sector = xp.floor((angles + fov / 2) / (fov / num_beams)).astype(np.int32)
+    return xp.where((sector >= 0) & (sector < num_beams), sector, -1)
+
+
+def resample_scan(ranges, angle_min, angle_increment, num_beams: int, fov, max_range, xp=None, sector=None):
     """A real scan of any beam count and field of view -> the agent's ``num_beams`` sectors.
 
     ranges: (N,) metres; beam i points at angle_min + i * angle_increment (rad, CCW,
     relative to heading). Each agent sector takes the minimum of the raw beams that fall
     in it; NaN/inf mean no return (max_range), values <= 0 are invalid and also treated as
     no return (counted), values beyond max_range are capped. A sector no raw beam falls in
-    reads max_range. Returns (sector ranges (num_beams,), ScanDiagnostics).
+    reads max_range. ``sector``: ``scan_sectors`` of this geometry, if already computed.
+    Returns (sector ranges (num_beams,), ScanDiagnostics).
     """
     xp = xp or namespace(ranges)
     ranges = xp.asarray(ranges)
     n = ranges.shape[-1]
-    angles = angle_min + angle_increment * xp.arange(n)
+    if sector is None:
+        sector = scan_sectors(n, angle_min, angle_increment, num_beams, fov, xp)
     finite = xp.isfinite(ranges)
     invalid = finite & (ranges <= 0.0)
     clean = xp.where(finite & ~invalid, xp.minimum(ranges, max_range), max_range)
-    sector = xp.floor((angles + fov / 2) / (fov / num_beams)).astype(np.int32)
-    inside = (sector >= 0) & (sector < num_beams)
-    member = (sector[None, :] == xp.arange(num_beams)[:, None]) & inside[None, :]  # (B, N)
-    sectors = xp.min(xp.where(member, clean[None, :], max_range), axis=1)
+    inside = sector >= 0
+    empty = xp.full((num_beams,), max_range, dtype=clean.dtype)
+    if xp is np:
+        # A scatter-min: O(N) where a (num_beams, N) membership mask was O(B N).
+        np.minimum.at(empty, sector[inside], clean[inside])
+        sectors = empty
+    else:
+        sectors = empty.at[xp.where(inside, sector, num_beams)].min(clean, mode="drop")
     diag = ScanDiagnostics(invalid=xp.sum(invalid), no_return=xp.sum(~finite), out_of_fov=xp.sum(~inside))
     return sectors, diag
 
@@ -162,7 +178,7 @@ def resample_scan(ranges, angle_min, angle_increment, num_beams: int, fov, max_r
 def objective_waypoint(path: Path, guidance: GuidanceState, xp=None):
     """The mission waypoint currently approached (the agent's objective)."""
     xp = xp or namespace(path, guidance)
-    return xp.asarray(path.points)[xp.clip(guidance.leg, 1, path.count - 1)]
+    return xp.asarray(path.points)[_clip(guidance.leg, 1, path.count - 1, xp)]
 
 
 def control_step(kind: str, autonomy: AutonomyParams, guidance_params: GuidanceParams, frontseat: FrontseatParams,

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-from ._xp import namespace, wrap_angle
+from ._xp import clip as _clip, namespace, wrap_angle
 
 LOS, ILOS, ALOS = "los", "ilos", "alos"
 LAWS = (LOS, ILOS, ALOS)
@@ -98,7 +98,7 @@ def los_heading(a, b, position, lookahead, xp=None):
 
 def active_leg(path: Path, leg, xp):
     """Endpoints (a, b) of leg ``leg`` (clamped into the valid range)."""
-    k = xp.clip(leg, 1, path.count - 1)
+    k = _clip(leg, 1, path.count - 1, xp)
     points = xp.asarray(path.points)  # a NumPy constant may be indexed by a traced leg
     return points[k - 1], points[k]
 
@@ -145,11 +145,11 @@ def guidance_step(params: GuidanceParams, state: GuidanceState, position, path: 
         shifted = y_e + params.kappa * state.y_int
         psi_d = pi_h - xp.arctan(shifted / delta)
         y_int = state.y_int + gate * dt * delta * y_e / (delta * delta + shifted * shifted)
-        new = state._replace(y_int=xp.clip(y_int, -params.max_integral, params.max_integral))
+        new = state._replace(y_int=_clip(y_int, -params.max_integral, params.max_integral, xp))
     else:
         psi_d = pi_h - state.beta_hat - xp.arctan(y_e / delta)
         beta = state.beta_hat + gate * dt * params.gamma * delta * y_e / xp.sqrt(delta * delta + y_e * y_e)
-        new = state._replace(beta_hat=xp.clip(beta, -params.max_sideslip, params.max_sideslip))
+        new = state._replace(beta_hat=_clip(beta, -params.max_sideslip, params.max_sideslip, xp))
     return wrap_angle(psi_d, xp), y_e, new
 
 

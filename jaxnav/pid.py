@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-from ._xp import namespace, wrap_angle
+from ._xp import clip as _clip, namespace, wrap_angle
 from .vehicles import DIFF_DRIVE, VESSEL
 
 
@@ -54,11 +54,11 @@ def pid_step(gains: PIDGains, state: PIDState, error, measurement, dt, angular: 
     saturated_low = (raw < gains.out_min) & (error < 0)
     integral = xp.where(saturated_high | saturated_low, state.integral, unclamped_integral)
     bound = gains.integral_limit / xp.maximum(xp.abs(gains.ki), 1e-12)
-    integral = xp.clip(integral, -bound, bound)
+    integral = _clip(integral, -bound, bound, xp)
     output = gains.kp * error + gains.ki * integral - gains.kd * derivative
-    output = xp.clip(output, gains.out_min, gains.out_max)
+    output = _clip(output, gains.out_min, gains.out_max, xp)
     step = gains.rate_limit * dt
-    output = xp.clip(output, state.prev_output - step, state.prev_output + step)
+    output = _clip(output, state.prev_output - step, state.prev_output + step, xp)
     return output, PIDState(integral=integral, prev_measurement=measurement, prev_output=output)
 
 
@@ -130,9 +130,9 @@ def allocate_thrust(params: FrontseatParams, surge_force, yaw_moment, xp=None):
     share is cut so that both thrusts stay within [-reverse, forward]."""
     xp = xp or namespace(surge_force, yaw_moment)
     half_diff = 0.5 * yaw_moment / params.thruster_y
-    half_diff = xp.clip(half_diff, -0.5 * (params.max_thrust + params.max_reverse_thrust),
-                        0.5 * (params.max_thrust + params.max_reverse_thrust))
+    half_diff = _clip(half_diff, -0.5 * (params.max_thrust + params.max_reverse_thrust),
+                      0.5 * (params.max_thrust + params.max_reverse_thrust), xp)
     lo = -params.max_reverse_thrust + xp.abs(half_diff)
     hi = params.max_thrust - xp.abs(half_diff)
-    half_sum = xp.clip(0.5 * surge_force, lo, xp.maximum(hi, lo))
+    half_sum = _clip(0.5 * surge_force, lo, xp.maximum(hi, lo), xp)
     return xp.stack([half_sum - half_diff, half_sum + half_diff])

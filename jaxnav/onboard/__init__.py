@@ -30,7 +30,8 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import geo
-from ..autonomy import autonomy_init, build_observation, control_step, gate_open, objective_waypoint, resample_scan
+from ..autonomy import (autonomy_init, build_observation, control_step, gate_open, objective_waypoint, resample_scan,
+                        scan_sectors)
 from ..export import check_observation, load_policy
 from ..ilos import ILOS, pad_path
 from ..presets import get_preset
@@ -112,6 +113,7 @@ class Autonomy:
         self.last_scan = None
         self.last_scan_time = -math.inf
         self.scan_length = None
+        self.scan_geometry, self.sector = None, None
         self.position = None
         self.last_fix_time = None
         self.heading = 0.0
@@ -153,8 +155,13 @@ class Autonomy:
         stamp = t if scan_time is None else float(scan_time)
         ok = ok and np.isfinite(stamp) and (t - stamp) <= self.max_scan_age
         if ok:
+            geometry = (ranges.size, float(angle_min), float(angle_increment))
+            if geometry != self.scan_geometry:
+                self.scan_geometry = geometry
+                self.sector = scan_sectors(ranges.size, float(angle_min), float(angle_increment), self.num_beams,
+                                           p.autonomy.fov, np)
             sectors, d = resample_scan(ranges, angle_min, angle_increment, self.num_beams, p.autonomy.fov,
-                                       p.lidar.max_range, np)
+                                       p.lidar.max_range, np, sector=self.sector)
             self.last_scan, self.last_scan_time = sectors, stamp
             diag = diag._replace(invalid_returns=int(d.invalid), no_returns=int(d.no_return),
                                  out_of_fov=int(d.out_of_fov))
