@@ -1,0 +1,49 @@
+"""The brax adapter: brax's own training wrappers drive it; actions map to the five offsets."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+pytest.importorskip("brax")
+
+from brax.envs.wrappers import training  # noqa: E402
+
+from jaxnav.brax_env import BraxNavEnv, continuous_to_index  # noqa: E402
+
+
+def test_continuous_actions_map_to_the_nearest_heading_offset():
+    a = jnp.array([[-1.0], [-0.6], [-0.4], [0.0], [0.3], [0.6], [1.0], [5.0]])
+    np.testing.assert_array_equal(continuous_to_index(a), [4, 3, 3, 2, 1, 1, 0, 0])
+
+
+def test_brax_training_wrappers_vmap_truncate_and_auto_reset():
+    env = training.wrap(BraxNavEnv("agv"), episode_length=6, action_repeat=1)
+    reset = jax.jit(env.reset)
+    step = jax.jit(env.step)
+    # brax's wrappers take raw uint32 keys (they read the batch shape as rng.shape[:-1]).
+    state = reset(jax.random.split(jax.random.PRNGKey(0), 3))
+    assert state.obs.shape == (3, 28)
+    first = np.asarray(state.obs)
+    dones = []
+    for t in range(6):
+        actions = jax.random.uniform(jax.random.key(t + 1), (3, 1), minval=-1.0, maxval=1.0)
+        state = step(state, actions)
+        obs = np.asarray(state.obs)
+        assert np.all(np.isfinite(obs)) and obs.min() >= 0.0 and obs.max() <= 1.0
+        dones.append(np.asarray(state.done))
+    # The episode wrapper ends every episode at 6 decisions (as a truncation) and the
+    # auto-reset wrapper puts each env back on its first state.
+    np.testing.assert_array_equal(dones[-1], 1.0)
+    np.testing.assert_array_equal(state.info["truncation"], 1.0)
+    np.testing.assert_allclose(state.obs, first)
+
+
+def test_integer_action_is_the_navenv_decision():
+    env = BraxNavEnv("agv")
+    state = jax.jit(env.reset)(jax.random.key(4))
+    after = jax.jit(env.step)(state, jnp.int32(0))
+    k_step, _ = jax.random.split(state.info["rng"])
+    obs, _, reward, *_ = jax.jit(env.nav.step_env)(k_step, state.pipeline_state, jnp.int32(0), env.params)
+    np.testing.assert_allclose(after.obs, obs, atol=1e-6)
+    np.testing.assert_allclose(after.reward, reward, atol=1e-5)
