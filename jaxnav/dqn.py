@@ -48,7 +48,7 @@ class TrainConfig:
     domain: str = "agv"
     vehicle: str = "agv"
     num_envs: int = 256
-    total_steps: int = 1_536_000  # agent decisions summed over the envs (per seed)
+    total_steps: int = 3_072_000  # agent decisions summed over the envs (per seed)
     num_seeds: int = 1
     seed: int = 0
     # network
