@@ -8,6 +8,7 @@ first leg). XTE is the distance to the nominal mission leg, sampled every contro
 """
 
 import argparse
+import dataclasses
 import json
 import platform
 import time
@@ -21,11 +22,16 @@ from jaxnav.scenarios import load_scenario
 from jaxnav.sim import initial_sim_state, rollout, scenario_inputs
 
 CASES = [("agv_square_clear", "agv", 4000), ("asv_course_clear", "wamv", 6000)]
+# The world-frame ILOS (an option, not Fossen's) at the best gains of a sweep of kappa
+# (0.07 .. 2) and Delta (4 .. 10) on this run.
+TUNED = [("asv_course_clear", "wamv", 6000, "wilos", {"kappa": 0.1, "lookahead": 5.0})]
 
 
-def run_case(scenario_name, vehicle, steps, law):
+def run_case(scenario_name, vehicle, steps, law, guidance=None):
     scenario = load_scenario("builtin:" + scenario_name)
     preset = presets.get_preset(vehicle)
+    if guidance:
+        preset = dataclasses.replace(preset, guidance=preset.guidance._replace(**guidance))
     world, path, env, pos, heading = scenario_inputs(scenario)
     state = initial_sim_state(preset, world, pos, heading)
     fn = jax.jit(lambda s: rollout(preset, s, path, env, steps, law=law))
@@ -35,7 +41,7 @@ def run_case(scenario_name, vehicle, steps, law):
     leg = np.asarray(trace["leg"])[valid]
     after_first = xte[leg >= 2]
     return {
-        "scenario": scenario_name, "vehicle": vehicle, "law": law,
+        "scenario": scenario_name, "vehicle": vehicle, "law": law, "guidance_overrides": guidance or {},
         "completed": bool(final.autonomy.guidance.done), "sim_time_s": float(valid.sum() * 0.1),
         "mean_xte_m": float(xte.mean()), "max_xte_m": float(xte.max()),
         "mean_xte_after_first_leg_m": float(after_first.mean()), "max_xte_after_first_leg_m": float(after_first.max()),
@@ -48,8 +54,9 @@ def main():
     args = parser.parse_args()
     t0 = time.time()
     rows = [run_case(s, v, n, law) for s, v, n in CASES for law in LAWS]
+    rows += [run_case(*case) for case in TUNED]
     for r in rows:
-        print(f"{r['scenario']:18s} {r['vehicle']:5s} {r['law']:4s} done={r['completed']!s:5s} "
+        print(f"{r['scenario']:18s} {r['vehicle']:5s} {r['law']:5s} {json.dumps(r['guidance_overrides'])} done={r['completed']!s:5s} "
               f"mean={r['mean_xte_m']:.3f} max={r['max_xte_m']:.2f} "
               f"mean>1={r['mean_xte_after_first_leg_m']:.3f} max>1={r['max_xte_after_first_leg_m']:.2f} "
               f"t={r['sim_time_s']:.0f}s")

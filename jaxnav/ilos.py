@@ -12,6 +12,10 @@ the LEFT of the leg, so the laws below steer right (lower yaw) when y_e > 0:
           y_int += h Delta y_e / (Delta^2 + (y_e + kappa y_int)^2)     (Fossen, MSS ILOSpsi)
     ALOS  psi_d = pi_h - beta_hat - atan(y_e / Delta)
           beta_hat += h gamma Delta y_e / sqrt(Delta^2 + y_e^2)         (Fossen 2023, Eq. 11)
+    WILOS (ours, an option) ILOS with the integral kept as a world-frame vector d (2,):
+          y_int = d . n_k (n_k: the leg's left normal), d += (ILOS increment) n_k.
+          A drift learned on one leg carries over, projected, to the next; Fossen's
+          scalar y_int is carried unchanged, which is right only for parallel legs.
 
 The desired heading is computed from the current state, then the state is updated
 (explicit Euler, as ILOSpsi). y_int and beta_hat are not reset at a leg switch; both are
@@ -25,8 +29,8 @@ from typing import NamedTuple
 
 from ._xp import clip as _clip, namespace, wrap_angle
 
-LOS, ILOS, ALOS = "los", "ilos", "alos"
-LAWS = (LOS, ILOS, ALOS)
+LOS, ILOS, ALOS, WORLD_ILOS = "los", "ilos", "alos", "wilos"
+LAWS = (LOS, ILOS, ALOS, WORLD_ILOS)
 
 
 class Path(NamedTuple):
@@ -60,12 +64,14 @@ class GuidanceParams(NamedTuple):
 
 class GuidanceState(NamedTuple):
     """leg: () int, index of the waypoint being approached (1 .. count-1);
-    y_int: () metres (ILOS); beta_hat: () rad (ALOS); done: () bool, last waypoint reached."""
+    y_int: () metres (ILOS); beta_hat: () rad (ALOS); done: () bool, last waypoint reached;
+    drift: (2,) metres ENU (WILOS)."""
 
     leg: object
     y_int: object
     beta_hat: object
     done: object
+    drift: object  # (2,) metres, world-frame integral (WILOS only)
 
 
 def initial_state(xp=None, dtype=None) -> GuidanceState:
@@ -75,7 +81,8 @@ def initial_state(xp=None, dtype=None) -> GuidanceState:
     xp = xp or np
     dtype = dtype or (np.float64 if xp is np else np.float32)
     zero = xp.zeros((), dtype)
-    return GuidanceState(leg=xp.asarray(1, dtype=np.int32), y_int=zero, beta_hat=zero, done=xp.asarray(False))
+    return GuidanceState(leg=xp.asarray(1, dtype=np.int32), y_int=zero, beta_hat=zero, done=xp.asarray(False),
+                         drift=xp.zeros((2,), dtype))
 
 
 def leg_geometry(a, b, position, xp=None):
@@ -146,6 +153,15 @@ def guidance_step(params: GuidanceParams, state: GuidanceState, position, path: 
         psi_d = pi_h - xp.arctan(shifted / delta)
         y_int = state.y_int + gate * dt * delta * y_e / (delta * delta + shifted * shifted)
         new = state._replace(y_int=_clip(y_int, -params.max_integral, params.max_integral, xp))
+    elif law == WORLD_ILOS:
+        normal = xp.stack([-xp.sin(pi_h), xp.cos(pi_h)])
+        y_int = state.drift[0] * normal[0] + state.drift[1] * normal[1]
+        shifted = y_e + params.kappa * y_int
+        psi_d = pi_h - xp.arctan(shifted / delta)
+        drift = state.drift + (gate * dt * delta * y_e / (delta * delta + shifted * shifted)) * normal
+        size = xp.sqrt(drift[0] * drift[0] + drift[1] * drift[1])
+        drift = drift * xp.minimum(1.0, params.max_integral / xp.maximum(size, 1e-12))
+        new = state._replace(y_int=y_int, drift=drift)
     else:
         psi_d = pi_h - state.beta_hat - xp.arctan(y_e / delta)
         beta = state.beta_hat + gate * dt * params.gamma * delta * y_e / xp.sqrt(delta * delta + y_e * y_e)

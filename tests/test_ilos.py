@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from jaxnav import ilos
-from jaxnav.ilos import ALOS, ILOS, LOS, GuidanceParams, Path
+from jaxnav.ilos import ALOS, ILOS, LOS, WORLD_ILOS, GuidanceParams, Path
 from jaxnav.scenarios import load_scenario
 
 P = GuidanceParams(lookahead=2.0, kappa=0.5, gamma=0.01, switch_radius=1.0)
@@ -72,6 +72,23 @@ def test_alos_discretisation_by_hand():
     assert abs(new.beta_hat - (0.05 + 0.1 * 0.01 * 2.0 * -1.5 / math.sqrt(4.0 + 2.25))) < 1e-12
 
 
+def test_world_frame_ilos_by_hand_and_its_drift_carried_into_a_perpendicular_leg():
+    # Leg 1 runs +x (left normal +y): y_int = d . (0, 1).
+    state = ilos.initial_state()._replace(drift=np.array([0.3, 0.4]))
+    psi, y_e, new = step([3.0, 1.0], law=WORLD_ILOS, state=state)
+    shifted = 1.0 + 0.5 * 0.4
+    assert abs(psi + math.atan(shifted / 2.0)) < 1e-12
+    increment = 0.1 * 2.0 * 1.0 / (4.0 + shifted**2)
+    np.testing.assert_allclose(new.drift, [0.3, 0.4 + increment], atol=1e-12)  # moved along the normal only
+    # Leg 2 runs +y (left normal -x): the same drift now reads y_int = -0.3.
+    psi2, y_e2, new2 = step([10.0, 3.0], law=WORLD_ILOS, state=state._replace(leg=np.int32(2)))
+    assert abs(y_e2) < 1e-12
+    assert abs(psi2 - (math.pi / 2 - math.atan(0.5 * -0.3 / 2.0))) < 1e-12
+    big = ilos.initial_state()._replace(drift=np.array([3e6, 4e6]))
+    _, _, s = step([3.0, 1.0], law=WORLD_ILOS, state=big)
+    assert abs(np.linalg.norm(s.drift) - P.max_integral) < 1e-9
+
+
 def test_integrators_survive_a_leg_switch_and_are_clamped():
     state = ilos.initial_state()._replace(y_int=np.float64(3.0), beta_hat=np.float64(0.3))
     _, _, s = step([9.5, 0.0], law=ILOS, state=state)
@@ -94,7 +111,7 @@ def test_dynamic_lookahead():
     assert abs(ilos.lookahead_distance(p, 2.0, np) - (4.0 * math.exp(-2.0) + 2.0)) < 1e-12
 
 
-@pytest.mark.parametrize("law, removes", [(LOS, False), (ILOS, True), (ALOS, True)])
+@pytest.mark.parametrize("law, removes", [(LOS, False), (ILOS, True), (ALOS, True), (WORLD_ILOS, True)])
 def test_integral_action_removes_a_constant_sideslip(law, removes):
     # Kinematic vehicle with perfect heading tracking and a constant crab angle beta:
     # course = psi_d + beta. LOS settles at y_e = -Delta tan(beta); ILOS/ALOS reach 0.
