@@ -1,13 +1,14 @@
 """The paper's Table 2 (its simulation rows and the simulated twins of its field tests) and
 the cross-domain transfer matrix, as Markdown and JSON.
 
-    python benchmarks/paper_table.py [--agv-short RUN] [--agv-long RUN] [--asv RUN]
+    python benchmarks/paper_table.py [--agv-short RUN] [--agv-long RUN] [--asv RUN] [--both RUN]
         [--work DIR] [--episodes 4] [--seed 0] [--json OUT] [--markdown OUT]
 
 Policies: the exported ``policy.npz`` of run folders (``python -m jaxnav.train``); a run
 that is not given is trained into ``--work`` first: the ground robot after a short and a
 long training (the paper's 50 vs 350 episodes: 1/6 of the default steps vs the default)
-and, for the transfer matrix, an agent trained on the vessel (``--domain asv``).
+and, for the transfer matrix, an agent trained on the vessel (``--domain asv``) and one
+trained on both at once (``--domain both``: half the envs ground robot, half WAM-V).
 
 Table rows: every agent row uses the agent trained on the ground robot, as the paper did,
 run through Algorithm 1 with sensor noise; ``--episodes`` seeded episodes per row; the
@@ -94,6 +95,7 @@ def main():
     parser.add_argument("--agv-short", default=None, metavar="RUN")
     parser.add_argument("--agv-long", default=None, metavar="RUN")
     parser.add_argument("--asv", default=None, metavar="RUN")
+    parser.add_argument("--both", default=None, metavar="RUN")
     parser.add_argument("--work", default="runs/paper_table")
     parser.add_argument("--episodes", type=int, default=4)
     parser.add_argument("--seed", type=int, default=0)
@@ -103,7 +105,8 @@ def main():
     t0 = time.perf_counter()
     runs = {"agv_short": args.agv_short or _train("agv_short", args.work, "agv", 1 / 6, args.seed),
             "agv_long": args.agv_long or _train("agv_long", args.work, "agv", 1.0, args.seed),
-            "asv": args.asv or _train("asv", args.work, "asv", 1.0, args.seed)}
+            "asv": args.asv or _train("asv", args.work, "asv", 1.0, args.seed),
+            "both": args.both or _train("both", args.work, "both", 1.0, args.seed)}
     policies = {name: _policy(r) for name, r in runs.items()}
     evaluate = Evaluators(args.episodes)
 
@@ -121,7 +124,7 @@ def main():
               f"collisions {r['collisions']}  success {r['success']:.2f}", flush=True)
 
     transfer = []
-    for agent in ("agv_long", "asv"):
+    for agent in ("agv_long", "asv", "both"):
         for domain in ("agv", "asv"):
             results = [evaluate(policies[agent][1], n, args.seed) for n in builtin_names(domain)]
             transfer.append({"agent": agent, "domain": domain,

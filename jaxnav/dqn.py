@@ -32,13 +32,14 @@ import optax
 from flax import struct
 
 from . import replay as R
-from .env import NUM_ACTIONS, NavEnv
+from .env import NUM_ACTIONS, MixedEnv, NavEnv
 
 LOSSES = ("huber", "mse")
 OPTIMIZERS = ("adam", "rmsprop")
 EPSILON_SCHEDULES = ("linear", "per_episode")
-DOMAINS = ("agv", "asv")
-VEHICLES_BY_DOMAIN = {"agv": ("agv",), "asv": ("wamv", "otter", "bream")}
+DOMAINS = ("agv", "asv", "both")
+# "both": the batch split between the ground robot and the WAM-V (MixedEnv).
+VEHICLES_BY_DOMAIN = {"agv": ("agv",), "asv": ("wamv", "otter", "bream"), "both": ("agv+wamv",)}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -96,6 +97,11 @@ class TrainConfig:
     validation_layouts: int = 32
     devices: int = 0  # 0: all local devices; the env batch is split over them
 
+    @property
+    def vehicles(self) -> tuple:
+        """The vehicle presets trained on: ('agv',) or, for domain 'both', ('agv', 'wamv')."""
+        return tuple(str(self.vehicle).split("+"))
+
     def validate(self) -> "TrainConfig":
         problems = []
         if self.domain not in DOMAINS:
@@ -127,6 +133,11 @@ class TrainConfig:
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not (lo <= value <= hi) or not math.isfinite(value):
                 problems.append(f"{name} must be in [{lo}, {hi}], got {value!r}")
+        if len(self.vehicles) > 1 and isinstance(self.num_envs, int) and self.num_envs % len(self.vehicles):
+            problems.append(f"num_envs {self.num_envs} must be divisible by the {len(self.vehicles)} vehicles "
+                            f"of {self.vehicle!r}")
+        if len(self.vehicles) > 1 and self.scenarios:
+            problems.append("scenarios cannot be given for domain 'both' (each vehicle trains on its own built-ins)")
         for name in ("learning_rate", "max_grad_norm"):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
@@ -271,8 +282,11 @@ class Trainer:
 
     def __init__(self, config: TrainConfig):
         self.config = config.validate()
-        self.env = NavEnv(config.vehicle, agent_period_steps=config.agent_period_steps,
-                          builtins=list(config.scenarios) or None)
+        if len(config.vehicles) > 1:
+            self.env = MixedEnv(config.vehicles, agent_period_steps=config.agent_period_steps)
+        else:
+            self.env = NavEnv(config.vehicle, agent_period_steps=config.agent_period_steps,
+                              builtins=list(config.scenarios) or None)
         self.env_params = self.env.default_params(ask_always=1.0 if config.ask_always else 0.0,
                                                   max_control_steps=config.max_control_steps,
                                                   generator_prob=float(config.generator_prob))
@@ -319,8 +333,7 @@ class Trainer:
         k_net, k_env, k_loop = jax.random.split(key, 3)
         dummy = jnp.zeros((1, self.obs_size), jnp.float32)
         params = self.network.init(k_net, dummy)
-        obs, env_state = jax.vmap(self.env.reset, (0, None))(jax.random.split(k_env, self.config.num_envs),
-                                                            self.env_params)
+        obs, env_state = self.env.batch_reset(k_env, self.config.num_envs, self.env_params)
         item = {"obs": obs[0], "action": jnp.int32(0), "reward": jnp.float32(0.0), "next_obs": obs[0],
                 "terminated": jnp.float32(0.0)}
         return TrainState(params=params, target_params=params, opt_state=self.optimizer.init(params),

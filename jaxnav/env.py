@@ -274,6 +274,10 @@ class NavEnv:
         return obs_out, state_out, reward, terminated, truncated, info
 
 
+    def batch_reset(self, key, num_envs: int, params: EnvParams):
+        """``num_envs`` fresh envs -> (obs (N, 4 + B), batched state)."""
+        return jax.vmap(self.reset, (0, None))(jax.random.split(key, num_envs), params)
+
     def batch_step(self, key, state: EnvState, action, params: EnvParams, num_resets: int | None = None):
         """``step`` over a batch (leading axis N) with optimistic resets (as Craftax's
         OptimisticResetVecEnvWrapper): only ``num_resets`` fresh layouts are drawn per
@@ -298,6 +302,50 @@ class NavEnv:
         pick = lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b)
         state_out = jax.tree.map(pick, reset_state, new_state)
         return pick(reset_obs, obs), state_out, reward, terminated, truncated, info
+
+
+class MixedEnv:
+    """Several vehicles in one batch (domain randomisation over the vehicle itself): the
+    batch of N envs is split evenly, env i of vehicle ``vehicles[i // (N / V)]``. The
+    observation (Eq. 6, normalised by each vehicle's own LiDAR range) and the actions are
+    the same for all, so one agent learns from all of them. State and params are tuples
+    (one entry per vehicle); observations, rewards and ``info`` are concatenated in
+    vehicle order. Keyword arguments go to each ``NavEnv``."""
+
+    def __init__(self, vehicles, **env_kwargs):
+        if len(vehicles) < 2:
+            raise ValueError("MixedEnv needs at least two vehicles")
+        self.envs = [NavEnv(v, **env_kwargs) for v in vehicles]
+        self.vehicles = tuple(vehicles)
+        self.agent_period_steps = self.envs[0].agent_period_steps
+
+    @property
+    def observation_size(self) -> int:
+        return self.envs[0].observation_size
+
+    def default_params(self, **overrides):
+        return tuple(env.default_params(**overrides) for env in self.envs)
+
+    def _split(self, num_envs: int) -> int:
+        if num_envs % len(self.envs):
+            raise ValueError(f"num_envs={num_envs} must be divisible by the {len(self.envs)} vehicles")
+        return num_envs // len(self.envs)
+
+    def batch_reset(self, key, num_envs: int, params):
+        share = self._split(num_envs)
+        parts = [env.batch_reset(k, share, p) for env, k, p in zip(self.envs, jax.random.split(key, len(self.envs)),
+                                                                    params)]
+        return jnp.concatenate([o for o, _ in parts]), tuple(s for _, s in parts)
+
+    def batch_step(self, key, state, action, params, num_resets: int | None = None):
+        share = self._split(action.shape[0])
+        resets = None if num_resets is None else max(1, -(-num_resets // len(self.envs)))
+        outs = [env.batch_step(k, s, action[i * share:(i + 1) * share], p, resets)
+                for i, (env, k, s, p) in enumerate(zip(self.envs, jax.random.split(key, len(self.envs)), state,
+                                                       params))]
+        cat = lambda *xs: jnp.concatenate(xs)
+        obs, reward, terminated, truncated, info = (jax.tree.map(cat, *[o[i] for o in outs]) for i in (0, 2, 3, 4, 5))
+        return obs, tuple(o[1] for o in outs), reward, terminated, truncated, info
 
 
 def _norm2(v):

@@ -1,6 +1,6 @@
 """``python -m jaxnav.train``: train the DQN agent and write a run folder.
 
-    python -m jaxnav.train [--preset fast|paper] [--domain agv|asv] [--vehicle NAME]
+    python -m jaxnav.train [--preset fast|paper] [--domain agv|asv|both] [--vehicle NAME]
         [--num-envs N] [--total-steps N] [--seed S] [--num-seeds K] [--out DIR] [--resume]
 
 Run folder (default ``runs/<vehicle>-<preset>-s<seed>-<time>``):
@@ -12,7 +12,7 @@ Run folder (default ``runs/<vehicle>-<preset>-s<seed>-<time>``):
     policy.npz         seed 0's greedy policy with the best validation success (procedural
                        layouts, never the built-ins) -- also best.npz; policy_last.npz the
                        last one; policy_seed{K}.npz the last policy of the other seeds
-    eval.json          a short evaluation on the built-in scenarios of the domain
+    eval.json          a short evaluation on the built-in scenarios of the domain (both: each)
     training_curves.png  average max-Q and return vs training (paper Fig. 6)
 
 ``--resume`` continues from the latest good checkpoint of ``--out``: parameters,
@@ -131,7 +131,7 @@ def export_state(config, state, out: str, seed: int = 0, step: int | None = None
     from .export import build_manifest, save_policy
 
     weights = policy_weights(state, seed)
-    p = presets.get_preset(config.vehicle)
+    p = presets.get_preset(config.vehicles[0])
     manifest = build_manifest(weights, hidden=config.hidden, dueling=config.dueling, num_beams=24,
                               vehicle=config.vehicle, domain=config.domain, autonomy=p.autonomy, lidar=p.lidar,
                               agent_period_steps=config.agent_period_steps, dt=0.1, config_sha256=config.digest(),
@@ -220,12 +220,14 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
     done_chunks = env_steps // trainer.steps_per_chunk
     wall_offset = lines[-1]["wall_s"] if lines else 0.0
 
-    validator, best_path = None, os.path.join(out, "best.npz")
+    validators, best_path = [], os.path.join(out, "best.npz")
     best = {"score": -1.0, "env_steps": 0}
     if config.validate_every and config.validation_layouts:
         from .evaluate import Evaluator
 
-        validator = Evaluator(config.vehicle, config.validation_layouts, agent_period_steps=config.agent_period_steps)
+        # One per vehicle trained on; the score is their mean.
+        validators = [Evaluator(v, config.validation_layouts, agent_period_steps=config.agent_period_steps)
+                      for v in config.vehicles]
         if resume and os.path.isfile(best_path):
             from .export import load_policy
 
@@ -239,9 +241,10 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
             chunk += 1
             old_steps, env_steps = env_steps, chunk * trainer.steps_per_chunk
             line = _chunk_line(chunk, env_steps, wall_offset + time.perf_counter() - t_start, metrics, config)
-            if validator is not None and (chunk % config.validate_every == 0 or chunk == trainer.num_chunks):
+            if validators and (chunk % config.validate_every == 0 or chunk == trainer.num_chunks):
                 # Seed 0 on fixed procedural layouts (the same every time); the best so far is kept.
-                score = validator.validate(policy_weights(state, 0), seed=config.seed + 12345)
+                weights = policy_weights(state, 0)
+                score = sum(v.validate(weights, seed=config.seed + 12345) for v in validators) / len(validators)
                 line["validation_success"] = score
                 if score >= best["score"]:
                     best = {"score": score, "env_steps": env_steps}
@@ -260,7 +263,7 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
     summary = {"run": out, "env_steps": env_steps, "control_steps": env_steps * config.agent_period_steps,
                "train_wall_s": round(time.perf_counter() - t_start, 2)}
     if finish:
-        summary.update(_finish(config, state, out, lines, env_steps, best_path if validator else None))
+        summary.update(_finish(config, state, out, lines, env_steps, best_path if validators else None))
     summary["total_wall_s"] = round(time.perf_counter() - t_start, 2)
     return summary
 
@@ -283,14 +286,15 @@ def _finish(config, state, out, lines, env_steps, best_path=None) -> dict:
     if config.eval_episodes > 0:
         from .export import load_policy
 
-        evaluator = Evaluator(config.vehicle, config.eval_episodes, agent_period_steps=config.agent_period_steps)
-        names = builtin_names(config.domain)
         evals = []
-        for seed, path in enumerate(policies):
-            weights, _ = load_policy(path)
-            for row in evaluate_builtins(weights, config.vehicle, names, config.eval_episodes, seed=1000 + seed,
-                                         evaluator=evaluator):
-                evals.append(dict(row, seed_index=seed, policy=os.path.basename(path)))
+        for vehicle in config.vehicles:
+            evaluator = Evaluator(vehicle, config.eval_episodes, agent_period_steps=config.agent_period_steps)
+            names = builtin_names("agv" if vehicle == "agv" else "asv")
+            for seed, path in enumerate(policies):
+                weights, _ = load_policy(path)
+                for row in evaluate_builtins(weights, vehicle, names, config.eval_episodes, seed=1000 + seed,
+                                             evaluator=evaluator):
+                    evals.append(dict(row, seed_index=seed, policy=os.path.basename(path)))
         with open(os.path.join(out, "eval.json"), "w") as f:
             json.dump(evals, f, indent=2)
         result["eval"] = {r["scenario"]: {"success": r["success"], "collisions": r["collisions"],
@@ -343,8 +347,10 @@ def build_parser():
                                      formatter_class=argparse.RawDescriptionHelpFormatter,
                                      epilog="Any other TrainConfig field: --set NAME=VALUE (JSON value), repeatable.")
     parser.add_argument("--preset", default="fast", choices=sorted(PRESETS), help="base config (default: fast)")
-    parser.add_argument("--domain", choices=("agv", "asv"), default=None)
-    parser.add_argument("--vehicle", default=None, help="agv | wamv | otter | bream (default: the domain's first)")
+    parser.add_argument("--domain", choices=("agv", "asv", "both"), default=None,
+                        help="both: half the envs are the ground robot, half the WAM-V, one agent")
+    parser.add_argument("--vehicle", default=None, help="agv | wamv | otter | bream | agv+wamv "
+                        "(default: the domain's first)")
     parser.add_argument("--num-envs", type=int, default=None)
     parser.add_argument("--total-steps", type=int, default=None, help="agent decisions summed over envs, per seed")
     parser.add_argument("--seed", type=int, default=None)
@@ -377,7 +383,8 @@ def config_from_args(args):
     if "domain" in overrides and "vehicle" not in overrides:
         overrides["vehicle"] = VEHICLES_BY_DOMAIN.get(overrides["domain"], ("?",))[0]
     if "vehicle" in overrides and "domain" not in overrides:
-        overrides["domain"] = "agv" if overrides["vehicle"] == "agv" else "asv"
+        vehicle = overrides["vehicle"]
+        overrides["domain"] = "agv" if vehicle == "agv" else ("both" if "+" in str(vehicle) else "asv")
     try:
         return preset(args.preset, **overrides)
     except (TypeError, ValueError) as err:

@@ -155,3 +155,23 @@ def test_batch_step_optimistic_resets_go_to_the_finished_envs_in_order():
         np.testing.assert_allclose(out_state.sim.vehicle.pose[i], want_pose, atol=1e-6)
     np.testing.assert_allclose(info["final_obs"], ref_obs, atol=1e-6)
     assert int(out_state.time[0]) == 0 and int(out_state.time[1]) == int(ref_state.time[1])
+
+
+def test_mixed_env_is_each_vehicle_on_its_share_of_the_batch():
+    from jaxnav.env import MixedEnv
+
+    mixed = MixedEnv(("agv", "wamv"))
+    params = mixed.default_params()
+    key = jax.random.key(5)
+    obs, state = mixed.batch_reset(key, 4, params)
+    assert obs.shape == (4, 28) and len(state) == 2
+    actions = jnp.array([0, 1, 3, 4], jnp.int32)
+    out = jax.jit(mixed.batch_step, static_argnums=4)(jax.random.key(6), state, actions, params, 2)
+    keys = jax.random.split(jax.random.key(6), 2)
+    for i, env in enumerate(mixed.envs):
+        ref = jax.jit(env.batch_step, static_argnums=4)(keys[i], state[i], actions[2 * i:2 * i + 2], params[i], 1)
+        np.testing.assert_allclose(out[0][2 * i:2 * i + 2], ref[0], atol=1e-6)
+        np.testing.assert_allclose(out[2][2 * i:2 * i + 2], ref[2], atol=1e-4)
+        np.testing.assert_allclose(out[1][i].sim.vehicle.pose, ref[1].sim.vehicle.pose, atol=1e-5)
+    with pytest.raises(ValueError, match="divisible"):
+        mixed.batch_reset(key, 3, params)
