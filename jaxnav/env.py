@@ -201,15 +201,19 @@ class NavEnv:
         # "Ask always": the gate is held open so the agent commands at every decision.
         autonomy = autonomy._replace(safety_threshold=jnp.where(params.ask_always > 0.5, jnp.inf,
                                                                 autonomy.safety_threshold))
-        keys = jax.random.split(key, self.agent_period_steps)
         start_leg = state.sim.autonomy.guidance.leg
 
-        def substep(carry, inputs):
-            sim, ranges, stopped, m = carry
-            k, i = inputs
+        # Algorithm 1 reads the scan only at the agent tick (the first control step of a
+        # decision: the gate decides whether the agent's waypoint is taken; between ticks
+        # the waypoint is held whatever the scan says), so one scan per decision, cast
+        # after its last control step for the next observation and tick, is exact: it
+        # saves 4 of every 5 ray casts, most of the simulator's time. Collisions are
+        # still checked at every control step (``sim_step``'s clearance).
+        def substep(carry, i):
+            sim, stopped, m = carry
             tick = i == 0
             new_sim, info = sim_step(self.preset, sim, state.path, state.env, action, tick, params.dt,
-                                     self.num_beams, self.law, ranges=ranges, dynamics=params.dynamics,
+                                     self.num_beams, self.law, ranges=state.ranges, dynamics=params.dynamics,
                                      lidar_params=params.lidar, guidance=params.guidance,
                                      frontseat=params.frontseat, autonomy=autonomy)
             live = ~stopped
@@ -226,12 +230,11 @@ class NavEnv:
                                                 0.0),
             )
             finished = new_sim.autonomy.guidance.done | m.collided | (state.time + i + 1 >= params.max_control_steps)
-            next_ranges = self._scan(k, new_sim, params)
-            return (new_sim, next_ranges, stopped | finished, m), info["active"] & live
+            return (new_sim, stopped | finished, m), info["active"] & live
 
-        (sim, ranges, _, metrics), active = jax.lax.scan(
-            substep, (state.sim, state.ranges, jnp.bool_(False), state.metrics),
-            (keys, jnp.arange(self.agent_period_steps)))
+        (sim, _, metrics), active = jax.lax.scan(substep, (state.sim, jnp.bool_(False), state.metrics),
+                                                 jnp.arange(self.agent_period_steps))
+        ranges = self._scan(key, sim, params)
         steps_taken = metrics.length - state.metrics.length
         time = state.time + steps_taken
         guidance = sim.autonomy.guidance

@@ -1,5 +1,7 @@
 """The batched environment: batching, determinism, compile count, bounds, missions, collisions."""
 
+import dataclasses
+
 import chex
 import jax
 import jax.numpy as jnp
@@ -175,3 +177,32 @@ def test_mixed_env_is_each_vehicle_on_its_share_of_the_batch():
         np.testing.assert_allclose(out[1][i].sim.vehicle.pose, ref[1].sim.vehicle.pose, atol=1e-5)
     with pytest.raises(ValueError, match="divisible"):
         mixed.batch_reset(key, 3, params)
+
+
+def test_one_scan_per_decision_equals_scanning_every_control_step():
+    """The env casts the LiDAR once per decision (Algorithm 1 reads it only at the tick);
+    the closed loop must match ``sim.rollout``, which scans at every control step."""
+    from jaxnav.sim import initial_sim_state, rollout
+
+    scenario = load_scenario("builtin:agv_square")
+    lidar_clean = PARAMS.lidar._replace(noise_std=0.0, dropout_prob=0.0)
+    params = PARAMS.replace(lidar=lidar_clean, ask_always=jnp.float32(0.0))
+    world, path, env_wind, pos, heading = ENV.scenario_arrays(scenario)
+    decisions, period = 80, ENV.agent_period_steps
+    # Start beside the first box so that the gate opens; action 1 (40 deg left) throughout.
+    start = jnp.array([15.0, 0.0], jnp.float32)
+    _, state = ENV.reset_to(jax.random.key(0), params, world, path, env_wind, start, heading)
+    step = jax.jit(ENV.step_env)
+    poses, active = [], []
+    for t in range(decisions):
+        _, state, _, term, _, info = step(jax.random.key(t), state, jnp.int32(1), params)
+        poses.append(np.asarray(state.sim.vehicle.pose))
+        active.append(bool(info["agent_active"]))
+        assert not bool(term)
+    preset = dataclasses.replace(ENV.preset, lidar=lidar_clean)
+    sim0 = initial_sim_state(preset, world, start, heading)
+    _, trace = jax.jit(lambda s: rollout(preset, s, path, env_wind, decisions * period,
+                                         policy=lambda obs: jnp.int32(1)))(sim0)
+    reference = np.asarray(trace["pose"])[period - 1::period]
+    assert sum(active) >= 5  # the agent was really consulted
+    np.testing.assert_allclose(np.array(poses), reference, atol=1e-4)
