@@ -70,8 +70,8 @@ def split_timings(trainer: Trainer, state):
         def body(carry, k):
             buffer, learner = carry
             item = {"obs": s.obs, "action": jnp.zeros(c.num_envs, jnp.int32), "reward": jnp.zeros(c.num_envs),
-                    "next_obs": s.obs, "terminated": jnp.zeros(c.num_envs)}
-            buffer = R.add(buffer, item)
+                    "next_obs": s.obs, "discount": jnp.zeros(c.num_envs)}
+            buffer = R.add_masked(buffer, item, jnp.ones(c.num_envs, bool))
 
             def update(learner, k):
                 k_sample, k_drop = jax.random.split(k)

@@ -6,11 +6,20 @@ the same machinery split into ``init`` and ``run_chunk`` so that the CLI's host 
 
 One iteration (inside ``lax.scan``, vmapped over seeds):
     epsilon-greedy actions for all N envs -> one decision of every env (auto-reset) ->
-    N transitions (obs, action, reward, true final obs, terminated) into the replay ->
-    ``updates_per_iteration`` gradient steps on uniform minibatches -> target update
-    when its period boundary is crossed.
-Bootstrapping uses (1 - terminated): a time-limit truncation still bootstraps from the
-true final observation (``info['final_obs']``), never from the next episode's reset.
+    transitions into the replay -> ``updates_per_iteration`` gradient steps on uniform
+    minibatches -> target update when its period boundary is crossed.
+
+Transitions (obs, action, reward, next_obs, discount), TD target = reward + discount x
+max Q_target(next_obs):
+    ``transitions="agent"`` (default): from one decision where the agent really was in
+        command (Algorithm 1's gate open at the tick) to the next one, as a semi-MDP
+        option: reward = the discounted sum of the rewards in between, discount =
+        gamma ** k over the k decisions in between. Decisions where the gate is closed
+        do not depend on the agent's action, so they are not transitions of its own.
+    ``transitions="decision"``: every decision (discount gamma). With ``ask_always``
+        the two coincide.
+The discount is 0 after a termination; a time-limit truncation still bootstraps from
+the true final observation (``info['final_obs']``), never from the next episode's reset.
 
 Counters: ``env_steps`` counts agent decisions summed over the envs of one seed (one
 decision = ``agent_period_steps`` control steps of 0.1 s); ``updates`` counts gradient
@@ -23,7 +32,7 @@ import dataclasses
 import hashlib
 import json
 import math
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 import flax.linen as nn
 import jax
@@ -37,6 +46,8 @@ from .env import NUM_ACTIONS, MixedEnv, NavEnv
 LOSSES = ("huber", "mse")
 OPTIMIZERS = ("adam", "rmsprop")
 EPSILON_SCHEDULES = ("linear", "per_episode")
+LR_SCHEDULES = ("constant", "linear")
+TRANSITIONS = ("agent", "decision")
 DOMAINS = ("agv", "asv", "both")
 # "both": the batch split between the ground robot and the WAM-V (MixedEnv).
 VEHICLES_BY_DOMAIN = {"agv": ("agv",), "asv": ("wamv", "otter", "bream"), "both": ("agv+wamv",)}
@@ -49,7 +60,7 @@ class TrainConfig:
     domain: str = "agv"
     vehicle: str = "agv"
     num_envs: int = 256
-    total_steps: int = 3_072_000  # agent decisions summed over the envs (per seed)
+    total_steps: int = 1_536_000  # agent decisions summed over the envs (per seed)
     num_seeds: int = 1
     seed: int = 0
     # network
@@ -62,10 +73,17 @@ class TrainConfig:
     optimizer: str = "adam"
     learning_rate: float = 3e-4  # 1e-3 was competent once then unstable (time_to_competence)
     rmsprop_decay: float = 0.9
+    lr_schedule: str = "constant"  # or "linear": decays to lr_end_fraction x lr over the run
+    lr_end_fraction: float = 0.1
     max_grad_norm: float = 10.0
     gamma: float = 0.99
     batch_size: int = 256
-    buffer_size: int = 131_072
+    # A third of the default run's transitions. Measured (default run, seed 0): with 131,072
+    # (the last ~2 % of the data) the policy peaked by 40 % of training and then degraded
+    # (training collision rate 0.48 over the last 20 chunks, an arena collision in eval);
+    # with 1,048,576: 0.23 and every ground mission completed. Polyak tau 0.005 (0.67) and
+    # lr 1e-4 (slower) did not help.
+    buffer_size: int = 1_048_576
     learning_starts: int = 10_000  # decisions collected before the first update
     updates_per_iteration: int = 4  # replay ratio = updates * batch / num_envs
     target_update_every: int = 250  # gradient steps between target updates
@@ -80,6 +98,7 @@ class TrainConfig:
     # Agent consulted only while the gate is open, as on the vehicle: measured to train better
     # (benchmarks/time_to_competence.py; see the README) than commanding at every decision.
     ask_always: bool = False
+    transitions: str = "agent"  # "agent" (semi-MDP between agent decisions) or "decision"
     agent_period_steps: int = 5  # control steps per decision (2 Hz at 10 Hz control)
     max_control_steps: int = 3000  # per training episode (5 min); the paper used 6,000
     scenarios: tuple = ()  # fixed layouts mixed into resets (built-in names or JSON paths); () = the domain's built-ins
@@ -121,14 +140,15 @@ class TrainConfig:
                 problems.append(f"{name} must be a non-negative integer, got {value!r}")
         if not self.hidden or any(not isinstance(w, int) or w < 1 for w in self.hidden):
             problems.append(f"hidden must be a non-empty tuple of positive layer widths, got {self.hidden!r}")
-        checks = [("loss", LOSSES), ("optimizer", OPTIMIZERS), ("epsilon_schedule", EPSILON_SCHEDULES)]
+        checks = [("loss", LOSSES), ("optimizer", OPTIMIZERS), ("epsilon_schedule", EPSILON_SCHEDULES),
+                  ("lr_schedule", LR_SCHEDULES), ("transitions", TRANSITIONS)]
         for name, allowed in checks:
             if getattr(self, name) not in allowed:
                 problems.append(f"{name} {getattr(self, name)!r} is not one of {allowed}")
         ranges = [("dropout", 0.0, 0.95), ("generator_prob", 0.0, 1.0), ("reset_fraction", 1e-9, 1.0),
                   ("gamma", 0.0, 1.0), ("tau", 1e-6, 1.0), ("epsilon_start", 0.0, 1.0),
                   ("epsilon_end", 0.0, 1.0), ("epsilon_fraction", 1e-9, 1.0), ("epsilon_decay", 0.0, 1.0),
-                  ("rmsprop_decay", 0.0, 1.0)]
+                  ("rmsprop_decay", 0.0, 1.0), ("lr_end_fraction", 0.0, 1.0)]
         for name, lo, hi in ranges:
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not (lo <= value <= hi) or not math.isfinite(value):
@@ -215,10 +235,15 @@ def make_network(config: TrainConfig) -> QNetwork:
 
 
 def make_optimizer(config: TrainConfig):
+    lr = config.learning_rate
+    if config.lr_schedule == "linear":
+        # Over every gradient step of the run (the optimiser's own count, so resumable).
+        iterations = -(-config.total_steps // config.num_envs)
+        lr = optax.linear_schedule(lr, lr * config.lr_end_fraction, max(iterations * config.updates_per_iteration, 1))
     if config.optimizer == "adam":
-        opt = optax.adam(config.learning_rate)
+        opt = optax.adam(lr)
     else:
-        opt = optax.rmsprop(config.learning_rate, decay=config.rmsprop_decay)
+        opt = optax.rmsprop(lr, decay=config.rmsprop_decay)
     return optax.chain(optax.clip_by_global_norm(config.max_grad_norm), opt)
 
 
@@ -237,7 +262,7 @@ def td_loss(network: QNetwork, config: TrainConfig, params, target_params, batch
         next_value = jnp.take_along_axis(q_next_target, best[:, None], axis=1)[:, 0]
     else:
         next_value = jnp.max(q_next_target, axis=1)
-    target = batch["reward"] + config.gamma * (1.0 - batch["terminated"]) * jax.lax.stop_gradient(next_value)
+    target = batch["reward"] + batch["discount"] * jax.lax.stop_gradient(next_value)
     error = q_taken - target
     loss = optax.huber_loss(error).mean() if config.loss == "huber" else jnp.mean(0.5 * error ** 2)
     return loss, jnp.mean(jnp.max(q, axis=1))
@@ -272,9 +297,46 @@ class TrainState:
     env_state: object  # EnvState batched over envs
     obs: jax.Array  # (N, D)
     episodes: jax.Array  # (N,) int32 finished episodes per env (the paper's epsilon decay)
+    pending: "Pending"  # per env: the transition opened at its last agent decision
     key: jax.Array
     env_steps: jax.Array  # () int32 decisions so far (sum over envs)
     updates: jax.Array  # () int32 gradient steps so far
+
+
+class Pending(NamedTuple):
+    """Per env (N,): the transition opened by the last agent decision, still accumulating."""
+
+    obs: jax.Array  # (N, D)
+    action: jax.Array  # (N,) int32
+    ret: jax.Array  # (N,) discounted reward since that decision
+    discount: jax.Array  # (N,) gamma ** decisions since that decision
+    valid: jax.Array  # (N,) bool, a decision is open
+
+
+def agent_transitions(pending: Pending, obs, action, reward, final_obs, terminated, done, decided, gamma):
+    """One decision of every env -> (rows field -> (2N, ...), valid (2N,), new Pending).
+
+    obs (N, D): the observation the decision was taken on; decided (N,): the agent was in
+    command (its action took effect). A decision closes the open transition at ``obs``
+    (row 1) and opens its own; a decision without the agent adds its reward to the open
+    one. An episode end closes the open transition at ``final_obs`` (row 2), with
+    discount 0 after a termination (bootstrapped after a truncation).
+    """
+    closing = pending.valid & decided
+    row1 = {"obs": pending.obs, "action": pending.action, "reward": pending.ret, "next_obs": obs,
+            "discount": pending.discount}
+    opened = Pending(obs=jnp.where(decided[:, None], obs, pending.obs),
+                     action=jnp.where(decided, action, pending.action),
+                     ret=jnp.where(decided, reward, pending.ret + pending.discount * reward),
+                     discount=jnp.where(decided, gamma, pending.discount * gamma),
+                     valid=pending.valid | decided)
+    ending = opened.valid & done
+    row2 = {"obs": opened.obs, "action": opened.action, "reward": opened.ret, "next_obs": final_obs,
+            "discount": opened.discount * (1.0 - terminated.astype(jnp.float32))}
+    rows = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), row1, row2)
+    after = opened._replace(valid=opened.valid & ~done, ret=jnp.where(done, 0.0, opened.ret),
+                            discount=jnp.where(done, 1.0, opened.discount))
+    return rows, jnp.concatenate([closing, ending]), after
 
 
 class Trainer:
@@ -320,8 +382,9 @@ class Trainer:
     def _constrain(self, state: TrainState) -> TrainState:
         if self.mesh is None:
             return state
-        env_state, obs, episodes = self._env_sharded((state.env_state, state.obs, state.episodes))
-        return state.replace(env_state=env_state, obs=obs, episodes=episodes)
+        env_state, obs, episodes, pending = self._env_sharded((state.env_state, state.obs, state.episodes,
+                                                                state.pending))
+        return state.replace(env_state=env_state, obs=obs, episodes=episodes, pending=pending)
 
     # ------------------------------------------------------------------ init
 
@@ -335,10 +398,13 @@ class Trainer:
         params = self.network.init(k_net, dummy)
         obs, env_state = self.env.batch_reset(k_env, self.config.num_envs, self.env_params)
         item = {"obs": obs[0], "action": jnp.int32(0), "reward": jnp.float32(0.0), "next_obs": obs[0],
-                "terminated": jnp.float32(0.0)}
+                "discount": jnp.float32(0.0)}
+        n = self.config.num_envs
+        pending = Pending(obs=jnp.zeros_like(obs), action=jnp.zeros(n, jnp.int32), ret=jnp.zeros(n, jnp.float32),
+                          discount=jnp.ones(n, jnp.float32), valid=jnp.zeros(n, bool))
         return TrainState(params=params, target_params=params, opt_state=self.optimizer.init(params),
                           buffer=R.init(item, self.buffer_capacity), env_state=env_state, obs=obs,
-                          episodes=jnp.zeros(self.config.num_envs, jnp.int32), key=k_loop,
+                          episodes=jnp.zeros(self.config.num_envs, jnp.int32), pending=pending, key=k_loop,
                           env_steps=jnp.int32(0), updates=jnp.int32(0))
 
     def init(self, key) -> TrainState:
@@ -349,7 +415,7 @@ class Trainer:
             repl = jax.sharding.NamedSharding(self.mesh, jax.sharding.PartitionSpec())
             put = lambda tree, s: jax.tree.map(lambda x: jax.device_put(x, s), tree)
             state = state.replace(**{f.name: put(getattr(state, f.name), spec if f.name in
-                                                 ("env_state", "obs", "episodes") else repl)
+                                                 ("env_state", "obs", "episodes", "pending") else repl)
                                      for f in dataclasses.fields(state)})
         return state
 
@@ -376,11 +442,12 @@ class Trainer:
         obs, env_state, reward, terminated, truncated, info = self.env.batch_step(
             k_step, state.env_state, actions, self.env_params, self.num_resets)
         done = info["done"]
-        transitions = {"obs": state.obs, "action": actions, "reward": reward, "next_obs": info["final_obs"],
-                       "terminated": terminated.astype(jnp.float32)}
-        buffer = R.add(state.buffer, transitions)
+        decided = info["agent_active"] if c.transitions == "agent" else jnp.ones_like(done)
+        rows, valid, pending = agent_transitions(state.pending, state.obs, actions, reward, info["final_obs"],
+                                                 terminated, done, decided, c.gamma)
+        buffer = R.add_masked(state.buffer, rows, valid)
         env_steps = state.env_steps + c.num_envs
-        learn = env_steps >= max(c.learning_starts, c.batch_size)
+        learn = (env_steps >= max(c.learning_starts, c.batch_size)) & (buffer.size >= c.batch_size)
 
         def update(carry, k):
             k_sample, k_drop = jax.random.split(k)
@@ -404,7 +471,7 @@ class Trainer:
         }
         new_state = TrainState(params=params, target_params=target_params, opt_state=opt_state, buffer=buffer,
                                env_state=env_state, obs=obs, episodes=state.episodes + done.astype(jnp.int32),
-                               key=key, env_steps=env_steps, updates=updates)
+                               pending=pending, key=key, env_steps=env_steps, updates=updates)
         return new_state, metrics
 
     def _chunk_impl(self, state: TrainState):

@@ -45,6 +45,19 @@ def add(replay: Replay, batch: dict) -> Replay:
     return Replay(data=data, position=(replay.position + n) % capacity, size=jnp.minimum(replay.size + n, capacity))
 
 
+def add_masked(replay: Replay, batch: dict, valid) -> Replay:
+    """batch: field -> (M, ...), valid: (M,) bool: write only the valid rows, packed in
+    order after the newest ones (oldest overwritten). For a variable number of
+    transitions per iteration (the trainer's agent-decision transitions)."""
+    capacity = jax.tree.leaves(replay.data)[0].shape[0]
+    offset = jnp.cumsum(valid.astype(jnp.int32)) - 1
+    rows = jnp.where(valid, (replay.position + offset) % capacity, capacity)  # capacity: dropped
+    data = {k: replay.data[k].at[rows].set(batch[k].astype(replay.data[k].dtype), mode="drop") for k in replay.data}
+    count = jnp.sum(valid.astype(jnp.int32))
+    return Replay(data=data, position=(replay.position + count) % capacity,
+                  size=jnp.minimum(replay.size + count, capacity))
+
+
 def sample(replay: Replay, key, batch_size: int) -> dict:
     """Uniform over the filled rows (with replacement): field -> (batch_size, ...)."""
     index = jax.random.randint(key, (batch_size,), 0, jnp.maximum(replay.size, 1))

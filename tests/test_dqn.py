@@ -44,7 +44,7 @@ def _probe_batch():
         rows.append((s2, a, 0.0, s1, 0.0))
     obs, act, rew, nxt, term = map(np.array, zip(*rows))
     return {"obs": jnp.asarray(obs), "action": jnp.asarray(act, jnp.int32), "reward": jnp.asarray(rew, jnp.float32),
-            "next_obs": jnp.asarray(nxt), "terminated": jnp.asarray(term, jnp.float32)}
+            "next_obs": jnp.asarray(nxt), "discount": jnp.asarray(0.99 * (1.0 - term), jnp.float32)}
 
 
 @pytest.mark.parametrize("name", ["fast", "paper"])
@@ -122,3 +122,48 @@ def test_seeds_differ_in_init_and_exploration():
     assert kernels and all(not np.allclose(x[0], x[1]) for x in kernels)
     state, _ = train.trainer.run_chunk(state)
     assert not np.array_equal(np.asarray(state.obs[0]), np.asarray(state.obs[1]))
+
+
+def test_linear_learning_rate_schedule_decays_to_its_end_fraction():
+    import optax
+
+    config = preset("fast", num_envs=4, total_steps=40, updates_per_iteration=2, lr_schedule="linear",
+                    lr_end_fraction=0.1, learning_rate=1e-2)
+    optimizer = make_optimizer(config)
+    params = {"w": jnp.zeros(3)}
+    state = optimizer.init(params)
+    steps = []
+    for _ in range(20):  # 10 iterations x 2 updates: the whole run
+        updates, state = optimizer.update({"w": jnp.ones(3)}, state, params)
+        params = optax.apply_updates(params, updates)
+        steps.append(float(-updates["w"][0]))
+    # Adam's step on a constant gradient is the learning rate itself: linear from 1e-2
+    # towards 1e-3, reached at the run's 20th gradient step.
+    np.testing.assert_allclose(steps, [1e-2 * (1 - 0.9 * k / 20) for k in range(20)], rtol=1e-3)
+    with pytest.raises(ValueError, match="lr_schedule"):
+        preset("fast", lr_schedule="cosine")
+
+
+def test_agent_transitions_span_the_decisions_without_the_agent():
+    from jaxnav.dqn import Pending, agent_transitions
+
+    g = 0.9
+    obs = [np.full((1, 2), float(t), np.float32) for t in range(6)]
+    final = np.full((1, 2), 99.0, np.float32)
+    # (decided, reward, terminated, done) per decision of one env
+    script = [(True, 1.0, False, False), (False, 2.0, False, False), (True, 3.0, False, False),
+              (False, 4.0, True, True), (False, 5.0, False, False), (True, 6.0, False, True)]
+    pending = Pending(obs=jnp.zeros((1, 2)), action=jnp.zeros(1, jnp.int32), ret=jnp.zeros(1),
+                      discount=jnp.ones(1), valid=jnp.zeros(1, bool))
+    emitted = []
+    for t, (decided, r, term, done) in enumerate(script):
+        rows, valid, pending = agent_transitions(pending, jnp.asarray(obs[t]), jnp.array([t]), jnp.array([r]),
+                                                 jnp.asarray(final), jnp.array([term]), jnp.array([done]),
+                                                 jnp.array([decided]), g)
+        for i in np.nonzero(np.asarray(valid))[0]:
+            emitted.append((float(rows["obs"][i, 0]), int(rows["action"][i]), float(rows["reward"][i]),
+                            float(rows["next_obs"][i, 0]), float(rows["discount"][i])))
+    expected = [(0.0, 0, 1.0 + g * 2.0, 2.0, g * g),  # decision 0 -> decision 2 across decision 1
+                (2.0, 2, 3.0 + g * 4.0, 99.0, 0.0),  # decision 2 -> termination at 3
+                (5.0, 5, 6.0, 99.0, g)]  # decision 5 ends in a truncation: bootstraps
+    np.testing.assert_allclose(emitted, expected, rtol=1e-6)
