@@ -10,7 +10,6 @@ compilation and exclude the evaluations. "Competent" = every built-in mission co
 in every episode without a collision; the first time that happens is reported.
 """
 
-import argparse
 import json
 import os
 import platform

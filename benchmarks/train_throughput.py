@@ -13,7 +13,6 @@ where the time goes. ``--profile DIR`` also writes a ``jax.profiler`` trace of o
 (open with Perfetto) and prints the slowest XLA ops.
 """
 
-import argparse
 import collections
 import dataclasses
 import glob
@@ -55,10 +54,10 @@ def split_timings(trainer: Trainer, state):
     def env_part(s):
         def body(carry, k):
             env_state, obs = carry
-            k_act, k_step = jax.random.split(k)
+            k_explore, k_random, k_step = jax.random.split(k, 3)
             q = trainer.network.apply(s.params, obs)
-            actions = jnp.where(jax.random.uniform(k_act, (c.num_envs,)) < 0.1,
-                                jax.random.randint(k_act, (c.num_envs,), 0, NUM_ACTIONS), jnp.argmax(q, 1))
+            actions = jnp.where(jax.random.uniform(k_explore, (c.num_envs,)) < 0.1,
+                                jax.random.randint(k_random, (c.num_envs,), 0, NUM_ACTIONS), jnp.argmax(q, 1))
             obs, env_state, *_ = trainer.env.batch_step(k_step, env_state, actions.astype(jnp.int32),
                                                         trainer.env_params, trainer.num_resets)
             return (env_state, obs), None

@@ -3,7 +3,6 @@
 import math
 
 import numpy as np
-import pytest
 
 from jaxnav import lidar
 from jaxnav.world import bounds_segments, box_segments, pack_world, polygon_segments

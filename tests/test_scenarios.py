@@ -1,7 +1,6 @@
 """Scenario loading, validation errors, built-ins and the world they pack into."""
 
 import json
-import math
 
 import numpy as np
 import pytest

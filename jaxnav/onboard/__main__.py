@@ -27,7 +27,6 @@ import numpy as np
 from . import Agent, Autonomy
 from .. import geo, lidar, vehicles
 from ..export import PolicyError
-from ..presets import get_preset
 from ..scenarios import ScenarioError, load_scenario
 from ..world import clearance
 
