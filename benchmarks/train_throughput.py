@@ -8,7 +8,8 @@ For each config (the CLI's config, or one per ``--sweep-envs`` value), builds th
 exactly as ``python -m jaxnav.train`` does, compiles a chunk (reported separately), then
 times ``--chunks`` chunks. The same chunk is then split into its two halves, each timed
 alone over as many iterations: the environment (epsilon-greedy act + ``batch_step``) and
-learning (replay insert + ``updates_per_iteration`` gradient steps), so the split says
+learning (replay insert + ``updates_per_iteration`` gradient steps), each through the
+Trainer's own ``act`` / ``learn``, so the split says
 where the time goes. ``--profile DIR`` also writes a ``jax.profiler`` trace of one chunk
 (open with Perfetto) and prints the slowest XLA ops.
 """
@@ -29,8 +30,7 @@ import jax.numpy as jnp
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from jaxnav import replay as R  # noqa: E402
-from jaxnav.dqn import Trainer, sgd_step  # noqa: E402
-from jaxnav.env import NUM_ACTIONS  # noqa: E402
+from jaxnav.dqn import Trainer  # noqa: E402
 from jaxnav.train import build_parser, config_from_args  # noqa: E402
 
 
@@ -55,11 +55,9 @@ def split_timings(trainer: Trainer, state):
         def body(carry, k):
             env_state, obs = carry
             k_explore, k_random, k_step = jax.random.split(k, 3)
-            q = trainer.network.apply(s.params, obs)
-            actions = jnp.where(jax.random.uniform(k_explore, (c.num_envs,)) < 0.1,
-                                jax.random.randint(k_random, (c.num_envs,), 0, NUM_ACTIONS), jnp.argmax(q, 1))
-            obs, env_state, *_ = trainer.env.batch_step(k_step, env_state, actions.astype(jnp.int32),
-                                                        trainer.env_params, trainer.num_resets)
+            _, _, actions = trainer.act(s.replace(obs=obs), k_explore, k_random)
+            obs, env_state, *_ = trainer.env.batch_step(k_step, env_state, actions, trainer.env_params,
+                                                        trainer.num_resets)
             return (env_state, obs), None
 
         return jax.lax.scan(body, (s.env_state, s.obs), jax.random.split(s.key, iterations))[0]
@@ -71,13 +69,7 @@ def split_timings(trainer: Trainer, state):
             item = {"obs": s.obs, "action": jnp.zeros(c.num_envs, jnp.int32), "reward": jnp.zeros(c.num_envs),
                     "next_obs": s.obs, "discount": jnp.zeros(c.num_envs)}
             buffer = R.add_masked(buffer, item, jnp.ones(c.num_envs, bool))
-
-            def update(learner, k):
-                k_sample, k_drop = jax.random.split(k)
-                batch = R.sample(buffer, k_sample, c.batch_size)
-                return sgd_step(trainer.network, trainer.optimizer, c, learner, batch, k_drop)
-
-            learner, _ = jax.lax.scan(update, learner, jax.random.split(k, c.updates_per_iteration))
+            learner, _ = trainer.learn(buffer, learner, k)
             return (buffer, learner), None
 
         learner = (s.params, s.target_params, s.opt_state, s.updates)

@@ -46,6 +46,18 @@ def namespace(*values):
     return np
 
 
+def dot2(a, b):
+    """Dot product over a last axis of size 2, written out: XLA's CPU backend runs a
+    reduction over a 2-wide axis as a generic reduce, measured ~10x slower than this
+    (1 ms per 4096 x 40 distances)."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]
+
+
+def norm2(v, xp):
+    """Euclidean norm over a last axis of size 2 (see ``dot2``)."""
+    return xp.sqrt(dot2(v, v))
+
+
 def clip(x, lo, hi, xp):
     """``xp.clip`` as max-then-min: the same values (NaN propagates), but NumPy's clip on
     scalars costs ~8 us a call against ~1 us for this (measured onboard)."""

@@ -40,7 +40,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import ACTION_OFFSETS_DEG
-from ._xp import clip as _clip, namespace, wrap_angle
+from ._xp import clip as _clip, namespace, norm2, wrap_angle
 from .ilos import ILOS, GuidanceParams, GuidanceState, Path, guidance_step, los_heading
 from .ilos import initial_state as guidance_init
 from .pid import FrontseatParams, FrontseatState, frontseat_init, frontseat_step
@@ -116,7 +116,7 @@ def build_observation(params: AutonomyParams, ranges, position, heading, objecti
     num_beams = ranges.shape[-1]
     to_goal = objective - position
     theta_goal = wrap_angle(xp.arctan2(to_goal[1], to_goal[0]) - heading, xp)
-    dist_goal = xp.sqrt(to_goal[0] * to_goal[0] + to_goal[1] * to_goal[1])
+    dist_goal = norm2(to_goal, xp)
     nearest = xp.argmin(ranges)
     beam_angle = -params.fov / 2 + (nearest + 0.5) * (params.fov / num_beams)
     scaled = _clip(ranges / params.max_range, 0.0, 1.0, xp)

@@ -334,9 +334,8 @@ def agent_transitions(pending: Pending, obs, action, reward, final_obs, terminat
     row2 = {"obs": opened.obs, "action": opened.action, "reward": opened.ret, "next_obs": final_obs,
             "discount": opened.discount * (1.0 - terminated.astype(jnp.float32))}
     rows = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), row1, row2)
-    after = opened._replace(valid=opened.valid & ~done, ret=jnp.where(done, 0.0, opened.ret),
-                            discount=jnp.where(done, 1.0, opened.discount))
-    return rows, jnp.concatenate([closing, ending]), after
+    # What an invalid pending accumulates is never emitted: a decision overwrites it.
+    return rows, jnp.concatenate([closing, ending]), opened._replace(valid=opened.valid & ~done)
 
 
 class Trainer:
@@ -431,14 +430,33 @@ class Trainer:
         eps = c.epsilon_start + (c.epsilon_end - c.epsilon_start) * frac
         return jnp.full(state.episodes.shape, eps, jnp.float32)
 
-    def _iteration(self, state: TrainState):
+    def act(self, state: TrainState, k_explore, k_random):
+        """Epsilon-greedy for the N envs of one seed -> (Q (N, A), epsilon (N,), actions (N,))."""
         c = self.config
-        key, k_explore, k_random, k_step, k_update = jax.random.split(state.key, 5)
         q = self.network.apply(state.params, state.obs)
         eps = self.epsilon(state)
         explore = jax.random.uniform(k_explore, (c.num_envs,)) < eps
         random_actions = jax.random.randint(k_random, (c.num_envs,), 0, NUM_ACTIONS)
-        actions = jnp.where(explore, random_actions, jnp.argmax(q, axis=1)).astype(jnp.int32)
+        return q, eps, jnp.where(explore, random_actions, jnp.argmax(q, axis=1)).astype(jnp.int32)
+
+    def learn(self, buffer: R.Replay, learner, key, enabled=True):
+        """``updates_per_iteration`` gradient steps on uniform minibatches of ``buffer``;
+        learner = (params, target_params, opt_state, updates), kept as is where not
+        ``enabled``. -> (new learner, losses (updates_per_iteration,))."""
+        c = self.config
+
+        def update(carry, k):
+            k_sample, k_drop = jax.random.split(k)
+            batch = R.sample(buffer, k_sample, c.batch_size)
+            new, loss = sgd_step(self.network, self.optimizer, c, carry, batch, k_drop)
+            return jax.tree.map(lambda a, b: jnp.where(enabled, b, a), carry, new), loss
+
+        return jax.lax.scan(update, learner, jax.random.split(key, c.updates_per_iteration))
+
+    def _iteration(self, state: TrainState):
+        c = self.config
+        key, k_explore, k_random, k_step, k_update = jax.random.split(state.key, 5)
+        q, eps, actions = self.act(state, k_explore, k_random)
         obs, env_state, reward, terminated, truncated, info = self.env.batch_step(
             k_step, state.env_state, actions, self.env_params, self.num_resets)
         done = info["done"]
@@ -448,17 +466,8 @@ class Trainer:
         buffer = R.add_masked(state.buffer, rows, valid)
         env_steps = state.env_steps + c.num_envs
         learn = (env_steps >= max(c.learning_starts, c.batch_size)) & (buffer.size >= c.batch_size)
-
-        def update(carry, k):
-            k_sample, k_drop = jax.random.split(k)
-            batch = R.sample(buffer, k_sample, c.batch_size)
-            new, loss = sgd_step(self.network, self.optimizer, c, carry, batch, k_drop)
-            carry = jax.tree.map(lambda a, b: jnp.where(learn, b, a), carry, new)
-            return carry, loss
-
-        (params, target_params, opt_state, updates), losses = jax.lax.scan(
-            update, (state.params, state.target_params, state.opt_state, state.updates),
-            jax.random.split(k_update, c.updates_per_iteration))
+        (params, target_params, opt_state, updates), losses = self.learn(
+            buffer, (state.params, state.target_params, state.opt_state, state.updates), k_update, learn)
         episode = info["episode"]
         success = episode.completed & ~episode.collided
         metrics = {

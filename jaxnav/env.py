@@ -28,14 +28,14 @@ from flax import struct
 from . import generator as G
 from . import lidar
 from .autonomy import AutonomyParams, build_observation, objective_waypoint, observation_size
-from ._xp import wrap_angle
+from ._xp import norm2, wrap_angle
 from .ilos import ILOS, GuidanceParams, Path, pad_path
 from .lidar import LidarParams
 from .pid import FrontseatParams
-from .presets import VehiclePreset, get_preset
+from .presets import VehiclePreset, domain_of, get_preset
 from .scenarios import Scenario, builtin_names, load_scenario
 from .sim import Environment, SimState, initial_sim_state, sim_step
-from .world import World, dot2
+from .world import World
 
 NUM_ACTIONS = 5
 
@@ -113,8 +113,7 @@ class NavEnv:
         self.max_circles = max(max_circles, need_c)
         self.max_segments = max(max_segments, need_s)
         self.max_waypoints = max(max_waypoints, num_legs + 1)
-        domain = "agv" if vehicle == "agv" else "asv"
-        names = builtin_names(domain) if builtins is None else list(builtins)
+        names = builtin_names(domain_of(vehicle)) if builtins is None else list(builtins)
         # Entries are built-in names, ``builtin:NAME`` or scenario JSON paths.
         self.builtin_scenarios = [load_scenario(n if n.startswith("builtin:") or n.endswith(".json") else
                                                 "builtin:" + n) for n in names]
@@ -180,7 +179,7 @@ class NavEnv:
         ranges = self._scan(key, sim, params)
         goal = objective_waypoint(path, sim.autonomy.guidance, jnp)
         state = EnvState(sim=sim, path=path, env=env, ranges=ranges,
-                         goal_distance=_norm2(goal - sim.vehicle.pose[:2]), time=jnp.int32(0),
+                         goal_distance=norm2(goal - sim.vehicle.pose[:2], jnp), time=jnp.int32(0),
                          metrics=_zero_metrics())
         return self._observe(state, params), state
 
@@ -226,7 +225,7 @@ class NavEnv:
                 active_steps=m.active_steps + (live & info["active"]).astype(jnp.int32),
                 xte_max=jnp.where(live, jnp.maximum(m.xte_max, xte), m.xte_max),
                 collided=m.collided | (live & info["collided"]),
-                distance=m.distance + jnp.where(live, _norm2(new_sim.vehicle.pose[:2] - sim.vehicle.pose[:2]),
+                distance=m.distance + jnp.where(live, norm2(new_sim.vehicle.pose[:2] - sim.vehicle.pose[:2], jnp),
                                                 0.0),
             )
             finished = new_sim.autonomy.guidance.done | m.collided | (state.time + i + 1 >= params.max_control_steps)
@@ -245,7 +244,7 @@ class NavEnv:
         pose = sim.vehicle.pose
         goal = objective_waypoint(state.path, guidance, jnp)
         to_goal = goal - pose[:2]
-        distance = _norm2(to_goal)
+        distance = norm2(to_goal, jnp)
         goal_distance = jnp.where(guidance.leg != start_leg, distance, state.goal_distance)
         theta = wrap_angle(jnp.arctan2(to_goal[1], to_goal[0]) - pose[2], jnp)
         heading_reward = params.heading_reward_scale * (1.0 - 2.0 * jnp.abs(theta) / math.pi)
@@ -275,7 +274,6 @@ class NavEnv:
         state_out = jax.tree.map(lambda a, b: jnp.where(done, a, b), reset_state, new_state)
         obs_out = jnp.where(done, reset_obs, obs)
         return obs_out, state_out, reward, terminated, truncated, info
-
 
     def batch_reset(self, key, num_envs: int, params: EnvParams):
         """``num_envs`` fresh envs -> (obs (N, 4 + B), batched state)."""
@@ -349,10 +347,6 @@ class MixedEnv:
         cat = lambda *xs: jnp.concatenate(xs)
         obs, reward, terminated, truncated, info = (jax.tree.map(cat, *[o[i] for o in outs]) for i in (0, 2, 3, 4, 5))
         return obs, tuple(o[1] for o in outs), reward, terminated, truncated, info
-
-
-def _norm2(v):
-    return jnp.sqrt(dot2(v, v))
 
 
 def _random_vector(k_mag, k_dir, max_norm):

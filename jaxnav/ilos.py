@@ -27,7 +27,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-from ._xp import clip as _clip, namespace, wrap_angle
+from ._xp import clip as _clip, dot2, namespace, norm2, wrap_angle
 
 LOS, ILOS, ALOS, WORLD_ILOS = "los", "ilos", "alos", "wilos"
 LAWS = (LOS, ILOS, ALOS, WORLD_ILOS)
@@ -155,12 +155,11 @@ def guidance_step(params: GuidanceParams, state: GuidanceState, position, path: 
         new = state._replace(y_int=_clip(y_int, -params.max_integral, params.max_integral, xp))
     elif law == WORLD_ILOS:
         normal = xp.stack([-xp.sin(pi_h), xp.cos(pi_h)])
-        y_int = state.drift[0] * normal[0] + state.drift[1] * normal[1]
+        y_int = dot2(state.drift, normal)
         shifted = y_e + params.kappa * y_int
         psi_d = pi_h - xp.arctan(shifted / delta)
         drift = state.drift + (gate * dt * delta * y_e / (delta * delta + shifted * shifted)) * normal
-        size = xp.sqrt(drift[0] * drift[0] + drift[1] * drift[1])
-        drift = drift * xp.minimum(1.0, params.max_integral / xp.maximum(size, 1e-12))
+        drift = drift * xp.minimum(1.0, params.max_integral / xp.maximum(norm2(drift, xp), 1e-12))
         new = state._replace(y_int=y_int, drift=drift)
     else:
         psi_d = pi_h - state.beta_hat - xp.arctan(y_e / delta)

@@ -115,6 +115,11 @@ PRESETS = {p.name: p for p in (AGV, WAMV, OTTER, BREAM)}
 DOMAIN_DEFAULT = {"agv": "agv", "asv": "wamv"}
 
 
+def domain_of(vehicle: str) -> str:
+    """'agv' for the ground robot, 'asv' for a vessel, 'both' for a '+'-joined mix."""
+    return "both" if "+" in vehicle else ("agv" if vehicle == "agv" else "asv")
+
+
 def get_preset(name: str) -> VehiclePreset:
     if name not in PRESETS:
         raise ValueError(f"unknown vehicle {name!r}; choose one of {sorted(PRESETS)}")

@@ -272,6 +272,7 @@ def _finish(config, state, out, lines, env_steps, best_path=None) -> dict:
     import shutil
 
     from .evaluate import Evaluator, evaluate_builtins
+    from .presets import domain_of
     from .scenarios import builtin_names
 
     policies = []
@@ -289,7 +290,7 @@ def _finish(config, state, out, lines, env_steps, best_path=None) -> dict:
         evals = []
         for vehicle in config.vehicles:
             evaluator = Evaluator(vehicle, config.eval_episodes, agent_period_steps=config.agent_period_steps)
-            names = builtin_names("agv" if vehicle == "agv" else "asv")
+            names = builtin_names(domain_of(vehicle))
             for seed, path in enumerate(policies):
                 weights, _ = load_policy(path)
                 for row in evaluate_builtins(weights, vehicle, names, config.eval_episodes, seed=1000 + seed,
@@ -364,6 +365,7 @@ def build_parser():
 
 def config_from_args(args):
     from .dqn import TrainConfig, VEHICLES_BY_DOMAIN, preset
+    from .presets import domain_of
 
     overrides = {}
     fields = {f.name for f in dataclasses.fields(TrainConfig)}
@@ -383,8 +385,7 @@ def config_from_args(args):
     if "domain" in overrides and "vehicle" not in overrides:
         overrides["vehicle"] = VEHICLES_BY_DOMAIN.get(overrides["domain"], ("?",))[0]
     if "vehicle" in overrides and "domain" not in overrides:
-        vehicle = overrides["vehicle"]
-        overrides["domain"] = "agv" if vehicle == "agv" else ("both" if "+" in str(vehicle) else "asv")
+        overrides["domain"] = domain_of(str(overrides["vehicle"]))
     try:
         return preset(args.preset, **overrides)
     except (TypeError, ValueError) as err:

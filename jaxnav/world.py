@@ -12,7 +12,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._xp import namespace
+from ._xp import dot2, namespace
 
 FAR = 1e9  # distance reported by an empty (masked) primitive slot, metres
 
@@ -88,13 +88,6 @@ def pack_world(circles, segments, max_circles: int, max_segments: int, dtype=np.
 def advance(world: World, dt) -> World:
     """Move the moving circles by their velocity over ``dt`` seconds."""
     return world._replace(circle_center=world.circle_center + world.circle_velocity * dt)
-
-
-def dot2(a, b):
-    """Dot product over a last axis of size 2, written out: XLA's CPU backend runs a
-    reduction over a 2-wide axis as a generic reduce, measured ~10x slower than this
-    (1 ms per 4096 x 40 distances)."""
-    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]
 
 
 def point_segment_distance(point, seg_start, seg_end):
