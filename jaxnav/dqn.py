@@ -37,6 +37,7 @@ from typing import NamedTuple, Sequence
 import flax.linen as nn
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optax
 from flax import struct
 
@@ -114,7 +115,7 @@ class TrainConfig:
     eval_episodes: int = 4
     validate_every: int = 6  # chunks between validations on procedural layouts (0: off, export the last)
     validation_layouts: int = 32
-    devices: int = 0  # 0: all local devices; the env batch is split over them
+    devices: int = 0  # 0: all devices (of every process under jax.distributed); the env batch is split over them
 
     @property
     def vehicles(self) -> tuple:
@@ -358,18 +359,44 @@ class Trainer:
         self.steps_per_chunk = config.num_envs * config.iterations_per_chunk
         self.num_resets = max(1, math.ceil(config.reset_fraction * config.num_envs))
         self.num_chunks = -(-config.total_steps // self.steps_per_chunk)
-        devices = jax.local_devices()
+        # Every device of every process (jax.distributed): the env batch is split over all
+        # of them, parameters and the replay are replicated, gradients are averaged by XLA.
+        devices = jax.devices()
         count = len(devices) if config.devices == 0 else config.devices
         if count > len(devices):
-            raise ValueError(f"devices={count} but only {len(devices)} local devices are present")
+            raise ValueError(f"devices={count} but only {len(devices)} devices are present")
+        if jax.process_count() > 1 and count != len(devices):
+            raise ValueError(f"devices={count}: a run over {jax.process_count()} processes uses all "
+                             f"{len(devices)} devices (devices=0)")
         if config.num_envs % count:
             raise ValueError(f"num_envs={config.num_envs} must be divisible by the {count} devices used")
         self.mesh = (jax.make_mesh((count,), ("envs",), axis_types=(jax.sharding.AxisType.Auto,),
                                    devices=devices[:count]) if count > 1 else None)
-        self._chunk = jax.jit(self._chunk_impl, donate_argnums=0)
-        self._init = jax.jit(jax.vmap(self._init_one))
+        init = jax.vmap(self._init_one)
+        if self.mesh is None:
+            self._init = jax.jit(init)
+            self._chunk = jax.jit(self._chunk_impl, donate_argnums=0)
+        else:
+            # Explicit shardings in and out: with several processes no array may be left
+            # for XLA to place, and metrics must come back replicated to be read on each host.
+            shapes = jax.eval_shape(init, jax.ShapeDtypeStruct((config.num_seeds, 2), jnp.uint32))
+            self.state_shardings = self._state_shardings(shapes)
+            replicated = jax.sharding.NamedSharding(self.mesh, jax.sharding.PartitionSpec())
+            self._init = jax.jit(init, in_shardings=replicated, out_shardings=self.state_shardings)
+            self._chunk = jax.jit(self._chunk_impl, donate_argnums=0, in_shardings=(self.state_shardings,),
+                                  out_shardings=(self.state_shardings, replicated))
 
     # ------------------------------------------------------------------ sharding
+
+    ENV_FIELDS = ("env_state", "obs", "episodes", "pending")
+
+    def _state_shardings(self, state: "TrainState") -> "TrainState":
+        """Per-leaf shardings: env fields split on axis 1 (after seeds), the rest replicated."""
+        split = jax.sharding.NamedSharding(self.mesh, jax.sharding.PartitionSpec(None, "envs"))
+        replicated = jax.sharding.NamedSharding(self.mesh, jax.sharding.PartitionSpec())
+        return state.replace(**{f.name: jax.tree.map(lambda _: split if f.name in self.ENV_FIELDS else replicated,
+                                                     getattr(state, f.name))
+                                for f in dataclasses.fields(state)})
 
     def _env_sharded(self, tree):
         """Split the env axis (axis 1, after seeds) over the devices; everything else replicated."""
@@ -408,15 +435,10 @@ class Trainer:
 
     def init(self, key) -> TrainState:
         """All seeds' initial states (leading axis = seed) from one key."""
-        state = self._init(self.seed_keys(key))
-        if self.mesh is not None:
-            spec = jax.sharding.NamedSharding(self.mesh, jax.sharding.PartitionSpec(None, "envs"))
-            repl = jax.sharding.NamedSharding(self.mesh, jax.sharding.PartitionSpec())
-            put = lambda tree, s: jax.tree.map(lambda x: jax.device_put(x, s), tree)
-            state = state.replace(**{f.name: put(getattr(state, f.name), spec if f.name in
-                                                 ("env_state", "obs", "episodes", "pending") else repl)
-                                     for f in dataclasses.fields(state)})
-        return state
+        keys = self.seed_keys(key)
+        # A host array (the same on every process) enters a multi-process program as a
+        # replicated value; a committed single-device array would not.
+        return self._init(keys if self.mesh is None else np.asarray(jax.device_get(keys)))
 
     # ------------------------------------------------------------------ one iteration
 

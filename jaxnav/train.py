@@ -56,6 +56,10 @@ def save_checkpoint(manager, step: int, state, config, metrics_lines: int):
     manager.save(step, args=ocp.args.Composite(state=ocp.args.StandardSave(state), meta=ocp.args.JsonSave(meta)))
     manager.wait_until_finished()
     # The config beside the checkpoint, readable without Orbax.
+    import jax
+
+    if jax.process_index() != 0:
+        return
     with open(os.path.join(str(manager.directory), f"config_{step}.json"), "w") as f:
         json.dump(meta, f, indent=2)
 
@@ -126,11 +130,13 @@ def policy_weights(state, seed: int = 0) -> dict:
     return {k: np.asarray(v, np.float32) for k, v in flatten_flax_params(params).items()}
 
 
-def export_state(config, state, out: str, seed: int = 0, step: int | None = None, validation=None) -> str:
+def export_state(config, state, out: str, seed: int = 0, step: int | None = None, validation=None,
+                 weights: dict | None = None) -> str:
+    """Write seed ``seed``'s greedy policy (or the given ``weights`` of it) to ``out``."""
     from . import presets
     from .export import build_manifest, save_policy
 
-    weights = policy_weights(state, seed)
+    weights = policy_weights(state, seed) if weights is None else weights
     p = presets.get_preset(config.vehicles[0])
     manifest = build_manifest(weights, hidden=config.hidden, dueling=config.dueling, num_beams=24,
                               vehicle=config.vehicle, domain=config.domain, autonomy=p.autonomy, lidar=p.lidar,
@@ -186,10 +192,18 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
     """Train ``config`` into the run folder ``out``. ``stop_after_chunks`` ends early
     (after a checkpoint), as a crash would: for tests of ``--resume``."""
     import jax
+    from jax.experimental import multihost_utils
 
     from .dqn import trainer_for
 
     t_start = time.perf_counter()
+    # Under jax.distributed every process runs this same loop (each chunk is one program
+    # over all their devices; Orbax writes each process's shards); process 0 alone writes
+    # the files of the run folder. Every process checks the folder before any write, so
+    # they all stop on the same error.
+    primary = jax.process_index() == 0
+    sync = (lambda name: multihost_utils.sync_global_devices(f"jaxnav.train:{name}")) \
+        if jax.process_count() > 1 else (lambda name: None)
     config_path = os.path.join(out, "config.json")
     if resume:
         saved = load_run_config(out)
@@ -200,9 +214,12 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
     else:
         if os.path.exists(config_path):
             raise RunError(f"{out} already holds a run; pass --resume to continue it or choose another --out")
+    sync("checked")
+    if primary and not resume:
         os.makedirs(out, exist_ok=True)
         with open(config_path, "w") as f:
             json.dump(config.to_json(), f, indent=2)
+    sync("created")
 
     trainer = trainer_for(config)
     state = trainer.init(jax.random.PRNGKey(config.seed))
@@ -212,9 +229,11 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
     if resume and manager.latest_step() is not None:
         state, meta = restore_latest(manager, _abstract(state))
         lines = _read_lines(metrics_path)[: int(meta["metrics_lines"])]
-        with open(metrics_path, "w") as f:
-            f.writelines(json.dumps(line) + "\n" for line in lines)
-    elif os.path.exists(metrics_path):
+        sync("read")
+        if primary:
+            with open(metrics_path, "w") as f:
+                f.writelines(json.dumps(line) + "\n" for line in lines)
+    elif primary and os.path.exists(metrics_path):
         os.remove(metrics_path)  # a run that died before its first checkpoint starts over
     env_steps = int(jax.device_get(state.env_steps[0]))
     done_chunks = env_steps // trainer.steps_per_chunk
@@ -232,9 +251,9 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
             from .export import load_policy
 
             best = load_policy(best_path)[1]["extra"]["validation"]
-    bar = _progress(config.total_steps, env_steps, progress)
+    bar = _progress(config.total_steps, env_steps, progress and primary)
     chunk = done_chunks
-    with open(metrics_path, "a") as log:
+    with open(metrics_path if primary else os.devnull, "a") as log:
         while chunk < trainer.num_chunks:
             state, metrics = trainer.run_chunk(state)
             metrics = jax.device_get(metrics)
@@ -248,7 +267,8 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
                 line["validation_success"] = score
                 if score >= best["score"]:
                     best = {"score": score, "env_steps": env_steps}
-                    export_state(config, state, best_path, 0, env_steps, validation=best)
+                    if primary:
+                        export_state(config, state, best_path, 0, env_steps, validation=best, weights=weights)
             log.write(json.dumps(line) + "\n")
             log.flush()
             lines.append(line)
@@ -263,12 +283,16 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
     summary = {"run": out, "env_steps": env_steps, "control_steps": env_steps * config.agent_period_steps,
                "train_wall_s": round(time.perf_counter() - t_start, 2)}
     if finish:
-        summary.update(_finish(config, state, out, lines, env_steps, best_path if validators else None))
+        # Reading a policy out of the (replicated) global state is a step every process takes.
+        weights = [policy_weights(state, seed) for seed in range(config.num_seeds)]
+        if primary:
+            summary.update(_finish(config, weights, out, lines, env_steps, best_path if validators else None))
+        sync("finished")
     summary["total_wall_s"] = round(time.perf_counter() - t_start, 2)
     return summary
 
 
-def _finish(config, state, out, lines, env_steps, best_path=None) -> dict:
+def _finish(config, weights, out, lines, env_steps, best_path=None) -> dict:
     import shutil
 
     from .evaluate import Evaluator, evaluate_builtins
@@ -278,7 +302,7 @@ def _finish(config, state, out, lines, env_steps, best_path=None) -> dict:
     policies = []
     for seed in range(config.num_seeds):
         name = "policy_last.npz" if seed == 0 else f"policy_seed{seed}.npz"
-        policies.append(export_state(config, state, os.path.join(out, name), seed, env_steps))
+        policies.append(export_state(config, None, os.path.join(out, name), seed, env_steps, weights=weights[seed]))
     # policy.npz: seed 0's best validated policy (or its last one without validation).
     shutil.copyfile(best_path if best_path and os.path.isfile(best_path) else policies[0],
                     os.path.join(out, "policy.npz"))
@@ -360,7 +384,39 @@ def build_parser():
     parser.add_argument("--resume", action="store_true", help="continue the run in --out from its latest checkpoint")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a config field")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    dist = parser.add_argument_group(
+        "multi-host (jax.distributed)", "Start the same command once per host (process); the env batch is split "
+        "over the devices of all of them and --out must be a folder they all see. Process 0 writes the run files.")
+    dist.add_argument("--coordinator", metavar="HOST:PORT", default=None,
+                      help="address of process 0's coordination service")
+    dist.add_argument("--num-processes", type=int, default=None)
+    dist.add_argument("--process-id", type=int, default=None)
+    dist.add_argument("--distributed", action="store_true",
+                      help="jax.distributed.initialize() with the cluster detected from the environment "
+                           "(SLURM, Open MPI, Kubernetes, Cloud TPU)")
     return parser
+
+
+def init_distributed(args):
+    """jax.distributed.initialize from the CLI flags, before any JAX computation."""
+    given = [args.coordinator is not None, args.num_processes is not None, args.process_id is not None]
+    if not (any(given) or args.distributed):
+        return
+    if any(given) and not all(given):
+        raise RunError("--coordinator, --num-processes and --process-id go together")
+    if all(given) and not (args.num_processes >= 1 and 0 <= args.process_id < args.num_processes):
+        raise RunError(f"--process-id {args.process_id} must be in [0, --num-processes {args.num_processes})")
+    import jax
+
+    # CPU hosts exchange gradients through gloo (XLA's CPU collectives); GPUs use NCCL.
+    jax.config.update("jax_cpu_collectives_implementation", "gloo")
+    try:
+        if all(given):
+            jax.distributed.initialize(args.coordinator, args.num_processes, args.process_id)
+        else:
+            jax.distributed.initialize()
+    except (RuntimeError, ValueError) as err:
+        raise RunError(f"jax.distributed.initialize failed: {str(err).splitlines()[0]}") from None
 
 
 def config_from_args(args):
@@ -396,8 +452,13 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         config = config_from_args(args)
+        init_distributed(args)
         if args.resume and not args.out:
             raise RunError("--resume needs --out, the run folder to continue")
+        import jax
+
+        if jax.process_count() > 1 and not args.out:
+            raise RunError(f"a run over {jax.process_count()} processes needs --out, a folder all of them see")
         out = args.out or os.path.join(
             "runs", f"{config.vehicle}-{args.preset}-s{config.seed}-{time.strftime('%Y%m%d-%H%M%S')}")
         if args.resume and not os.path.isdir(out):
@@ -406,7 +467,10 @@ def main(argv=None) -> int:
     except RunError as err:
         print(f"jaxnav.train: error: {err}", file=sys.stderr)
         return 2
-    print(json.dumps(summary))
+    import jax
+
+    if jax.process_index() == 0:
+        print(json.dumps(summary))
     return 0
 
 

@@ -144,27 +144,71 @@ def test_evaluate_cli_reports_and_refuses(tmp_path, capsys):
 
 
 TWO_DEVICES = """
-import os
+import os, sys
 os.environ["XLA_FLAGS"] = "--xla_force_host_platform_device_count=2"
 import dataclasses, jax, numpy as np
 from jaxnav.dqn import make_train, preset
+from jaxnav.train import policy_weights
 assert len(jax.devices()) == 2
 cfg = preset("fast", num_envs=8, iterations_per_chunk=5, total_steps=8 * 5 * 3, learning_starts=16,
              batch_size=16, buffer_size=64, updates_per_iteration=2, max_control_steps=60,
-             scenarios=({scenario!r},), generator_prob=0.5)
-one, _ = make_train(dataclasses.replace(cfg, devices=1))(jax.random.PRNGKey(0))
+             scenarios=({scenario!r},), generator_prob=0.5, ask_always=True)
+one, m1 = make_train(dataclasses.replace(cfg, devices=1))(jax.random.PRNGKey(0))
 two, _ = make_train(dataclasses.replace(cfg, devices=2))(jax.random.PRNGKey(0))
 assert len(two.obs.sharding.device_set) == 2, two.obs.sharding
+assert sum(int(m["updates_done"][0]) for m in m1) > 0
 worst = max(float(np.max(np.abs(np.asarray(a) - np.asarray(b))))
             for a, b in zip(jax.tree.leaves(one.params), jax.tree.leaves(two.params)))
 obs = float(np.max(np.abs(np.asarray(one.obs) - np.asarray(two.obs))))
 print("max param diff", worst, "obs diff", obs)
 assert worst < 1e-4 and obs < 1e-4
+np.savez(sys.argv[1], **policy_weights(two))
 """
 
+# The same config through the CLI, as one process on each of two "hosts".
+MULTI_PROCESS_ARGS = ["--num-envs", "8", "--total-steps", "120", "--no-progress", "--set", "iterations_per_chunk=5",
+                      "--set", "learning_starts=16", "--set", "batch_size=16", "--set", "buffer_size=64",
+                      "--set", "updates_per_iteration=2", "--set", "max_control_steps=60",
+                      "--set", "generator_prob=0.5", "--set", "ask_always=true", "--set", "eval_episodes=0",
+                      "--set", "validate_every=0", "--set", "checkpoint_every=40",
+                      "--set", f"scenarios={json.dumps([TURN_RIGHT])}"]
 
-def test_two_host_devices_learn_the_same_as_one():
+
+def _free_port():
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("localhost", 0))
+        return sock.getsockname()[1]
+
+
+def test_two_devices_and_two_processes_learn_the_same_as_one_device(tmp_path):
     env = dict(os.environ, PYTHONPATH=ROOT)
-    proc = subprocess.run([sys.executable, "-c", TWO_DEVICES.format(scenario=TURN_RIGHT)], capture_output=True,
-                          text=True, env=env, timeout=600)
+    env.pop("XLA_FLAGS", None)
+    reference = tmp_path / "two_devices.npz"
+    proc = subprocess.run([sys.executable, "-c", TWO_DEVICES.format(scenario=TURN_RIGHT), str(reference)],
+                          capture_output=True, text=True, env=env, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr[-3000:]
+
+    # jax.distributed over 2 processes of 1 CPU device each (gloo collectives), one run folder.
+    out, port = tmp_path / "run", _free_port()
+    procs = [subprocess.Popen([sys.executable, "-m", "jaxnav.train", *MULTI_PROCESS_ARGS, "--out", str(out),
+                               "--coordinator", f"localhost:{port}", "--num-processes", "2", "--process-id", str(i)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT)
+             for i in range(2)]
+    results = [p.communicate(timeout=600) for p in procs]
+    for p, (stdout, stderr) in zip(procs, results):
+        assert p.returncode == 0, stdout + stderr[-3000:]
+    summary = json.loads(results[0][0].strip().splitlines()[-1])
+    assert summary["env_steps"] == 120
+    assert "{" not in results[1][0], "only process 0 prints the summary"
+    assert len((out / "metrics.jsonl").read_text().splitlines()) == 3
+    assert sorted(os.listdir(out / "checkpoints")) == ["120", "40", "80", "config_120.json", "config_40.json",
+                                                       "config_80.json"]
+    weights, _ = export.load_policy(str(out / "policy_last.npz"))
+    with np.load(reference) as ref:
+        worst = max(float(np.max(np.abs(weights[k] - ref[k]))) for k in ref.files)
+    assert worst < 1e-4, worst
+    # The checkpoint written by two processes restores in one.
+    step, _ = _final_params(str(out))
+    assert step == 120
