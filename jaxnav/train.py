@@ -430,7 +430,7 @@ def config_from_args(args):
         if not sep or name not in fields:
             raise RunError(f"--set {item!r}: expected NAME=VALUE with NAME a config field ({', '.join(sorted(fields))})")
         try:
-            value = json.loads(raw)
+            value = json.loads({"True": "true", "False": "false"}.get(raw, raw))
         except json.JSONDecodeError:
             value = raw
         overrides[name] = tuple(value) if isinstance(value, list) else value

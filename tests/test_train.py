@@ -79,6 +79,7 @@ def test_a_finished_run_folder_has_every_output(tmp_path):
 @pytest.mark.parametrize("argv, message", [
     (["--num-envs", "0"], "num_envs must be a positive integer"),
     (["--set", "bogus=1"], "bogus"),
+    (["--set", "double=yes"], "double must be true or false, got 'yes'"),
     (["--vehicle", "wamv", "--domain", "agv"], "not a agv vehicle"),
     (["--resume"], "--resume needs --out"),
     (["--preset", "fast", "--out", "/nonexistent/run", "--resume"], "does not exist"),
