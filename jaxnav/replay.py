@@ -3,8 +3,9 @@
 Written by hand rather than with flashbax's item buffer because sampling is the hot
 loop of DQN over thousands of envs: on the 2-core CPU a 256-transition minibatch takes
 ~200 us from ``flashbax.make_item_buffer`` against ~15 us here (a ``randint`` and one
-gather per field; see ``benchmarks/replay_buffer.py``), and the trainer samples once per
-gradient step.
+gather per field), and the trainer samples once per gradient step. Packing the fields
+into one row per transition (one gather instead of five) was measured and not kept: a
+gradient step at 1 M rows went from 317 to 295 us, lost in the chunk's noise.
 
 Inserts write the N transitions of one iteration as one contiguous block
 (``dynamic_update_slice``), so the capacity is rounded up to a multiple of N.
