@@ -60,7 +60,11 @@ class TrainConfig:
 
     domain: str = "agv"
     vehicle: str = "agv"
-    num_envs: int = 256
+    # 512, not 256: the same decisions in half the iterations (replay ratio 2 instead of 4)
+    # ran 549k against 416k control-steps/s (benchmarks/train_throughput.py) and still
+    # completed the four built-in missions with seeds 0, 1 and 2 (39.9-40.8 s wall against
+    # 49 s); competent (benchmarks/time_to_competence.py) at 15.0 s against 14.0 s.
+    num_envs: int = 512
     total_steps: int = 1_536_000  # agent decisions summed over the envs (per seed)
     num_seeds: int = 1
     seed: int = 0
