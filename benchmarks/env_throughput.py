@@ -7,8 +7,9 @@ Full stack per control step: 24-beam LiDAR against the padded world (16 circle +
 segment slots = 56 primitives including the 4 walls), dynamics, ILOS + PID, Algorithm 1,
 collision check, sensor noise; random actions; auto-reset. ``--reset-fraction F`` draws ceil(F N) fresh layouts
 per decision (optimistic resets, ``NavEnv.batch_step``); 1 draws one per env. Compile time is measured
-separately (the first call). Peak memory per env = the device buffers of the state and
-the step's outputs divided by the env count (XLA's temporaries on CPU are not counted).
+separately (the first call). Memory per env: the state's buffers, and the peak of the
+compiled program (XLA's memory analysis: arguments + outputs + temporaries - aliased)
+divided by the env count.
 """
 
 import argparse
@@ -40,11 +41,12 @@ def bench(vehicle, num_envs, decisions=20, repeats=3, reset_fraction=1.0):
 
     reset_keys = jax.random.split(jax.random.key(0), num_envs)
     _, state = jax.jit(jax.vmap(env.reset, (0, None)))(reset_keys, params)
-    fn = jax.jit(run)
     keys = jax.random.split(jax.random.key(1), decisions)
     t0 = time.perf_counter()
+    fn = jax.jit(run).lower(keys, state).compile()
     state, _ = jax.block_until_ready(fn(keys, state))
     compile_s = time.perf_counter() - t0
+    memory = fn.memory_analysis()
     best = float("inf")
     for r in range(repeats):
         keys = jax.random.split(jax.random.key(2 + r), decisions)
@@ -55,7 +57,11 @@ def bench(vehicle, num_envs, decisions=20, repeats=3, reset_fraction=1.0):
     state_bytes = sum(x.nbytes for x in jax.tree.leaves(state))
     return {"vehicle": vehicle, "num_envs": num_envs, "resets_per_decision": num_resets, "control_steps_per_s": control_steps / best,
             "decisions_per_s": num_envs * decisions / best, "compile_plus_first_run_s": compile_s,
-            "run_s": best, "state_bytes_per_env": state_bytes / num_envs}
+            "run_s": best, "state_bytes_per_env": state_bytes / num_envs,
+            # XLA's own account of the compiled program: inputs + outputs + temporaries.
+            "peak_bytes_per_env": None if memory is None else (
+                memory.argument_size_in_bytes + memory.output_size_in_bytes + memory.temp_size_in_bytes
+                - memory.alias_size_in_bytes) / num_envs}
 
 
 def main():
@@ -72,7 +78,8 @@ def main():
             r = bench(v, n, args.decisions, reset_fraction=args.reset_fraction)
             rows.append(r)
             print(f"{v:5s} envs={n:6d} {r['control_steps_per_s']:12,.0f} control-steps/s  "
-                  f"compile+first={r['compile_plus_first_run_s']:.1f}s  state={r['state_bytes_per_env']:.0f} B/env",
+                  f"compile+first={r['compile_plus_first_run_s']:.1f}s  state={r['state_bytes_per_env']:.0f} B/env  "
+                  f"peak={(r['peak_bytes_per_env'] or float('nan')) / 1024:.1f} KiB/env",
                   flush=True)
     out = {"machine": f"{platform.machine()} {os.cpu_count()} cores", "device": str(jax.devices()[0]),
            "jax": jax.__version__, "results": rows}
