@@ -4,7 +4,8 @@
 
 Ground robot on the 40 m square (target mean XTE <= 0.08 m); WAM-V on the 160 x 100 m
 rectangle in a constant 5 m/s wind toward -y (target mean <= 0.5 m, max <= 3 m after the
-first leg). ``mean_xte_leg_end_m``: the last 40 % of each later leg (steady state). XTE is the distance to the nominal mission leg, sampled every control step.
+first leg). ``mean_xte_leg_end_m``: the last 40 % of each later leg (steady state). XTE is
+the distance to the nominal mission leg, sampled every control step.
 
 --robustness adds the WAM-V preset under ILOS in other winds (5 m/s from four directions,
 8 m/s, none) and currents; --sweep LAW reruns the WAM-V gain sweep that chose the preset
@@ -68,9 +69,11 @@ def run_case(scenario_name, vehicle, steps, law, guidance=None):
     preset = _tuned(presets.get_preset(vehicle), guidance or {})
     world, path, env, pos, heading = scenario_inputs(scenario)
     state = initial_sim_state(preset, world, pos, heading)
-    fn = jax.jit(lambda s: (lambda final, trace: (_xte_summary(final, trace), trace))(
-        *rollout(preset, s, path, env, steps, law=law)))
-    summary, trace = fn(state)
+    def closed_loop(s):
+        final, trace = rollout(preset, s, path, env, steps, law=law)
+        return _xte_summary(final, trace), trace
+
+    summary, trace = jax.jit(closed_loop)(state)
     row = _row(summary, scenario=scenario_name, vehicle=vehicle, law=law, guidance_overrides=guidance or {})
     # Steady state: the last 40 % of each leg after the first, past the corner transient. A
     # constant crosswind leaves plain LOS a standing offset here; ILOS/ALOS remove it.
@@ -83,17 +86,24 @@ def run_case(scenario_name, vehicle, steps, law, guidance=None):
     return row
 
 
+def _wamv_wind_run():
+    """The WAM-V preset and asv_course_clear's (world, path, env, start position, heading)."""
+    return presets.get_preset("wamv"), scenario_inputs(load_scenario("builtin:asv_course_clear"))
+
+
+def _summarised_rollout(preset, inputs, env, steps, law):
+    world, path, _, pos, heading = inputs
+    return _xte_summary(*rollout(preset, initial_sim_state(preset, world, pos, heading), path, env, steps, law=law))
+
+
 def run_robustness(steps=6000, law="ilos"):
     """The WAM-V preset on asv_course_clear under each of CONDITIONS (one vmapped program)."""
     import jax.numpy as jnp
 
-    scenario = load_scenario("builtin:asv_course_clear")
-    preset = presets.get_preset("wamv")
-    world, path, _, pos, heading = scenario_inputs(scenario)
-    state = initial_sim_state(preset, world, pos, heading)
+    preset, inputs = _wamv_wind_run()
 
     def one(wind, current):
-        return _xte_summary(*rollout(preset, state, path, Environment(wind=wind, current=current), steps, law=law))
+        return _summarised_rollout(preset, inputs, Environment(wind=wind, current=current), steps, law)
 
     winds, currents = (jnp.asarray([c[i] for c in CONDITIONS], jnp.float32) for i in (0, 1))
     out = jax.jit(jax.vmap(one))(winds, currents)
@@ -108,14 +118,11 @@ def run_sweep(law, steps=6000, chunk=162):
 
     import jax.numpy as jnp
 
-    scenario = load_scenario("builtin:asv_course_clear")
-    base = presets.get_preset("wamv")
-    world, path, env, pos, heading = scenario_inputs(scenario)
+    base, inputs = _wamv_wind_run()
     names = list(SWEEP)
 
     def one(values):
-        preset = _tuned(base, dict(zip(names, values)))
-        return _xte_summary(*rollout(preset, initial_sim_state(preset, world, pos, heading), path, env, steps, law=law))
+        return _summarised_rollout(_tuned(base, dict(zip(names, values))), inputs, inputs[2], steps, law)
 
     grid = list(itertools.product(*SWEEP.values()))
     fn = jax.jit(jax.vmap(one))

@@ -476,7 +476,7 @@ class Trainer:
         keys = jax.vmap(jax.random.split)(jax.random.split(key, c.updates_per_iteration))
         # Every minibatch is gathered before the first gradient step (the same rows as
         # sampling inside the loop: the buffer does not change during it): one gather of
-        # updates x batch rows outside the loop made the default chunk 17 % faster (346k ->
+        # updates x batch rows outside the loop made a 256-env chunk 17 % faster (346k ->
         # 405k control-steps/s, benchmarks/train_throughput.py) with bit-identical weights.
         batches = jax.vmap(lambda k: R.sample(buffer, k, c.batch_size))(keys[:, 0])
 

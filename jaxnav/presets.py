@@ -43,6 +43,12 @@ def _max_yaw_moment(p: V.VesselParams):
     return p.thruster_y * (p.max_thrust + p.max_reverse_thrust)
 
 
+def _heading_gains(p: V.VesselParams, kp, ki, kd, integral_limit):
+    """Heading PID whose output (yaw moment, N m) saturates at what the thrusters can give."""
+    return PIDGains(kp=kp, ki=ki, kd=kd, out_min=-_max_yaw_moment(p), out_max=_max_yaw_moment(p),
+                    integral_limit=integral_limit)
+
+
 AGV = VehiclePreset(
     name="agv",
     kind=V.DIFF_DRIVE,
@@ -67,34 +73,27 @@ WAMV = VehiclePreset(
     kind=V.VESSEL,
     dynamics=_W,
     lidar=LidarParams(max_range=15.0),
-    # Tuned by sweeping benchmarks/path_following.py with Fossen's ILOS (kp 300..2500, kd 50..600,
-    # kappa 0.05..0.5, Delta 2.5..7, switch radius 1..6, turn slowdown 3..10; 972 closed loops
-    # vmapped in one program): a short lookahead and a stiff, lightly damped heading loop
-    # remove the slow ~26 s weave that the old Delta 6 / kp 400 / kd 300 preset left
-    # (0.79 -> 0.37 m mean after the first leg). Delta 2.5 scored lower still but touched the
-    # 3 m max target; Delta 3 keeps a margin, and holds <= 0.50 m mean in 5-8 m/s wind from any
-    # direction, <= 0.46 m with a 0.3 m/s current on top (max 4.0 m there; --robustness).
+    # Tuned with Fossen's ILOS on the 5 m/s wind run: exploratory vmapped sweeps (kp 300..2500,
+    # kd 50..600, kappa 0.05..0.5, Delta 2.5..7, switch radius 1..6, turn slowdown 3..10), then
+    # the 972-loop grid that `benchmarks/path_following.py --sweep ilos` reruns. A short
+    # lookahead and a stiff, lightly damped heading loop remove the slow ~26 s weave that the
+    # old Delta 6 / kp 400 / kd 300 preset left (0.79 -> 0.37 m mean after the first leg).
+    # Delta 2.5 scored lower still but touched the 3 m max target; Delta 3 keeps a margin, and
+    # holds <= 0.50 m mean in 5-8 m/s wind from any direction, <= 0.46 m with a 0.3 m/s current
+    # on top (max 4.0 m there; --robustness).
     guidance=GuidanceParams(lookahead=3.0, kappa=0.15, gamma=0.005, switch_radius=2.0, max_integral=40.0,
                             lookahead_min=2.0),
     frontseat=_vessel_frontseat(
         _W, cruise=1.5, slowdown=3.0,
-        heading=PIDGains(kp=1500.0, ki=10.0, kd=100.0, out_min=-_max_yaw_moment(_W), out_max=_max_yaw_moment(_W),
-                         integral_limit=60.0),
+        heading=_heading_gains(_W, 1500.0, 10.0, 100.0, 60.0),
         # The avoidance set is stiffer still (the paper's PID switching). On asv_course with the
-        # ground-trained agent, avoid gains from kp 400 to 3000 all gave mean XTE 3.41-3.55 m:
-        # the excursion is the agent's choice of offsets, not the loop's.
-        heading_avoid=PIDGains(kp=3000.0, ki=10.0, kd=300.0, out_min=-_max_yaw_moment(_W),
-                               out_max=_max_yaw_moment(_W), integral_limit=60.0),
+        # ground-trained agent (safety threshold 10 m), avoid gains from kp 400 to 3000 moved the
+        # mean XTE by about 0.1 m (3.41-3.55 m): the excursion is the agent's choice of offsets.
+        heading_avoid=_heading_gains(_W, 3000.0, 10.0, 300.0, 60.0),
         speed=PIDGains(kp=150.0, ki=30.0, kd=0.0, out_min=-200.0, out_max=200.0, integral_limit=100.0),
     ),
     autonomy=AutonomyParams(safety_threshold=10.0, waypoint_distance=5.0, max_range=15.0, temp_lookahead=4.0),
 )
-
-def _heading_gains(p: V.VesselParams, kp, ki, kd, integral_limit):
-    """Heading PID whose output (yaw moment, N m) saturates at what the thrusters can give."""
-    return PIDGains(kp=kp, ki=ki, kd=kd, out_min=-_max_yaw_moment(p), out_max=_max_yaw_moment(p),
-                    integral_limit=integral_limit)
-
 
 # Small vessels (Otter, BREAM) share guidance, speed loop and autonomy numbers; they differ
 # in dynamics, cruise speed and heading gains.
