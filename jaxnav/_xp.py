@@ -13,6 +13,8 @@ import sys
 
 import numpy as np
 
+from . import _scalar
+
 PI = math.pi
 TWO_PI = 2.0 * math.pi
 
@@ -49,7 +51,10 @@ def namespace(*values):
 def dot2(a, b):
     """Dot product over a last axis of size 2, written out: XLA's CPU backend runs a
     reduction over a 2-wide axis as a generic reduce, measured ~10x slower than this
-    (1 ms per 4096 x 40 distances)."""
+    (1 ms per 4096 x 40 distances). Also takes the vehicle's ``_scalar.Vec2`` pairs."""
+    if isinstance(a, tuple):
+        (ax, ay), (bx, by) = a, b
+        return ax * bx + ay * by
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]
 
 
@@ -60,7 +65,10 @@ def norm2(v, xp):
 
 def clip(x, lo, hi, xp):
     """``xp.clip`` as max-then-min: the same values (NaN propagates), but NumPy's clip on
-    scalars costs ~8 us a call against ~1 us for this (measured onboard)."""
+    scalars costs ~8 us a call against ~1 us for this (measured onboard). The scalar
+    namespace's own clip is one call instead of three."""
+    if xp is _scalar:
+        return _scalar.clip(x, lo, hi)
     return xp.minimum(xp.maximum(x, lo), hi)
 
 

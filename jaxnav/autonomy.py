@@ -39,7 +39,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import ACTION_OFFSETS_DEG
+from . import ACTION_OFFSETS_DEG, _scalar
 from ._xp import clip as _clip, namespace, norm2, wrap_angle
 from .ilos import ILOS, GuidanceParams, GuidanceState, Path, guidance_step, los_heading
 from .ilos import initial_state as guidance_init
@@ -103,30 +103,35 @@ def temporary_waypoint_geodetic(lat_deg, lon_deg, compass_heading_deg, action, d
 
 def gate_open(params: AutonomyParams, ranges, xp=None):
     """Algorithm 1's test: the minimum LiDAR range is at or below the safety threshold."""
-    xp = xp or namespace(ranges)
-    return xp.min(ranges) <= params.safety_threshold
+    return ranges.min() <= params.safety_threshold  # the array's method: no namespace needed
 
 
 def build_observation(params: AutonomyParams, ranges, position, heading, objective, xp=None):
     """Eq. 6 from a clean agent-resolution scan (B,) metres -> (4 + B,) in [0, 1].
 
     ``ranges`` must already be finite and within [0, max_range] (see ``resample_scan``).
+    Every value is clipped into [0, 1] where it is made, so the whole is in [0, 1].
     """
     xp = xp or namespace(ranges, position, heading, objective)
+    # The four header values are scalars: under NumPy (one vehicle) they are computed
+    # with ``math`` (a 0-d NumPy call costs ~1 us, ``math`` ~50 ns); under JAX, batched.
+    hx = _scalar if xp is np else xp
     num_beams = ranges.shape[-1]
     to_goal = objective - position
-    theta_goal = wrap_angle(xp.arctan2(to_goal[1], to_goal[0]) - heading, xp)
-    dist_goal = norm2(to_goal, xp)
-    nearest = xp.argmin(ranges)
+    theta_goal = wrap_angle(hx.arctan2(to_goal[1], to_goal[0]) - heading, hx)
+    dist_goal = norm2(to_goal, hx)
+    nearest = ranges.argmin()
     beam_angle = -params.fov / 2 + (nearest + 0.5) * (params.fov / num_beams)
     scaled = _clip(ranges / params.max_range, 0.0, 1.0, xp)
-    header = xp.stack([
-        (theta_goal + math.pi) / (2 * math.pi),
-        _clip(dist_goal / (DISTANCE_SCALE * params.max_range), 0.0, 1.0, xp),
-        _clip(beam_angle / params.fov + 0.5, 0.0, 1.0, xp),
-        xp.min(scaled),
-    ]).astype(scaled.dtype)
-    return _clip(xp.concatenate([header, scaled]), 0.0, 1.0, xp)
+    header = [
+        _clip((theta_goal + math.pi) / (2 * math.pi), 0.0, 1.0, hx),
+        _clip(dist_goal / (DISTANCE_SCALE * params.max_range), 0.0, 1.0, hx),
+        _clip(beam_angle / params.fov + 0.5, 0.0, 1.0, hx),
+        scaled[nearest],  # the minimum: clipping keeps the order
+    ]
+    if xp is np:
+        return np.concatenate([header, scaled], dtype=np.float32)  # the network's input dtype
+    return xp.concatenate([xp.stack(header).astype(scaled.dtype), scaled])
 
 
 class ScanDiagnostics(NamedTuple):
@@ -145,6 +150,27 @@ def scan_sectors(num_raw: int, angle_min, angle_increment, num_beams: int, fov, 
     return xp.where((sector >= 0) & (sector < num_beams), sector, -1)
 
 
+class SectorPlan(NamedTuple):
+    """A scan geometry prepared for NumPy resampling (``sector_plan``): the in-FOV raw
+    beams grouped by sector, so that one ``np.minimum.reduceat`` takes every minimum."""
+
+    order: np.ndarray  # (M,) int: raw beam indices inside the FOV, sorted by sector
+    starts: np.ndarray  # (K,) int: where each non-empty sector begins in ``order``
+    filled: np.ndarray  # (K,) int: the sector index of each of those
+    out_of_fov: int  # raw beams outside the agent's field of view
+    complete: bool  # every sector has at least one raw beam
+
+
+def sector_plan(sector, num_beams: int) -> SectorPlan:
+    """Host-side: ``scan_sectors`` output (N,) -> SectorPlan (computed once per geometry)."""
+    sector = np.asarray(sector)
+    inside = np.flatnonzero(sector >= 0)
+    order = inside[np.argsort(sector[inside], kind="stable")]
+    filled, starts = np.unique(sector[order], return_index=True)
+    return SectorPlan(order=order, starts=starts, filled=filled, out_of_fov=int(sector.size - inside.size),
+                      complete=np.array_equal(filled, np.arange(num_beams)))
+
+
 def resample_scan(ranges, angle_min, angle_increment, num_beams: int, fov, max_range, xp=None, sector=None):
     """A real scan of any beam count and field of view -> the agent's ``num_beams`` sectors.
 
@@ -152,7 +178,8 @@ def resample_scan(ranges, angle_min, angle_increment, num_beams: int, fov, max_r
     relative to heading). Each agent sector takes the minimum of the raw beams that fall
     in it; NaN/inf mean no return (max_range), values <= 0 are invalid and also treated as
     no return (counted), values beyond max_range are capped. A sector no raw beam falls in
-    reads max_range. ``sector``: ``scan_sectors`` of this geometry, if already computed.
+    reads max_range. ``sector``: ``scan_sectors`` of this geometry if already computed
+    (or, under NumPy, its ``sector_plan``).
     Returns (sector ranges (num_beams,), ScanDiagnostics).
     """
     xp = xp or namespace(ranges)
@@ -160,17 +187,30 @@ def resample_scan(ranges, angle_min, angle_increment, num_beams: int, fov, max_r
     n = ranges.shape[-1]
     if sector is None:
         sector = scan_sectors(n, angle_min, angle_increment, num_beams, fov, xp)
+    if xp is np:
+        # A segmented min over pre-grouped beams in a few NumPy calls: on the vehicle a
+        # call's dispatch (~0.5 us) costs more than its arithmetic.
+        plan = sector if isinstance(sector, SectorPlan) else sector_plan(sector, num_beams)
+        if n and ranges.min() > 0.0 and ranges.max() < np.inf:  # the usual scan (NaN fails min > 0)
+            clean, invalid, no_return = ranges, 0, 0
+        else:
+            capped = np.minimum(ranges, max_range)  # +inf -> max_range; NaN stays NaN
+            clean = np.where(capped > 0.0, capped, max_range)  # NaN, -inf and <= 0 -> max_range
+            invalid = int(np.count_nonzero((ranges <= 0.0) & (ranges > -np.inf)))
+            no_return = int(n - np.count_nonzero(np.isfinite(ranges)))
+        diag = ScanDiagnostics(invalid=invalid, no_return=no_return, out_of_fov=plan.out_of_fov)
+        if plan.complete:
+            return np.minimum(np.minimum.reduceat(clean.take(plan.order), plan.starts), max_range), diag
+        sectors = np.full((num_beams,), max_range, dtype=clean.dtype)
+        if plan.order.size:
+            sectors[plan.filled] = np.minimum(np.minimum.reduceat(clean.take(plan.order), plan.starts), max_range)
+        return sectors, diag
     finite = xp.isfinite(ranges)
     invalid = finite & (ranges <= 0.0)
     clean = xp.where(finite & ~invalid, xp.minimum(ranges, max_range), max_range)
     inside = sector >= 0
     empty = xp.full((num_beams,), max_range, dtype=clean.dtype)
-    if xp is np:
-        # A scatter-min: O(N) where a (num_beams, N) membership mask was O(B N).
-        np.minimum.at(empty, sector[inside], clean[inside])
-        sectors = empty
-    else:
-        sectors = empty.at[xp.where(inside, sector, num_beams)].min(clean, mode="drop")
+    sectors = empty.at[xp.where(inside, sector, num_beams)].min(clean, mode="drop")
     diag = ScanDiagnostics(invalid=xp.sum(invalid), no_return=xp.sum(~finite), out_of_fov=xp.sum(~inside))
     return sectors, diag
 
@@ -183,15 +223,17 @@ def objective_waypoint(path: Path, guidance: GuidanceState, xp=None):
 
 def control_step(kind: str, autonomy: AutonomyParams, guidance_params: GuidanceParams, frontseat: FrontseatParams,
                  state: AutonomyState, ranges, position, heading, speed, path: Path, action, tick, dt,
-                 law: str = ILOS):
+                 law: str = ILOS, xp=None):
     """One 10 Hz step of Algorithm 1 + guidance + frontseat.
 
     ranges: (B,) clean agent-resolution scan; position (2,), heading rad, speed m/s;
     action: () int, the agent's latest decision (used only at a tick with the gate open);
     tick: () bool, an agent prediction instant. Returns (command (2,), new state, info)
     with info = (desired_heading, cross_track_error on the mission leg, active).
+    ``xp``: the namespace of the scalar state (default: picked from the arguments; the
+    vehicle passes ``_scalar``, with ``ranges`` still a NumPy array).
     """
-    xp = namespace(state, ranges, position, heading, action, tick)
+    xp = xp or namespace(state, ranges, position, heading, action, tick)
     gate = gate_open(autonomy, ranges, xp)
     new_temp = temporary_waypoint(position, heading, action, autonomy.waypoint_distance, xp)
     set_now = tick & gate
@@ -201,10 +243,10 @@ def control_step(kind: str, autonomy: AutonomyParams, guidance_params: GuidanceP
     active = has_temp
 
     psi_mission, y_e, guidance = guidance_step(guidance_params, state.guidance, position, path, dt, law,
-                                               integrate=~active)
+                                               integrate=xp.logical_not(active), xp=xp)
     psi_temp = los_heading(temp_start, temp_wp, position, autonomy.temp_lookahead, xp)
     desired = xp.where(active, psi_temp, psi_mission)
-    command, fs = frontseat_step(kind, frontseat, state.frontseat, desired, heading, speed, dt, active)
+    command, fs = frontseat_step(kind, frontseat, state.frontseat, desired, heading, speed, dt, active, xp=xp)
     new_state = AutonomyState(guidance=guidance, frontseat=fs, temp_start=temp_start, temp_waypoint=temp_wp,
                               has_temp=has_temp, active=active)
     return command, new_state, (desired, xp.abs(y_e), active)

@@ -119,9 +119,10 @@ def update_leg(params: GuidanceParams, state: GuidanceState, position, path: Pat
     _, _, along_left = leg_geometry(a, b, position, xp)
     reached = along_left < params.switch_radius
     last = state.leg >= path.count - 1
-    leg = xp.where(reached & ~last, state.leg + 1, state.leg)
+    leg = xp.where(reached & xp.logical_not(last), state.leg + 1, state.leg)
     done = state.done | (reached & last)
-    return state._replace(leg=leg, done=done)
+    # Built field by field: NamedTuple._replace costs ~1.5 us a call on the vehicle.
+    return GuidanceState(leg, state.y_int, state.beta_hat, done, state.drift)
 
 
 def lookahead_distance(params: GuidanceParams, y_e, xp):
@@ -131,7 +132,7 @@ def lookahead_distance(params: GuidanceParams, y_e, xp):
 
 
 def guidance_step(params: GuidanceParams, state: GuidanceState, position, path: Path, dt, law: str = ILOS,
-                  integrate=True):
+                  integrate=True, xp=None):
     """One guidance step -> (desired heading psi_d rad, cross-track error y_e m, new state).
 
     ``law`` is static ('los' | 'ilos' | 'alos'). The leg is updated first, then y_e and
@@ -139,7 +140,7 @@ def guidance_step(params: GuidanceParams, state: GuidanceState, position, path: 
     """
     if law not in LAWS:
         raise ValueError(f"unknown guidance law {law!r}; choose one of {LAWS}")
-    xp = namespace(state, position, path)
+    xp = xp or namespace(state, position, path)
     state = update_leg(params, state, position, path, xp)
     a, b = active_leg(path, state.leg, xp)
     pi_h, y_e, _ = leg_geometry(a, b, position, xp)
@@ -152,7 +153,8 @@ def guidance_step(params: GuidanceParams, state: GuidanceState, position, path: 
         shifted = y_e + params.kappa * state.y_int
         psi_d = pi_h - xp.arctan(shifted / delta)
         y_int = state.y_int + gate * dt * delta * y_e / (delta * delta + shifted * shifted)
-        new = state._replace(y_int=_clip(y_int, -params.max_integral, params.max_integral, xp))
+        new = GuidanceState(state.leg, _clip(y_int, -params.max_integral, params.max_integral, xp), state.beta_hat,
+                            state.done, state.drift)
     elif law == WORLD_ILOS:
         normal = xp.stack([-xp.sin(pi_h), xp.cos(pi_h)])
         y_int = dot2(state.drift, normal)
@@ -160,11 +162,12 @@ def guidance_step(params: GuidanceParams, state: GuidanceState, position, path: 
         psi_d = pi_h - xp.arctan(shifted / delta)
         drift = state.drift + (gate * dt * delta * y_e / (delta * delta + shifted * shifted)) * normal
         drift = drift * xp.minimum(1.0, params.max_integral / xp.maximum(norm2(drift, xp), 1e-12))
-        new = state._replace(y_int=y_int, drift=drift)
+        new = GuidanceState(state.leg, y_int, state.beta_hat, state.done, drift)
     else:
         psi_d = pi_h - state.beta_hat - xp.arctan(y_e / delta)
         beta = state.beta_hat + gate * dt * params.gamma * delta * y_e / xp.sqrt(delta * delta + y_e * y_e)
-        new = state._replace(beta_hat=_clip(beta, -params.max_sideslip, params.max_sideslip, xp))
+        new = GuidanceState(state.leg, state.y_int, _clip(beta, -params.max_sideslip, params.max_sideslip, xp),
+                            state.done, state.drift)
     return wrap_angle(psi_d, xp), y_e, new
 
 

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import numpy as np
+
 from ._xp import clip as _clip, namespace, wrap_angle
 from .vehicles import DIFF_DRIVE, VESSEL
 
@@ -41,9 +43,9 @@ def pid_init(measurement=0.0, xp=None) -> PIDState:
     return PIDState(integral=xp.zeros_like(m), prev_measurement=m, prev_output=xp.zeros_like(m))
 
 
-def pid_step(gains: PIDGains, state: PIDState, error, measurement, dt, angular: bool = False):
+def pid_step(gains: PIDGains, state: PIDState, error, measurement, dt, angular: bool = False, xp=None):
     """-> (output, new state). ``angular`` wraps the measurement difference (headings)."""
-    xp = namespace(state, error, measurement)
+    xp = xp or namespace(state, error, measurement)
     delta = measurement - state.prev_measurement
     if angular:
         delta = wrap_angle(delta, xp)
@@ -62,9 +64,11 @@ def pid_step(gains: PIDGains, state: PIDState, error, measurement, dt, angular: 
     return output, PIDState(integral=integral, prev_measurement=measurement, prev_output=output)
 
 
-def select_gains(active, nominal: PIDGains, aggressive: PIDGains) -> PIDGains:
+def select_gains(active, nominal: PIDGains, aggressive: PIDGains, xp=None) -> PIDGains:
     """The PID switching function: aggressive gains while the agent is in command."""
-    xp = namespace(active, nominal, aggressive)
+    xp = xp or namespace(active, nominal, aggressive)
+    if isinstance(active, (bool, np.bool_)):  # one vehicle: pick the whole set
+        return aggressive if active else nominal
     return PIDGains(*(xp.where(active, g_a, g_n) for g_n, g_a in zip(nominal, aggressive)))
 
 
@@ -105,17 +109,17 @@ def frontseat_init(heading=0.0, speed=0.0, xp=None) -> FrontseatState:
 
 
 def frontseat_step(kind: str, params: FrontseatParams, state: FrontseatState, desired_heading, heading, speed,
-                   dt, active=False, desired_speed=None):
+                   dt, active=False, desired_speed=None, xp=None):
     """Desired heading (rad) and the measured heading (rad) and speed (m/s) -> vehicle
     command and new state. Ground robot: (v, omega). Vessel: (T_left, T_right) newtons.
     ``active`` switches to the aggressive heading gains."""
-    xp = namespace(state, desired_heading, heading, speed)
+    xp = xp or namespace(state, desired_heading, heading, speed)
     heading_error = wrap_angle(desired_heading - heading, xp)
-    gains = select_gains(active, params.heading, params.heading_avoid)
-    turn, heading_state = pid_step(gains, state.heading, heading_error, heading, dt, angular=True)
+    gains = select_gains(active, params.heading, params.heading_avoid, xp)
+    turn, heading_state = pid_step(gains, state.heading, heading_error, heading, dt, angular=True, xp=xp)
     cruise = params.cruise_speed if desired_speed is None else desired_speed
     target = cruise * xp.maximum(xp.cos(heading_error), 0.0) ** params.turn_slowdown
-    correction, speed_state = pid_step(params.speed, state.speed, target - speed, speed, dt)
+    correction, speed_state = pid_step(params.speed, state.speed, target - speed, speed, dt, xp=xp)
     new_state = FrontseatState(heading=heading_state, speed=speed_state)
     if kind == DIFF_DRIVE:
         return xp.stack([target + correction, turn]), new_state

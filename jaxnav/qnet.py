@@ -28,17 +28,34 @@ def is_dueling(weights) -> bool:
     return "value/kernel" in weights
 
 
-def q_values(weights, obs, xp=None):
-    """obs (..., D) float32 -> Q-values (..., A)."""
-    xp = xp or namespace(weights, obs)
-    h = obs
-    for i in range(depth(weights)):
-        h = xp.maximum(h @ weights[f"hidden_{i}/kernel"] + weights[f"hidden_{i}/bias"], 0.0)
+def layers(weights):
+    """The network as ((kernel, bias) of each hidden ReLU layer, ..., head) with head
+    ``("plain", kernel, bias)`` or ``("dueling", value_kernel, value_bias, adv_kernel,
+    adv_bias)``. Computed once per weight set by a caller that runs many forward passes
+    (the vehicle): the names need not be looked up again on every decision."""
+    hidden = tuple((weights[f"hidden_{i}/kernel"], weights[f"hidden_{i}/bias"]) for i in range(depth(weights)))
     if is_dueling(weights):
-        value = h @ weights["value/kernel"] + weights["value/bias"]
-        advantage = h @ weights["advantage/kernel"] + weights["advantage/bias"]
+        head = ("dueling", weights["value/kernel"], weights["value/bias"], weights["advantage/kernel"],
+                weights["advantage/bias"])
+    else:
+        head = ("plain", weights["head/kernel"], weights["head/bias"])
+    return hidden, head
+
+
+def q_values(weights, obs, xp=None, prepared=None):
+    """obs (..., D) float32 -> Q-values (..., A). ``prepared``: ``layers(weights)``, if
+    the caller keeps it (then ``weights`` is not read)."""
+    hidden, head = prepared if prepared is not None else layers(weights)
+    xp = xp or namespace(hidden, head, obs)
+    h = obs
+    for kernel, bias in hidden:
+        h = xp.maximum(h @ kernel + bias, 0.0)
+    if head[0] == "dueling":
+        _, value_kernel, value_bias, advantage_kernel, advantage_bias = head
+        value = h @ value_kernel + value_bias
+        advantage = h @ advantage_kernel + advantage_bias
         return value + advantage - xp.mean(advantage, axis=-1, keepdims=True)
-    return h @ weights["head/kernel"] + weights["head/bias"]
+    return h @ head[1] + head[2]
 
 
 def flatten_flax_params(params) -> dict:

@@ -29,13 +29,15 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .. import _scalar as sx
 from .. import geo
+from .._scalar import Vec2
 from ..autonomy import (autonomy_init, build_observation, control_step, gate_open, objective_waypoint, resample_scan,
-                        scan_sectors)
+                        scan_sectors, sector_plan)
 from ..export import check_observation, load_policy
-from ..ilos import ILOS, pad_path
+from ..ilos import ILOS, Path
 from ..presets import get_preset
-from ..qnet import q_values
+from ..qnet import layers, q_values
 
 
 class Agent:
@@ -45,16 +47,19 @@ class Agent:
         self.weights, self.manifest = load_policy(path)
         self.path = path
         self.num_beams = int(self.manifest["observation"]["num_beams"])
+        self.layers = layers(self.weights)
 
     def q(self, obs):
-        return q_values(self.weights, np.asarray(obs, np.float32), np)
+        return q_values(self.weights, np.asarray(obs, np.float32), np, prepared=self.layers)
 
     def act(self, obs):
         q = self.q(obs)
-        return int(np.argmax(q)), q
+        return int(q.argmax()), q
 
 
 class Diagnostics(NamedTuple):
+    """What a call found wrong with its inputs (``out["diagnostics"]``, as a dict)."""
+
     invalid_returns: int = 0
     no_returns: int = 0
     out_of_fov: int = 0
@@ -66,12 +71,27 @@ class Diagnostics(NamedTuple):
     heading_invalid: bool = False
 
 
+_CLEAN = Diagnostics()._asdict()
+
+
+def _finite(value) -> bool:
+    """A real, finite number (None, strings and NaN/inf are not)."""
+    try:
+        return math.isfinite(value)
+    except TypeError:
+        return False
+
+
 class Autonomy:
     """Stateful onboard stack (state held between calls).
 
     vehicle: preset name (its LiDAR range, safety threshold, D, gains, cruise speed);
     mission: [(lat, lon), ...] degrees, or ENU metres with ``frame="enu"``;
     origin: ENU origin (lat, lon) (default: the first mission waypoint).
+
+    The scalar part of the stack (geodesy, Algorithm 1, guidance, PID) runs the
+    simulator's functions over the ``_scalar`` namespace (Python floats, ``Vec2``
+    positions); the beams (resampling, observation, Q-network) over NumPy.
     """
 
     def __init__(self, agent: Agent | None, vehicle: str, mission, loop: bool = False, laps: int = 1,
@@ -93,12 +113,15 @@ class Autonomy:
             period = agent_period_s if agent_period_s is not None else 0.5
         self.agent_period_s = float(period)
         self.num_beams = 24
+        # Without an agent the gate never opens: mission following only.
+        self.autonomy = self.preset.autonomy if agent is not None else self.preset.autonomy._replace(
+            safety_threshold=-1.0)
         points = np.asarray(mission, np.float64)
         if points.ndim != 2 or points.shape[1] != 2 or len(points) < 2 or not np.all(np.isfinite(points)):
             raise ValueError("mission must be at least two finite (lat, lon) or (x, y) points")
         self.frame = frame
         if frame == "geodetic":
-            self.origin = tuple(points[0]) if origin is None else tuple(origin)
+            self.origin = tuple(map(float, points[0] if origin is None else origin))
             east, north = geo.geodetic_to_enu(points[:, 0], points[:, 1], *self.origin)
             points = np.stack([east, north], axis=1)
         elif frame != "enu":
@@ -107,7 +130,7 @@ class Autonomy:
         if loop:
             legs = [np.concatenate([points, points[:1]])] + [np.concatenate([points[1:], points[:1]])] * (laps - 1)
         full = np.concatenate(legs)
-        self.path = pad_path(full, len(full), np)
+        self.path = Path(points=tuple(Vec2(float(x), float(y)) for x, y in full), count=len(full))
         self.state = None
         self.last_tick = -math.inf
         self.last_scan = None
@@ -123,53 +146,55 @@ class Autonomy:
     # ------------------------------------------------------------------ sensors
 
     def _position(self, t, a, b, speed, diag):
+        finite = _finite(a) and _finite(b)
         if self.frame == "geodetic":
-            east, north = geo.geodetic_to_enu(float(a), float(b), *self.origin) if np.isfinite([a, b]).all() else (
-                math.nan, math.nan)
-            fix = np.array([east, north])
+            fix = Vec2(*geo.geodetic_to_enu(float(a), float(b), *self.origin, xp=sx)) if finite else None
         else:
-            fix = np.array([a, b], np.float64)
+            fix = Vec2(float(a), float(b)) if finite else None
+        if fix is not None and not (math.isfinite(fix[0]) and math.isfinite(fix[1])):
+            fix = None
         if self.position is None:
-            if not np.all(np.isfinite(fix)):
+            if fix is None:
                 raise ValueError("the first GPS fix must be finite")
             self.position, self.last_fix_time = fix, t
-            return diag
+            return
         elapsed = max(t - self.last_fix_time, self.dt)
-        predicted = self.position + speed * elapsed * np.array([math.cos(self.heading), math.sin(self.heading)])
-        jump = np.linalg.norm(fix - self.position) if np.all(np.isfinite(fix)) else math.inf
-        if jump > self.max_fix_speed * elapsed + 1.0 and (self.rejects < self.max_fix_rejects or not np.isfinite(jump)):
+        jump = math.hypot(*(fix - self.position)) if fix is not None else math.inf
+        if jump > self.max_fix_speed * elapsed + 1.0 and (self.rejects < self.max_fix_rejects or fix is None):
             self.rejects += 1
-            self.position, self.last_fix_time = predicted, t
-            return diag._replace(rejected_fixes=self.rejects, dead_reckoned=True)
+            step = speed * elapsed
+            self.position = self.position + Vec2(step * math.cos(self.heading), step * math.sin(self.heading))
+            self.last_fix_time = t
+            diag["rejected_fixes"], diag["dead_reckoned"] = self.rejects, True
+            return
         self.rejects = 0
         self.position, self.last_fix_time = fix, t
-        return diag
 
     def _scan(self, t, ranges, angle_min, angle_increment, scan_time, diag):
         p = self.preset
         ranges = np.asarray(ranges, np.float64) if ranges is not None else np.zeros(0)
-        ok = ranges.ndim == 1 and ranges.size > 0 and np.isfinite([angle_min, angle_increment]).all()
+        ok = ranges.ndim == 1 and ranges.size > 0 and _finite(angle_min) and _finite(angle_increment)
         if ok and self.scan_length is None:
             self.scan_length = ranges.size
         ok = ok and ranges.size == self.scan_length
-        stamp = t if scan_time is None else float(scan_time)
-        ok = ok and np.isfinite(stamp) and (t - stamp) <= self.max_scan_age
+        stamp = t if scan_time is None else (float(scan_time) if _finite(scan_time) else math.nan)
+        ok = ok and math.isfinite(stamp) and (t - stamp) <= self.max_scan_age
         if ok:
             geometry = (ranges.size, float(angle_min), float(angle_increment))
             if geometry != self.scan_geometry:
                 self.scan_geometry = geometry
-                self.sector = scan_sectors(ranges.size, float(angle_min), float(angle_increment), self.num_beams,
-                                           p.autonomy.fov, np)
+                self.sector = sector_plan(scan_sectors(ranges.size, geometry[1], geometry[2], self.num_beams,
+                                                       p.autonomy.fov, np), self.num_beams)
             sectors, d = resample_scan(ranges, angle_min, angle_increment, self.num_beams, p.autonomy.fov,
                                        p.lidar.max_range, np, sector=self.sector)
             self.last_scan, self.last_scan_time = sectors, stamp
-            diag = diag._replace(invalid_returns=int(d.invalid), no_returns=int(d.no_return),
-                                 out_of_fov=int(d.out_of_fov))
+            diag["invalid_returns"], diag["no_returns"], diag["out_of_fov"] = d.invalid, d.no_return, d.out_of_fov
         else:
-            diag = diag._replace(rejected_scans=1)
+            diag["rejected_scans"] = 1
         if self.last_scan is None or t - self.last_scan_time > self.max_scan_age:
-            return None, diag._replace(stale_scan=True)
-        return self.last_scan, diag
+            diag["stale_scan"] = True
+            return None
+        return self.last_scan
 
     # ------------------------------------------------------------------ one call
 
@@ -180,45 +205,45 @@ class Autonomy:
         (rad, CCW from the bow). Returns mode, command, desired heading/speed, temporary
         waypoint, action and diagnostics."""
         p = self.preset
-        diag = Diagnostics()
-        if not np.isfinite(compass_deg):
-            diag = diag._replace(heading_invalid=True)
+        diag = dict(_CLEAN)
+        t = float(t)
+        if not _finite(compass_deg):
+            diag["heading_invalid"] = True
             yaw = self.heading
         else:
+            compass_deg = float(compass_deg)
             if not 0.0 <= compass_deg < 360.0:
-                diag = diag._replace(heading_wrapped=True)
-            yaw = float(geo.compass_to_yaw(float(compass_deg) % 360.0))
-        speed = float(speed) if np.isfinite(speed) else 0.0
-        diag = self._position(t, lat_or_x, lon_or_y, speed, diag)
+                diag["heading_wrapped"] = True
+            yaw = geo.compass_to_yaw(compass_deg % 360.0, xp=sx)
+        speed = float(speed) if _finite(speed) else 0.0
+        self._position(t, lat_or_x, lon_or_y, speed, diag)
         self.heading = yaw
         position = self.position
         if self.state is None:
-            self.state = autonomy_init(position, yaw, np)
-        sectors, diag = self._scan(t, ranges, angle_min, angle_increment, scan_time, diag)
+            self.state = autonomy_init(position, yaw, sx)
+        sectors = self._scan(t, ranges, angle_min, angle_increment, scan_time, diag)
         if sectors is None:
             # No trustworthy picture of the surroundings: stop, hold the state.
             return {"mode": "stale_scan", "command": [0.0, 0.0], "desired_heading_deg": None, "action": None,
-                    "temp_waypoint": None, "mission_done": bool(self.state.guidance.done),
-                    "diagnostics": diag._asdict()}
+                    "temp_waypoint": None, "mission_done": bool(self.state.guidance.done), "diagnostics": diag}
         tick = (t - self.last_tick) >= self.agent_period_s - 1e-9
         if tick:
             self.last_tick = t
         q = None
-        if tick and self.agent is not None and gate_open(p.autonomy, sectors, np):
-            goal = objective_waypoint(self.path, self.state.guidance, np)
-            obs = build_observation(p.autonomy, sectors, position, yaw, goal, np)
+        if tick and self.agent is not None and gate_open(self.autonomy, sectors, np):
+            goal = objective_waypoint(self.path, self.state.guidance, sx)
+            obs = build_observation(self.autonomy, sectors, position, yaw, goal, np)
             self.action, q = self.agent.act(obs)
-        autonomy = p.autonomy if self.agent is not None else p.autonomy._replace(safety_threshold=-1.0)
         command, self.state, (desired, xte, active) = control_step(
-            p.kind, autonomy, p.guidance, p.frontseat, self.state, sectors, position, yaw, speed, self.path,
-            np.int32(self.action), np.bool_(tick), self.dt, self.law)
+            p.kind, self.autonomy, p.guidance, p.frontseat, self.state, sectors, position, yaw, speed, self.path,
+            self.action, tick, self.dt, self.law, xp=sx)
         temp = None
-        if bool(active):
+        if active:
             tw = self.state.temp_waypoint
-            temp = list(map(float, geo.enu_to_geodetic(tw[0], tw[1], *self.origin))) if self.frame == "geodetic" \
-                else [float(tw[0]), float(tw[1])]
-        return {"mode": "avoid" if bool(active) else "mission", "command": [float(c) for c in command],
-                "desired_heading_deg": float(geo.yaw_to_compass(desired)), "cruise_speed": float(
-                    p.frontseat.cruise_speed), "action": self.action if bool(active) else None,
-                "q_values": None if q is None else [float(v) for v in q], "temp_waypoint": temp,
-                "xte_m": float(xte), "mission_done": bool(self.state.guidance.done), "diagnostics": diag._asdict()}
+            temp = list(geo.enu_to_geodetic(tw[0], tw[1], *self.origin, xp=sx)) if self.frame == "geodetic" \
+                else list(tw)
+        return {"mode": "avoid" if active else "mission", "command": list(command),
+                "desired_heading_deg": geo.yaw_to_compass(desired, xp=sx), "cruise_speed": float(
+                    p.frontseat.cruise_speed), "action": self.action if active else None,
+                "q_values": None if q is None else q.tolist(), "temp_waypoint": temp,
+                "xte_m": xte, "mission_done": bool(self.state.guidance.done), "diagnostics": diag}
