@@ -18,6 +18,7 @@ sign, ``where`` picks without short-circuit concerns since both sides are plain 
 from __future__ import annotations
 
 import math
+import operator
 
 import numpy as np
 
@@ -31,6 +32,9 @@ isfinite = math.isfinite
 abs = abs  # noqa: A001 - the namespace exposes the builtin under NumPy's name
 
 
+_new = tuple.__new__  # builds a Vec2 without a Python-level __new__ frame (half the cost)
+
+
 class Vec2(tuple):
     """An immutable (x, y) with NumPy-like arithmetic: elementwise with another Vec2,
     broadcast with a scalar. Indexing is the tuple's own (``_xp.dot2`` knows Vec2)."""
@@ -39,6 +43,8 @@ class Vec2(tuple):
     shape = (2,)
     ndim = 1
     dtype = np.dtype(np.float64)
+    # NumPy scalars defer to Vec2's own operators (np.float64 * Vec2 stays a Vec2).
+    __array_ufunc__ = None
 
     def __new__(cls, x, y):
         return tuple.__new__(cls, (x, y))
@@ -47,8 +53,8 @@ class Vec2(tuple):
         x, y = self
         if isinstance(other, tuple):
             ox, oy = other
-            return Vec2(x + ox, y + oy)
-        return Vec2(x + other, y + other)
+            return _new(Vec2, (x + ox, y + oy))
+        return _new(Vec2, (x + other, y + other))
 
     __radd__ = __add__
 
@@ -56,22 +62,22 @@ class Vec2(tuple):
         x, y = self
         if isinstance(other, tuple):
             ox, oy = other
-            return Vec2(x - ox, y - oy)
-        return Vec2(x - other, y - other)
+            return _new(Vec2, (x - ox, y - oy))
+        return _new(Vec2, (x - other, y - other))
 
     def __rsub__(self, other):
         x, y = self
         if isinstance(other, tuple):
             ox, oy = other
-            return Vec2(ox - x, oy - y)
-        return Vec2(other - x, other - y)
+            return _new(Vec2, (ox - x, oy - y))
+        return _new(Vec2, (other - x, other - y))
 
     def __mul__(self, other):
         x, y = self
         if isinstance(other, tuple):
             ox, oy = other
-            return Vec2(x * ox, y * oy)
-        return Vec2(x * other, y * other)
+            return _new(Vec2, (x * ox, y * oy))
+        return _new(Vec2, (x * other, y * other))
 
     __rmul__ = __mul__
 
@@ -79,12 +85,12 @@ class Vec2(tuple):
         x, y = self
         if isinstance(other, tuple):
             ox, oy = other
-            return Vec2(x / ox, y / oy)
-        return Vec2(x / other, y / other)
+            return _new(Vec2, (x / ox, y / oy))
+        return _new(Vec2, (x / other, y / other))
 
     def __neg__(self):
         x, y = self
-        return Vec2(-x, -y)
+        return _new(Vec2, (-x, -y))
 
     def __array__(self, dtype=None, copy=None):
         return np.array(tuple(self), dtype=dtype or np.float64)
@@ -101,25 +107,21 @@ def maximum(a, b):
 
 def clip(x, lo, hi):
     """max-then-min, as ``_xp.clip`` (NaN propagates; lo > hi gives hi)."""
-    x = lo if x < lo else x
-    return hi if x > hi else x
+    return minimum(maximum(x, lo), hi)
 
 
-def mod(a, b):
-    return a % b  # Python's float modulo takes the divisor's sign, as np.mod
+# Python's float modulo takes the divisor's sign, as np.mod; operator's are C calls.
+mod = operator.mod
+logical_not = operator.not_
 
 
 def where(condition, if_true, if_false):
     return if_true if condition else if_false
 
 
-def logical_not(x):
-    return not x
-
-
 def stack(values, axis=0):
     if len(values) == 2:
-        return Vec2(*values)
+        return _new(Vec2, values) if type(values) is tuple else _new(Vec2, tuple(values))
     return tuple(values)
 
 
@@ -151,7 +153,7 @@ def zeros(shape, dtype=None):
     if shape == () or shape is None:
         return zero
     if tuple(shape) == (2,):
-        return Vec2(zero, zero)
+        return _new(Vec2, (zero, zero))
     raise ValueError(f"the scalar namespace holds scalars and (2,) vectors, not shape {shape}")
 
 

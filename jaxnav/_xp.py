@@ -68,7 +68,9 @@ def clip(x, lo, hi, xp):
     scalars costs ~8 us a call against ~1 us for this (measured onboard). The scalar
     namespace's own clip is one call instead of three."""
     if xp is _scalar:
-        return _scalar.clip(x, lo, hi)
+        # np.maximum then np.minimum written out: a NaN on either side propagates.
+        x = x if x >= lo or x != x else lo
+        return x if x <= hi or x != x else hi
     return xp.minimum(xp.maximum(x, lo), hi)
 
 

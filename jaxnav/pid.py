@@ -61,7 +61,7 @@ def pid_step(gains: PIDGains, state: PIDState, error, measurement, dt, angular: 
     output = _clip(output, gains.out_min, gains.out_max, xp)
     step = gains.rate_limit * dt
     output = _clip(output, state.prev_output - step, state.prev_output + step, xp)
-    return output, PIDState(integral=integral, prev_measurement=measurement, prev_output=output)
+    return output, PIDState(integral, measurement, output)
 
 
 def select_gains(active, nominal: PIDGains, aggressive: PIDGains, xp=None) -> PIDGains:
@@ -120,7 +120,7 @@ def frontseat_step(kind: str, params: FrontseatParams, state: FrontseatState, de
     cruise = params.cruise_speed if desired_speed is None else desired_speed
     target = cruise * xp.maximum(xp.cos(heading_error), 0.0) ** params.turn_slowdown
     correction, speed_state = pid_step(params.speed, state.speed, target - speed, speed, dt, xp=xp)
-    new_state = FrontseatState(heading=heading_state, speed=speed_state)
+    new_state = FrontseatState(heading_state, speed_state)
     if kind == DIFF_DRIVE:
         return xp.stack([target + correction, turn]), new_state
     if kind == VESSEL:
