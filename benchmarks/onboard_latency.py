@@ -1,6 +1,13 @@
-"""Onboard decision latency (NumPy only): scan resampling + observation + Q-network
-forward + temporary waypoint + guidance + PID, i.e. one ``Autonomy.step`` at an agent
-tick with the gate open (the most expensive call).
+"""Onboard decision latency (NumPy only): GPS fix + compass -> ENU, scan resampling,
+observation, Q-network forward, temporary waypoint (ENU and lat/lon), guidance, PID and
+thrust allocation, i.e. one ``Autonomy.step`` of the WAM-V at an agent tick with the
+gate open (the most expensive call).
+
+Two scans: ``land`` (360 beams over 360 deg, every beam a return at 2-15 m) and
+``water`` (the same with 80 % of the beams +inf, no echo, as a LiDAR over open water
+reports them, ROS REP 117). Each is timed ``--repeats`` times over ``--calls`` calls;
+the figure is the median over repeats of each repeat's median (this VM's timings move
+by a few percent from run to run).
 
     python benchmarks/onboard_latency.py --policy runs/NAME/policy.npz [--calls 5000] [--json OUT]
 """
@@ -20,28 +27,55 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from jaxnav.onboard import Agent, Autonomy  # noqa: E402
 
+# CPython on a Jetson Nano's Cortex-A57 (1.43 GHz, in-order-ish 3-wide) against one core
+# of a current x86 server: pyperformance-style interpreter benchmarks run 4-6x slower
+# there. The decision is interpreter-bound (NumPy dispatch and Python calls, not flops),
+# so that factor is the expected one. An estimate: no Jetson was measured.
+JETSON_NANO_FACTOR = (4.0, 6.0)
+
+
+def time_calls(agent, scans, warmup=100):
+    auto = Autonomy(agent, "wamv", [(40.43, -86.86), (40.431, -86.86)], agent_period_s=0.0)
+    times = []
+    for k, scan in enumerate(scans):
+        t0 = time.perf_counter()
+        auto.step(k * 0.1, 40.43 + 1e-7 * k, -86.86, 0.0, 1.0, scan, -math.pi, math.pi / 180)
+        times.append(time.perf_counter() - t0)
+    return np.asarray(times[warmup:]) * 1e6
+
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--policy", required=True)
     parser.add_argument("--calls", type=int, default=5000)
+    parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--json", default=None)
     args = parser.parse_args()
+    if args.calls <= 100 or args.repeats < 1:
+        parser.error("--calls must be over 100 (the first 100 are warm-up) and --repeats at least 1")
     agent = Agent(args.policy)
-    auto = Autonomy(agent, "wamv", [(40.43, -86.86), (40.431, -86.86)], agent_period_s=0.0)
+    # The runtime's own footprint: the interpreter, NumPy, the weights and a warmed-up
+    # Autonomy, before this script allocates its banks of test scans.
+    time_calls(agent, np.full((200, 360), 5.0))
+    runtime_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     rng = np.random.default_rng(0)
-    scans = rng.uniform(2.0, 15.0, (args.calls, 360))  # 360-beam raw scan, gate open (min < 10 m)
-    times = []
-    for k in range(args.calls):
-        t0 = time.perf_counter()
-        auto.step(k * 0.1, 40.43 + 1e-7 * k, -86.86, 0.0, 1.0, scans[k], -math.pi, math.pi / 180)
-        times.append(time.perf_counter() - t0)
-    us = np.asarray(times[100:]) * 1e6
+    land = rng.uniform(2.0, 15.0, (args.calls, 360))  # gate open: min < 10 m
+    water = land.copy()
+    water[rng.uniform(size=water.shape) < 0.8] = np.inf
     result = {"benchmark": "onboard_latency", "machine": f"{platform.machine()} {os.cpu_count()} CPU",
-              "numpy": np.__version__, "calls": len(us), "p50_us": float(np.percentile(us, 50)),
-              "p99_us": float(np.percentile(us, 99)), "mean_us": float(us.mean()),
-              "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-              "jax_imported": "jax" in sys.modules}
+              "python": platform.python_version(), "numpy": np.__version__, "calls": args.calls - 100,
+              "repeats": args.repeats}
+    for name, scans in (("land", land), ("water", water)):
+        runs = [time_calls(agent, scans) for _ in range(args.repeats)]
+        p50 = [float(np.percentile(us, 50)) for us in runs]
+        p99 = [float(np.percentile(us, 99)) for us in runs]
+        result[name] = {"p50_us": float(np.median(p50)), "p99_us": float(np.median(p99)),
+                        "p50_us_each_repeat": p50, "mean_us": float(np.mean([us.mean() for us in runs]))}
+    result["p50_us"], result["p99_us"] = result["land"]["p50_us"], result["land"]["p99_us"]
+    result["jetson_nano_p50_us_estimate"] = [round(result["p50_us"] * f) for f in JETSON_NANO_FACTOR]
+    result["runtime_peak_rss_mb"] = runtime_rss_mb
+    result["peak_rss_mb_with_test_scans"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    result["jax_imported"] = "jax" in sys.modules
     print(json.dumps(result))
     if args.json:
         with open(args.json, "w") as f:

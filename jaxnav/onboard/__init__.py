@@ -2,7 +2,8 @@
 
 Imports NumPy and the project's array-namespace modules only (never JAX, Flax, Optax,
 Brax, Chex or Orbax): the guidance, PID, Algorithm 1, observation and Q-network code
-are the very functions the simulator runs, here under NumPy.
+are the very functions the simulator runs, here under NumPy (beams, network) and the
+scalar namespace ``jaxnav._scalar`` (one vehicle's state: Python floats, ``Vec2``).
 
     agent = Agent("policy.npz")
     auto = Autonomy(agent, vehicle="wamv", mission=[(lat, lon), ...], loop=True)
