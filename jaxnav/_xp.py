@@ -77,4 +77,13 @@ def clip(x, lo, hi, xp):
 def wrap_angle(angle, xp=None):
     """Wrap radians to (-pi, pi]; works elementwise on any array namespace."""
     xp = xp or namespace(angle)
-    return PI - xp.mod(PI - angle, TWO_PI)
+    if xp is np or xp is _scalar:
+        return PI - xp.mod(PI - angle, TWO_PI)
+    # XLA:CPU lowers a float remainder to one scalar fmodf call per element (4.9 ns
+    # against 0.5 ns for a vectorised floor, measured at 400k elements): the same
+    # remainder by floor, with floor's rounding folded back into [0, 2 pi).
+    x = PI - angle
+    r = x - TWO_PI * xp.floor(x / TWO_PI)
+    r = xp.where(r >= TWO_PI, r - TWO_PI, r)
+    r = xp.where(r < 0.0, r + TWO_PI, r)
+    return PI - r

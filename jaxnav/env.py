@@ -35,7 +35,8 @@ from .pid import FrontseatParams
 from .presets import VehiclePreset, domain_of, get_preset
 from .scenarios import Scenario, builtin_names, load_scenario
 from .sim import Environment, SimState, initial_sim_state, sim_step
-from .world import World
+from .broadphase import near_world as broadphase_near_world
+from .world import World, advance
 
 NUM_ACTIONS = 5
 
@@ -97,12 +98,15 @@ class NavEnv:
     vehicle: preset name ('agv', 'wamv', 'otter', 'bream'); num_beams: agent beams;
     agent_period_steps: control steps per decision (5 = 2 Hz at 10 Hz control);
     num_legs, slots_per_leg: procedural layout size; builtins: names of built-in
-    scenarios mixed into resets (default: every built-in of the vehicle's domain).
+    scenarios mixed into resets (default: every built-in of the vehicle's domain);
+    broadphase_slots: (circles, segments) slots of ``batch_step``'s broad phase, or
+    None; broadphase_margin: metres a vehicle may move in a decision for it to hold.
     """
 
     def __init__(self, vehicle: str = "agv", num_beams: int = lidar.DEFAULT_NUM_BEAMS, agent_period_steps: int = 5,
                  num_legs: int = 4, slots_per_leg: int = 2, law: str = ILOS, builtins=None, max_circles: int = 16,
-                 max_segments: int = 40, max_waypoints: int = 10):
+                 max_segments: int = 40, max_waypoints: int = 10, broadphase_slots=(4, 16),
+                 broadphase_margin: float | None = None):
         self.preset: VehiclePreset = get_preset(vehicle)
         self.kind = self.preset.kind
         self.num_beams = int(num_beams)
@@ -113,6 +117,16 @@ class NavEnv:
         self.max_circles = max(max_circles, need_c)
         self.max_segments = max(max_segments, need_s)
         self.max_waypoints = max(max_waypoints, num_legs + 1)
+        # Broad phase of ``batch_step``: (circle, segment) slots for the primitives near
+        # a vehicle, None for the full world always. The margin bounds how far a
+        # vehicle may move in one decision (0.5 s: the ground robot 0.1 m, the WAM-V
+        # ~1.5 m in wind and current); default a quarter of the LiDAR range.
+        if broadphase_slots is not None:
+            slots = (min(int(broadphase_slots[0]), self.max_circles), min(int(broadphase_slots[1]), self.max_segments))
+            broadphase_slots = None if slots == (self.max_circles, self.max_segments) else slots
+        self.broadphase_slots = broadphase_slots
+        self.broadphase_margin = float(0.25 * self.preset.lidar.max_range if broadphase_margin is None
+                                       else broadphase_margin)
         names = builtin_names(domain_of(vehicle)) if builtins is None else list(builtins)
         # Entries are built-in names, ``builtin:NAME`` or scenario JSON paths.
         self.builtin_scenarios = [load_scenario(n if n.startswith("builtin:") or n.endswith(".json") else
@@ -196,11 +210,38 @@ class NavEnv:
 
     def step_env(self, key, state: EnvState, action, params: EnvParams):
         """One decision without auto-reset -> (obs, state, reward, terminated, truncated, info)."""
+        return self._step_env(key, state, action, params, broadphase=False)[0]
+
+    def batch_step_env(self, keys, state: EnvState, action, params: EnvParams):
+        """``step_env`` over a batch (leading axis N; keys (N,)), bit-identical to vmapping
+        it, through the broad phase (``jaxnav.broadphase``): the decision runs against the
+        primitives near each vehicle, and if any env of the batch had more near
+        primitives than ``broadphase_slots`` or left the margin, the whole batch is
+        rerun against the full world (a batch-level ``lax.cond``, so only one runs)."""
+        full = lambda: jax.vmap(self.step_env, (0, 0, 0, None))(keys, state, action, params)
+        if self.broadphase_slots is None:
+            return full()
+        fast, exact = jax.vmap(lambda k, s, a, p: self._step_env(k, s, a, p, broadphase=True), (0, 0, 0, None))(
+            keys, state, action, params)
+        return jax.lax.cond(jnp.all(exact), lambda: fast, full)
+
+    def _step_env(self, key, state: EnvState, action, params: EnvParams, broadphase: bool):
         autonomy = params.autonomy
         # "Ask always": the gate is held open so the agent commands at every decision.
         autonomy = autonomy._replace(safety_threshold=jnp.where(params.ask_always > 0.5, jnp.inf,
                                                                 autonomy.safety_threshold))
         start_leg = state.sim.autonomy.guidance.leg
+        start = state.sim.vehicle.pose[:2]
+        full_world = state.sim.world
+        sim0, exact = state.sim, jnp.bool_(True)
+        if broadphase:
+            # Everything the decision's collision checks and closing scan can touch lies
+            # within max_range (or the footprint) + margin of the start while the vehicle
+            # stays within the margin, which is checked below.
+            reach = jnp.maximum(params.lidar.max_range, params.dynamics.radius) + self.broadphase_margin
+            near, exact = broadphase_near_world(full_world, start, reach, self.agent_period_steps * params.dt,
+                                                *self.broadphase_slots)
+            sim0 = state.sim._replace(world=near)
 
         # Algorithm 1 reads the scan only at the agent tick (the first control step of a
         # decision: the gate decides whether the agent's waypoint is taken; between ticks
@@ -209,7 +250,7 @@ class NavEnv:
         # saves 4 of every 5 ray casts, most of the simulator's time. Collisions are
         # still checked at every control step (``sim_step``'s clearance).
         def substep(carry, i):
-            sim, stopped, m = carry
+            sim, world, stopped, m, excursion = carry
             tick = i == 0
             new_sim, info = sim_step(self.preset, sim, state.path, state.env, action, tick, params.dt,
                                      self.num_beams, self.law, ranges=state.ranges, dynamics=params.dynamics,
@@ -217,6 +258,10 @@ class NavEnv:
                                      frontseat=params.frontseat, autonomy=autonomy)
             live = ~stopped
             new_sim = jax.tree.map(lambda a, b: jnp.where(live, b, a), sim, new_sim)
+            if broadphase:
+                # The full world's circles move exactly as the near copies do.
+                world = jax.tree.map(lambda a, b: jnp.where(live, b, a), world, advance(world, params.dt))
+                excursion = jnp.maximum(excursion, norm2(new_sim.vehicle.pose[:2] - start, jnp))
             xte = info["xte"]
             m = m._replace(
                 length=m.length + live.astype(jnp.int32),
@@ -229,11 +274,15 @@ class NavEnv:
                                                 0.0),
             )
             finished = new_sim.autonomy.guidance.done | m.collided | (state.time + i + 1 >= params.max_control_steps)
-            return (new_sim, stopped | finished, m), info["active"] & live
+            return (new_sim, world, stopped | finished, m, excursion), info["active"] & live
 
-        (sim, _, metrics), active = jax.lax.scan(substep, (state.sim, jnp.bool_(False), state.metrics),
-                                                 jnp.arange(self.agent_period_steps))
+        init = (sim0, full_world if broadphase else None, jnp.bool_(False), state.metrics, jnp.float32(0.0))
+        (sim, world, _, metrics, excursion), active = jax.lax.scan(substep, init,
+                                                                   jnp.arange(self.agent_period_steps))
         ranges = self._scan(key, sim, params)
+        if broadphase:
+            sim = sim._replace(world=world)
+            exact = exact & (excursion <= self.broadphase_margin)
         steps_taken = metrics.length - state.metrics.length
         time = state.time + steps_taken
         guidance = sim.autonomy.guidance
@@ -261,7 +310,7 @@ class NavEnv:
                              time=time, metrics=metrics)
         obs = self._observe(new_state, params)
         info = {"agent_active": jnp.any(active), "waypoints_reached": reached, "collided": collided}
-        return obs, new_state, reward, terminated, truncated, info
+        return (obs, new_state, reward, terminated, truncated, info), exact
 
     def step(self, key, state: EnvState, action, params: EnvParams):
         """One decision with auto-reset. ``info['final_obs']`` is the true last observation
@@ -291,7 +340,7 @@ class NavEnv:
         num_envs = action.shape[0]
         num_resets = num_envs if num_resets is None else max(1, min(int(num_resets), num_envs))
         k_step, k_reset = jax.random.split(key)
-        obs, new_state, reward, terminated, truncated, info = jax.vmap(self.step_env, (0, 0, 0, None))(
+        obs, new_state, reward, terminated, truncated, info = self.batch_step_env(
             jax.random.split(k_step, num_envs), state, action, params)
         done = terminated | truncated
         reset_obs, reset_state = jax.vmap(self.reset, (0, None))(jax.random.split(k_reset, num_resets), params)

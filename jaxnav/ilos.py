@@ -90,7 +90,13 @@ def leg_geometry(a, b, position, xp=None):
     xp = xp or namespace(a, b, position)
     dx, dy = b[0] - a[0], b[1] - a[1]
     pi_h = xp.arctan2(dy, dx)
-    c, s = xp.cos(pi_h), xp.sin(pi_h)
+    # (cos, sin) of pi_h as the unit leg vector: XLA:CPU calls libm per element for
+    # sin/cos (5.6 ns) against ~1.5 ns for a sqrt and a divide. A zero-length leg keeps
+    # atan2(0, 0) = 0, i.e. (1, 0).
+    length = xp.sqrt(dx * dx + dy * dy)
+    safe = xp.maximum(length, 1e-30)
+    c = xp.where(length > 0.0, dx / safe, 1.0)
+    s = xp.where(length > 0.0, dy / safe, 0.0)
     y_e = -(position[0] - a[0]) * s + (position[1] - a[1]) * c
     along_left = (b[0] - position[0]) * c + (b[1] - position[1]) * s
     return pi_h, y_e, along_left

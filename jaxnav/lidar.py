@@ -110,8 +110,12 @@ def scan(world: World, position, heading, params: LidarParams, num_beams: int = 
     """Noise-free scan (num_beams,) metres from a sensor at ``position`` (2,) with ENU
     ``heading`` (rad); ranges in [0, params.max_range]."""
     xp = namespace(world, position, heading, params)
-    angles = heading + beam_angles(num_beams, params.fov, xp)
-    directions = xp.stack([xp.cos(angles), xp.sin(angles)], axis=-1)
+    # Beam directions as the heading's rotation of the fixed beam offsets: two cos/sin
+    # per scan instead of 2 x num_beams (XLA:CPU's are per-element libm calls).
+    offsets = beam_angles(num_beams, params.fov, xp)
+    co, so = xp.cos(offsets), xp.sin(offsets)
+    ch, sh = xp.cos(heading), xp.sin(heading)
+    directions = xp.stack([ch * co - sh * so, sh * co + ch * so], axis=-1)
     return cast_rays(world, position, directions, params.max_range)
 
 
