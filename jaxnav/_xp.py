@@ -87,3 +87,15 @@ def wrap_angle(angle, xp=None):
     r = xp.where(r >= TWO_PI, r - TWO_PI, r)
     r = xp.where(r < 0.0, r + TWO_PI, r)
     return PI - r
+
+
+def materialize(value, xp):
+    """Under JAX, compute ``value`` (any pytree) once and keep it in memory for its
+    consumers: XLA otherwise fuses an elementwise chain into every consumer and runs it
+    again in each, libm calls (sin, cos, atan2) included, measured as the largest
+    fusions of a decision. Identity under NumPy and the scalar namespace."""
+    if xp is np or xp is _scalar:
+        return value
+    import jax
+
+    return jax.lax.optimization_barrier(value)

@@ -30,10 +30,15 @@ def first_true(mask, k: int):
     sort or k argmins over P (3.5-3.9 ms for 12 of 40 at 4096 envs, measured).
     """
     size = mask.shape[-1]
-    padded = jnp.pad(mask, (0, -size % 32)).reshape(-1, 32).astype(jnp.uint32)
-    shifts = jnp.arange(32, dtype=jnp.uint32)
-    # Distinct powers of two: their sum is their bitwise or.
-    words = [w for w in jnp.sum(padded << shifts, axis=-1, dtype=jnp.uint32)]
+    bits = mask.astype(jnp.uint32)
+    # Packed by an unrolled or of shifted bits (a reduction over the 32 would be its own
+    # pass under vmap, measured 0.5 ms at 4096 envs).
+    words = []
+    for start in range(0, size, 32):
+        word = jnp.uint32(0)
+        for i in range(start, min(start + 32, size)):
+            word = word | (bits[i] << jnp.uint32(i - start))
+        words.append(word)
     index, used = [], []
     for _ in range(k):
         found = jnp.bool_(False)

@@ -343,7 +343,13 @@ class NavEnv:
         obs, new_state, reward, terminated, truncated, info = self.batch_step_env(
             jax.random.split(k_step, num_envs), state, action, params)
         done = terminated | truncated
-        reset_obs, reset_state = jax.vmap(self.reset, (0, None))(jax.random.split(k_reset, num_resets), params)
+        fresh = lambda: jax.vmap(self.reset, (0, None))(jax.random.split(k_reset, num_resets), params)
+        # Drawn only if some env finished, and behind a cond boundary, which keeps the
+        # fresh layouts in memory: otherwise XLA fuses their whole scan into the
+        # gather below and recasts it for every gathered element (measured 16 ms of a
+        # 29 ms decision at 4096 envs).
+        unused = lambda: jax.tree.map(lambda x: jnp.zeros(x.shape, x.dtype), jax.eval_shape(fresh))
+        reset_obs, reset_state = jax.lax.cond(jnp.any(done), fresh, unused)
         if num_resets < num_envs:
             finished = jnp.nonzero(done, size=num_resets, fill_value=num_envs)[0]
             which = jnp.zeros(num_envs, jnp.int32).at[finished].set(jnp.arange(num_resets), mode="drop")

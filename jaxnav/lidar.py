@@ -3,8 +3,8 @@
 A beam returns the distance to the nearest point of the ray (from the sensor, along the
 beam) that lies on or inside an obstacle, capped at ``max_range``; a ray that hits
 nothing returns ``max_range``. A sensor inside a circle therefore reads 0, like a real
-scanner pressed against a surface. Vectorised over beams x primitives as dense
-(B, C) and (B, S) arrays, which XLA fuses into one pass; jit/vmap-able.
+scanner pressed against a surface. Vectorised over beams (and, under NumPy, over
+primitives as dense (B, C) and (B, S) arrays); jit/vmap-able.
 
 Beam layout (paper, DESIGN.md): ``num_beams`` beams evenly over the forward field of view,
 beam i at the centre of sector i, angles ascending counter-clockwise (right to left, as a
@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._xp import namespace
+from ._xp import materialize, namespace
 from .world import World
 
 DEFAULT_NUM_BEAMS = 24
@@ -55,39 +55,30 @@ def _cross(ax, ay, bx, by):
     return ax * by - ay * bx
 
 
-def cast_rays(world: World, origin, directions, max_range):
-    """Ranges (B,) of rays from ``origin`` (2,) along unit ``directions`` (B, 2)."""
-    xp = namespace(world, origin, directions, max_range)
-    dx, dy = directions[:, 0:1], directions[:, 1:2]  # (B, 1)
-
-    # Circles: |o + t d - c|^2 = r^2  ->  t = b -+ sqrt(b^2 - q), b = d.(c - o), q = |c - o|^2 - r^2.
-    # A masked slot gets q = inf: no real root and not inside, so it never hits (folding
-    # the mask into a per-circle term spares a (B, C) select).
-    ocx = (world.circle_center[:, 0] - origin[0])[None, :]  # (1, C)
-    ocy = (world.circle_center[:, 1] - origin[1])[None, :]
-    q = ocx**2 + ocy**2 - world.circle_radius[None, :] ** 2
-    q = xp.where(world.circle_valid[None, :], q, xp.inf)
-    inside = q <= 0.0
-    b = dx * ocx + dy * ocy  # (B, C)
+def _circle_t(dx, dy, ocx, ocy, radius, valid, xp):
+    """Ray parameter of the first point on or inside a circle (inf: missed), for beams
+    (dx, dy) and circle terms broadcast against them (see ``cast_rays``)."""
+    # |o + t d - c|^2 = r^2  ->  t = b -+ sqrt(b^2 - q), b = d.(c - o), q = |c - o|^2 - r^2.
+    # A masked slot gets q = inf: no real root and not inside, so it never hits.
+    q = ocx**2 + ocy**2 - radius**2
+    q = xp.where(valid, q, xp.inf)
+    b = dx * ocx + dy * ocy
     disc = b * b - q
     t_enter = b - xp.sqrt(xp.maximum(disc, 0.0))
-    hit_circle = (disc >= 0.0) & (t_enter >= 0.0)
-    t_circle = xp.where(inside, 0.0, xp.where(hit_circle, t_enter, xp.inf))
+    hit = (disc >= 0.0) & (t_enter >= 0.0)
+    return xp.where(q <= 0.0, 0.0, xp.where(hit, t_enter, xp.inf))
 
-    # Segments: o + t d = a + u e  ->  t = (w x e)/(d x e), u = (w x d)/(d x e), w = a - o.
-    # Per-segment terms are (1, S); the (B, S) work is kept to a few multiplies, one
-    # reciprocal and selects (this loop is most of the simulator's time).
-    ex = (world.seg_end[:, 0] - world.seg_start[:, 0])[None, :]
-    ey = (world.seg_end[:, 1] - world.seg_start[:, 1])[None, :]
-    wx = (world.seg_start[:, 0] - origin[0])[None, :]
-    wy = (world.seg_start[:, 1] - origin[1])[None, :]
+
+def _segment_t(dx, dy, wx, wy, ex, ey, valid, xp):
+    """Ray parameter of the first point on a segment start + u (ex, ey), u in [0, 1]
+    (inf: missed), with w = start - origin; terms broadcast as in ``_circle_t``."""
+    # o + t d = a + u e  ->  t = (w x e)/(d x e), u = (w x d)/(d x e).
     seg_len = xp.sqrt(ex**2 + ey**2)
     w_cross_e = _cross(wx, wy, ex, ey)
     # A masked slot is "always parallel, never collinear", so it never hits.
-    valid = world.seg_valid[None, :]
     parallel_tol = xp.where(valid, _PARALLEL_EPS * xp.maximum(seg_len, 1e-12), xp.inf)
     collinear_tol = xp.where(valid, _PARALLEL_EPS * xp.maximum(seg_len, 1.0), -1.0)
-    denom = _cross(dx, dy, ex, ey)  # (B, S)
+    denom = _cross(dx, dy, ex, ey)
     w_cross_d = _cross(wx, wy, dx, dy)
     parallel = xp.abs(denom) <= parallel_tol
     inv = 1.0 / xp.where(parallel, 1.0, denom)
@@ -100,9 +91,42 @@ def cast_rays(world: World, origin, directions, max_range):
     t_a = wx * dx + wy * dy
     t_b = t_a + (ex * dx + ey * dy)
     t_near_end = xp.where(xp.maximum(t_a, t_b) >= 0.0, xp.maximum(xp.minimum(t_a, t_b), 0.0), xp.inf)
-    t_segment = xp.where(hit_cross, t_cross, xp.where(collinear, t_near_end, xp.inf))
+    return xp.where(hit_cross, t_cross, xp.where(collinear, t_near_end, xp.inf))
 
-    nearest = xp.minimum(xp.min(t_circle, axis=1), xp.min(t_segment, axis=1))
+
+def cast_rays(world, origin, directions, max_range):
+    """Ranges (B,) of rays from ``origin`` (2,) along unit ``directions`` (B, 2)."""
+    xp = namespace(world, origin, directions, max_range)
+    ocx = world.circle_center[:, 0] - origin[0]  # (C,) per-primitive terms
+    ocy = world.circle_center[:, 1] - origin[1]
+    ex = world.seg_end[:, 0] - world.seg_start[:, 0]  # (S,)
+    ey = world.seg_end[:, 1] - world.seg_start[:, 1]
+    wx = world.seg_start[:, 0] - origin[0]
+    wy = world.seg_start[:, 1] - origin[1]
+    if xp is np:
+        # Dense (B, P) arrays: a handful of NumPy calls.
+        dx, dy = directions[:, 0:1], directions[:, 1:2]
+        t_circle = _circle_t(dx, dy, ocx[None], ocy[None], world.circle_radius[None], world.circle_valid[None], xp)
+        t_segment = _segment_t(dx, dy, wx[None], wy[None], ex[None], ey[None], world.seg_valid[None], xp)
+        nearest = xp.minimum(xp.min(t_circle, axis=1), xp.min(t_segment, axis=1))
+    else:
+        # Unrolled over primitives with a running minimum over (B,) beams: XLA fuses it
+        # into one pass. The dense (B, P) form was materialised and then reduced on its
+        # own, 1.7x slower (4096 envs x 24 beams, 56 or 20 primitives, measured).
+        dx, dy = directions[:, 0], directions[:, 1]
+        near_circle = xp.full(dx.shape, xp.inf, dx.dtype)
+        for c in range(ocx.shape[0]):
+            t = _circle_t(dx, dy, ocx[c], ocy[c], world.circle_radius[c], world.circle_valid[c], xp)
+            near_circle = xp.minimum(near_circle, t)
+        near_segment = xp.full(dx.shape, xp.inf, dx.dtype)
+        for k in range(ex.shape[0]):
+            t = _segment_t(dx, dy, wx[k], wy[k], ex[k], ey[k], world.seg_valid[k], xp)
+            near_segment = xp.minimum(near_segment, t)
+        # Joined by a reduction, not an elementwise minimum: a reduction ends an XLA
+        # fusion, so the scan is kept in memory; as an elementwise chain XLA fused the
+        # whole cast into each consumer (each observation entry, each gathered reset)
+        # and recast it there, measured 2x slower overall.
+        nearest = xp.min(xp.stack([near_circle, near_segment]), axis=0)
     return xp.minimum(nearest, max_range)
 
 
@@ -115,8 +139,10 @@ def scan(world: World, position, heading, params: LidarParams, num_beams: int = 
     offsets = beam_angles(num_beams, params.fov, xp)
     co, so = xp.cos(offsets), xp.sin(offsets)
     ch, sh = xp.cos(heading), xp.sin(heading)
-    directions = xp.stack([ch * co - sh * so, sh * co + ch * so], axis=-1)
-    return cast_rays(world, position, directions, params.max_range)
+    directions = materialize(xp.stack([ch * co - sh * so, sh * co + ch * so], axis=-1), xp)
+    # The scan feeds the observation's every entry (its min and argmin too): kept in
+    # memory, not re-cast inside each consumer's fusion.
+    return materialize(cast_rays(world, position, directions, params.max_range), xp)
 
 
 def apply_sensor_effects(key, ranges, params: LidarParams):

@@ -7,7 +7,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from . import lidar, vehicles
-from ._xp import namespace
+from ._xp import materialize, namespace
 from .autonomy import AutonomyState, control_step
 from .ilos import ILOS, Path, pad_path
 from .presets import VehiclePreset
@@ -57,6 +57,7 @@ def sim_step(preset: VehiclePreset, state: SimState, path: Path, env: Environmen
     command, auto, (desired, xte, active) = control_step(
         preset.kind, autonomy, guidance, frontseat, state.autonomy, ranges, pose[:2], pose[2], speed, path,
         action, tick, dt, law)
+    command = materialize(command, xp)
     vehicle = vehicles.step(preset.kind, dynamics, state.vehicle, command, env.wind, env.current, dt)
     world = advance(state.world, dt)
     gap = clearance(world, vehicle.pose[:2])

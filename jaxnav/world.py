@@ -114,7 +114,15 @@ def clearance(world: World, point):
     to_circle = xp.where(world.circle_valid, to_circle, FAR)
     to_segment = point_segment_distance(point, world.seg_start, world.seg_end)
     to_segment = xp.where(world.seg_valid, to_segment, FAR)
-    return xp.minimum(xp.min(to_circle), xp.min(to_segment))
+    if xp is np:
+        return xp.minimum(xp.min(to_circle), xp.min(to_segment))
+    # A running minimum over the primitives: under vmap XLA runs a reduction over a
+    # short minor axis as its own pass (see ``lidar.cast_rays``); this fuses.
+    nearest = to_circle[0]
+    for value in [to_circle[i] for i in range(1, to_circle.shape[-1])] + [to_segment[i] for i in
+                                                                          range(to_segment.shape[-1])]:
+        nearest = xp.minimum(nearest, value)
+    return nearest
 
 
 def collides(world: World, point, footprint_radius):

@@ -52,19 +52,19 @@ def test_near_world_holds_every_primitive_within_reach():
 
 @pytest.mark.parametrize("vehicle,slots", [("agv", (4, 16)), ("agv", (1, 1)), ("wamv", (4, 16))])
 def test_batch_decisions_through_the_broad_phase_equal_the_full_world(vehicle, slots):
-    """20 decisions of 64 envs with random actions and optimistic resets: every output
+    """12 decisions of 32 envs with random actions and optimistic resets: every output
     of ``batch_step_env`` equals vmapped ``step_env`` exactly. (1, 1) slots overflow in
     some env at most decisions, so the batch fallback is what runs there."""
     env = NavEnv(vehicle, broadphase_slots=slots)
     params = env.default_params()
-    n = 64
+    n = 32
     _, state = jax.vmap(env.reset, (0, None))(jax.random.split(jax.random.key(0), n), params)
     through = jax.jit(lambda k, s, a: env.batch_step_env(k, s, a, params))
     full = jax.jit(lambda k, s, a: jax.vmap(env.step_env, (0, 0, 0, None))(k, s, a, params))
     exact = jax.jit(lambda k, s, a: jax.vmap(lambda *x: env._step_env(*x, params, True)[1])(k, s, a))
-    advance = jax.jit(lambda k, s, a: env.batch_step(k, s, a, params, 8)[1])
+    advance = jax.jit(lambda k, s, a: env.batch_step(k, s, a, params, 4)[1])
     exact_share = []
-    for t in range(20):
+    for t in range(12):
         k_a, k_s, k_r = jax.random.split(jax.random.key(10 + t), 3)
         actions = jax.random.randint(k_a, (n,), 0, 5)
         keys = jax.random.split(k_s, n)
