@@ -199,7 +199,11 @@ class NavEnv:
 
     def _scan(self, key, sim: SimState, params: EnvParams):
         clean = lidar.scan(sim.world, sim.vehicle.pose[:2], sim.vehicle.pose[2], params.lidar, self.num_beams)
-        noisy = lidar.apply_sensor_effects(key, clean, params.lidar)
+        # Noise off (the default): no random draws (threefry for every beam was ~9 % of a
+        # decision). Bit-identical either way: zero noise adds exactly 0.
+        sensor_effects = (params.lidar.noise_std > 0) | (params.lidar.dropout_prob > 0)
+        noisy = jax.lax.cond(sensor_effects, lambda: lidar.apply_sensor_effects(key, clean, params.lidar),
+                             lambda: clean)
         # The agent sees NaN (no echo) as max range, exactly as the onboard resampler does.
         return jnp.where(jnp.isnan(noisy), params.lidar.max_range, noisy)
 

@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._xp import materialize, namespace
-from .world import World
+from .world import UNROLL_MAX_PRIMITIVES, World
 
 DEFAULT_NUM_BEAMS = 24
 DEFAULT_FOV_RAD = math.radians(120.0)
@@ -103,8 +103,10 @@ def cast_rays(world, origin, directions, max_range):
     ey = world.seg_end[:, 1] - world.seg_start[:, 1]
     wx = world.seg_start[:, 0] - origin[0]
     wy = world.seg_start[:, 1] - origin[1]
-    if xp is np:
-        # Dense (B, P) arrays: a handful of NumPy calls.
+    if xp is np or ocx.shape[0] + ex.shape[0] > UNROLL_MAX_PRIMITIVES:
+        # Dense (B, P) arrays: a handful of NumPy calls; under XLA for a large world
+        # (the full padded one, cast for resets and fallbacks), where unrolling would
+        # add compile time for little run time.
         dx, dy = directions[:, 0:1], directions[:, 1:2]
         t_circle = _circle_t(dx, dy, ocx[None], ocy[None], world.circle_radius[None], world.circle_valid[None], xp)
         t_segment = _segment_t(dx, dy, wx[None], wy[None], ex[None], ey[None], world.seg_valid[None], xp)

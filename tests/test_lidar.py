@@ -135,3 +135,33 @@ def test_sensor_effects_noise_and_dropout():
     np.testing.assert_array_equal(out_max[dropped], 3.0)
     off = lidar.apply_sensor_effects(jax.random.key(1), ranges, lidar.LidarParams(max_range=3.0))
     np.testing.assert_array_equal(off, ranges)
+
+
+def test_jax_unrolled_and_dense_casts_match_shapely():
+    """Under XLA a world of <= UNROLL_MAX_PRIMITIVES slots is cast unrolled over its
+    primitives, a larger one as dense arrays: both against shapely (float32, 1e-4 m),
+    with the special cases (parallel, collinear, sensor on a segment, inside a circle)."""
+    import jax
+    import jax.numpy as jnp
+
+    from jaxnav.world import UNROLL_MAX_PRIMITIVES
+
+    rng = np.random.default_rng(3)
+    small = lambda: pack_world([(*rng.uniform(-4, 4, 2), rng.uniform(0.2, 1.0), 0, 0) for _ in range(3)] +
+                               [(0.0, 0.0, 0.3, 0, 0)],
+                               bounds_segments((-5, -5, 5, 5)) + box_segments(rng.uniform(-4, 4, 2), (1.0, 0.6), 0.4)
+                               + [(-1.0, 0.0, 1.0, 0.0), (2.0, 0.0, 4.0, 0.0), (0.0, 1.0, 4.0, 1.0)], 4, 16,
+                               np.float64)
+    cast = jax.jit(lambda w, o, h: lidar.scan(w, o, h, lidar.LidarParams(max_range=6.0), 48))
+    for make, dense in ((small, False), (lambda: random_world(rng), True)):
+        for _ in range(6):
+            world = make()
+            assert (world.max_circles + world.max_segments > UNROLL_MAX_PRIMITIVES) == dense
+            origin = rng.uniform(-3, 3, 2) if dense else rng.choice([rng.uniform(-3, 3, 2), np.zeros(2)])
+            heading = float(rng.choice([rng.uniform(-3, 3), 0.0]))
+            got = cast(jax.tree.map(lambda x: jnp.asarray(x, jnp.float32 if x.dtype.kind == "f" else x.dtype), world),
+                       jnp.asarray(origin, jnp.float32), jnp.float32(heading))
+            geom = world_geometry(world)
+            angles = heading + lidar.beam_angles(48, lidar.DEFAULT_FOV_RAD)
+            ref = np.array([ray_range(geom, origin, a, 6.0) for a in angles])
+            np.testing.assert_allclose(got, ref, atol=1e-4)
