@@ -54,7 +54,7 @@ def make_evaluator(env, episodes: int):
         else:
             reset = jax.vmap(env.reset_to, (0, None, None, None, None, None, None))
             obs, state = reset(reset_keys, params, *layout)
-        step = jax.vmap(env.step_env, (0, 0, 0, None))
+        step = env.batch_step_env  # vmapped step_env through the broad phase (bit-identical)
 
         def act(o):
             if weights is None:
