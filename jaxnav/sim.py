@@ -57,8 +57,8 @@ def sim_step(preset: VehiclePreset, state: SimState, path: Path, env: Environmen
     command, auto, (desired, xte, active) = control_step(
         preset.kind, autonomy, guidance, frontseat, state.autonomy, ranges, pose[:2], pose[2], speed, path,
         action, tick, dt, law)
-    command = materialize(command, xp)
-    vehicle = vehicles.step(preset.kind, dynamics, state.vehicle, command, env.wind, env.current, dt)
+    command, auto, desired = materialize((command, auto, desired), xp)
+    vehicle = materialize(vehicles.step(preset.kind, dynamics, state.vehicle, command, env.wind, env.current, dt), xp)
     world = advance(state.world, dt)
     gap = clearance(world, vehicle.pose[:2])
     info = {"ranges": ranges, "desired_heading": desired, "xte": xte, "active": active,
