@@ -50,6 +50,8 @@ EPSILON_SCHEDULES = ("linear", "per_episode")
 LR_SCHEDULES = ("constant", "linear")
 TRANSITIONS = ("agent", "decision")
 DOMAINS = ("agv", "asv", "both")
+# Name of the vmap axis over seeds: the env agrees its batch-level conds over it.
+SEED_AXIS = "seeds"
 # "both": the batch split between the ground robot and the WAM-V (MixedEnv).
 VEHICLES_BY_DOMAIN = {"agv": ("agv",), "asv": ("wamv", "otter", "bream"), "both": ("agv+wamv",)}
 
@@ -492,7 +494,7 @@ class Trainer:
         key, k_explore, k_random, k_step, k_update = jax.random.split(state.key, 5)
         q, eps, actions = self.act(state, k_explore, k_random)
         obs, env_state, reward, terminated, truncated, info = self.env.batch_step(
-            k_step, state.env_state, actions, self.env_params, self.num_resets)
+            k_step, state.env_state, actions, self.env_params, self.num_resets, axis_names=(SEED_AXIS,))
         done = info["done"]
         decided = info["agent_active"] if c.transitions == "agent" else jnp.ones_like(done)
         rows, valid, pending = agent_transitions(state.pending, state.obs, actions, reward, info["final_obs"],
@@ -519,7 +521,7 @@ class Trainer:
 
     def _chunk_impl(self, state: TrainState):
         def body(s, _):
-            s, m = jax.vmap(self._iteration)(s)
+            s, m = jax.vmap(self._iteration, axis_name=SEED_AXIS)(s)
             return self._constrain(s), m
 
         state, per_iteration = jax.lax.scan(body, self._constrain(state), None, self.config.iterations_per_chunk)

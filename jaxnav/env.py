@@ -216,18 +216,22 @@ class NavEnv:
         """One decision without auto-reset -> (obs, state, reward, terminated, truncated, info)."""
         return self._step_env(key, state, action, params, broadphase=False)[0]
 
-    def batch_step_env(self, keys, state: EnvState, action, params: EnvParams):
+    def batch_step_env(self, keys, state: EnvState, action, params: EnvParams, axis_names=()):
         """``step_env`` over a batch (leading axis N; keys (N,)), bit-identical to vmapping
         it, through the broad phase (``jaxnav.broadphase``): the decision runs against the
         primitives near each vehicle, and if any env of the batch had more near
         primitives than ``broadphase_slots`` or left the margin, the whole batch is
-        rerun against the full world (a batch-level ``lax.cond``, so only one runs)."""
+        rerun against the full world (a batch-level ``lax.cond``, so only one runs).
+
+        axis_names: names of enclosing ``vmap`` axes (e.g. the trainer's seeds). The
+        cond's predicate is agreed over them; a predicate that differs along a vmapped
+        axis would turn the cond into a select that runs both branches."""
         full = lambda: jax.vmap(self.step_env, (0, 0, 0, None))(keys, state, action, params)
         if self.broadphase_slots is None:
             return full()
         fast, exact = jax.vmap(lambda k, s, a, p: self._step_env(k, s, a, p, broadphase=True), (0, 0, 0, None))(
             keys, state, action, params)
-        return jax.lax.cond(jnp.all(exact), lambda: fast, full)
+        return jax.lax.cond(_agree_all(jnp.all(exact), axis_names), lambda: fast, full)
 
     def _step_env(self, key, state: EnvState, action, params: EnvParams, broadphase: bool):
         autonomy = params.autonomy
@@ -332,20 +336,22 @@ class NavEnv:
         """``num_envs`` fresh envs -> (obs (N, 4 + B), batched state)."""
         return jax.vmap(self.reset, (0, None))(jax.random.split(key, num_envs), params)
 
-    def batch_step(self, key, state: EnvState, action, params: EnvParams, num_resets: int | None = None):
+    def batch_step(self, key, state: EnvState, action, params: EnvParams, num_resets: int | None = None,
+                   axis_names=()):
         """``step`` over a batch (leading axis N) with optimistic resets (as Craftax's
         OptimisticResetVecEnvWrapper): only ``num_resets`` fresh layouts are drawn per
         decision (default N, i.e. exact) and handed to the envs that finished, in order;
         if more than ``num_resets`` finish at once the extra ones share the first fresh
         layout. The reset costs as much as a decision, so drawing N/16 saves most of it.
 
-        key: one key; state, action (N,): batched; params: shared. Returns batched
-        (obs, state, reward, terminated, truncated, info) as ``step``."""
+        key: one key; state, action (N,): batched; params: shared; axis_names: see
+        ``batch_step_env``. Returns batched (obs, state, reward, terminated, truncated,
+        info) as ``step``."""
         num_envs = action.shape[0]
         num_resets = num_envs if num_resets is None else max(1, min(int(num_resets), num_envs))
         k_step, k_reset = jax.random.split(key)
         obs, new_state, reward, terminated, truncated, info = self.batch_step_env(
-            jax.random.split(k_step, num_envs), state, action, params)
+            jax.random.split(k_step, num_envs), state, action, params, axis_names)
         done = terminated | truncated
         fresh = lambda: jax.vmap(self.reset, (0, None))(jax.random.split(k_reset, num_resets), params)
         # Drawn only if some env finished, and behind a cond boundary, which keeps the
@@ -353,7 +359,7 @@ class NavEnv:
         # gather below and recasts it for every gathered element (measured 16 ms of a
         # 29 ms decision at 4096 envs).
         unused = lambda: jax.tree.map(lambda x: jnp.zeros(x.shape, x.dtype), jax.eval_shape(fresh))
-        reset_obs, reset_state = jax.lax.cond(jnp.any(done), fresh, unused)
+        reset_obs, reset_state = jax.lax.cond(~_agree_all(~jnp.any(done), axis_names), fresh, unused)
         if num_resets < num_envs:
             finished = jnp.nonzero(done, size=num_resets, fill_value=num_envs)[0]
             which = jnp.zeros(num_envs, jnp.int32).at[finished].set(jnp.arange(num_resets), mode="drop")
@@ -397,15 +403,23 @@ class MixedEnv:
                                                                     params)]
         return jnp.concatenate([o for o, _ in parts]), tuple(s for _, s in parts)
 
-    def batch_step(self, key, state, action, params, num_resets: int | None = None):
+    def batch_step(self, key, state, action, params, num_resets: int | None = None, axis_names=()):
         share = self._split(action.shape[0])
         resets = None if num_resets is None else max(1, -(-num_resets // len(self.envs)))
-        outs = [env.batch_step(k, s, action[i * share:(i + 1) * share], p, resets)
+        outs = [env.batch_step(k, s, action[i * share:(i + 1) * share], p, resets, axis_names)
                 for i, (env, k, s, p) in enumerate(zip(self.envs, jax.random.split(key, len(self.envs)), state,
                                                        params))]
         cat = lambda *xs: jnp.concatenate(xs)
         obs, reward, terminated, truncated, info = (jax.tree.map(cat, *[o[i] for o in outs]) for i in (0, 2, 3, 4, 5))
         return obs, tuple(o[1] for o in outs), reward, terminated, truncated, info
+
+
+def _agree_all(flag, axis_names):
+    """``flag`` () bool, True only if True at every index of the named vmap axes: an
+    unbatched predicate, which keeps a ``lax.cond`` a real branch under those vmaps."""
+    for name in axis_names:
+        flag = jax.lax.pmin(flag.astype(jnp.int32), name) > 0
+    return flag
 
 
 def _random_vector(k_mag, k_dir, max_norm):

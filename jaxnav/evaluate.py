@@ -103,6 +103,9 @@ def summarize(metrics, dt: float) -> dict:
     }
 
 
+BROADPHASE_MIN_EPISODES = 256
+
+
 class Evaluator:
     """One compiled evaluator per (vehicle, episodes); reuse it across scenarios and policies."""
 
@@ -114,7 +117,11 @@ class Evaluator:
 
         self.agent_always = bool(agent_always)
 
-        self.env = NavEnv(vehicle, num_beams=num_beams, agent_period_steps=agent_period_steps, builtins=[])
+        # The broad phase pays for its compile time (a second, near-world path) from a
+        # few hundred envs up; a handful of episodes run the full world only.
+        slots = (4, 16) if episodes >= BROADPHASE_MIN_EPISODES else None
+        self.env = NavEnv(vehicle, num_beams=num_beams, agent_period_steps=agent_period_steps, builtins=[],
+                          broadphase_slots=slots)
         self.episodes = int(episodes)
         self._run = make_evaluator(self.env, self.episodes)
 
