@@ -100,13 +100,14 @@ class NavEnv:
     num_legs, slots_per_leg: procedural layout size; builtins: names of built-in
     scenarios mixed into resets (default: every built-in of the vehicle's domain);
     broadphase_slots: (circles, segments) slots of ``batch_step``'s broad phase, or
-    None; broadphase_margin: metres a vehicle may move in a decision for it to hold.
+    None; broadphase_margin: metres a vehicle may move in a decision for it to hold;
+    broadphase_min_envs: smallest batch that uses it.
     """
 
     def __init__(self, vehicle: str = "agv", num_beams: int = lidar.DEFAULT_NUM_BEAMS, agent_period_steps: int = 5,
                  num_legs: int = 4, slots_per_leg: int = 2, law: str = ILOS, builtins=None, max_circles: int = 16,
                  max_segments: int = 40, max_waypoints: int = 10, broadphase_slots=(4, 16),
-                 broadphase_margin: float | None = None):
+                 broadphase_margin: float | None = None, broadphase_min_envs: int = 256):
         self.preset: VehiclePreset = get_preset(vehicle)
         self.kind = self.preset.kind
         self.num_beams = int(num_beams)
@@ -127,6 +128,9 @@ class NavEnv:
         self.broadphase_slots = broadphase_slots
         self.broadphase_margin = float(0.25 * self.preset.lidar.max_range if broadphase_margin is None
                                        else broadphase_margin)
+        # Below this batch size the second (near-world) program is not worth its compile
+        # time (~4 s): at 256 envs it already runs 1.5x faster than the full world.
+        self.broadphase_min_envs = int(broadphase_min_envs)
         names = builtin_names(domain_of(vehicle)) if builtins is None else list(builtins)
         # Entries are built-in names, ``builtin:NAME`` or scenario JSON paths.
         self.builtin_scenarios = [load_scenario(n if n.startswith("builtin:") or n.endswith(".json") else
@@ -227,7 +231,7 @@ class NavEnv:
         cond's predicate is agreed over them; a predicate that differs along a vmapped
         axis would turn the cond into a select that runs both branches."""
         full = lambda: jax.vmap(self.step_env, (0, 0, 0, None))(keys, state, action, params)
-        if self.broadphase_slots is None:
+        if self.broadphase_slots is None or action.shape[0] < self.broadphase_min_envs:
             return full()
         fast, exact = jax.vmap(lambda k, s, a, p: self._step_env(k, s, a, p, broadphase=True), (0, 0, 0, None))(
             keys, state, action, params)

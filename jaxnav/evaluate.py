@@ -54,7 +54,7 @@ def make_evaluator(env, episodes: int):
         else:
             reset = jax.vmap(env.reset_to, (0, None, None, None, None, None, None))
             obs, state = reset(reset_keys, params, *layout)
-        step = env.batch_step_env  # vmapped step_env through the broad phase (bit-identical)
+        step = env.batch_step_env  # vmapped step_env; broad phase from 256 episodes (bit-identical)
 
         def act(o):
             if weights is None:
@@ -103,9 +103,6 @@ def summarize(metrics, dt: float) -> dict:
     }
 
 
-BROADPHASE_MIN_EPISODES = 256
-
-
 class Evaluator:
     """One compiled evaluator per (vehicle, episodes); reuse it across scenarios and policies."""
 
@@ -117,11 +114,7 @@ class Evaluator:
 
         self.agent_always = bool(agent_always)
 
-        # The broad phase pays for its compile time (a second, near-world path) from a
-        # few hundred envs up; a handful of episodes run the full world only.
-        slots = (4, 16) if episodes >= BROADPHASE_MIN_EPISODES else None
-        self.env = NavEnv(vehicle, num_beams=num_beams, agent_period_steps=agent_period_steps, builtins=[],
-                          broadphase_slots=slots)
+        self.env = NavEnv(vehicle, num_beams=num_beams, agent_period_steps=agent_period_steps, builtins=[])
         self.episodes = int(episodes)
         self._run = make_evaluator(self.env, self.episodes)
 

@@ -55,7 +55,7 @@ def test_batch_decisions_through_the_broad_phase_equal_the_full_world(vehicle, s
     """12 decisions of 32 envs with random actions and optimistic resets: every output
     of ``batch_step_env`` equals vmapped ``step_env`` exactly. (1, 1) slots overflow in
     some env at most decisions, so the batch fallback is what runs there."""
-    env = NavEnv(vehicle, broadphase_slots=slots)
+    env = NavEnv(vehicle, broadphase_slots=slots, broadphase_min_envs=1)
     params = env.default_params()
     n = 32
     _, state = jax.vmap(env.reset, (0, None))(jax.random.split(jax.random.key(0), n), params)
