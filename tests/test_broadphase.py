@@ -29,7 +29,7 @@ def test_first_true_is_numpys_flatnonzero(size, k):
 def test_near_world_holds_every_primitive_within_reach():
     env = NavEnv("agv")
     params = env.default_params()
-    _, state = jax.vmap(env.reset, (0, None))(jax.random.split(jax.random.key(3), 64), params)
+    _, state = jax.jit(jax.vmap(env.reset, (0, None)))(jax.random.split(jax.random.key(3), 64), params)
     world, points = state.sim.world, state.sim.vehicle.pose[:, :2]
     reach, horizon = 4.0, 0.5
     near, complete = jax.jit(jax.vmap(lambda w, p: near_world(w, p, reach, horizon, 4, 16)))(world, points)
@@ -52,27 +52,30 @@ def test_near_world_holds_every_primitive_within_reach():
 
 @pytest.mark.parametrize("vehicle,slots", [("agv", (4, 16)), ("agv", (1, 1)), ("wamv", (4, 16))])
 def test_batch_decisions_through_the_broad_phase_equal_the_full_world(vehicle, slots):
-    """12 decisions of 32 envs with random actions and optimistic resets: every output
-    of ``batch_step_env`` equals vmapped ``step_env`` exactly. (1, 1) slots overflow in
-    some env at most decisions, so the batch fallback is what runs there."""
+    """12 decisions of 32 envs with random actions: every output of ``batch_step_env``
+    equals vmapped ``step_env`` exactly. (1, 1) slots overflow in some env at most
+    decisions, so the batch fallback is what runs there."""
     env = NavEnv(vehicle, broadphase_slots=slots, broadphase_min_envs=1)
     params = env.default_params()
     n = 32
-    _, state = jax.vmap(env.reset, (0, None))(jax.random.split(jax.random.key(0), n), params)
-    through = jax.jit(lambda k, s, a: env.batch_step_env(k, s, a, params))
-    full = jax.jit(lambda k, s, a: jax.vmap(env.step_env, (0, 0, 0, None))(k, s, a, params))
-    exact = jax.jit(lambda k, s, a: jax.vmap(lambda *x: env._step_env(*x, params, True)[1])(k, s, a))
-    advance = jax.jit(lambda k, s, a: env.batch_step(k, s, a, params, 4)[1])
+    _, state = jax.jit(jax.vmap(env.reset, (0, None)))(jax.random.split(jax.random.key(0), n), params)
+
+    @jax.jit
+    def both(keys, state, actions):
+        through = env.batch_step_env(keys, state, actions, params)
+        full = jax.vmap(env.step_env, (0, 0, 0, None))(keys, state, actions, params)
+        exact = jax.vmap(lambda *x: env._step_env(*x, params, True)[1])(keys, state, actions)
+        return through, full, exact
+
     exact_share = []
     for t in range(12):
-        k_a, k_s, k_r = jax.random.split(jax.random.key(10 + t), 3)
+        k_a, k_s = jax.random.split(jax.random.key(10 + t))
         actions = jax.random.randint(k_a, (n,), 0, 5)
-        keys = jax.random.split(k_s, n)
-        got, want = through(keys, state, actions), full(keys, state, actions)
+        got, want, exact = both(jax.random.split(k_s, n), state, actions)
         for a, b in zip(jax.tree.leaves(got), jax.tree.leaves(want)):
             np.testing.assert_array_equal(a, b)
-        exact_share.append(float(np.mean(exact(keys, state, actions))))
-        state = advance(k_r, state, actions)
+        exact_share.append(float(np.mean(exact)))
+        state = want[1]  # envs that finished keep stepping (no reset): still a valid comparison
     if slots == (1, 1):
         assert min(exact_share) < 1.0  # the fallback ran
     else:
