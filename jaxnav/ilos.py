@@ -27,6 +27,9 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import numpy as np
+
+from . import _scalar
 from ._xp import clip as _clip, dot2, namespace, norm2, wrap_angle
 
 LOS, ILOS, ALOS, WORLD_ILOS = "los", "ilos", "alos", "wilos"
@@ -76,8 +79,6 @@ class GuidanceState(NamedTuple):
 
 def initial_state(xp=None, dtype=None) -> GuidanceState:
     """Approaching waypoint 1 (the vehicle starts at or near waypoint 0), integrators zero."""
-    import numpy as np
-
     xp = xp or np
     dtype = dtype or (np.float64 if xp is np else np.float32)
     zero = xp.zeros((), dtype)
@@ -90,13 +91,17 @@ def leg_geometry(a, b, position, xp=None):
     xp = xp or namespace(a, b, position)
     dx, dy = b[0] - a[0], b[1] - a[1]
     pi_h = xp.arctan2(dy, dx)
-    # (cos, sin) of pi_h as the unit leg vector: XLA:CPU calls libm per element for
-    # sin/cos (5.6 ns) against ~1.5 ns for a sqrt and a divide. A zero-length leg keeps
-    # atan2(0, 0) = 0, i.e. (1, 0).
-    length = xp.sqrt(dx * dx + dy * dy)
-    safe = xp.maximum(length, 1e-30)
-    c = xp.where(length > 0.0, dx / safe, 1.0)
-    s = xp.where(length > 0.0, dy / safe, 0.0)
+    if xp is np or xp is _scalar:
+        c, s = xp.cos(pi_h), xp.sin(pi_h)
+    else:
+        # (cos, sin) of pi_h as the unit leg vector: XLA:CPU calls libm per element for
+        # sin/cos (5.6 ns) against ~1.5 ns for a sqrt and a divide (on the vehicle the
+        # other way round: two math calls beat five Python-level ones). A zero-length
+        # leg keeps atan2(0, 0) = 0, i.e. (1, 0).
+        length = xp.sqrt(dx * dx + dy * dy)
+        safe = xp.maximum(length, 1e-30)
+        c = xp.where(length > 0.0, dx / safe, 1.0)
+        s = xp.where(length > 0.0, dy / safe, 0.0)
     y_e = -(position[0] - a[0]) * s + (position[1] - a[1]) * c
     along_left = (b[0] - position[0]) * c + (b[1] - position[1]) * s
     return pi_h, y_e, along_left
