@@ -5,7 +5,7 @@
 
 Full stack per control step: 24-beam LiDAR against the padded world (16 circle + 40
 segment slots = 56 primitives including the 4 walls), dynamics, ILOS + PID, Algorithm 1,
-collision check, sensor noise; random actions; auto-reset. ``--reset-fraction F`` draws ceil(F N) fresh layouts
+collision check, the sensor-noise hook (off by default, as in training); random actions; auto-reset. ``--reset-fraction F`` draws ceil(F N) fresh layouts
 per decision (optimistic resets, ``NavEnv.batch_step``); 1 draws one per env. Compile time is measured
 separately (the first call). Memory per env: the state's buffers, and the peak of the
 compiled program (XLA's memory analysis: arguments + outputs + temporaries - aliased)

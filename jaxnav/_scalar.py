@@ -22,13 +22,8 @@ import operator
 
 import numpy as np
 
-pi = math.pi
-inf = math.inf
-nan = math.nan
-
 sin, cos, arctan, arctan2, arcsin = math.sin, math.cos, math.atan, math.atan2, math.asin
 sqrt, exp, hypot, radians, degrees = math.sqrt, math.exp, math.hypot, math.radians, math.degrees
-isfinite = math.isfinite
 abs = abs  # noqa: A001 - the namespace exposes the builtin under NumPy's name
 
 
@@ -37,7 +32,9 @@ _new = tuple.__new__  # builds a Vec2 without a Python-level __new__ frame (half
 
 class Vec2(tuple):
     """An immutable (x, y) with NumPy-like arithmetic: elementwise with another Vec2,
-    broadcast with a scalar. Indexing is the tuple's own (``_xp.dot2`` knows Vec2)."""
+    broadcast with a scalar. Indexing is the tuple's own (``_xp.dot2`` knows Vec2). The
+    operators are written out rather than generated around ``operator.add`` and kin: that
+    would add a C call per component on the vehicle's per-decision path."""
 
     __slots__ = ()
     shape = (2,)
@@ -159,8 +156,3 @@ def zeros(shape, dtype=None):
 
 def zeros_like(value):
     return Vec2(0.0, 0.0) if isinstance(value, tuple) else 0.0 * value
-
-
-def min(values):  # noqa: A001 - NumPy's name; the one reduction Algorithm 1's gate needs
-    """Minimum of a NumPy array of beams (the scan stays NumPy on the vehicle)."""
-    return values.min()

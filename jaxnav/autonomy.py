@@ -102,7 +102,8 @@ def temporary_waypoint_geodetic(lat_deg, lon_deg, compass_heading_deg, action, d
 
 
 def gate_open(params: AutonomyParams, ranges, xp=None):
-    """Algorithm 1's test: the minimum LiDAR range is at or below the safety threshold."""
+    """Algorithm 1's test: the minimum LiDAR range is at or below the safety threshold.
+    ``xp`` is accepted for the callers' uniformity; the array's own methods serve both."""
     if isinstance(ranges, np.ndarray):
         # NumPy's argmin costs a quarter of its min (~0.2 us against ~0.8 us), same answer.
         return ranges[ranges.argmin()] <= params.safety_threshold
@@ -206,11 +207,13 @@ def resample_scan(ranges, angle_min, angle_increment, num_beams: int, fov, max_r
             invalid = int(np.count_nonzero((ranges <= 0.0) & (ranges > -np.inf)))
             no_return = int(n - np.count_nonzero(np.isfinite(ranges)))
         diag = ScanDiagnostics(invalid=invalid, no_return=no_return, out_of_fov=plan.out_of_fov)
+        if not plan.order.size:  # no raw beam inside the field of view
+            return np.full((num_beams,), max_range, dtype=clean.dtype), diag
+        minima = np.minimum(np.minimum.reduceat(clean.take(plan.order), plan.starts), max_range)
         if plan.complete:
-            return np.minimum(np.minimum.reduceat(clean.take(plan.order), plan.starts), max_range), diag
+            return minima, diag
         sectors = np.full((num_beams,), max_range, dtype=clean.dtype)
-        if plan.order.size:
-            sectors[plan.filled] = np.minimum(np.minimum.reduceat(clean.take(plan.order), plan.starts), max_range)
+        sectors[plan.filled] = minima
         return sectors, diag
     finite = xp.isfinite(ranges)
     invalid = finite & (ranges <= 0.0)

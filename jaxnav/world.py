@@ -122,9 +122,9 @@ def clearance(world: World, point):
         return xp.minimum(xp.min(to_circle), xp.min(to_segment))
     # A running minimum over the primitives: under vmap XLA runs a reduction over a
     # short minor axis as its own pass (see ``lidar.cast_rays``); this fuses.
-    nearest = to_circle[0]
-    for value in [to_circle[i] for i in range(1, to_circle.shape[-1])] + [to_segment[i] for i in
-                                                                          range(to_segment.shape[-1])]:
+    values = [to_circle[i] for i in range(to_circle.shape[-1])] + [to_segment[i] for i in range(to_segment.shape[-1])]
+    nearest = values[0]
+    for value in values[1:]:
         nearest = xp.minimum(nearest, value)
     return nearest
 
