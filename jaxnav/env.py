@@ -250,7 +250,8 @@ class NavEnv:
             # Everything the decision's collision checks and closing scan can touch lies
             # within max_range (or the footprint) + margin of the start while the vehicle
             # stays within the margin, which is checked below.
-            reach = jnp.maximum(params.lidar.max_range, params.dynamics.radius) + self.broadphase_margin
+            reach = (jnp.maximum(params.lidar.max_range, params.dynamics.radius + params.dynamics.half_length)
+                     + self.broadphase_margin)
             near, exact = broadphase_near_world(full_world, start, reach, self.agent_period_steps * params.dt,
                                                 *self.broadphase_slots)
             sim0 = state.sim._replace(world=near)

@@ -20,7 +20,8 @@ the LEFT of the leg, so the laws below steer right (lower yaw) when y_e > 0:
 The desired heading is computed from the current state, then the state is updated
 (explicit Euler, as ILOSpsi). y_int and beta_hat are not reset at a leg switch; both are
 clamped (anti-windup) and frozen while ``integrate`` is false (the agent is in command,
-so the deliberate deviation must not wind them up). Pure functions over NumPy or JAX.
+so the deliberate deviation must not wind them up) or |y_e| is outside
+``integral_band`` (conditional integration: the recovery after an avoidance). Pure functions over NumPy or JAX.
 """
 
 from __future__ import annotations
@@ -63,6 +64,11 @@ class GuidanceParams(NamedTuple):
     max_sideslip: float = 0.6  # |beta_hat| bound, rad
     lookahead_min: float = 2.0  # dynamic lookahead: Delta(y_e) = (Delta - min) exp(-decay y_e^2) + min
     lookahead_decay: float = 0.0  # 1/m^2; 0 keeps Delta fixed
+    # Conditional integration (anti-windup): the integrators advance only while |y_e| is
+    # within this band, metres. A vehicle handed back off the path after an avoidance is
+    # brought back by the LOS term alone; integrating that transient winds the integrator
+    # up and the vehicle overshoots to the far side of the leg. inf: always integrate.
+    integral_band: float = float("inf")
 
 
 class GuidanceState(NamedTuple):
@@ -156,7 +162,7 @@ def guidance_step(params: GuidanceParams, state: GuidanceState, position, path: 
     a, b = active_leg(path, state.leg, xp)
     pi_h, y_e, _ = leg_geometry(a, b, position, xp)
     delta = lookahead_distance(params, y_e, xp)
-    gate = xp.where(integrate, 1.0, 0.0)
+    gate = xp.where(integrate & (xp.abs(y_e) <= params.integral_band), 1.0, 0.0)
     if law == LOS:
         psi_d = pi_h - xp.arctan(y_e / delta)
         new = state

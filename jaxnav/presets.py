@@ -27,6 +27,7 @@ class VehiclePreset:
 
     @property
     def footprint_radius(self) -> float:
+        """Radius of the footprint capsule (a disc when ``dynamics.half_length`` is 0)."""
         return self.dynamics.radius
 
 
@@ -55,12 +56,12 @@ AGV = VehiclePreset(
     dynamics=V.AGV,
     lidar=LidarParams(max_range=3.0),
     guidance=GuidanceParams(lookahead=1.0, kappa=0.5, gamma=0.01, switch_radius=0.4, max_integral=5.0,
-                            lookahead_min=0.6),
+                            lookahead_min=0.6, integral_band=0.2),
     frontseat=FrontseatParams(
         heading=PIDGains(kp=3.0, ki=0.0, kd=0.05, out_min=-1.5, out_max=1.5, rate_limit=8.0),
         heading_avoid=PIDGains(kp=5.0, ki=0.0, kd=0.05, out_min=-1.5, out_max=1.5, rate_limit=12.0),
         speed=PIDGains(kp=0.5, ki=0.5, kd=0.0, out_min=-0.2, out_max=0.2, integral_limit=0.1),
-        cruise_speed=0.5, turn_slowdown=2.0,
+        cruise_speed=0.5, turn_slowdown=0.5,
     ),
     # Half the LiDAR range: at 0.5 m/s and a 2 Hz agent, 1.0 m left too little room to turn
     # away from a 0.35 m box (measured with scripted avoidance on agv_square / agv_arena).

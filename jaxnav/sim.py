@@ -11,7 +11,7 @@ from ._xp import materialize, namespace
 from .autonomy import AutonomyState, control_step
 from .ilos import ILOS, Path, pad_path
 from .presets import VehiclePreset
-from .world import World, advance, clearance
+from .world import World, advance, footprint_clearance
 
 
 class SimState(NamedTuple):
@@ -60,7 +60,8 @@ def sim_step(preset: VehiclePreset, state: SimState, path: Path, env: Environmen
     command, auto, desired = materialize((command, auto, desired), xp)
     vehicle = materialize(vehicles.step(preset.kind, dynamics, state.vehicle, command, env.wind, env.current, dt), xp)
     world = advance(state.world, dt)
-    gap = clearance(world, vehicle.pose[:2])
+    # The preset decides (statically) whether the footprint is a disc or a hull capsule.
+    gap = footprint_clearance(world, vehicle.pose, dynamics.half_length if preset.dynamics.half_length else 0.0, xp)
     info = {"ranges": ranges, "desired_heading": desired, "xte": xte, "active": active,
             "collided": gap <= dynamics.radius, "clearance": gap, "command": command}
     return SimState(vehicle=vehicle, autonomy=auto, world=world), info

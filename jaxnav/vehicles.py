@@ -45,7 +45,8 @@ class DiffDriveParams(NamedTuple):
     max_yaw_accel: float = 4.0  # rad/s^2
     tau_speed: float = 0.2  # s, first-order motor lag on linear velocity
     tau_yaw: float = 0.15  # s, first-order motor lag on yaw rate
-    radius: float = 0.3  # m, collision footprint
+    radius: float = 0.3  # m, collision footprint: a disc about the body origin
+    half_length: float = 0.0  # m, capsule spine half-length (0: a disc; see VesselParams)
 
 
 class VesselParams(NamedTuple):
@@ -62,7 +63,12 @@ class VesselParams(NamedTuple):
     max_thrust: float  # N per thruster, forward
     max_reverse_thrust: float  # N per thruster, reverse (magnitude)
     wind_coefficients: tuple  # (cx, cy, cn) on relative wind squared (VRX)
-    radius: float  # m, collision footprint
+    # Collision footprint: a capsule (stadium) of this radius around a spine of
+    # +-half_length along the heading through the body origin, i.e. the hull's beam and
+    # length (L = 2 (half_length + radius)). A disc circumscribing a 2:1 hull doubles
+    # its width, so a vessel passing an obstacle abeam "collided" at twice the real gap.
+    radius: float  # m, half the beam
+    half_length: float = 0.0  # m
 
 
 # WAM-V 16 numbers of the Virtual RobotX Gazebo-classic plugin (DESIGN.md). Added mass is
@@ -79,7 +85,9 @@ WAMV = VesselParams(
     max_thrust=250.0,
     max_reverse_thrust=100.0,
     wind_coefficients=(0.5, 0.5, 0.33),
-    radius=2.5,
+    # WAM-V 16: 4.9 m long, 2.4 m beam.
+    radius=1.2,
+    half_length=1.25,
 )
 
 # Fossen's Otter USV (MSS toolbox otter.m): m = 55 kg hull + 25 kg payload, x_g = 0.153 m,
@@ -101,7 +109,9 @@ OTTER = VesselParams(
     max_thrust=0.01108 * 104.0**2,
     max_reverse_thrust=0.006445 * 104.0**2,
     wind_coefficients=(0.06, 0.12, 0.05),
-    radius=1.1,
+    # Otter: 2.0 m long, 1.08 m beam.
+    radius=0.54,
+    half_length=0.46,
 )
 
 # BREAM (Lambert et al. 2020): a COTS inflatable catamaran, about 2.9 m x 1.4 m, 100 kg
@@ -122,7 +132,9 @@ BREAM = VesselParams(
     max_thrust=120.0,
     max_reverse_thrust=80.0,
     wind_coefficients=(0.12, 0.25, 0.08),
-    radius=1.5,
+    # 2.9 m x 1.4 m.
+    radius=0.7,
+    half_length=0.75,
 )
 
 AGV = DiffDriveParams()

@@ -129,6 +129,53 @@ def clearance(world: World, point):
     return nearest
 
 
+def _cross2(o, p, q):
+    """z of (p - o) x (q - o), broadcast over leading axes."""
+    return (p[..., 0] - o[..., 0]) * (q[..., 1] - o[..., 1]) - (p[..., 1] - o[..., 1]) * (q[..., 0] - o[..., 0])
+
+
+def segment_clearance(world: World, a, b):
+    """Signed distance (m) from the segment ``a``-``b`` (2,) each to the nearest obstacle
+    surface: the spine of a capsule footprint (a hull), which collides when this is <= its
+    radius. Negative when the spine enters a circle; 0 when it crosses a segment.
+    ``a == b`` gives ``clearance(world, a)``."""
+    xp = namespace(world, a, b)
+    to_circle = point_segment_distance(world.circle_center, a, b) - world.circle_radius
+    to_circle = xp.where(world.circle_valid, to_circle, FAR)
+    s0, s1 = world.seg_start, world.seg_end
+    ends = xp.minimum(xp.minimum(point_segment_distance(a, s0, s1), point_segment_distance(b, s0, s1)),
+                      xp.minimum(point_segment_distance(s0, a, b), point_segment_distance(s1, a, b)))
+    # Proper crossing: each segment's ends lie strictly on both sides of the other.
+    crossing = ((_cross2(a, b, s0) * _cross2(a, b, s1) < 0.0) & (_cross2(s0, s1, a) * _cross2(s0, s1, b) < 0.0))
+    to_segment = xp.where(world.seg_valid, xp.where(crossing, 0.0, ends), FAR)
+    if xp is np or to_circle.shape[-1] + to_segment.shape[-1] > UNROLL_MAX_PRIMITIVES:
+        return xp.minimum(xp.min(to_circle), xp.min(to_segment))
+    values = [to_circle[i] for i in range(to_circle.shape[-1])] + [to_segment[i] for i in range(to_segment.shape[-1])]
+    nearest = values[0]
+    for value in values[1:]:
+        nearest = xp.minimum(nearest, value)
+    return nearest
+
+
+def hull_spine(pose, half_length, xp=None):
+    """Ends (stern, bow) (2,) each of a capsule footprint's spine: ``half_length`` metres
+    either side of the body origin along the heading. pose: (3,) [x, y, yaw]."""
+    xp = xp or namespace(pose)
+    along = xp.stack([xp.cos(pose[2]), xp.sin(pose[2])]) * half_length
+    return pose[:2] - along, pose[:2] + along
+
+
+def footprint_clearance(world: World, pose, half_length: float, xp=None):
+    """Signed distance (m) from the footprint's spine to the nearest obstacle surface; the
+    footprint of radius r collides when this is <= r. A plain number 0 for ``half_length``
+    is a disc about the body origin, computed as ``clearance``; anything else (an array
+    under jit too) is a capsule."""
+    if isinstance(half_length, (int, float)) and half_length == 0:
+        return clearance(world, pose[:2])
+    stern, bow = hull_spine(pose, half_length, xp)
+    return segment_clearance(world, stern, bow)
+
+
 def collides(world: World, point, footprint_radius):
     """True when a disc footprint at ``point`` touches any primitive."""
     return clearance(world, point) <= footprint_radius

@@ -28,7 +28,7 @@ from . import Agent, Autonomy
 from .. import geo, lidar, vehicles
 from ..export import PolicyError
 from ..scenarios import ScenarioError, load_scenario
-from ..world import clearance
+from ..world import footprint_clearance
 
 
 def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool = True) -> dict:
@@ -66,7 +66,7 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
         world = world._replace(circle_center=world.circle_center + auto.dt * world.circle_velocity)
         poses.append(np.array(state.pose, np.float64))
         active.append(out["mode"] == "avoid")
-        if clearance(world, state.pose[:2]) <= preset.dynamics.radius:
+        if footprint_clearance(world, np.asarray(state.pose), preset.dynamics.half_length, np) <= preset.dynamics.radius:
             collided = True
             break
     return {"completed": bool(out.get("mission_done")), "collided": collided, "steps": len(poses),
