@@ -31,7 +31,10 @@ class GeneratorParams(NamedTuple):
 
     min_radius: float = 6.0  # polygon circumradius range of the mission
     max_radius: float = 11.0
-    obstacle_min_radius: float = 0.15  # obstacle bounding radius range
+    # Obstacle bounding radius range. Down to 0.05 m (1/60 of the 3 m LiDAR range, one
+    # beam wide at the gate): the lake's 0.255 m buoys at 15 m range are 1/59 of it, and
+    # agents trained from 0.15 m up drove straight into them (2 of 3 seeds; 0 of 3 since).
+    obstacle_min_radius: float = 0.05
     obstacle_max_radius: float = 0.6
     max_lateral: float = 0.8  # obstacle centre offset from the leg, either side
     occupancy: float = 0.8  # probability a slot holds an obstacle

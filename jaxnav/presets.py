@@ -55,13 +55,21 @@ AGV = VehiclePreset(
     kind=V.DIFF_DRIVE,
     dynamics=V.AGV,
     lidar=LidarParams(max_range=3.0),
+    # Integrating only within 0.2 m of the leg: integrating the return after an avoidance
+    # (~1 m off) wound the ILOS integrator up and the robot overshot to the far side of the
+    # leg by up to 0.7 m (agv_arena mean XTE 0.55 -> 0.46 m with the same agent). A ground
+    # robot has no drift for the integrator to learn, so nothing is lost on straight legs.
     guidance=GuidanceParams(lookahead=1.0, kappa=0.5, gamma=0.01, switch_radius=0.4, max_integral=5.0,
                             lookahead_min=0.6, integral_band=0.2),
     frontseat=FrontseatParams(
         heading=PIDGains(kp=3.0, ki=0.0, kd=0.05, out_min=-1.5, out_max=1.5, rate_limit=8.0),
         heading_avoid=PIDGains(kp=5.0, ki=0.0, kd=0.05, out_min=-1.5, out_max=1.5, rate_limit=12.0),
         speed=PIDGains(kp=0.5, ki=0.5, kd=0.0, out_min=-0.2, out_max=0.2, integral_limit=0.1),
-        cruise_speed=0.5, turn_slowdown=0.5,
+        # Speed ~ cos(heading error) ** 1 (was ** 2): an avoiding robot turns by 40-80 deg
+        # every agent tick, so with ** 2 it crawled past obstacles (0.15 m/s) and the
+        # time-averaged XTE there grew (agv_arena 0.46 -> 0.38 m, same agent). ** 0.5 cut
+        # it further (0.34 m) but retrained agents then collided on agv_arena (2 of 3 seeds).
+        cruise_speed=0.5, turn_slowdown=1.0,
     ),
     # Half the LiDAR range: at 0.5 m/s and a 2 Hz agent, 1.0 m left too little room to turn
     # away from a 0.35 m box (measured with scripted avoidance on agv_square / agv_arena).

@@ -105,6 +105,19 @@ def test_frozen_integrator_while_agent_in_command():
     assert s.y_int == 0.0
 
 
+@pytest.mark.parametrize("law", [ILOS, ALOS, WORLD_ILOS])
+def test_conditional_integration_band(law):
+    """Outside the band the integrators hold (a recovery after an avoidance); inside it
+    they advance exactly as without a band."""
+    banded = P._replace(integral_band=0.5)
+    for y, advances in [(0.4, True), (-0.5, True), (0.6, False), (-3.0, False)]:
+        _, _, free = step([3.0, y], law)
+        _, _, held = step([3.0, y], law, params=banded)
+        integrators = lambda s: (float(s.y_int), float(s.beta_hat), float(s.drift[1]))
+        assert any(v != 0.0 for v in integrators(free))
+        assert integrators(held) == (integrators(free) if advances else (0.0, 0.0, 0.0)), (y, law)
+
+
 def test_dynamic_lookahead():
     p = P._replace(lookahead=6.0, lookahead_min=2.0, lookahead_decay=0.5)
     assert abs(ilos.lookahead_distance(p, 0.0, np) - 6.0) < 1e-12
