@@ -33,7 +33,8 @@ class GeneratorParams(NamedTuple):
     max_radius: float = 11.0
     # Obstacle bounding radius range. Down to 0.05 m (1/60 of the 3 m LiDAR range, one
     # beam wide at the gate): the lake's 0.255 m buoys at 15 m range are 1/59 of it, and
-    # agents trained from 0.15 m up drove straight into them (2 of 3 seeds; 0 of 3 since).
+    # agents trained from 0.15 m up drove straight into them (measured: 1 of 3 seeds, and
+    # 3 of 3 with an earlier preset); from 0.05 m, 0 of 3 under two AGV presets.
     obstacle_min_radius: float = 0.05
     obstacle_max_radius: float = 0.6
     max_lateral: float = 0.8  # obstacle centre offset from the leg, either side
