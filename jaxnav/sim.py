@@ -42,7 +42,8 @@ def sim_step(preset: VehiclePreset, state: SimState, path: Path, env: Environmen
     environment pass vmapped, randomised numbers instead of the preset's constants.
 
     ``ranges`` (B,) may be given (a noisy scan); otherwise a noise-free scan is cast.
-    Returns (new state, info dict: ranges, desired_heading, xte, active, collided, clearance).
+    Returns (new state, info dict: ranges, desired_heading, xte, active, collided, clearance:
+    metres from the footprint's spine, a point for a disc; collided when <= its radius).
     """
     xp = namespace(state, path, env, action, tick)
     dynamics = preset.dynamics if dynamics is None else dynamics
