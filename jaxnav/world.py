@@ -115,8 +115,13 @@ def clearance(world: World, point):
     xp = namespace(world, point)
     offset = world.circle_center - point
     to_circle = xp.sqrt(dot2(offset, offset)) - world.circle_radius
-    to_circle = xp.where(world.circle_valid, to_circle, FAR)
     to_segment = point_segment_distance(point, world.seg_start, world.seg_end)
+    return _nearest(world, to_circle, to_segment, xp)
+
+
+def _nearest(world: World, to_circle, to_segment, xp):
+    """The smallest of the per-primitive distances (C,) and (S,), masked slots excluded."""
+    to_circle = xp.where(world.circle_valid, to_circle, FAR)
     to_segment = xp.where(world.seg_valid, to_segment, FAR)
     if xp is np or to_circle.shape[-1] + to_segment.shape[-1] > UNROLL_MAX_PRIMITIVES:
         return xp.minimum(xp.min(to_circle), xp.min(to_segment))
@@ -141,20 +146,12 @@ def segment_clearance(world: World, a, b):
     ``a == b`` gives ``clearance(world, a)``."""
     xp = namespace(world, a, b)
     to_circle = point_segment_distance(world.circle_center, a, b) - world.circle_radius
-    to_circle = xp.where(world.circle_valid, to_circle, FAR)
     s0, s1 = world.seg_start, world.seg_end
     ends = xp.minimum(xp.minimum(point_segment_distance(a, s0, s1), point_segment_distance(b, s0, s1)),
                       xp.minimum(point_segment_distance(s0, a, b), point_segment_distance(s1, a, b)))
     # Proper crossing: each segment's ends lie strictly on both sides of the other.
     crossing = ((_cross2(a, b, s0) * _cross2(a, b, s1) < 0.0) & (_cross2(s0, s1, a) * _cross2(s0, s1, b) < 0.0))
-    to_segment = xp.where(world.seg_valid, xp.where(crossing, 0.0, ends), FAR)
-    if xp is np or to_circle.shape[-1] + to_segment.shape[-1] > UNROLL_MAX_PRIMITIVES:
-        return xp.minimum(xp.min(to_circle), xp.min(to_segment))
-    values = [to_circle[i] for i in range(to_circle.shape[-1])] + [to_segment[i] for i in range(to_segment.shape[-1])]
-    nearest = values[0]
-    for value in values[1:]:
-        nearest = xp.minimum(nearest, value)
-    return nearest
+    return _nearest(world, to_circle, xp.where(crossing, 0.0, ends), xp)
 
 
 def hull_spine(pose, half_length, xp=None):
