@@ -6,7 +6,8 @@ Per control step (10 Hz):
     at an agent tick (every ``agent_period_steps`` control steps, 1-2 Hz):
         gate open   -> temporary waypoint = position + D * (cos, sin)(yaw + offset(action))
                        (geo.destination_point in geodetic missions), held until the next tick
-        gate closed -> no temporary waypoint
+        gate closed -> no temporary waypoint (or, for ``release_ticks`` more ticks, the
+                       last one is kept without consulting the agent)
     the temporary waypoint is held until the next tick, even if the gate closes in
         between: with a 120 deg field of view an obstacle being passed leaves the scan
         while still close, and dropping the waypoint at once hands the vehicle back to
@@ -61,6 +62,11 @@ class AutonomyParams(NamedTuple):
     max_range: float = 3.0  # LiDAR range used to normalise the observation, metres
     fov: float = math.radians(120.0)  # agent's field of view, radians
     temp_lookahead: float = 1.0  # LOS lookahead towards a temporary waypoint, metres
+    # Agent ticks the last temporary waypoint is still held after the gate closes (the agent
+    # is not consulted on them); 0 is Algorithm 1 as printed. With a 120 deg field of view
+    # an obstacle being passed leaves the scan while abeam, and the mission leg's LOS then
+    # turns the vehicle back across it.
+    release_ticks: float = 0.0
 
 
 class AutonomyState(NamedTuple):
@@ -70,6 +76,7 @@ class AutonomyState(NamedTuple):
     temp_waypoint: object  # (2,) metres
     has_temp: object  # () bool
     active: object  # () bool, agent in command at the last control step
+    closed_ticks: object  # () float: agent ticks since the gate was last open (0 while open)
 
 
 def autonomy_init(position, heading, xp=None) -> AutonomyState:
@@ -83,6 +90,7 @@ def autonomy_init(position, heading, xp=None) -> AutonomyState:
         temp_waypoint=position,
         has_temp=xp.asarray(False),
         active=xp.asarray(False),
+        closed_ticks=xp.zeros((), dtype),
     )
 
 
@@ -249,7 +257,9 @@ def control_step(kind: str, autonomy: AutonomyParams, guidance_params: GuidanceP
     set_now = tick & gate
     temp_wp = xp.where(set_now, new_temp, state.temp_waypoint)
     temp_start = xp.where(set_now, position, state.temp_start)
-    has_temp = xp.where(tick, gate, state.has_temp)
+    closed_ticks = xp.where(tick, xp.where(gate, 0.0, state.closed_ticks + 1.0), state.closed_ticks)
+    held = state.has_temp & (closed_ticks <= autonomy.release_ticks)
+    has_temp = xp.where(tick, gate | held, state.has_temp)
     active = has_temp
 
     psi_mission, y_e, guidance = guidance_step(guidance_params, state.guidance, position, path, dt, law,
@@ -257,5 +267,5 @@ def control_step(kind: str, autonomy: AutonomyParams, guidance_params: GuidanceP
     psi_temp = los_heading(temp_start, temp_wp, position, autonomy.temp_lookahead, xp)
     desired = xp.where(active, psi_temp, psi_mission)
     command, fs = frontseat_step(kind, frontseat, state.frontseat, desired, heading, speed, dt, active, xp=xp)
-    new_state = AutonomyState(guidance, fs, temp_start, temp_wp, has_temp, active)
+    new_state = AutonomyState(guidance, fs, temp_start, temp_wp, has_temp, active, closed_ticks)
     return command, new_state, (desired, xp.abs(y_e), active)

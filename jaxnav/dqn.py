@@ -80,7 +80,10 @@ class TrainConfig:
     optimizer: str = "adam"
     learning_rate: float = 3e-4  # 1e-3 was competent once then unstable (time_to_competence)
     rmsprop_decay: float = 0.9
-    lr_schedule: str = "constant"  # or "linear": decays to lr_end_fraction x lr over the run
+    # "linear" decays to lr_end_fraction x lr over the run: with a constant rate the greedy
+    # policy's validation success fell from 1.0 to 0.66 by the end of the default run
+    # (training collision rate 0.06 -> 0.50); with the decay it stays at 0.94-1.0.
+    lr_schedule: str = "linear"
     lr_end_fraction: float = 0.1
     max_grad_norm: float = 10.0
     gamma: float = 0.99
@@ -119,7 +122,7 @@ class TrainConfig:
     checkpoint_every: int = 250_000  # decisions; fired when a chunk crosses the boundary
     keep_checkpoints: int = 3
     eval_episodes: int = 4
-    validate_every: int = 6  # chunks between validations on procedural layouts (0: off, export the last)
+    validate_every: int = 2  # chunks between validations on procedural layouts (0: off, export the last)
     validation_layouts: int = 32
     devices: int = 0  # 0: all devices (of every process under jax.distributed); the env batch is split over them
 
@@ -203,7 +206,8 @@ PRESETS = {
     # RMSprop 2.5e-4 rho 0.9, batch 64, MSE, hard target copy every 2,000 updates,
     # epsilon 1.0 x0.99 per episode to 0.05, episodes of 6,000 control steps.
     "paper": TrainConfig(hidden=(64, 64, 64), dropout=0.2, double=False, loss="mse", optimizer="rmsprop",
-                         learning_rate=2.5e-4, batch_size=64, updates_per_iteration=1, target_update_every=2000,
+                         learning_rate=2.5e-4, lr_schedule="constant", batch_size=64, updates_per_iteration=1,
+                         target_update_every=2000,
                          epsilon_schedule="per_episode", max_control_steps=6000, learning_starts=64),
 }
 

@@ -287,10 +287,10 @@ class NavEnv:
                                                 0.0),
             )
             finished = new_sim.autonomy.guidance.done | m.collided | (state.time + i + 1 >= params.max_control_steps)
-            return (new_sim, world, stopped | finished, m, excursion), info["active"] & live
+            return (new_sim, world, stopped | finished, m, excursion), info["consulted"] & live
 
         init = (sim0, full_world if broadphase else None, jnp.bool_(False), state.metrics, jnp.float32(0.0))
-        (sim, world, _, metrics, excursion), active = jax.lax.scan(substep, init,
+        (sim, world, _, metrics, excursion), consulted = jax.lax.scan(substep, init,
                                                                    jnp.arange(self.agent_period_steps))
         ranges = self._scan(key, sim, params)
         if broadphase:
@@ -322,7 +322,7 @@ class NavEnv:
         new_state = EnvState(sim=sim, path=state.path, env=state.env, ranges=ranges, goal_distance=goal_distance,
                              time=time, metrics=metrics)
         obs = self._observe(new_state, params)
-        info = {"agent_active": jnp.any(active), "waypoints_reached": reached, "collided": collided}
+        info = {"agent_active": jnp.any(consulted), "waypoints_reached": reached, "collided": collided}
         return (obs, new_state, reward, terminated, truncated, info), exact
 
     def step(self, key, state: EnvState, action, params: EnvParams):

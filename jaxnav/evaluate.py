@@ -142,9 +142,10 @@ class Evaluator:
         return {"scenario": scenario.name, "vehicle": env.preset.name, **result}
 
 
-    def validate(self, weights, seed: int = 0, max_control_steps: int = 3000) -> float:
-        """Success rate over ``episodes`` procedural layouts (never the built-ins): the
-        trainer's model selection, kept apart from the built-in missions it reports on."""
+    def validate(self, weights, seed: int = 0, max_control_steps: int = 3000) -> dict:
+        """Success rate and mean |XTE| (m, every control step) over ``episodes`` procedural
+        layouts (never the built-ins): the trainer's model selection, kept apart from the
+        built-in missions it reports on."""
         import jax
         import jax.numpy as jnp
 
@@ -154,7 +155,8 @@ class Evaluator:
         w = {k: jnp.asarray(v) for k, v in weights.items()}
         decisions = -(-max_control_steps // env.agent_period_steps)
         metrics = jax.device_get(self._run(w, jax.random.key(seed), params, None, jnp.int32(decisions)))
-        return float(np.mean(np.asarray(metrics.completed) & ~np.asarray(metrics.collided)))
+        result = summarize(metrics, 0.1)
+        return {"success": result["success"], "mean_xte_m": result["mean_xte_m"]}
 
 
 def evaluate_builtins(weights, vehicle: str, names, episodes: int = 4, seed: int = 0, evaluator=None) -> list:

@@ -71,9 +71,16 @@ AGV = VehiclePreset(
         # it further (0.34 m) but retrained agents then collided on agv_arena (2 of 3 seeds).
         cruise_speed=0.5, turn_slowdown=1.0,
     ),
-    # Half the LiDAR range: at 0.5 m/s and a 2 Hz agent, 1.0 m left too little room to turn
-    # away from a 0.35 m box (measured with scripted avoidance on agv_square / agv_arena).
-    autonomy=AutonomyParams(safety_threshold=1.5, waypoint_distance=2.0, max_range=3.0, temp_lookahead=0.8),
+    # Threshold: 1.0 m left too little room to turn away from a 0.35 m box at 0.5 m/s and a
+    # 2 Hz agent (scripted avoidance on agv_square / agv_arena); 1.5 m made agents swerve
+    # wide (agv_arena 0.38-0.44 m mean XTE over seeds); 1.25 m with retrained agents gave
+    # 0.30-0.33 m. release_ticks 1: keep the agent's last waypoint one more tick after the
+    # gate closes. Without it, retrained agents collided on agv_arena in most checkpoints of
+    # 3 seeds (the triangle leaves the 120 deg scan while abeam, the leg's LOS turns the
+    # robot back into its corner); with it, 0 collisions in 39 checkpoints x 4 missions.
+    # The vessels keep 0: they did not collide without it and their XTE grew with it.
+    autonomy=AutonomyParams(safety_threshold=1.25, waypoint_distance=2.0, max_range=3.0, temp_lookahead=0.8,
+                            release_ticks=1.0),
 )
 
 _W = V.WAMV

@@ -42,7 +42,7 @@ def sim_step(preset: VehiclePreset, state: SimState, path: Path, env: Environmen
     environment pass vmapped, randomised numbers instead of the preset's constants.
 
     ``ranges`` (B,) may be given (a noisy scan); otherwise a noise-free scan is cast.
-    Returns (new state, info dict: ranges, desired_heading, xte, active, collided, clearance:
+    Returns (new state, info dict: ranges, desired_heading, xte, active, consulted, collided, clearance:
     metres from the footprint's spine, a point for a disc; collided when <= its radius).
     """
     xp = namespace(state, path, env, action, tick)
@@ -63,8 +63,11 @@ def sim_step(preset: VehiclePreset, state: SimState, path: Path, env: Environmen
     world = advance(state.world, dt)
     # The preset decides (statically) whether the footprint is a disc or a hull capsule.
     gap = footprint_clearance(world, vehicle.pose, dynamics.half_length if preset.dynamics.half_length else 0.0, xp)
+    # consulted: the agent's action of this tick took effect (not a waypoint held after
+    # the gate closed), what the trainer's transitions run between.
     info = {"ranges": ranges, "desired_heading": desired, "xte": xte, "active": active,
-            "collided": gap <= dynamics.radius, "clearance": gap, "command": command}
+            "consulted": active & (auto.closed_ticks == 0), "collided": gap <= dynamics.radius, "clearance": gap,
+            "command": command}
     return SimState(vehicle=vehicle, autonomy=auto, world=world), info
 
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import os
 import sys
 import time
@@ -118,6 +119,14 @@ def restore_for_export(run_dir: str, step: int | None = None):
     manager = _manager(run_dir, config.keep_checkpoints, create=False)
     state, meta = restore_latest(manager, abstract, step)
     return config, state, int(meta["env_steps"])
+
+
+def better_validation(candidate: dict, best: dict) -> bool:
+    """Model selection: a higher validation success wins; at equal success, a lower mean
+    XTE (m). Both dicts hold ``score`` (success in [0, 1]) and ``mean_xte_m``."""
+    if candidate["score"] != best["score"]:
+        return candidate["score"] > best["score"]
+    return candidate["mean_xte_m"] < best.get("mean_xte_m", math.inf)
 
 
 def policy_weights(state, seed: int = 0) -> dict:
@@ -240,7 +249,7 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
     wall_offset = lines[-1]["wall_s"] if lines else 0.0
 
     validators, best_path = [], os.path.join(out, "best.npz")
-    best = {"score": -1.0, "env_steps": 0}
+    best = {"score": -1.0, "mean_xte_m": math.inf, "env_steps": 0}
     if config.validate_every and config.validation_layouts:
         from .evaluate import Evaluator
 
@@ -261,12 +270,19 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
             old_steps, env_steps = env_steps, chunk * trainer.steps_per_chunk
             line = _chunk_line(chunk, env_steps, wall_offset + time.perf_counter() - t_start, metrics, config)
             if validators and (chunk % config.validate_every == 0 or chunk == trainer.num_chunks):
-                # Seed 0 on fixed procedural layouts (the same every time); the best so far is kept.
+                # Seed 0 on fixed procedural layouts (the same every time); the best so far is
+                # kept: the highest success, then the lowest mean XTE. Success alone saturates
+                # at 1.0 early in a run and stopped telling checkpoints apart, while their XTE
+                # on the built-in missions still differed by ~30 % (agv_arena 0.29-0.41 m).
                 weights = policy_weights(state, 0)
-                score = sum(v.validate(weights, seed=config.seed + 12345) for v in validators) / len(validators)
+                results = [v.validate(weights, seed=config.seed + 12345) for v in validators]
+                score = sum(r["success"] for r in results) / len(results)
+                xte = sum(r["mean_xte_m"] for r in results) / len(results)
                 line["validation_success"] = score
-                if score >= best["score"]:
-                    best = {"score": score, "env_steps": env_steps}
+                line["validation_mean_xte_m"] = xte
+                candidate = {"score": score, "mean_xte_m": xte, "env_steps": env_steps}
+                if better_validation(candidate, best):
+                    best = candidate
                     if primary:
                         export_state(config, state, best_path, 0, env_steps, validation=best, weights=weights)
             log.write(json.dumps(line) + "\n")

@@ -78,7 +78,8 @@ def test_control_step_arms_and_drops_the_temporary_waypoint():
     near = np.full(24, 3.0)
     near[12] = 0.8
     far = np.full(24, 3.0)
-    args = (preset.kind, preset.autonomy, preset.guidance, preset.frontseat)
+    # Algorithm 1 as printed: the waypoint goes at the first tick with the gate closed.
+    args = (preset.kind, preset.autonomy._replace(release_ticks=0.0), preset.guidance, preset.frontseat)
     _, s, (_, _, active) = autonomy.control_step(*args, state, near, np.zeros(2), 0.0, 0.5, path, 0, False, 0.1)
     assert not active and not s.has_temp  # gate open between ticks: wait for the tick
     _, s, (desired, _, active) = autonomy.control_step(*args, s, near, np.zeros(2), 0.0, 0.5, path, 0, True, 0.1)
@@ -90,3 +91,53 @@ def test_control_step_arms_and_drops_the_temporary_waypoint():
     assert abs(desired - math.radians(80.0)) < 1e-9
     _, s, (desired, _, active) = autonomy.control_step(*args, s, far, np.zeros(2), 0.0, 0.5, path, 0, True, 0.1)
     assert not active and not s.has_temp and desired == 0.0  # at the tick: re-affixed to the mission leg
+
+
+@pytest.mark.parametrize("release_ticks", [1, 2])
+def test_release_ticks_hold_the_last_waypoint_without_consulting_the_agent(release_ticks):
+    preset = presets.AGV
+    path = Path(points=np.array([[0.0, 0.0], [20.0, 0.0]]), count=np.int32(2))
+    near = np.full(24, 3.0)
+    near[12] = 0.8
+    far = np.full(24, 3.0)
+    params = preset.autonomy._replace(release_ticks=float(release_ticks))
+    args = (preset.kind, params, preset.guidance, preset.frontseat)
+    step = lambda s, ranges, action: autonomy.control_step(*args, s, ranges, np.zeros(2), 0.0, 0.5, path, action,
+                                                           True, 0.1)
+    _, s, (_, _, active) = step(autonomy.autonomy_init(np.zeros(2), 0.0), near, 0)
+    assert active and s.closed_ticks == 0
+    held = s.temp_waypoint.copy()
+    for k in range(1, release_ticks + 1):
+        # The gate is closed; the action given (4: the other way) must not be taken.
+        _, s, (desired, _, active) = step(s, far, 4)
+        assert active and s.closed_ticks == k
+        np.testing.assert_array_equal(s.temp_waypoint, held)
+        assert abs(desired - math.radians(80.0)) < 1e-9
+    _, s, (desired, _, active) = step(s, far, 4)
+    assert not active and desired == 0.0  # handed back to the mission leg
+    # The gate opening again consults the agent at once and restarts the count.
+    _, s, (_, _, active) = step(s, near, 4)
+    assert active and s.closed_ticks == 0
+    np.testing.assert_allclose(s.temp_waypoint, [2 * math.cos(math.radians(-80)), 2 * math.sin(math.radians(-80))])
+
+
+def test_a_held_tick_is_not_an_agent_decision():
+    # The trainer's transitions run between the ticks whose action took effect
+    # (sim_step's "consulted"); a waypoint held after the gate closed is not one.
+    from jaxnav import sim
+    from jaxnav.world import pack_world
+
+    preset = presets.AGV
+    path = Path(points=np.array([[0.0, 0.0], [20.0, 0.0]]), count=np.int32(2))
+    world = pack_world([(1.2, 0.0, 0.2, 0.0, 0.0)], [], 4, 4, np.float64)
+    state = sim.initial_sim_state(preset, world, np.zeros(2), 0.0, np)
+    env = sim.Environment(wind=np.zeros(2), current=np.zeros(2))
+    near = np.full(24, 3.0)
+    near[12] = 0.8
+    far = np.full(24, 3.0)
+    flags = []
+    for ranges in (near, far, far):
+        state, info = sim.sim_step(preset, state, path, env, 2, True, 0.1, 24, ranges=ranges)
+        flags.append((bool(info["active"]), bool(info["consulted"])))
+    assert preset.autonomy.release_ticks == 1.0
+    assert flags == [(True, True), (True, False), (False, False)]

@@ -2,6 +2,7 @@
 the CLIs refuse bad input with exit code 2, policy files refuse damage, and the env batch
 split over 2 host devices learns the same as one device."""
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -53,15 +54,34 @@ def test_resume_after_a_kill_is_bit_identical_even_past_a_corrupt_checkpoint(tmp
     assert [line["env_steps"] for line in lines] == [40, 80, 120, 160]
 
 
+def test_model_selection_prefers_success_then_lower_xte():
+    best = {"score": 0.9, "mean_xte_m": 0.2, "env_steps": 10}
+    assert train.better_validation({"score": 1.0, "mean_xte_m": 0.5}, best)
+    assert not train.better_validation({"score": 0.8, "mean_xte_m": 0.1}, best)
+    assert train.better_validation({"score": 0.9, "mean_xte_m": 0.19}, best)
+    assert not train.better_validation({"score": 0.9, "mean_xte_m": 0.2}, best)  # ties keep the earlier
+    assert train.better_validation({"score": 0.0, "mean_xte_m": 9.0}, {"score": -1.0})  # the first one
+
+
 def test_a_finished_run_folder_has_every_output(tmp_path):
     out = str(tmp_path / "run")
-    summary = train.run(TINY, out, progress=False)
+    config = dataclasses.replace(TINY, validate_every=1, validation_layouts=4)
+    summary = train.run(config, out, progress=False)
     for name in ("config.json", "metrics.jsonl", "policy.npz", "eval.json", "training_curves.png"):
         assert os.path.getsize(os.path.join(out, name)) > 0, name
     with open(os.path.join(out, "training_curves.png"), "rb") as f:
         assert f.read(8) == b"\x89PNG\r\n\x1a\n"
     weights, manifest = export.load_policy(summary["policy"])
-    assert manifest["config_sha256"] == TINY.digest() and manifest["architecture"]["obs_size"] == 28
+    assert manifest["config_sha256"] == config.digest() and manifest["architecture"]["obs_size"] == 28
+    # policy.npz is the validated checkpoint that wins on (success, then lower XTE)
+    lines = [json.loads(line) for line in open(os.path.join(out, "metrics.jsonl"))]
+    scored = [{"score": line["validation_success"], "mean_xte_m": line["validation_mean_xte_m"],
+               "env_steps": line["env_steps"]} for line in lines]
+    assert len(scored) == 4
+    winner = scored[0]
+    for candidate in scored[1:]:
+        winner = candidate if train.better_validation(candidate, winner) else winner
+    assert manifest["extra"]["validation"] == winner
     rows = json.load(open(os.path.join(out, "eval.json")))
     keys = {"success", "collisions", "waypoints_reached", "mission_completed", "mean_xte_m", "mean_xte_active_m",
             "max_xte_m", "sim_time_s", "distance_m", "active_fraction"}
@@ -73,7 +93,7 @@ def test_a_finished_run_folder_has_every_output(tmp_path):
         np.testing.assert_array_equal(weights[k], again[k])
     # an existing run is never overwritten
     with pytest.raises(train.RunError, match="already holds a run"):
-        train.run(TINY, out, progress=False)
+        train.run(config, out, progress=False)
 
 
 @pytest.mark.parametrize("argv, message", [
