@@ -322,6 +322,8 @@ class NavEnv:
         new_state = EnvState(sim=sim, path=state.path, env=state.env, ranges=ranges, goal_distance=goal_distance,
                              time=time, metrics=metrics)
         obs = self._observe(new_state, params)
+        # agent_active: the action took effect (the agent was consulted at this decision's
+        # tick), not merely that its waypoint was still held after the gate closed.
         info = {"agent_active": jnp.any(consulted), "waypoints_reached": reached, "collided": collided}
         return (obs, new_state, reward, terminated, truncated, info), exact
 
