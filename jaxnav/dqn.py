@@ -82,7 +82,7 @@ class TrainConfig:
     rmsprop_decay: float = 0.9
     # "linear" decays to lr_end_fraction x lr over the run: with a constant rate the greedy
     # policy's validation success fell from 1.0 to 0.66 by the end of the default run
-    # (training collision rate 0.06 -> 0.50); with the decay it stays at 0.94-1.0.
+    # (training collision rate 0.06 -> 0.50); with the decay it stays at 0.97-1.0 (seeds 0-2).
     lr_schedule: str = "linear"
     lr_end_fraction: float = 0.1
     max_grad_norm: float = 10.0

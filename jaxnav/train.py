@@ -273,7 +273,7 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
                 # Seed 0 on fixed procedural layouts (the same every time); the best so far is
                 # kept: the highest success, then the lowest mean XTE. Success alone saturates
                 # at 1.0 early in a run and stopped telling checkpoints apart, while their XTE
-                # on the built-in missions still differed by ~30 % (agv_arena 0.29-0.41 m).
+                # on the built-in missions still differed by ~25 % (agv_arena 0.32-0.40 m, seed 0).
                 weights = policy_weights(state, 0)
                 results = [v.validate(weights, seed=config.seed + 12345) for v in validators]
                 score = sum(r["success"] for r in results) / len(results)
