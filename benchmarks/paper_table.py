@@ -33,7 +33,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from jaxnav.dqn import VEHICLES_BY_DOMAIN, preset  # noqa: E402
-from jaxnav.evaluate import Evaluator  # noqa: E402
+from jaxnav.evaluator import Evaluator  # noqa: E402
 from jaxnav.export import load_policy  # noqa: E402
 from jaxnav.scenarios import builtin_names, load_scenario  # noqa: E402
 

@@ -21,7 +21,7 @@ import jax
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from jaxnav.dqn import Trainer  # noqa: E402
-from jaxnav.evaluate import Evaluator  # noqa: E402
+from jaxnav.evaluator import Evaluator  # noqa: E402
 from jaxnav.scenarios import builtin_names, load_scenario  # noqa: E402
 from jaxnav.train import build_parser, config_from_args, policy_weights  # noqa: E402
 

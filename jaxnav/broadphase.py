@@ -69,11 +69,13 @@ def near_world(world: World, point, radius, horizon_s, max_circles: int, max_seg
     drift = jnp.sqrt(dot2(world.circle_velocity, world.circle_velocity)) * horizon_s
     to_circle = jnp.sqrt(dot2(offset, offset)) - world.circle_radius - drift
     near_c = world.circle_valid & (to_circle <= radius)
-    near_s = world.seg_valid & (point_segment_distance(point, world.seg_start, world.seg_end) <= radius)
+    seg_drift = jnp.sqrt(dot2(world.seg_velocity, world.seg_velocity)) * horizon_s
+    near_s = world.seg_valid & (point_segment_distance(point, world.seg_start, world.seg_end) - seg_drift <= radius)
     ic, used_c, over_c = first_true(near_c, max_circles)
     is_, used_s, over_s = first_true(near_s, max_segments)
     small = World(
         circle_center=world.circle_center[ic], circle_radius=world.circle_radius[ic],
         circle_velocity=world.circle_velocity[ic], circle_valid=world.circle_valid[ic] & used_c,
-        seg_start=world.seg_start[is_], seg_end=world.seg_end[is_], seg_valid=world.seg_valid[is_] & used_s)
+        seg_start=world.seg_start[is_], seg_end=world.seg_end[is_], seg_valid=world.seg_valid[is_] & used_s,
+        seg_velocity=world.seg_velocity[is_])
     return small, ~(over_c | over_s)

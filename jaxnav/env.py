@@ -165,7 +165,10 @@ class NavEnv:
                                                          self.max_waypoints)
         return jax.tree.map(jnp.asarray, (world, path, env, pos, heading))
 
-    def _random_layout(self, key, params: EnvParams):
+    def random_layout(self, key, params: EnvParams):
+        """-> (world, path, env, start position, start heading) of one fresh layout: a
+        procedural one with probability ``generator_prob``, else a built-in; random wind
+        and current up to ``max_wind`` and ``max_current`` on top of its own."""
         k_gen, k_pick, k_which, k_wind, k_wdir, k_cur, k_cdir = jax.random.split(key, 7)
         lay = G.generate(k_gen, params.generator, self.num_legs, self.slots_per_leg, self.max_circles,
                          self.max_segments)
@@ -188,7 +191,7 @@ class NavEnv:
     def reset(self, key, params: EnvParams):
         """-> (obs (4 + B,), state) of a fresh random layout."""
         k_layout, k_scan = jax.random.split(key)
-        layout = self._random_layout(k_layout, params)
+        layout = self.random_layout(k_layout, params)
         return self.reset_to(k_scan, params, *layout)
 
     def reset_to(self, key, params: EnvParams, world: World, path: Path, env: Environment, position, heading):

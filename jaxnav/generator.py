@@ -45,6 +45,14 @@ class GeneratorParams(NamedTuple):
     walls_prob: float = 0.5
     moving_prob: float = 0.0  # probability a circle drifts
     max_obstacle_speed: float = 0.2  # m/s
+    # Encounters (any shape): probability an obstacle is timed to meet the vehicle on its
+    # leg, crossing it, head-on or being overtaken, at ``encounter_speed`` (m/s); the
+    # meeting time assumes the vehicle drives the mission at ``vehicle_speed`` (m/s).
+    crossing_prob: float = 0.0
+    head_on_prob: float = 0.0
+    overtaking_prob: float = 0.0
+    encounter_speed: float = 0.2
+    vehicle_speed: float = 0.5
 
     @classmethod
     def for_vessel(cls) -> "GeneratorParams":
@@ -119,6 +127,28 @@ def generate(key, params: GeneratorParams, num_legs: int = 4, slots_per_leg: int
     heading = jax.random.uniform(k_dir, (n,), minval=-math.pi, maxval=math.pi)
     speed = jnp.where(moving, params.max_obstacle_speed, 0.0)
     velocity = speed[:, None] * jnp.stack([jnp.cos(heading), jnp.sin(heading)], axis=-1)
+    # Encounters: the obstacle's generated centre is where the vehicle meets it, after
+    # the along-track distance to the slot at ``vehicle_speed``; it starts that long
+    # before, upstream of its own velocity. Crossing at 0.4 x the vehicle's speed stays
+    # at a constant bearing of atan(0.4) = 22 deg, inside the 120 deg field of view; an
+    # overtaken obstacle is slower than the vehicle; so none comes from out of view.
+    k_kind, k_side = jax.random.split(keys[9])
+    u_enc = jax.random.uniform(k_kind, (n,))
+    crossing = u_enc < params.crossing_prob
+    head_on = ~crossing & (u_enc < params.crossing_prob + params.head_on_prob)
+    overtaking = ~crossing & ~head_on & (u_enc < params.crossing_prob + params.head_on_prob
+                                         + params.overtaking_prob)
+    slot_along = jnp.repeat(along, slots_per_leg, axis=0)  # (n, 2)
+    slot_normal = jnp.repeat(normal, slots_per_leg, axis=0)
+    side = jnp.where(jax.random.uniform(k_side, (n,)) < 0.5, -1.0, 1.0)
+    direction = jnp.where(crossing[:, None], side[:, None] * slot_normal,
+                          jnp.where(head_on[:, None], -slot_along, slot_along))
+    encounter = crossing | head_on | overtaking
+    encounter_velocity = jnp.where(encounter[:, None], params.encounter_speed * direction, 0.0)
+    legs_before = jnp.concatenate([jnp.zeros(1), jnp.cumsum(leg_len)[:-1]])
+    meet_time = (jnp.repeat(legs_before, slots_per_leg) + s.reshape(n)) / jnp.maximum(params.vehicle_speed, 1e-3)
+    centre = centre - encounter_velocity * meet_time[:, None]
+    velocity = jnp.where(encounter[:, None], encounter_velocity, velocity)
     circle_valid = occupied & (shape == SHAPE_CIRCLE)
 
     # Polygons (box: 4 edges inscribed in the bounding radius; triangle: 3 edges + 1 masked).
@@ -143,6 +173,8 @@ def generate(key, params: GeneratorParams, num_legs: int = 4, slots_per_leg: int
     seg_start = jnp.concatenate([wall_start, p0.reshape(-1, 2)])
     seg_end = jnp.concatenate([wall_end, p1.reshape(-1, 2)])
     seg_valid = jnp.concatenate([jnp.full((4,), walls), edge_valid.reshape(-1)])
+    edge_velocity = jnp.broadcast_to(encounter_velocity[:, None, :], (n, SEGMENTS_PER_SLOT, 2))
+    seg_velocity = jnp.concatenate([jnp.zeros((4, 2)), edge_velocity.reshape(-1, 2)])
     pad_c, pad_s = max_circles - n, max_segments - need_s
     world = World(
         circle_center=jnp.pad(centre, ((0, pad_c), (0, 0))).astype(dtype),
@@ -152,6 +184,7 @@ def generate(key, params: GeneratorParams, num_legs: int = 4, slots_per_leg: int
         seg_start=jnp.pad(seg_start, ((0, pad_s), (0, 0))).astype(dtype),
         seg_end=jnp.pad(seg_end, ((0, pad_s), (0, 0))).astype(dtype),
         seg_valid=jnp.pad(seg_valid, (0, pad_s)),
+        seg_velocity=jnp.pad(seg_velocity, ((0, pad_s), (0, 0))).astype(dtype),
     )
     start_heading = jnp.arctan2(leg[0, 1], leg[0, 0])
     return Layout(waypoints=waypoints, world=world, start_position=waypoints[0], start_heading=start_heading)

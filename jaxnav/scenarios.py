@@ -28,17 +28,57 @@ DEFAULT_TIME_LIMIT_S = 600.0
 
 _TOP_KEYS = {
     "name", "domain", "vehicle", "frame", "origin", "waypoints", "loop", "laps", "start",
-    "obstacles", "bounds", "wind", "current", "time_limit_s", "description",
+    "obstacles", "bounds", "wind", "current", "time_limit_s", "description", "sensors", "disturbances",
 }
 _OBSTACLE_KEYS = {
-    "circle": ({"type", "center", "radius"}, {"velocity"}),
-    "box": ({"type", "center", "size"}, {"yaw_deg", "velocity"}),
-    "polygon": ({"type", "points"}, set()),
+    "circle": ({"type", "center", "radius"}, {"velocity", "height_m"}),
+    "box": ({"type", "center", "size"}, {"yaw_deg", "velocity", "height_m"}),
+    "polygon": ({"type", "points"}, {"velocity", "height_m"}),
 }
+_SENSOR_KEYS = {"lidar_noise_std_m", "lidar_dropout", "lidar_height_m", "lidar_tilt_deg", "gps_noise_std_m",
+                "compass_noise_std_deg", "waves"}
+_WAVE_KEYS = {"pitch_amplitude_deg", "roll_amplitude_deg", "period_s"}
+# Parsed and validated, but refused until the wave-pitched LiDAR / GPS / compass model
+# exists: a key the simulator would ignore must never be accepted silently.
+_SENSOR_KEYS_NOT_SUPPORTED = ("waves", "lidar_height_m", "lidar_tilt_deg", "gps_noise_std_m",
+                              "compass_noise_std_deg")
+_DISTURBANCE_KEYS = ("start_jitter_m", "start_heading_jitter_deg", "obstacle_jitter_m", "obstacle_speed_jitter",
+                     "wind_jitter", "current_jitter")
 
 
 class ScenarioError(ValueError):
     """A scenario that cannot be used; the message names the key and the problem."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Sensors:
+    """How the vehicle's sensors err (the scenario's ``"sensors"`` block; default ideal).
+
+    lidar_noise_std_m: Gaussian range noise per beam (m); lidar_dropout: per-beam
+    probability of no echo, in [0, 1].
+    """
+
+    lidar_noise_std_m: float = 0.0
+    lidar_dropout: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Disturbances:
+    """What each randomised evaluation episode redraws (the ``"disturbances"`` block).
+
+    start_jitter_m: start uniform in a disc of this radius (m); start_heading_jitter_deg:
+    uniform +-; obstacle_jitter_m: each obstacle's centre uniform in a disc (a box or
+    polygon moves as one); obstacle_speed_jitter: m/s, a vector uniform in a disc added
+    to each moving obstacle; wind_jitter, current_jitter: m/s, uniform in a disc, added
+    to the scenario's wind and current.
+    """
+
+    start_jitter_m: float = 0.0
+    start_heading_jitter_deg: float = 0.0
+    obstacle_jitter_m: float = 0.0
+    obstacle_speed_jitter: float = 0.0
+    wind_jitter: float = 0.0
+    current_jitter: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,6 +92,9 @@ class Obstacle:
     size: tuple = (0.0, 0.0)
     yaw_deg: float = 0.0
     points: tuple = ()
+    # Top above the water or ground (m); None = tall. Stored only: until the wave-pitched
+    # LiDAR model exists every obstacle is seen at any height.
+    height_m: float | None = None
 
     def segments(self) -> list:
         if self.kind == "box":
@@ -80,6 +123,8 @@ class Scenario:
     time_limit_s: float = DEFAULT_TIME_LIMIT_S
     origin: tuple | None = None  # (lat, lon) degrees, for geodetic missions
     description: str = ""
+    sensors: Sensors = Sensors()
+    disturbances: Disturbances | None = None  # None: the evaluator's default jitter for the domain
 
     @property
     def num_circles(self) -> int:
@@ -90,16 +135,34 @@ class Scenario:
         walls = 4 if self.bounds is not None else 0
         return walls + sum(len(o.segments()) for o in self.obstacles)
 
+    @property
+    def num_waypoints(self) -> int:
+        """Waypoints actually flown (laps unrolled, closed if looped)."""
+        lap = len(self.waypoints) + (1 if self.loop else 0)
+        return lap + (self.laps - 1) * (lap - 1 if self.loop else lap)
+
     def world(self, max_circles: int, max_segments: int, dtype=np.float32) -> World:
         """Pack the obstacles and walls into padded arrays; ScenarioError if too many."""
         circles = [(*o.center, o.radius, *o.velocity) for o in self.obstacles if o.kind == "circle"]
-        segments = [s for o in self.obstacles for s in o.segments()]
+        segments = [(*s, *o.velocity) for o in self.obstacles for s in o.segments()]
         if self.bounds is not None:
-            segments += bounds_segments(self.bounds)
+            segments += [(*s, 0.0, 0.0) for s in bounds_segments(self.bounds)]
         try:
             return pack_world(circles, segments, max_circles, max_segments, dtype)
         except ValueError as err:
             raise ScenarioError(f"scenario {self.name!r}: {err}") from None
+
+    def obstacle_groups(self, max_segments: int) -> np.ndarray:
+        """(max_segments,) int32: for each segment slot of ``world``, the index of the box or
+        polygon it belongs to among the segment obstacles, -1 for walls and empty slots
+        (what moves together when an obstacle is jittered)."""
+        groups = np.full(max(int(max_segments), 1), -1, np.int32)
+        slot = 0
+        for index, obstacle in enumerate(o for o in self.obstacles if o.kind != "circle"):
+            count = len(obstacle.segments())
+            groups[slot:slot + count] = index
+            slot += count
+        return groups
 
     def mission_waypoints(self) -> np.ndarray:
         """The waypoint sequence actually flown, (N, 2): laps unrolled, closed if looped."""
@@ -118,6 +181,10 @@ class Scenario:
             "obstacles": [_obstacle_dict(o) for o in self.obstacles],
             "wind": list(self.wind), "current": list(self.current), "time_limit_s": self.time_limit_s,
         }
+        if self.sensors != Sensors():
+            out["sensors"] = {k: v for k, v in dataclasses.asdict(self.sensors).items() if v}
+        if self.disturbances is not None:
+            out["disturbances"] = dataclasses.asdict(self.disturbances)
         if self.bounds is not None:
             out["bounds"] = list(self.bounds)
         if self.origin is not None:
@@ -127,10 +194,15 @@ class Scenario:
 
 def _obstacle_dict(o: Obstacle) -> dict:
     if o.kind == "circle":
-        return {"type": "circle", "center": list(o.center), "radius": o.radius, "velocity": list(o.velocity)}
-    if o.kind == "box":
-        return {"type": "box", "center": list(o.center), "size": list(o.size), "yaw_deg": o.yaw_deg}
-    return {"type": "polygon", "points": [list(p) for p in o.points]}
+        out = {"type": "circle", "center": list(o.center), "radius": o.radius}
+    elif o.kind == "box":
+        out = {"type": "box", "center": list(o.center), "size": list(o.size), "yaw_deg": o.yaw_deg}
+    else:
+        out = {"type": "polygon", "points": [list(p) for p in o.points]}
+    out["velocity"] = list(o.velocity)
+    if o.height_m is not None:
+        out["height_m"] = o.height_m
+    return out
 
 
 # ---------------------------------------------------------------- validation helpers
@@ -214,18 +286,52 @@ def _parse_obstacle(raw, key: str, to_enu) -> Obstacle:
     required, optional = _OBSTACLE_KEYS[kind]
     _check_keys(raw, required | optional, key, required)
     velocity = _vector(raw.get("velocity", [0.0, 0.0]), f"{key}.velocity")
+    height = _number(raw["height_m"], f"{key}.height_m", positive=True) if "height_m" in raw else None
     if kind == "circle":
         return Obstacle("circle", center=to_enu(_vector(raw["center"], f"{key}.center")),
-                        radius=_number(raw["radius"], f"{key}.radius", positive=True), velocity=velocity)
+                        radius=_number(raw["radius"], f"{key}.radius", positive=True), velocity=velocity,
+                        height_m=height)
     if kind == "box":
-        if any(velocity):
-            raise ScenarioError(f"{key}.velocity: only circles may move")
         return Obstacle("box", center=to_enu(_vector(raw["center"], f"{key}.center")),
                         size=_vector(raw["size"], f"{key}.size", positive=True),
-                        yaw_deg=_number(raw.get("yaw_deg", 0.0), f"{key}.yaw_deg"))
+                        yaw_deg=_number(raw.get("yaw_deg", 0.0), f"{key}.yaw_deg"), velocity=velocity,
+                        height_m=height)
     points = tuple(to_enu(p) for p in _points(raw["points"], f"{key}.points", 3))
     _check_polygon(points, f"{key}.points")
-    return Obstacle("polygon", points=points)
+    center = tuple(float(c) for c in np.mean(np.asarray(points), axis=0))
+    return Obstacle("polygon", points=points, center=center, velocity=velocity, height_m=height)
+
+
+def _block(raw, key: str) -> dict:
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{key}: expected an object, got {type(raw).__name__}")
+    return raw
+
+
+def _parse_sensors(raw) -> Sensors:
+    raw = _block(raw, "sensors")
+    _check_keys(raw, _SENSOR_KEYS, "sensors")
+    values = {k: _number(raw[k], f"sensors.{k}", non_negative=True) for k in raw if k != "waves"}
+    if "waves" in raw:
+        waves = _block(raw["waves"], "sensors.waves")
+        _check_keys(waves, _WAVE_KEYS, "sensors.waves", _WAVE_KEYS)
+        for k in sorted(waves):
+            _number(waves[k], f"sensors.waves.{k}", positive=(k == "period_s"), non_negative=True)
+    if values.get("lidar_dropout", 0.0) > 1.0:
+        raise ScenarioError(f"sensors.lidar_dropout: must be in [0, 1], got {values['lidar_dropout']}")
+    for k in _SENSOR_KEYS_NOT_SUPPORTED:
+        if k in raw:
+            raise ScenarioError(f"sensors.{k}: not supported yet (the wave-pitched LiDAR, GPS and compass model "
+                                "is not built); remove the key to evaluate with a level, ideal scan plane and "
+                                "the true pose")
+    return Sensors(lidar_noise_std_m=values.get("lidar_noise_std_m", 0.0),
+                   lidar_dropout=values.get("lidar_dropout", 0.0))
+
+
+def _parse_disturbances(raw) -> Disturbances:
+    raw = _block(raw, "disturbances")
+    _check_keys(raw, set(_DISTURBANCE_KEYS), "disturbances")
+    return Disturbances(**{k: _number(raw[k], f"disturbances.{k}", non_negative=True) for k in raw})
 
 
 def parse_scenario(raw: dict[str, Any], source: str = "scenario") -> Scenario:
@@ -310,6 +416,8 @@ def parse_scenario(raw: dict[str, Any], source: str = "scenario") -> Scenario:
         start_position=tuple(start_position), start_heading_deg=heading, obstacles=parsed, bounds=bounds,
         wind=_vector(raw.get("wind", [0.0, 0.0]), "wind"), current=_vector(raw.get("current", [0.0, 0.0]), "current"),
         time_limit_s=time_limit, origin=origin, description=description,
+        sensors=_parse_sensors(raw["sensors"]) if "sensors" in raw else Sensors(),
+        disturbances=_parse_disturbances(raw["disturbances"]) if "disturbances" in raw else None,
     )
 
 

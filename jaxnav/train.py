@@ -251,7 +251,7 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
     validators, best_path = [], os.path.join(out, "best.npz")
     best = {"score": -1.0, "mean_xte_m": math.inf, "env_steps": 0}
     if config.validate_every and config.validation_layouts:
-        from .evaluate import Evaluator
+        from .evaluator import Evaluator
 
         # One per vehicle trained on; the score is their mean.
         validators = [Evaluator(v, config.validation_layouts, agent_period_steps=config.agent_period_steps)
@@ -311,7 +311,7 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
 def _finish(config, weights, out, lines, env_steps, best_path=None) -> dict:
     import shutil
 
-    from .evaluate import Evaluator, evaluate_builtins
+    from .evaluator import Evaluator, evaluate_builtins
     from .presets import domain_of
     from .scenarios import builtin_names
 

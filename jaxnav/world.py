@@ -31,6 +31,7 @@ class World(NamedTuple):
     seg_start:       (S, 2) float, metres ENU
     seg_end:         (S, 2) float, metres ENU
     seg_valid:       (S,)   bool
+    seg_velocity:    (S, 2) float, m/s ENU (the edges of a moving box or polygon drift together)
     """
 
     circle_center: object
@@ -40,6 +41,7 @@ class World(NamedTuple):
     seg_start: object
     seg_end: object
     seg_valid: object
+    seg_velocity: object
 
     @property
     def max_circles(self) -> int:
@@ -62,17 +64,21 @@ def empty_world(max_circles: int, max_segments: int, dtype=np.float32) -> World:
         seg_start=np.zeros((s, 2), dtype),
         seg_end=np.zeros((s, 2), dtype),
         seg_valid=np.zeros((s,), bool),
+        seg_velocity=np.zeros((s, 2), dtype),
     )
 
 
 def pack_world(circles, segments, max_circles: int, max_segments: int, dtype=np.float32) -> World:
     """Host-side: pad lists of primitives into a World.
 
-    circles: sequence of (cx, cy, radius, vx, vy); segments: sequence of (x0, y0, x1, y1).
-    Raises ValueError if there are more primitives than slots.
+    circles: sequence of (cx, cy, radius, vx, vy); segments: sequence of (x0, y0, x1, y1)
+    or (x0, y0, x1, y1, vx, vy). Raises ValueError if there are more primitives than slots.
     """
     circles = np.asarray(circles, dtype=np.float64).reshape(-1, 5)
-    segments = np.asarray(segments, dtype=np.float64).reshape(-1, 4)
+    segments = np.asarray(segments, dtype=np.float64)
+    segments = segments.reshape(-1, segments.shape[-1] if segments.size else 4)
+    if segments.shape[-1] == 4:
+        segments = np.concatenate([segments, np.zeros((len(segments), 2))], axis=-1)
     if len(circles) > max_circles:
         raise ValueError(f"world has {len(circles)} circles but only {max_circles} circle slots")
     if len(segments) > max_segments:
@@ -86,12 +92,15 @@ def pack_world(circles, segments, max_circles: int, max_segments: int, dtype=np.
     world.seg_start[:ns] = segments[:, 0:2]
     world.seg_end[:ns] = segments[:, 2:4]
     world.seg_valid[:ns] = True
+    world.seg_velocity[:ns] = segments[:, 4:6]
     return world
 
 
 def advance(world: World, dt) -> World:
-    """Move the moving circles by their velocity over ``dt`` seconds."""
-    return world._replace(circle_center=world.circle_center + world.circle_velocity * dt)
+    """Move the moving obstacles (circles and segments) by their velocity over ``dt`` seconds."""
+    drift = world.seg_velocity * dt
+    return world._replace(circle_center=world.circle_center + world.circle_velocity * dt,
+                          seg_start=world.seg_start + drift, seg_end=world.seg_end + drift)
 
 
 def point_segment_distance(point, seg_start, seg_end):

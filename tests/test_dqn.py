@@ -12,7 +12,7 @@ import pytest
 
 from jaxnav import qnet
 from jaxnav.dqn import PRESETS, QNetwork, TrainConfig, make_network, make_optimizer, make_train, preset, sgd_step
-from jaxnav.evaluate import Evaluator
+from jaxnav.evaluator import Evaluator
 from jaxnav.scenarios import load_scenario
 from jaxnav.train import policy_weights
 

@@ -28,7 +28,7 @@ from . import Agent, Autonomy
 from .. import geo, lidar, vehicles
 from ..export import PolicyError
 from ..scenarios import ScenarioError, load_scenario
-from ..world import footprint_clearance
+from ..world import advance, footprint_clearance
 
 
 def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool = True) -> dict:
@@ -63,7 +63,7 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
         if out["mission_done"]:
             break
         state = vehicles.step(preset.kind, preset.dynamics, state, np.asarray(out["command"]), wind, current, auto.dt)
-        world = world._replace(circle_center=world.circle_center + auto.dt * world.circle_velocity)
+        world = advance(world, auto.dt)
         poses.append(np.array(state.pose, np.float64))
         active.append(out["mode"] == "avoid")
         if footprint_clearance(world, np.asarray(state.pose), preset.dynamics.half_length, np) <= preset.dynamics.radius:

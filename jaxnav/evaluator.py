@@ -1,0 +1,309 @@
+"""Batched evaluation under jit: rollouts of a policy (or none) on scenarios and
+procedural layouts, randomised or nominal, summarised as rates with intervals.
+
+Over N episodes: ``success`` and ``mission_completed`` are the share of episodes that
+completed the mission (success: without a collision); ``collisions`` the number of
+episodes that collided, ``collision_rate`` their share, ``timeout_rate`` the share that
+did neither within the time limit; ``success_ci95`` and ``collision_ci95`` Wilson 95 %
+intervals; ``waypoints_reached``, ``sim_time_s``, ``distance_m`` are means per episode;
+``mean_xte_m`` = sum of |y_e| over all control steps / number of steps,
+``mean_xte_active_m`` the same over agent-in-command steps (0 when never active),
+``max_xte_m`` the largest |y_e|; ``active_fraction`` = agent-in-command steps / steps.
+
+Episodes differ: each draws its scenario's disturbances (start, obstacles, wind,
+current; ``disturb``) and sensor noise from its own key; ``nominal`` switches every draw
+off. The agent is consulted as on the vehicle: only while the gate is open (Algorithm
+1), greedy (no exploration), dropout off. ``weights=None`` follows the mission with no agent.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+from .scenarios import load_scenario
+
+
+class EvalError(ValueError):
+    """A scenario or command line the evaluator cannot run; the message names the problem."""
+
+
+# Two-sided 95 % normal quantile, for Wilson score intervals.
+Z95 = 1.959963984540054
+# Padded sizes a scenario is rounded up to (circles, segments, waypoints): the smallest
+# bucket is what every built-in fits, and each next one doubles, so a folder of
+# scenarios compiles a handful of programs rather than one per file.
+BASE_SIZES = (16, 40, 10)
+
+
+def wilson_interval(successes: int, trials: int, z: float = Z95) -> list:
+    """Wilson score interval [low, high] of a binomial proportion (95 % by default);
+    [0, 1] with no trials."""
+    if trials <= 0:
+        return [0.0, 1.0]
+    p = successes / trials
+    denom = 1.0 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denom
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
+    # At 0 or n successes the bound is exactly 0 or 1 (the formula leaves rounding residue).
+    low = 0.0 if successes == 0 else max(0.0, centre - half)
+    high = 1.0 if successes == trials else min(1.0, centre + half)
+    return [low, high]
+
+
+def size_bucket(scenario) -> tuple:
+    """(circles, segments, waypoints) slots for ``scenario``: each of ``BASE_SIZES``
+    doubled until the scenario fits."""
+    def bucket(need, base):
+        size = base
+        while size < need:
+            size *= 2
+        return size
+
+    needs = (scenario.num_circles, scenario.num_segments, scenario.num_waypoints)
+    return tuple(bucket(n, b) for n, b in zip(needs, BASE_SIZES))
+
+
+def make_evaluator(env, episodes: int):
+    """-> jitted ``run(weights|None, key, params, layout, max_decisions, batched) -> EpisodeMetrics``
+    batched over episodes.
+
+    weights: flat Q-network dict (jnp) or None (no agent); layout: ``env.scenario_arrays``
+    (one layout for every episode), the same with a leading episode axis (``batched``
+    True: one layout per episode) or None (each episode draws its own procedural layout).
+    The loop stops when every episode is done (while_loop), so short missions are cheap.
+    """
+    import jax
+    import jax.numpy as jnp
+
+    from .qnet import q_values
+
+    def run(weights, key, params, layout, max_decisions, batched):
+        k_reset, k_loop = jax.random.split(key)
+        reset_keys = jax.random.split(k_reset, episodes)
+        if layout is None:
+            obs, state = jax.vmap(env.reset, (0, None))(reset_keys, params)
+        else:
+            axis = 0 if batched else None
+            reset = jax.vmap(env.reset_to, (0, None, axis, axis, axis, axis, axis))
+            obs, state = reset(reset_keys, params, *layout)
+        step = env.batch_step_env  # vmapped step_env; broad phase from 256 episodes (bit-identical)
+
+        def act(o):
+            if weights is None:
+                return jnp.full(o.shape[:1], 2, jnp.int32)
+            return jnp.argmax(q_values(weights, o, jnp), axis=-1).astype(jnp.int32)
+
+        def cond(carry):
+            _, _, done, t, _ = carry
+            return (~jnp.all(done)) & (t < max_decisions)
+
+        def body(carry):
+            obs, state, done, t, key = carry
+            key, k = jax.random.split(key)
+            new_obs, new_state, _, terminated, truncated, _ = step(jax.random.split(k, episodes), state, act(obs),
+                                                                  params)
+            keep = lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b)
+            state = jax.tree.map(keep, state, new_state)
+            obs = keep(obs, new_obs)
+            return obs, state, done | terminated | truncated, t + 1, key
+
+        init = (obs, state, jnp.zeros(episodes, bool), jnp.int32(0), k_loop)
+        _, state, _, _, _ = jax.lax.while_loop(cond, body, init)
+        return state.metrics
+
+    return jax.jit(run, static_argnames="batched")
+
+
+def outcomes(metrics) -> np.ndarray:
+    """Per-episode outcome (N,) of str: 'collision', 'success' (mission completed without
+    one) or 'timeout' (neither, within the time limit)."""
+    collided = np.asarray(metrics.collided)
+    completed = np.asarray(metrics.completed)
+    return np.where(collided, "collision", np.where(completed, "success", "timeout"))
+
+
+def summarize(metrics, dt: float) -> dict:
+    m = {k: np.asarray(v) for k, v in metrics._asdict().items()}
+    episodes = int(m["length"].shape[0])
+    steps = max(int(m["length"].sum()), 1)
+    active = int(m["active_steps"].sum())
+    outcome = outcomes(metrics)
+    successes, collisions = int((outcome == "success").sum()), int(m["collided"].sum())
+    return {
+        "episodes": episodes,
+        "success": successes / episodes,
+        "success_ci95": wilson_interval(successes, episodes),
+        "collisions": collisions,
+        "collision_rate": collisions / episodes,
+        "collision_ci95": wilson_interval(collisions, episodes),
+        "timeout_rate": float((outcome == "timeout").mean()),
+        "waypoints_reached": float(m["waypoints"].mean()),
+        "mission_completed": float(m["completed"].mean()),
+        "mean_xte_m": float(m["xte_sum"].sum() / steps),
+        "mean_xte_active_m": float(m["xte_active_sum"].sum() / active) if active else 0.0,
+        "max_xte_m": float(m["xte_max"].max()),
+        "sim_time_s": float(m["length"].mean() * dt),
+        "distance_m": float(m["distance"].mean()),
+        "active_fraction": float(active / steps),
+        "mean_return": float(m["ret"].mean()),
+    }
+
+
+def episode_records(metrics, dt: float, **fields) -> list:
+    """One dict per episode: ``fields`` (scenario, seed...), episode index, outcome,
+    mean and max |XTE| (m), waypoints reached, simulated time (s), distance (m)."""
+    m = {k: np.asarray(v) for k, v in metrics._asdict().items()}
+    outcome = outcomes(metrics)
+    return [dict(fields, episode=i, outcome=str(outcome[i]),
+                 mean_xte_m=float(m["xte_sum"][i] / max(int(m["length"][i]), 1)),
+                 max_xte_m=float(m["xte_max"][i]), waypoints_reached=int(m["waypoints"][i]),
+                 time_s=float(m["length"][i] * dt), distance_m=float(m["distance"][i]))
+            for i in range(outcome.shape[0])]
+
+
+class Evaluator:
+    """Compiled evaluators of one vehicle and episode count, one per padded size
+    (``size_bucket``); reuse it across scenarios and policies."""
+
+    def __init__(self, vehicle: str, episodes: int = 4, num_beams: int = 24, agent_period_steps: int = 5,
+                 agent_always: bool = False):
+        """agent_always: the agent commands at every decision (as in training with
+        ``ask_always``) instead of only while the gate is open."""
+        self.vehicle = vehicle
+        self.agent_always = bool(agent_always)
+        self.episodes = int(episodes)
+        self.num_beams, self.agent_period_steps = int(num_beams), int(agent_period_steps)
+        self._sized = {}
+        self.env, self._run = self._for_sizes(BASE_SIZES)
+
+    def _for_sizes(self, sizes):
+        """-> (env, run) padded to ``sizes`` (circles, segments, waypoints), built once."""
+        if sizes not in self._sized:
+            from .env import NavEnv
+
+            circles, segments, waypoints = sizes
+            env = NavEnv(self.vehicle, num_beams=self.num_beams, agent_period_steps=self.agent_period_steps,
+                         builtins=[], max_circles=circles, max_segments=segments, max_waypoints=waypoints)
+            self._sized[sizes] = (env, make_evaluator(env, self.episodes))
+        return self._sized[sizes]
+
+    def sizes_for(self, scenario, at_least=BASE_SIZES) -> tuple:
+        """The padded sizes ``rollout`` uses for ``scenario``: its bucket, raised to ``at_least``."""
+        return tuple(max(a, b) for a, b in zip(size_bucket(scenario), at_least))
+
+    def _params(self, env, weights, time_limit_s: float, lidar_noise=(0.0, 0.0), **overrides):
+        max_steps = int(math.ceil(time_limit_s / 0.1))
+        autonomy = env.preset.autonomy
+        if weights is None:
+            # No agent: the gate can never open.
+            autonomy = autonomy._replace(safety_threshold=-1.0)
+        lidar_params = env.preset.lidar._replace(noise_std=float(lidar_noise[0]), dropout_prob=float(lidar_noise[1]))
+        params = env.default_params(ask_always=float(self.agent_always and weights is not None),
+                                    max_control_steps=max_steps, autonomy=autonomy, lidar=lidar_params,
+                                    **overrides)
+        return params, -(-max_steps // env.agent_period_steps)
+
+    def rollout(self, weights, scenario, seed: int = 0, nominal: bool = False, disturbances=None,
+                sizes=BASE_SIZES):
+        """Run ``episodes`` episodes of ``scenario`` -> host EpisodeMetrics (arrays (N,)).
+
+        Randomised (the default): episode i draws its start, obstacles, wind, current
+        (``disturbances``, else the scenario's block, else ``disturb.DEFAULT_DISTURBANCES``
+        of its domain) and the scenario's sensor noise from its own key. ``nominal``:
+        no random draw at all, every episode the scenario as written, noise-free.
+        sizes: the smallest padding to use (a suite pads every scenario alike, so that
+        one compiled program serves them all).
+        """
+        import jax
+        import jax.numpy as jnp
+
+        from .disturb import disturbance_params
+
+        env, run = self._for_sizes(self.sizes_for(scenario, sizes))
+        sensors = scenario.sensors
+        noise = (0.0, 0.0) if nominal else (sensors.lidar_noise_std_m, sensors.lidar_dropout)
+        params, decisions = self._params(env, weights, scenario.time_limit_s, noise)
+        try:
+            layout = env.scenario_arrays(scenario)
+        except ValueError as err:
+            raise EvalError(f"scenario {scenario.name!r} does not fit the evaluator: {err}") from None
+        w = None if weights is None else {k: jnp.asarray(v) for k, v in weights.items()}
+        key = jax.random.key(seed)
+        if not nominal:
+            world, path, env_arrays, position, heading = layout
+            jitter = jax.tree.map(jnp.asarray, disturbance_params(scenario, env.max_segments, disturbances))
+            keys = jax.random.split(jax.random.fold_in(key, DISTURBANCE_STREAM), self.episodes)
+            world, env_arrays, position, heading = _perturb_batch()(keys, jitter, world, env_arrays, position, heading)
+            path = jax.tree.map(lambda x: jnp.broadcast_to(x, (self.episodes,) + x.shape), path)
+            layout = (world, path, env_arrays, position, heading)
+        return jax.device_get(run(w, key, params, layout, jnp.int32(decisions), batched=not nominal))
+
+    def evaluate(self, weights, scenario, seed: int = 0, nominal: bool = False, disturbances=None) -> dict:
+        """``rollout`` summarised: DESIGN.md's keys, rates with Wilson 95 % intervals."""
+        metrics = self.rollout(weights, scenario, seed, nominal, disturbances)
+        return {"scenario": scenario.name, "vehicle": self.env.preset.name, "nominal": bool(nominal),
+                **summarize(metrics, 0.1)}
+
+    def rollout_procedural(self, weights, seed: int = 0, max_control_steps: int = 3000, lidar_noise=(0.0, 0.0),
+                           sizes=None, **overrides):
+        """``episodes`` procedural layouts (``generator``), each drawn from its episode's key
+        -> host EpisodeMetrics. overrides: EnvParams fields (generator, max_wind, ...).
+
+        sizes None: layouts drawn inside the evaluator's program (model selection);
+        otherwise drawn apart, from their own key stream (``PROCEDURAL_STREAM``), and run
+        by the program padded to ``sizes`` that scenarios share.
+        """
+        import jax
+        import jax.numpy as jnp
+
+        env, run = self._for_sizes(BASE_SIZES if sizes is None else tuple(sizes))
+        params, decisions = self._params(env, weights, max_control_steps * 0.1, lidar_noise,
+                                         generator_prob=1.0, **overrides)
+        w = None if weights is None else {k: jnp.asarray(v) for k, v in weights.items()}
+        key = jax.random.key(seed)
+        layout = None
+        if sizes is not None:
+            keys = jax.random.split(jax.random.fold_in(key, PROCEDURAL_STREAM), self.episodes)
+            layout = _layout_batch(env)(keys, params)
+        return jax.device_get(run(w, key, params, layout, jnp.int32(decisions), batched=layout is not None))
+
+    def validate(self, weights, seed: int = 0, max_control_steps: int = 3000) -> dict:
+        """Success rate and mean |XTE| (m, every control step) over ``episodes`` procedural
+        layouts (never the built-ins): the trainer's model selection, kept apart from the
+        built-in missions it reports on."""
+        metrics = self.rollout_procedural(weights, seed, max_control_steps, max_wind=0.0, max_current=0.0)
+        result = summarize(metrics, 0.1)
+        return {"success": result["success"], "mean_xte_m": result["mean_xte_m"]}
+
+
+# Key streams of the evaluation's disturbance and procedural-layout draws, apart from the
+# episodes' own keys (which the nominal run and model selection use as before), and
+# from training (keys split from the seed's) and model selection (seed + 12345).
+DISTURBANCE_STREAM = 0xD157
+PROCEDURAL_STREAM = 0x5017E
+
+
+@functools.cache
+def _layout_batch(env):
+    """Jitted vmapped ``env.random_layout`` over episode keys, one per env."""
+    import jax
+
+    return jax.jit(jax.vmap(env.random_layout, (0, None)))
+
+
+@functools.cache
+def _perturb_batch():
+    """The jitted per-episode draw (vmapped ``disturb.perturb_layout``), compiled once."""
+    import jax
+
+    from .disturb import perturb_layout
+
+    return jax.jit(jax.vmap(perturb_layout, (0, None, None, None, None, None)))
+
+
+def evaluate_builtins(weights, vehicle: str, names, episodes: int = 4, seed: int = 0, evaluator=None) -> list:
+    evaluator = evaluator or Evaluator(vehicle, episodes)
+    return [evaluator.evaluate(weights, load_scenario("builtin:" + n), seed) for n in names]

@@ -1,0 +1,187 @@
+"""The robustness suite: named conditions, each a rate with its interval.
+
+    python -m jaxnav.evaluate --policy P.npz --suite robustness [--episodes 500] [--seed 0]
+        [--json OUT] [--markdown OUT] [--plot OUT.png]
+
+For the policy's domain and the other one (cross-domain: the paper's claim), each
+condition runs ``episodes`` randomised episodes and reports success and collision rates
+with Wilson 95 % intervals, the timeout rate and the mean |XTE|:
+
+- procedural conditions (the domain's default vehicle, layouts of ``generator`` from a
+  key stream of their own, never used for training or model selection): static layouts;
+  LiDAR noise (1 % of range) and 5 % beam dropout; dense clutter (every slot filled, the
+  minimum gap two thirds of training's, obstacles nearer the leg); small obstacles (the
+  lake's buoys and smaller); drifting obstacles (every circle at 40 % of cruise speed in
+  a random direction); crossing, head-on and overtaking encounters (every obstacle, any
+  shape, at 40 % of cruise speed, timed to meet the vehicle on its leg); on the water,
+  wind up to 10 m/s plus current up to 0.5 m/s;
+- scenario conditions: a long mission (a built-in looped three times) and each built-in
+  mission, randomised with the domain's default disturbances (``disturb``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+from . import generator as G
+from .evaluator import Evaluator, summarize
+from .presets import domain_of, get_preset
+from .scenarios import builtin_names, load_scenario
+
+SUITES = ("robustness",)
+PROCEDURAL_VEHICLE = {"agv": "agv", "asv": "wamv"}
+# A built-in that the long-mission condition loops three times, per domain.
+LONG_MISSION = {"agv": "agv_square", "asv": "asv_lake"}
+LONG_LAPS = 3
+# The paper's episode limit (6,000 control steps), for procedural layouts.
+PROCEDURAL_CONTROL_STEPS = 6000
+# Every scenario of the suite is padded alike (the long mission's 13 waypoints).
+SUITE_SIZES = (16, 40, 20)
+
+
+@dataclasses.dataclass(frozen=True)
+class Condition:
+    """One row of the suite. kind 'procedural': ``overrides`` are EnvParams fields over
+    the vehicle's defaults; kind 'scenario': ``scenario`` is a loaded Scenario."""
+
+    name: str
+    domain: str
+    vehicle: str
+    kind: str
+    description: str
+    overrides: dict = dataclasses.field(default_factory=dict)
+    lidar_noise: tuple = (0.0, 0.0)  # (range noise std m, dropout probability)
+    scenario: object = None
+
+
+def _generator(vehicle: str) -> G.GeneratorParams:
+    return G.GeneratorParams() if domain_of(vehicle) == "agv" else G.GeneratorParams.for_vessel()
+
+
+def conditions(domain: str) -> list:
+    """The suite's conditions of one domain, in table order."""
+    vehicle = PROCEDURAL_VEHICLE[domain]
+    preset = get_preset(vehicle)
+    cruise, max_range = float(preset.frontseat.cruise_speed), float(preset.lidar.max_range)
+    static = _generator(vehicle)._replace(moving_prob=0.0)
+    calm = {"max_wind": 0.0, "max_current": 0.0}
+    moving = 0.4 * cruise
+
+    def procedural(name, description, generator=static, lidar_noise=(0.0, 0.0), **env):
+        return Condition(name, domain, vehicle, "procedural", description,
+                         dict(calm, generator=generator, **env), lidar_noise)
+
+    def encounter(**probs):
+        return static._replace(walls_prob=0.0, encounter_speed=moving, vehicle_speed=cruise, **probs)
+
+    small = (0.05, 0.15) if domain == "agv" else (0.25, 0.6)
+    rows = [
+        procedural("static", "procedural static layouts"),
+        procedural("lidar_noise_dropout", f"static, LiDAR noise {0.01 * max_range:.2f} m, 5 % dropout",
+                   lidar_noise=(0.01 * max_range, 0.05)),
+        procedural("dense_clutter", "every slot filled, 2/3 of the minimum gap, obstacles near the leg",
+                   static._replace(occupancy=1.0, min_gap=static.min_gap * 2 / 3,
+                                   max_lateral=static.max_lateral * 0.5, box_prob=0.4, triangle_prob=0.2)),
+        procedural("small_obstacles", f"obstacles {small[0]}-{small[1]} m",
+                   static._replace(obstacle_min_radius=small[0], obstacle_max_radius=small[1])),
+        procedural("drifting", f"every circle drifts at {moving:.2f} m/s, random direction",
+                   static._replace(moving_prob=1.0, max_obstacle_speed=moving)),
+        procedural("crossing", f"every obstacle crosses the leg at {moving:.2f} m/s", encounter(crossing_prob=1.0)),
+        procedural("head_on", f"every obstacle comes head-on at {moving:.2f} m/s", encounter(head_on_prob=1.0)),
+        procedural("overtaking", f"every obstacle overtaken, moving at {moving:.2f} m/s",
+                   encounter(overtaking_prob=1.0)),
+    ]
+    if domain == "asv":
+        rows.append(procedural("wind_current", "static, wind up to 10 m/s and current up to 0.5 m/s",
+                               max_wind=10.0, max_current=0.5))
+    long = load_scenario("builtin:" + LONG_MISSION[domain])
+    long = dataclasses.replace(long, name=f"{long.name}_x{LONG_LAPS}", laps=long.laps * LONG_LAPS,
+                               time_limit_s=long.time_limit_s * LONG_LAPS)
+    rows.append(Condition(long.name, domain, long.vehicle, "scenario",
+                          f"{LONG_MISSION[domain]} looped {LONG_LAPS} times, randomised", scenario=long))
+    for name in builtin_names(domain):
+        scenario = load_scenario("builtin:" + name)
+        rows.append(Condition(name, domain, scenario.vehicle, "scenario", "built-in, randomised",
+                              scenario=scenario))
+    return rows
+
+
+def run_suite(weights, policy_domain: str, episodes: int = 500, seed: int = 0, progress=None) -> list:
+    """Every condition of both domains (the policy's first) -> rows: the condition's
+    name, domain, vehicle, ``cross_domain``, description and ``evaluate.summarize``'s keys.
+
+    progress: optional callable(row) after each condition."""
+    evaluators, rows = {}, []
+    for domain in (policy_domain, "asv" if policy_domain == "agv" else "agv"):
+        for cond in conditions(domain):
+            if cond.vehicle not in evaluators:
+                evaluators[cond.vehicle] = Evaluator(cond.vehicle, episodes)
+            evaluator = evaluators[cond.vehicle]
+            if cond.kind == "procedural":
+                metrics = evaluator.rollout_procedural(weights, seed, PROCEDURAL_CONTROL_STEPS, cond.lidar_noise,
+                                                       sizes=SUITE_SIZES, **cond.overrides)
+            else:
+                metrics = evaluator.rollout(weights, cond.scenario, seed, sizes=SUITE_SIZES)
+            row = {"condition": cond.name, "domain": domain, "vehicle": cond.vehicle,
+                   "cross_domain": domain != policy_domain, "description": cond.description,
+                   **summarize(metrics, 0.1)}
+            rows.append(row)
+            if progress is not None:
+                progress(row)
+    return rows
+
+
+def _ci(interval) -> str:
+    return f"[{interval[0]:.3f}, {interval[1]:.3f}]"
+
+
+def markdown(rows) -> str:
+    """The suite's table: condition x success / collision rate with 95 % CIs, timeouts, mean XTE."""
+    lines = ["| domain | condition | vehicle | episodes | success (95 % CI) | collision rate (95 % CI) "
+             "| timeout rate | mean XTE m |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        domain = r["domain"] + (" (cross)" if r["cross_domain"] else "")
+        lines.append(f"| {domain} | {r['condition']} | {r['vehicle']} | {r['episodes']} "
+                     f"| {r['success']:.3f} {_ci(r['success_ci95'])} "
+                     f"| {r['collision_rate']:.3f} {_ci(r['collision_ci95'])} | {r['timeout_rate']:.3f} "
+                     f"| {r['mean_xte_m']:.2f} |")
+    return "\n".join(lines)
+
+
+def plot(rows, path: str, title: str = "") -> str:
+    """Success and collision rates per condition with 95 % CI whiskers -> ``path`` (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = [f"{r['domain']}: {r['condition']}" for r in rows]
+    y = list(range(len(rows)))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 0.32 * len(rows) + 1.4), sharey=True)
+    for ax, key, colour in ((axes[0], "success", "tab:green"), (axes[1], "collision_rate", "tab:red")):
+        ci = "success_ci95" if key == "success" else "collision_ci95"
+        values = [r[key] for r in rows]
+        low = [max(r[key] - r[ci][0], 0.0) for r in rows]
+        high = [max(r[ci][1] - r[key], 0.0) for r in rows]
+        ax.errorbar(values, y, xerr=[low, high], fmt="o", color=colour, capsize=3, markersize=4)
+        ax.set_xlim(-0.02, 1.02)
+        ax.set_xlabel(("success" if key == "success" else "collision rate") + " (95 % Wilson CI)")
+        ax.grid(axis="x", alpha=0.3)
+        if key == "collision_rate":
+            ax.set_xscale("symlog", linthresh=0.01)
+            ax.set_xlim(0, 1.02)
+    axes[0].set_yticks(y, labels, fontsize=8)
+    axes[0].invert_yaxis()
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_json(rows, path: str, **meta) -> None:
+    with open(path, "w") as fh:
+        json.dump({**meta, "rows": rows}, fh, indent=2)
+
