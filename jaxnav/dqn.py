@@ -121,7 +121,9 @@ class TrainConfig:
     iterations_per_chunk: int = 100
     checkpoint_every: int = 250_000  # decisions; fired when a chunk crosses the boundary
     keep_checkpoints: int = 3
-    eval_episodes: int = 4
+    # Randomised episodes per built-in mission in eval.json: with none colliding, the
+    # Wilson 95 % upper bound on the collision rate is 3.7 % at 100 (49 % at 4).
+    eval_episodes: int = 100
     validate_every: int = 2  # chunks between validations on procedural layouts (0: off, export the last)
     validation_layouts: int = 32
     devices: int = 0  # 0: all devices (of every process under jax.distributed); the env batch is split over them

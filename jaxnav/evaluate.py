@@ -4,7 +4,7 @@
         [--domain agv|asv] [--vehicle NAME] [--episodes N] [--seed S] [--nominal]
         [--json OUT] [--per-episode OUT.jsonl] [--plot OUT.png]
     python -m jaxnav.evaluate --policy P.npz --suite robustness [--episodes 500] [--seed S]
-        [--json OUT] [--markdown OUT.md] [--plot OUT.png]
+        [--conditions NAME,...] [--json OUT] [--markdown OUT.md] [--plot OUT.png]
 
 Prints one JSON object per scenario (DESIGN.md's keys; ``jaxnav.evaluator`` defines
 them). The N episodes really differ: each draws the scenario's ``"disturbances"`` (or
@@ -20,6 +20,7 @@ import argparse
 import json
 import os
 import sys
+import time
 
 from . import suite
 from .evaluator import EvalError, Evaluator, episode_records, summarize
@@ -51,7 +52,11 @@ def _parser():
                              "default: every built-in of the domain)")
     parser.add_argument("--suite", default=None, choices=suite.SUITES,
                         help="run a named suite of conditions instead of scenarios")
-    parser.add_argument("--domain", choices=("agv", "asv"), default=None)
+    parser.add_argument("--conditions", default=None, metavar="NAME[,NAME...]",
+                        help="suite: run only these conditions (NAME or DOMAIN:NAME)")
+    parser.add_argument("--domain", choices=("agv", "asv"), default=None,
+                        help="scenarios: the domain whose vehicle runs them (default: each scenario's own); "
+                             "suite: the policy's domain, listed first (default: the policy file's)")
     parser.add_argument("--vehicle", default=None, help=f"vehicle preset: {', '.join(VEHICLES)}")
     parser.add_argument("--episodes", type=int, default=None,
                         help=f"randomised episodes per scenario (default {DEFAULT_EPISODES}) or per suite "
@@ -84,8 +89,8 @@ def _check(args):
             raise EvalError(f"--suite runs its own randomised conditions; drop {', '.join(clash)}")
         if args.policy == "none":
             raise EvalError("--suite needs a policy file (its domain picks the conditions' order)")
-    elif args.markdown:
-        raise EvalError("--markdown is written by --suite only")
+    elif args.markdown or args.conditions:
+        raise EvalError(f"{'--markdown' if args.markdown else '--conditions'} goes with --suite only")
 
 
 def _policy(path: str):
@@ -128,17 +133,20 @@ def _run_scenarios(args, weights) -> None:
 
 
 def _run_suite(args, weights, manifest) -> None:
-    import time
-
-    policy_domain = args.domain or manifest.get("domain") or "agv"
+    policy_domain = args.domain or manifest.get("trained_with", {}).get("domain") or "agv"
     policy_domain = "agv" if policy_domain not in ("agv", "asv") else policy_domain
     episodes = args.episodes or DEFAULT_SUITE_EPISODES
     start = time.perf_counter()
     progress = lambda row: print(json.dumps({k: row[k] for k in ("domain", "condition", "vehicle", "episodes",
                                                                  "success", "collision_rate", "collision_ci95",
-                                                                 "timeout_rate", "mean_xte_m")}),
+                                                                 "timeout_rate", "mean_xte_m", "wall_s")}),
                                  file=sys.stderr, flush=True)
-    rows = suite.run_suite(weights, policy_domain, episodes, args.seed, progress=progress)
+    only = [name.strip() for name in args.conditions.split(",") if name.strip()] if args.conditions else None
+    try:
+        suite.select(policy_domain, only)
+    except ValueError as err:
+        raise EvalError(str(err)) from None
+    rows = suite.run_suite(weights, policy_domain, episodes, args.seed, progress=progress, only=only)
     table = suite.markdown(rows)
     print(table, flush=True)
     meta = {"suite": args.suite, "policy": args.policy, "policy_domain": policy_domain, "episodes": episodes,

@@ -2,7 +2,8 @@
 
 A layout is a looped mission of ``num_legs`` waypoints around a random convex-ish
 polygon, with obstacles of random shape (circle, box, triangle) and size placed on and
-beside each leg, optional enclosing walls, optionally drifting circles.
+beside each leg, optional enclosing walls, optionally drifting circles and obstacles of any
+shape timed to cross, meet head-on or be overtaken by the vehicle on its leg.
 
 Passability by construction: every leg is cut into ``slots_per_leg`` equal slots between
 two clear zones around its waypoints; a slot holds at most one obstacle, sized so that
@@ -53,12 +54,17 @@ class GeneratorParams(NamedTuple):
     overtaking_prob: float = 0.0
     encounter_speed: float = 0.2
     vehicle_speed: float = 0.5
+    # An encounter travels at most this far (m) before the meeting (2 LiDAR ranges), and
+    # an overtaken or head-on one stays on its own leg: a slot farther along the mission
+    # stays static, so that no obstacle sweeps across other legs or comes from behind.
+    encounter_max_travel: float = 6.0
 
     @classmethod
     def for_vessel(cls) -> "GeneratorParams":
         # The paper scaled the course and obstacles for the WAM-V (4 m obstacles, 15 m LiDAR).
         return cls(min_radius=45.0, max_radius=80.0, obstacle_min_radius=1.0, obstacle_max_radius=4.0,
-                   max_lateral=4.0, min_gap=10.0, moving_prob=0.1, max_obstacle_speed=0.5)
+                   max_lateral=4.0, min_gap=10.0, moving_prob=0.1, max_obstacle_speed=0.5, vehicle_speed=1.5,
+                   encounter_speed=0.5, encounter_max_travel=30.0)
 
 
 class Layout(NamedTuple):
@@ -143,10 +149,14 @@ def generate(key, params: GeneratorParams, num_legs: int = 4, slots_per_leg: int
     side = jnp.where(jax.random.uniform(k_side, (n,)) < 0.5, -1.0, 1.0)
     direction = jnp.where(crossing[:, None], side[:, None] * slot_normal,
                           jnp.where(head_on[:, None], -slot_along, slot_along))
-    encounter = crossing | head_on | overtaking
-    encounter_velocity = jnp.where(encounter[:, None], params.encounter_speed * direction, 0.0)
     legs_before = jnp.concatenate([jnp.zeros(1), jnp.cumsum(leg_len)[:-1]])
-    meet_time = (jnp.repeat(legs_before, slots_per_leg) + s.reshape(n)) / jnp.maximum(params.vehicle_speed, 1e-3)
+    slot_s = s.reshape(n)  # along-track position of the meeting on its own leg
+    meet_time = (jnp.repeat(legs_before, slots_per_leg) + slot_s) / jnp.maximum(params.vehicle_speed, 1e-3)
+    travel = params.encounter_speed * meet_time
+    on_own_leg = jnp.where(overtaking, travel <= slot_s,
+                           jnp.where(head_on, slot_s + travel <= jnp.repeat(leg_len, slots_per_leg), True))
+    encounter = (crossing | head_on | overtaking) & (travel <= params.encounter_max_travel) & on_own_leg
+    encounter_velocity = jnp.where(encounter[:, None], params.encounter_speed * direction, 0.0)
     centre = centre - encounter_velocity * meet_time[:, None]
     velocity = jnp.where(encounter[:, None], encounter_velocity, velocity)
     circle_valid = occupied & (shape == SHAPE_CIRCLE)

@@ -13,7 +13,8 @@ with Wilson 95 % intervals, the timeout rate and the mean |XTE|:
   minimum gap two thirds of training's, obstacles nearer the leg); small obstacles (the
   lake's buoys and smaller); drifting obstacles (every circle at 40 % of cruise speed in
   a random direction); crossing, head-on and overtaking encounters (every obstacle, any
-  shape, at 40 % of cruise speed, timed to meet the vehicle on its leg); on the water,
+  shape, that can be timed to meet the vehicle on its leg at 40 % of cruise speed after
+  at most two LiDAR ranges of travel; ``generator``); on the water,
   wind up to 10 m/s plus current up to 0.5 m/s;
 - scenario conditions: a long mission (a built-in looped three times) and each built-in
   mission, randomised with the domain's default disturbances (``disturb``).
@@ -23,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import time
 
 from . import generator as G
 from .evaluator import Evaluator, summarize
@@ -87,9 +89,9 @@ def conditions(domain: str) -> list:
                    static._replace(obstacle_min_radius=small[0], obstacle_max_radius=small[1])),
         procedural("drifting", f"every circle drifts at {moving:.2f} m/s, random direction",
                    static._replace(moving_prob=1.0, max_obstacle_speed=moving)),
-        procedural("crossing", f"every obstacle crosses the leg at {moving:.2f} m/s", encounter(crossing_prob=1.0)),
-        procedural("head_on", f"every obstacle comes head-on at {moving:.2f} m/s", encounter(head_on_prob=1.0)),
-        procedural("overtaking", f"every obstacle overtaken, moving at {moving:.2f} m/s",
+        procedural("crossing", f"obstacles cross the leg at {moving:.2f} m/s", encounter(crossing_prob=1.0)),
+        procedural("head_on", f"obstacles come head-on at {moving:.2f} m/s", encounter(head_on_prob=1.0)),
+        procedural("overtaking", f"obstacles moving ahead at {moving:.2f} m/s, overtaken",
                    encounter(overtaking_prob=1.0)),
     ]
     if domain == "asv":
@@ -107,28 +109,43 @@ def conditions(domain: str) -> list:
     return rows
 
 
-def run_suite(weights, policy_domain: str, episodes: int = 500, seed: int = 0, progress=None) -> list:
-    """Every condition of both domains (the policy's first) -> rows: the condition's
-    name, domain, vehicle, ``cross_domain``, description and ``evaluate.summarize``'s keys.
+def select(policy_domain: str, only=None) -> list:
+    """The suite's conditions, the policy's domain first; ``only``: names to keep, each
+    ``CONDITION`` (in both domains) or ``DOMAIN:CONDITION``. ValueError names an unknown one."""
+    rows = [c for d in (policy_domain, "asv" if policy_domain == "agv" else "agv") for c in conditions(d)]
+    if not only:
+        return rows
+    known = {c.name for c in rows} | {f"{c.domain}:{c.name}" for c in rows}
+    unknown = [name for name in only if name not in known]
+    if unknown:
+        raise ValueError(f"unknown suite condition {unknown[0]!r}; choose from "
+                         f"{', '.join(sorted({c.name for c in rows}))} (optionally prefixed agv: or asv:)")
+    return [c for c in rows if c.name in only or f"{c.domain}:{c.name}" in only]
+
+
+def run_suite(weights, policy_domain: str, episodes: int = 500, seed: int = 0, progress=None, only=None) -> list:
+    """The conditions of both domains (the policy's first; ``only``: see ``select``) ->
+    rows: the condition's name, domain, vehicle, ``cross_domain``, description,
+    ``evaluator.summarize``'s keys and the wall time.
 
     progress: optional callable(row) after each condition."""
     evaluators, rows = {}, []
-    for domain in (policy_domain, "asv" if policy_domain == "agv" else "agv"):
-        for cond in conditions(domain):
-            if cond.vehicle not in evaluators:
-                evaluators[cond.vehicle] = Evaluator(cond.vehicle, episodes)
-            evaluator = evaluators[cond.vehicle]
-            if cond.kind == "procedural":
-                metrics = evaluator.rollout_procedural(weights, seed, PROCEDURAL_CONTROL_STEPS, cond.lidar_noise,
-                                                       sizes=SUITE_SIZES, **cond.overrides)
-            else:
-                metrics = evaluator.rollout(weights, cond.scenario, seed, sizes=SUITE_SIZES)
-            row = {"condition": cond.name, "domain": domain, "vehicle": cond.vehicle,
-                   "cross_domain": domain != policy_domain, "description": cond.description,
-                   **summarize(metrics, 0.1)}
-            rows.append(row)
-            if progress is not None:
-                progress(row)
+    for cond in select(policy_domain, only):
+        start = time.perf_counter()
+        if cond.vehicle not in evaluators:
+            evaluators[cond.vehicle] = Evaluator(cond.vehicle, episodes)
+        evaluator = evaluators[cond.vehicle]
+        if cond.kind == "procedural":
+            metrics = evaluator.rollout_procedural(weights, seed, PROCEDURAL_CONTROL_STEPS, cond.lidar_noise,
+                                                   sizes=SUITE_SIZES, **cond.overrides)
+        else:
+            metrics = evaluator.rollout(weights, cond.scenario, seed, sizes=SUITE_SIZES)
+        row = {"condition": cond.name, "domain": cond.domain, "vehicle": cond.vehicle,
+               "cross_domain": cond.domain != policy_domain, "description": cond.description,
+               **summarize(metrics, 0.1), "wall_s": round(time.perf_counter() - start, 2)}
+        rows.append(row)
+        if progress is not None:
+            progress(row)
     return rows
 
 

@@ -12,7 +12,8 @@ Run folder (default ``runs/<vehicle>-<preset>-s<seed>-<time>``):
     policy.npz         seed 0's greedy policy with the best validation success (procedural
                        layouts, never the built-ins) -- also best.npz; policy_last.npz the
                        last one; policy_seed{K}.npz the last policy of the other seeds
-    eval.json          a short evaluation on the built-in scenarios of the domain (both: each)
+    eval.json          ``eval_episodes`` randomised episodes of each built-in mission of the
+                       domain (both: each), rates with Wilson 95 % intervals
     training_curves.png  average max-Q and return vs training (paper Fig. 6)
 
 ``--resume`` continues from the latest good checkpoint of ``--out``: parameters,
@@ -338,7 +339,9 @@ def _finish(config, weights, out, lines, env_steps, best_path=None) -> dict:
                     evals.append(dict(row, seed_index=seed, policy=os.path.basename(path)))
         with open(os.path.join(out, "eval.json"), "w") as f:
             json.dump(evals, f, indent=2)
-        result["eval"] = {r["scenario"]: {"success": r["success"], "collisions": r["collisions"],
+        result["eval"] = {r["scenario"]: {"episodes": r["episodes"], "success": r["success"],
+                                          "collisions": r["collisions"],
+                                          "collision_ci95": [round(x, 4) for x in r["collision_ci95"]],
                                           "mean_xte_m": round(r["mean_xte_m"], 4)} for r in evals
                           if r["seed_index"] == 0}
         result["eval_success"] = sum(r["success"] for r in evals) / len(evals)

@@ -75,10 +75,8 @@ def pack_world(circles, segments, max_circles: int, max_segments: int, dtype=np.
     or (x0, y0, x1, y1, vx, vy). Raises ValueError if there are more primitives than slots.
     """
     circles = np.asarray(circles, dtype=np.float64).reshape(-1, 5)
-    segments = np.asarray(segments, dtype=np.float64)
-    segments = segments.reshape(-1, segments.shape[-1] if segments.size else 4)
-    if segments.shape[-1] == 4:
-        segments = np.concatenate([segments, np.zeros((len(segments), 2))], axis=-1)
+    # A segment without a velocity stands still.
+    segments = np.asarray([tuple(s) + (0.0, 0.0) * (len(s) == 4) for s in segments], np.float64).reshape(-1, 6)
     if len(circles) > max_circles:
         raise ValueError(f"world has {len(circles)} circles but only {max_circles} circle slots")
     if len(segments) > max_segments:

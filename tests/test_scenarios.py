@@ -1,5 +1,6 @@
 """Scenario loading, validation errors, built-ins and the world they pack into."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -46,6 +47,32 @@ def with_(**kw):
     (with_(time_limit_s=0), "time_limit_s: must be > 0"),
     (with_(start={"position": [0, 0], "speed": 1}), "start: unknown key 'speed'"),
     ([1, 2], "expected a JSON object"),
+    (with_(sensors=[1]), "sensors: expected an object"),
+    (with_(sensors={"lidar_noise": 0.1}), "sensors: unknown key 'lidar_noise'"),
+    (with_(sensors={"lidar_noise_std_m": -0.1}), "sensors.lidar_noise_std_m: must be >= 0"),
+    (with_(sensors={"lidar_noise_std_m": "big"}), "sensors.lidar_noise_std_m: expected a number"),
+    (with_(sensors={"lidar_dropout": 1.5}), r"sensors.lidar_dropout: must be in \[0, 1\]"),
+    (with_(sensors={"lidar_dropout": float("inf")}), "sensors.lidar_dropout: must be finite"),
+    (with_(sensors={"waves": {"pitch_amplitude_deg": 4, "roll_amplitude_deg": 2, "period_s": 0}}),
+     "sensors.waves.period_s: must be > 0"),
+    (with_(sensors={"waves": {"pitch_amplitude_deg": -4, "roll_amplitude_deg": 2, "period_s": 3}}),
+     "sensors.waves.pitch_amplitude_deg: must be >= 0"),
+    (with_(sensors={"waves": {"pitch_amplitude_deg": 4, "period_s": 3}}),
+     "sensors.waves: missing required key 'roll_amplitude_deg'"),
+    (with_(sensors={"waves": {"pitch_amplitude_deg": 4, "roll_amplitude_deg": 2, "period_s": 3}}),
+     "sensors.waves: not supported yet"),
+    (with_(sensors={"lidar_height_m": 0.3}), "sensors.lidar_height_m: not supported yet"),
+    (with_(sensors={"lidar_tilt_deg": 1.0}), "sensors.lidar_tilt_deg: not supported yet"),
+    (with_(sensors={"gps_noise_std_m": 1.0}), "sensors.gps_noise_std_m: not supported yet"),
+    (with_(sensors={"compass_noise_std_deg": 2.0}), "sensors.compass_noise_std_deg: not supported yet"),
+    (with_(disturbances="lots"), "disturbances: expected an object"),
+    (with_(disturbances={"start_jitter": 1.0}), "disturbances: unknown key 'start_jitter'"),
+    (with_(disturbances={"wind_jitter": -1.0}), "disturbances.wind_jitter: must be >= 0"),
+    (with_(disturbances={"obstacle_jitter_m": True}), "disturbances.obstacle_jitter_m: expected a number"),
+    (with_(obstacles=[{"type": "circle", "center": [1, 1], "radius": 1, "height_m": -0.4}]),
+     r"obstacles\[0\].height_m: must be > 0"),
+    (with_(obstacles=[{"type": "polygon", "points": [[0, 0], [1, 0], [0, 1]], "velocity": [1]}]),
+     r"obstacles\[0\].velocity: expected a list of 2"),
 ])
 def test_malformed_scenarios_name_the_key(raw, message):
     with pytest.raises(ScenarioError, match=message):
@@ -92,6 +119,37 @@ def test_full_file_roundtrip(tmp_path):
     assert again.waypoints == sc.waypoints and again.obstacles == sc.obstacles
     with pytest.raises(ScenarioError, match="only 1 circle slots"):
         sc.world(1, 16)
+
+
+def test_sensor_and_disturbance_blocks_and_moving_shapes():
+    raw = with_(sensors={"lidar_noise_std_m": 0.03, "lidar_dropout": 0.02},
+                disturbances={"start_jitter_m": 1.0, "wind_jitter": 0.5},
+                obstacles=[{"type": "box", "center": [5, 1], "size": [1, 1], "velocity": [0.0, -0.2],
+                            "height_m": 0.4},
+                           {"type": "circle", "center": [8, 0], "radius": 0.5},
+                           {"type": "polygon", "points": [[2, 5], [3, 5], [2, 6]], "velocity": [0.1, 0.0]}],
+                bounds=[-5, -5, 15, 15])
+    sc = parse_scenario(raw)
+    assert sc.sensors.lidar_noise_std_m == 0.03 and sc.sensors.lidar_dropout == 0.02
+    assert sc.disturbances.start_jitter_m == 1.0 and sc.disturbances.wind_jitter == 0.5
+    assert sc.disturbances.obstacle_jitter_m == 0.0
+    assert sc.obstacles[0].height_m == 0.4 and sc.obstacles[1].height_m is None
+    assert parse_scenario(BASE).disturbances is None  # the evaluator's domain default applies
+    world = sc.world(4, 16)
+    # The box's 4 edges and the triangle's 3 drift with their obstacle; the walls stand.
+    np.testing.assert_allclose(world.seg_velocity[:4], [[0.0, -0.2]] * 4)
+    np.testing.assert_allclose(world.seg_velocity[4:7], [[0.1, 0.0]] * 3)
+    np.testing.assert_array_equal(world.seg_velocity[7:], 0.0)
+    np.testing.assert_array_equal(sc.obstacle_groups(16), [0] * 4 + [1] * 3 + [-1] * 9)
+    again = parse_scenario(sc.to_dict())
+    assert again == dataclasses.replace(sc, start_heading_deg=again.start_heading_deg, name=again.name)
+
+
+def test_waypoint_count_follows_laps():
+    for loop in (False, True):
+        for laps in (1, 3):
+            sc = parse_scenario(with_(loop=loop, laps=laps))
+            assert sc.num_waypoints == len(sc.mission_waypoints())
 
 
 def test_geodetic_frame_is_converted_about_the_origin():

@@ -12,7 +12,7 @@ import jax
 import numpy as np
 import pytest
 
-from jaxnav import evaluate, export, train
+from jaxnav import export, train
 from jaxnav.dqn import preset
 
 DATA = os.path.join(os.path.dirname(__file__), "data")
@@ -144,24 +144,6 @@ def test_policy_file_refuses_damage(tmp_path):
         export.load_policy(str(tmp_path / "v9.npz"))
     with pytest.raises(export.PolicyError, match="no such policy file"):
         export.load_policy(str(tmp_path / "missing.npz"))
-
-
-def test_evaluate_cli_reports_and_refuses(tmp_path, capsys):
-    path, _ = _policy(tmp_path)
-    assert evaluate.main(["--policy", path, "--scenario", "builtin:agv_square_clear", "--episodes", "1",
-                          "--json", str(tmp_path / "e.json")]) == 0
-    row = json.loads(capsys.readouterr().out.strip().splitlines()[0])
-    assert row["scenario"] == "agv_square_clear" and 0.0 <= row["success"] <= 1.0
-    bad_scenario = tmp_path / "bad.json"
-    bad_scenario.write_text('{"name": "x", "domain": "agv", "waypoints": [[0, 0]]}')
-    wrong_beams, _ = _policy(tmp_path, num_beams=16)
-    for argv, message in [(["--policy", str(tmp_path / "nope.npz")], "no such policy file"),
-                          (["--policy", "none", "--scenario", str(bad_scenario)], "waypoints"),
-                          (["--policy", "none", "--vehicle", "tank"], "unknown vehicle"),
-                          (["--policy", wrong_beams], "expects 16 LiDAR beams")]:
-        assert evaluate.main(argv) == 2, argv
-        err = capsys.readouterr().err.strip()
-        assert message in err and "Traceback" not in err and len(err.splitlines()) == 1, err
 
 
 TWO_DEVICES = """

@@ -40,6 +40,17 @@ def test_moving_circles_advance_and_padding_is_ignored():
     assert clearance(world, np.array([0.0, 100.0])) == 99.0  # masked slots at the origin don't count
 
 
+def test_moving_segments_advance_together_and_walls_stand():
+    world = pack_world([], [(0.0, 0.0, 1.0, 0.0, 0.2, 0.1), (5.0, 5.0, 5.0, 6.0)], 1, 3, np.float64)
+    moved = advance(world, 2.0)
+    np.testing.assert_allclose(moved.seg_start[0], [0.4, 0.2])
+    np.testing.assert_allclose(moved.seg_end[0], [1.4, 0.2])
+    np.testing.assert_array_equal(moved.seg_start[1], [5.0, 5.0])
+    np.testing.assert_array_equal(moved.seg_end[1], [5.0, 6.0])
+    # Clearance from a point 1 m above the moved edge's middle.
+    assert abs(clearance(moved, np.array([0.9, 1.2])) - 1.0) < 1e-12
+
+
 def test_hull_clearance_matches_shapely_segment_distance():
     """The capsule footprint's spine against shapely's LineString distances, NumPy and
     jitted float32, including spines that enter circles (negative) or cross walls (0)."""

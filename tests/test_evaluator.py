@@ -1,0 +1,124 @@
+"""The evaluator: randomised episodes that differ, the same seed that repeats, nominal runs
+equal to the deterministic figures of before, Wilson intervals, and no fixed size caps."""
+
+import dataclasses
+import math
+import os
+
+import jax
+import numpy as np
+import pytest
+
+from jaxnav.env import NavEnv
+from jaxnav.evaluator import Evaluator, episode_records, size_bucket, summarize, wilson_interval
+from jaxnav.export import load_policy
+from jaxnav.qnet import q_values
+from jaxnav.scenarios import Disturbances, load_scenario, parse_scenario
+
+DATA = os.path.join(os.path.dirname(__file__), "data")
+# Written by the evaluator before randomised episodes existed (commit a9eb9a9, seed 0,
+# 4 episodes of the noise-free replay), for the seed-0 default agent in data/.
+BEFORE = {"agv_square": {"episodes": 4, "success": 1.0, "collisions": 0, "waypoints_reached": 4.0,
+                         "mission_completed": 1.0, "mean_xte_m": 0.05070623382925987,
+                         "mean_xte_active_m": 0.36449337005615234, "max_xte_m": 0.9345932006835938,
+                         "sim_time_s": 329.6, "distance_m": 161.44891357421875,
+                         "active_fraction": 0.04550970873786408, "mean_return": 4766.70947265625}}
+
+
+@pytest.fixture(scope="module")
+def agent():
+    return load_policy(os.path.join(DATA, "agv_policy_s0.npz"))[0]
+
+
+@pytest.fixture(scope="module")
+def evaluator():
+    return Evaluator("agv", episodes=4)
+
+
+@pytest.mark.parametrize("k, n, expected", [
+    # By hand: centre (p + z^2/2n) / (1 + z^2/n), half-width z sqrt(p(1-p)/n + z^2/4n^2) / (1 + z^2/n).
+    (0, 10, (0.0, 3.841459 / 13.841459)),  # 0 of n: upper bound z^2 / (n + z^2)
+    (10, 10, (10 / 13.841459, 1.0)),
+    (5, 10, (0.236593, 0.763407)),
+    (1, 4, (0.045586, 0.699358)),
+    (3, 1000, (0.001021, 0.008783)),
+])
+def test_wilson_interval_matches_a_hand_calculation(k, n, expected):
+    np.testing.assert_allclose(wilson_interval(k, n), expected, atol=2e-6)
+
+
+def test_nominal_equals_the_deterministic_figures_of_before(evaluator, agent):
+    result = evaluator.evaluate(agent, load_scenario("builtin:agv_square"), seed=0, nominal=True)
+    before = BEFORE["agv_square"]
+    for key, value in before.items():
+        # Bit for bit on the machine that wrote them; 1e-6 allows another CPU's XLA code.
+        assert result[key] == pytest.approx(value, rel=1e-6, abs=0), key
+    assert result["collision_ci95"] == wilson_interval(0, 4) and result["timeout_rate"] == 0.0
+
+
+def test_zero_jitter_randomised_equals_nominal_exactly(evaluator, agent):
+    scenario = load_scenario("builtin:agv_square")
+    nominal = evaluator.rollout(agent, scenario, seed=0, nominal=True)
+    still = evaluator.rollout(agent, scenario, seed=0, disturbances=Disturbances())
+    for a, b in zip(nominal, still):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_seeds_differ_episodes_differ_and_the_same_seed_repeats(evaluator, agent):
+    scenario = load_scenario("builtin:agv_square")
+    a = evaluator.rollout(agent, scenario, seed=0)
+    b = evaluator.rollout(agent, scenario, seed=0)
+    c = evaluator.rollout(agent, scenario, seed=1)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+    assert np.unique(np.asarray(a.xte_sum)).size == 4  # four different missions, not one replayed
+    assert not np.array_equal(a.xte_sum, c.xte_sum)
+
+
+def test_nominal_equals_the_single_env_mdp_step_by_step(evaluator, agent):
+    # An independent loop over NavEnv.reset_to / step_env of one env, greedy on q_values,
+    # on a short leg with a box on it (the agent takes over).
+    scenario = parse_scenario({"name": "box_on_leg", "waypoints": [[0, 0], [8, 0]], "time_limit_s": 60,
+                               "obstacles": [{"type": "box", "center": [4.0, 0.1], "size": [0.4, 0.4]}]})
+    batched = summarize(evaluator.rollout(agent, scenario, seed=0, nominal=True), 0.1)
+    env = NavEnv("agv", builtins=[])
+    params = env.default_params(ask_always=0.0, max_control_steps=int(math.ceil(scenario.time_limit_s / 0.1)))
+    step = jax.jit(env.step_env)
+    obs, state = env.reset_to(jax.random.key(0), params, *env.scenario_arrays(scenario))
+    weights = {k: jax.numpy.asarray(v) for k, v in agent.items()}
+    done = False
+    while not done:
+        action = jax.numpy.argmax(q_values(weights, obs, jax.numpy)).astype(jax.numpy.int32)
+        obs, state, _, terminated, truncated, _ = step(jax.random.key(1), state, action, params)
+        done = bool(terminated | truncated)
+    single = summarize(jax.tree.map(lambda x: np.asarray(x)[None], state.metrics), 0.1)
+    assert single["active_fraction"] > 0
+    for key in ("mean_xte_m", "max_xte_m", "sim_time_s", "distance_m", "waypoints_reached", "success",
+                "active_fraction"):
+        assert batched[key] == single[key], key
+
+
+def test_per_episode_records_and_outcomes(evaluator, agent):
+    metrics = evaluator.rollout(agent, load_scenario("builtin:agv_square"), seed=3)
+    records = episode_records(metrics, 0.1, scenario="agv_square", seed=3)
+    summary = summarize(metrics, 0.1)
+    assert [r["episode"] for r in records] == [0, 1, 2, 3]
+    assert {r["outcome"] for r in records} <= {"success", "collision", "timeout"}
+    assert sum(r["outcome"] == "success" for r in records) / 4 == summary["success"]
+    assert np.mean([r["time_s"] for r in records]) == pytest.approx(summary["sim_time_s"])
+    assert summary["success"] + summary["collision_rate"] + summary["timeout_rate"] == pytest.approx(1.0)
+
+
+def test_a_three_lap_mission_among_sixty_obstacles_evaluates(agent):
+    rng = np.random.default_rng(0)
+    # 60 posts off a 3-lap 20 m square, and a wall box: more than the base sizes hold.
+    posts = [{"type": "circle", "center": [float(x), float(y)], "radius": 0.15}
+             for x, y in rng.uniform(-15, 35, size=(200, 2)) if min(abs(x), abs(x - 20), abs(y), abs(y - 20)) > 1.5][:60]
+    assert len(posts) == 60
+    raw = {"name": "clutter_laps", "waypoints": [[0, 0], [20, 0], [20, 20], [0, 20]], "loop": True, "laps": 3,
+           "obstacles": posts, "bounds": [-20, -20, 40, 40], "time_limit_s": 600}
+    scenario = parse_scenario(raw)
+    assert scenario.num_waypoints == 13 and size_bucket(scenario) == (64, 40, 20)
+    result = Evaluator("agv", episodes=2).evaluate(agent, scenario, seed=0)
+    assert result["episodes"] == 2 and result["waypoints_reached"] > 4  # into the second lap at least
+    assert dataclasses.replace(scenario, laps=1).num_waypoints == 5
