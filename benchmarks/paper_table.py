@@ -2,7 +2,7 @@
 the cross-domain transfer matrix, as Markdown and JSON.
 
     python benchmarks/paper_table.py [--agv-short RUN] [--agv-long RUN] [--asv RUN] [--both RUN]
-        [--work DIR] [--episodes 4] [--seed 0] [--json OUT] [--markdown OUT]
+        [--work DIR] [--episodes 200] [--seed 0] [--json OUT] [--markdown OUT]
 
 Policies: the exported ``policy.npz`` of run folders (``python -m jaxnav.train``); a run
 that is not given is trained into ``--work`` first: the ground robot after a short and a
@@ -11,13 +11,18 @@ and, for the transfer matrix, an agent trained on the vessel (``--domain asv``) 
 trained on both at once (``--domain both``: half the envs ground robot, half WAM-V).
 
 Table rows: every agent row uses the agent trained on the ground robot, as the paper did,
-run through Algorithm 1 with sensor noise; ``--episodes`` seeded episodes per row; the
-"no obstacle" rows run the same agent on the obstacle-free twin (the gate never opens).
-Columns: mean XTE, mean XTE while the agent is in command, max XTE (metres, the nominal
-leg, every control step), collisions (episodes), success; the paper's numbers beside.
+run through Algorithm 1; ``--episodes`` randomised episodes per row (each draws the
+domain's default disturbances: start, obstacle positions and drift, wind and current;
+``jaxnav.disturb``) and, beside them, the nominal run (the scenario as written, no
+random draw: the figure earlier versions reported). The "no obstacle" rows run the same
+agent on the obstacle-free twin (the gate never opens). Columns: mean XTE, mean XTE while
+the agent is in command, max XTE (metres, the nominal leg, every control step),
+collisions (episodes) and the collision rate's Wilson 95 % interval, success with its
+interval; the paper's numbers beside.
 
-Transfer matrix: each agent's success rate and mean XTE over all built-in missions of
-each domain (agv: the ground robot; asv: WAM-V, and BREAM on the lake missions).
+Transfer matrix: each agent's success and collision rates (pooled over the episodes of
+every built-in mission of the domain, with Wilson 95 % intervals) and mean XTE
+(agv: the ground robot; asv: WAM-V, and BREAM on the lake missions).
 """
 
 import argparse
@@ -33,7 +38,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from jaxnav.dqn import VEHICLES_BY_DOMAIN, preset  # noqa: E402
-from jaxnav.evaluator import Evaluator  # noqa: E402
+from jaxnav.evaluator import Evaluator, wilson_interval  # noqa: E402
 from jaxnav.export import load_policy  # noqa: E402
 from jaxnav.scenarios import builtin_names, load_scenario  # noqa: E402
 
@@ -79,11 +84,11 @@ class Evaluators:
         self.episodes = episodes
         self.cache = {}
 
-    def __call__(self, weights, scenario_name: str, seed: int) -> dict:
+    def __call__(self, weights, scenario_name: str, seed: int, nominal: bool = False) -> dict:
         scenario = load_scenario("builtin:" + scenario_name)
         if scenario.vehicle not in self.cache:
             self.cache[scenario.vehicle] = Evaluator(scenario.vehicle, self.episodes)
-        return self.cache[scenario.vehicle].evaluate(weights, scenario, seed)
+        return self.cache[scenario.vehicle].evaluate(weights, scenario, seed, nominal=nominal)
 
 
 def _fmt(x):
@@ -97,7 +102,7 @@ def main():
     parser.add_argument("--asv", default=None, metavar="RUN")
     parser.add_argument("--both", default=None, metavar="RUN")
     parser.add_argument("--work", default="runs/paper_table")
-    parser.add_argument("--episodes", type=int, default=4)
+    parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", default=None)
     parser.add_argument("--markdown", default=None)
@@ -113,38 +118,55 @@ def main():
     rows = []
     for test, scenario, agent, p_mean, p_active, p_max in PAPER_ROWS:
         r = evaluate(policies[agent][1], scenario, args.seed)
+        n = evaluate(policies[agent][1], scenario, args.seed, nominal=True)
         rows.append({"test": test, "scenario": scenario, "vehicle": r["vehicle"], "agent": agent,
                      "policy": policies[agent][0], "mean_xte_m": r["mean_xte_m"],
                      "mean_xte_active_m": r["mean_xte_active_m"] if r["active_fraction"] > 0 else None,
-                     "max_xte_m": r["max_xte_m"], "collisions": r["collisions"], "success": r["success"],
+                     "max_xte_m": r["max_xte_m"], "collisions": r["collisions"],
+                     "collision_rate": r["collision_rate"], "collision_ci95": r["collision_ci95"],
+                     "success": r["success"], "success_ci95": r["success_ci95"], "timeout_rate": r["timeout_rate"],
                      "active_fraction": r["active_fraction"], "episodes": r["episodes"],
+                     # The nominal episodes are one replay: it collided or it did not.
+                     "nominal": {"mean_xte_m": n["mean_xte_m"], "max_xte_m": n["max_xte_m"],
+                                 "collided": n["collisions"] > 0, "success": n["success"] == 1.0},
                      "paper": {"mean_xte_m": p_mean, "mean_xte_active_m": p_active, "max_xte_m": p_max},
                      "mean_xte_at_most_half_paper": r["mean_xte_m"] <= 0.5 * p_mean})
-        print(f"{test:45s} {r['vehicle']:5s} xte {r['mean_xte_m']:.2f} (paper {p_mean:.2f})  "
-              f"collisions {r['collisions']}  success {r['success']:.2f}", flush=True)
+        print(f"{test:45s} {r['vehicle']:5s} xte {r['mean_xte_m']:.2f} (nominal {n['mean_xte_m']:.2f}, paper "
+              f"{p_mean:.2f})  collisions {r['collisions']}/{r['episodes']}  success {r['success']:.3f}", flush=True)
 
     transfer = []
     for agent in ("agv_long", "asv", "both"):
         for domain in ("agv", "asv"):
             results = [evaluate(policies[agent][1], n, args.seed) for n in builtin_names(domain)]
-            transfer.append({"agent": agent, "domain": domain,
-                             "success": float(np.mean([r["success"] for r in results])),
-                             "collisions": int(sum(r["collisions"] for r in results)),
+            episodes = sum(r["episodes"] for r in results)
+            successes = sum(round(r["success"] * r["episodes"]) for r in results)
+            collisions = sum(r["collisions"] for r in results)
+            transfer.append({"agent": agent, "domain": domain, "episodes": episodes,
+                             "success": successes / episodes, "success_ci95": wilson_interval(successes, episodes),
+                             "collisions": collisions, "collision_rate": collisions / episodes,
+                             "collision_ci95": wilson_interval(collisions, episodes),
                              "mean_xte_m": float(np.mean([r["mean_xte_m"] for r in results])),
-                             "scenarios": [{k: r[k] for k in ("scenario", "vehicle", "success", "collisions",
-                                                              "mean_xte_m")} for r in results]})
+                             "scenarios": [{k: r[k] for k in ("scenario", "vehicle", "episodes", "success",
+                                                              "collisions", "collision_ci95", "mean_xte_m")}
+                                           for r in results]})
 
-    lines = ["| Test | Scenario (vehicle) | mean XTE m (paper) | mean XTE active m (paper) | max XTE m (paper) "
-             "| collisions | success |", "|---|---|---|---|---|---|---|"]
+    ci = lambda c: f"[{c[0]:.3f}, {c[1]:.3f}]"
+    lines = ["| Test | Scenario (vehicle) | mean XTE m: randomised / nominal (paper) | mean XTE active m (paper) "
+             "| max XTE m (paper) | collisions (rate 95 % CI) | nominal run collides | success (95 % CI) |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         p = r["paper"]
-        lines.append(f"| {r['test']} | {r['scenario']} ({r['vehicle']}) | {_fmt(r['mean_xte_m'])} "
-                     f"({_fmt(p['mean_xte_m'])}) | {_fmt(r['mean_xte_active_m'])} ({_fmt(p['mean_xte_active_m'])}) "
+        lines.append(f"| {r['test']} | {r['scenario']} ({r['vehicle']}) | {_fmt(r['mean_xte_m'])} / "
+                     f"{_fmt(r['nominal']['mean_xte_m'])} ({_fmt(p['mean_xte_m'])}) "
+                     f"| {_fmt(r['mean_xte_active_m'])} ({_fmt(p['mean_xte_active_m'])}) "
                      f"| {_fmt(r['max_xte_m'])} ({_fmt(p['max_xte_m'])}) | {r['collisions']} / {r['episodes']} "
-                     f"| {r['success']:.2f} |")
-    lines += ["", "| Agent trained on | evaluated on | success | collisions | mean XTE m |", "|---|---|---|---|---|"]
+                     f"{ci(r['collision_ci95'])} | {'yes' if r['nominal']['collided'] else 'no'} | {r['success']:.3f} "
+                     f"{ci(r['success_ci95'])} |")
+    lines += ["", "| Agent trained on | evaluated on | episodes | success (95 % CI) | collisions (rate 95 % CI) "
+              "| mean XTE m |", "|---|---|---|---|---|---|"]
     for t in transfer:
-        lines.append(f"| {t['agent']} | {t['domain']} | {t['success']:.2f} | {t['collisions']} | "
+        lines.append(f"| {t['agent']} | {t['domain']} | {t['episodes']} | {t['success']:.3f} "
+                     f"{ci(t['success_ci95'])} | {t['collisions']} {ci(t['collision_ci95'])} | "
                      f"{t['mean_xte_m']:.2f} |")
     markdown = "\n".join(lines)
     print(markdown)

@@ -23,7 +23,7 @@ import sys
 import time
 
 from . import suite
-from .evaluator import EvalError, Evaluator, episode_records, summarize
+from .evaluator import EvalError, episode_records, shared_evaluator, summarize
 from .export import PolicyError, check_observation, load_policy
 from .scenarios import VEHICLES, ScenarioError, builtin_names, load_scenario
 
@@ -105,14 +105,11 @@ def _run_scenarios(args, weights) -> None:
     domain = args.domain or ("agv" if args.vehicle in (None, "agv") else "asv")
     scenarios = _scenarios(args.scenario or ["builtin:" + n for n in builtin_names(domain)])
     episodes = args.episodes or DEFAULT_EPISODES
-    results, records, evaluators = [], [], {}
+    results, records = [], []
     for scenario in scenarios:
         vehicle = args.vehicle or (scenario.vehicle if args.domain in (None, scenario.domain)
                                    else ("agv" if domain == "agv" else "wamv"))
-        if vehicle not in evaluators:
-            evaluators[vehicle] = Evaluator(vehicle, episodes)
-        evaluator = evaluators[vehicle]
-        metrics = evaluator.rollout(weights, scenario, args.seed, nominal=args.nominal)
+        metrics = shared_evaluator(vehicle, episodes).rollout(weights, scenario, args.seed, nominal=args.nominal)
         result = {"scenario": scenario.name, "vehicle": vehicle, "nominal": args.nominal, "seed": args.seed,
                   **summarize(metrics, 0.1)}
         print(json.dumps(result), flush=True)

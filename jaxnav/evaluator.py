@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from .scenarios import load_scenario
+from .scenarios import BASE_SIZES, load_scenario, size_bucket
 
 
 class EvalError(ValueError):
@@ -32,10 +32,6 @@ class EvalError(ValueError):
 
 # Two-sided 95 % normal quantile, for Wilson score intervals.
 Z95 = 1.959963984540054
-# Padded sizes a scenario is rounded up to (circles, segments, waypoints): the smallest
-# bucket is what every built-in fits, and each next one doubles, so a folder of
-# scenarios compiles a handful of programs rather than one per file.
-BASE_SIZES = (16, 40, 10)
 # The evaluator runs its batch through the broad phase only from this many episodes: at
 # 500 (robustness suite, 2-core CPU) it cut runtime by 0-10 % (AGV 1.05 -> 0.9 s, WAM-V
 # 9.0 -> 9.7 s per condition) and cost 11-20 s of compile per program.
@@ -55,19 +51,6 @@ def wilson_interval(successes: int, trials: int, z: float = Z95) -> list:
     low = 0.0 if successes == 0 else max(0.0, centre - half)
     high = 1.0 if successes == trials else min(1.0, centre + half)
     return [low, high]
-
-
-def size_bucket(scenario) -> tuple:
-    """(circles, segments, waypoints) slots for ``scenario``: each of ``BASE_SIZES``
-    doubled until the scenario fits."""
-    def bucket(need, base):
-        size = base
-        while size < need:
-            size *= 2
-        return size
-
-    needs = (scenario.num_circles, scenario.num_segments, scenario.num_waypoints)
-    return tuple(bucket(n, b) for n, b in zip(needs, BASE_SIZES))
 
 
 def make_evaluator(env, episodes: int):
@@ -284,6 +267,14 @@ class Evaluator:
         return {"success": result["success"], "mean_xte_m": result["mean_xte_m"]}
 
 
+@functools.cache
+def shared_evaluator(vehicle: str, episodes: int, num_beams: int = 24, agent_period_steps: int = 5,
+                     agent_always: bool = False) -> Evaluator:
+    """One ``Evaluator`` per configuration in this process, so that every caller (CLI,
+    suite, trainer, tests) reuses its compiled programs."""
+    return Evaluator(vehicle, episodes, num_beams, agent_period_steps, agent_always)
+
+
 # Key streams of the evaluation's disturbance and procedural-layout draws, apart from the
 # episodes' own keys (which the nominal run and model selection use as before), and
 # from training (keys split from the seed's) and model selection (seed + 12345).
@@ -310,5 +301,5 @@ def _perturb_batch():
 
 
 def evaluate_builtins(weights, vehicle: str, names, episodes: int = 4, seed: int = 0, evaluator=None) -> list:
-    evaluator = evaluator or Evaluator(vehicle, episodes)
+    evaluator = evaluator or shared_evaluator(vehicle, episodes)
     return [evaluator.evaluate(weights, load_scenario("builtin:" + n), seed) for n in names]

@@ -10,6 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .env import NUM_ACTIONS, NavEnv
+from .scenarios import load_scenario, size_bucket
 
 
 class JaxNavGymEnv(gymnasium.Env):
@@ -18,15 +19,18 @@ class JaxNavGymEnv(gymnasium.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, vehicle: str = "agv", scenario=None, params=None, **env_kwargs):
+        if scenario is not None:
+            scenario = load_scenario(scenario)
+            # Padded to the scenario's size bucket unless asked otherwise.
+            for name, size in zip(("max_circles", "max_segments", "max_waypoints"), size_bucket(scenario)):
+                env_kwargs.setdefault(name, size)
         self.env = NavEnv(vehicle, **env_kwargs)
         self.params = params if params is not None else self.env.default_params()
         self.observation_space = spaces.Box(0.0, 1.0, (self.env.observation_size,), np.float32)
         self.action_space = spaces.Discrete(NUM_ACTIONS)
         self._scenario_arrays = None
         if scenario is not None:
-            from .scenarios import load_scenario
-
-            self._scenario_arrays = self.env.scenario_arrays(load_scenario(scenario))
+            self._scenario_arrays = self.env.scenario_arrays(scenario)
         self._reset = jax.jit(self.env.reset)
         self._reset_to = jax.jit(self.env.reset_to)
         self._step = jax.jit(self.env.step_env)

@@ -46,6 +46,12 @@ _DISTURBANCE_KEYS = ("start_jitter_m", "start_heading_jitter_deg", "obstacle_jit
                      "wind_jitter", "current_jitter")
 
 
+# Padded sizes a scenario is rounded up to (circles, segments, waypoints): the smallest
+# bucket is what every built-in fits, and each next one doubles, so a folder of
+# scenarios compiles a handful of programs rather than one per file.
+BASE_SIZES = (16, 40, 10)
+
+
 class ScenarioError(ValueError):
     """A scenario that cannot be used; the message names the key and the problem."""
 
@@ -419,6 +425,19 @@ def parse_scenario(raw: dict[str, Any], source: str = "scenario") -> Scenario:
         sensors=_parse_sensors(raw["sensors"]) if "sensors" in raw else Sensors(),
         disturbances=_parse_disturbances(raw["disturbances"]) if "disturbances" in raw else None,
     )
+
+
+def size_bucket(scenario: Scenario) -> tuple:
+    """(circles, segments, waypoints) slots for ``scenario``: each of ``BASE_SIZES``
+    doubled until the scenario fits."""
+    def bucket(need, base):
+        size = base
+        while size < need:
+            size *= 2
+        return size
+
+    needs = (scenario.num_circles, scenario.num_segments, scenario.num_waypoints)
+    return tuple(bucket(n, b) for n, b in zip(needs, BASE_SIZES))
 
 
 def load_scenario(source) -> Scenario:

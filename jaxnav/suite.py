@@ -27,7 +27,7 @@ import json
 import time
 
 from . import generator as G
-from .evaluator import Evaluator, summarize
+from .evaluator import shared_evaluator, summarize
 from .presets import domain_of, get_preset
 from .scenarios import builtin_names, load_scenario
 
@@ -129,12 +129,10 @@ def run_suite(weights, policy_domain: str, episodes: int = 500, seed: int = 0, p
     ``evaluator.summarize``'s keys and the wall time.
 
     progress: optional callable(row) after each condition."""
-    evaluators, rows = {}, []
+    rows = []
     for cond in select(policy_domain, only):
         start = time.perf_counter()
-        if cond.vehicle not in evaluators:
-            evaluators[cond.vehicle] = Evaluator(cond.vehicle, episodes)
-        evaluator = evaluators[cond.vehicle]
+        evaluator = shared_evaluator(cond.vehicle, episodes)
         if cond.kind == "procedural":
             metrics = evaluator.rollout_procedural(weights, seed, PROCEDURAL_CONTROL_STEPS, cond.lidar_noise,
                                                    sizes=SUITE_SIZES, **cond.overrides)

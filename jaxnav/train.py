@@ -252,10 +252,10 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
     validators, best_path = [], os.path.join(out, "best.npz")
     best = {"score": -1.0, "mean_xte_m": math.inf, "env_steps": 0}
     if config.validate_every and config.validation_layouts:
-        from .evaluator import Evaluator
+        from .evaluator import shared_evaluator
 
         # One per vehicle trained on; the score is their mean.
-        validators = [Evaluator(v, config.validation_layouts, agent_period_steps=config.agent_period_steps)
+        validators = [shared_evaluator(v, config.validation_layouts, agent_period_steps=config.agent_period_steps)
                       for v in config.vehicles]
         if resume and os.path.isfile(best_path):
             from .export import load_policy
@@ -312,7 +312,7 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
 def _finish(config, weights, out, lines, env_steps, best_path=None) -> dict:
     import shutil
 
-    from .evaluator import Evaluator, evaluate_builtins
+    from .evaluator import evaluate_builtins, shared_evaluator
     from .presets import domain_of
     from .scenarios import builtin_names
 
@@ -330,7 +330,7 @@ def _finish(config, weights, out, lines, env_steps, best_path=None) -> dict:
 
         evals = []
         for vehicle in config.vehicles:
-            evaluator = Evaluator(vehicle, config.eval_episodes, agent_period_steps=config.agent_period_steps)
+            evaluator = shared_evaluator(vehicle, config.eval_episodes, agent_period_steps=config.agent_period_steps)
             names = builtin_names(domain_of(vehicle))
             for seed, path in enumerate(policies):
                 weights, _ = load_policy(path)

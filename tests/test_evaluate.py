@@ -37,14 +37,14 @@ def _refused(argv, capsys):
 
 def test_evaluate_cli_reports_with_intervals_and_per_episode_lines(tmp_path, capsys):
     out, per_episode = tmp_path / "e.json", tmp_path / "episodes.jsonl"
-    assert evaluate.main(["--policy", POLICY, "--scenario", "builtin:agv_square_clear", "--episodes", "3",
+    assert evaluate.main(["--policy", POLICY, "--scenario", "builtin:agv_square_clear", "--episodes", "4",
                           "--seed", "5", "--json", str(out), "--per-episode", str(per_episode)]) == 0
     row = json.loads(capsys.readouterr().out.strip().splitlines()[0])
-    assert KEYS <= set(row) and row["scenario"] == "agv_square_clear" and row["episodes"] == 3
+    assert KEYS <= set(row) and row["scenario"] == "agv_square_clear" and row["episodes"] == 4
     assert row["success_ci95"][0] <= row["success"] <= row["success_ci95"][1] and not row["nominal"]
     assert json.loads(out.read_text()) == [row]
     lines = [json.loads(line) for line in per_episode.read_text().splitlines()]
-    assert [r["episode"] for r in lines] == [0, 1, 2] and all(r["seed"] == 5 for r in lines)
+    assert [r["episode"] for r in lines] == [0, 1, 2, 3] and all(r["seed"] == 5 for r in lines)
     assert {"outcome", "mean_xte_m", "time_s"} <= set(lines[0])
 
 

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from jaxnav.env import NavEnv
-from jaxnav.evaluator import Evaluator, episode_records, size_bucket, summarize, wilson_interval
+from jaxnav.evaluator import episode_records, shared_evaluator, summarize, wilson_interval
 from jaxnav.export import load_policy
 from jaxnav.qnet import q_values
-from jaxnav.scenarios import Disturbances, load_scenario, parse_scenario
+from jaxnav.scenarios import Disturbances, load_scenario, parse_scenario, size_bucket
 
 DATA = os.path.join(os.path.dirname(__file__), "data")
 # Written by the evaluator before randomised episodes existed (commit a9eb9a9, seed 0,
@@ -32,7 +32,7 @@ def agent():
 
 @pytest.fixture(scope="module")
 def evaluator():
-    return Evaluator("agv", episodes=4)
+    return shared_evaluator("agv", 4)
 
 
 @pytest.mark.parametrize("k, n, expected", [
@@ -119,6 +119,6 @@ def test_a_three_lap_mission_among_sixty_obstacles_evaluates(agent):
            "obstacles": posts, "bounds": [-20, -20, 40, 40], "time_limit_s": 600}
     scenario = parse_scenario(raw)
     assert scenario.num_waypoints == 13 and size_bucket(scenario) == (64, 40, 20)
-    result = Evaluator("agv", episodes=2).evaluate(agent, scenario, seed=0)
-    assert result["episodes"] == 2 and result["waypoints_reached"] > 4  # into the second lap at least
+    result = shared_evaluator("agv", 4).evaluate(agent, scenario, seed=0)
+    assert result["episodes"] == 4 and result["waypoints_reached"] > 4  # into the second lap at least
     assert dataclasses.replace(scenario, laps=1).num_waypoints == 5

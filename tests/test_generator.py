@@ -7,14 +7,17 @@ from jaxnav import generator as G
 from jaxnav.world import clearance
 
 
+# Params are traced arguments and every test draws 64 layouts: one compiled program.
+_GENERATE = jax.jit(jax.vmap(G.generate, (0, None)))
+
+
 def _layouts(params, n=64, seed=0):
-    keys = jax.random.split(jax.random.key(seed), n)
-    return jax.jit(jax.vmap(lambda k: G.generate(k, params)))(keys)
+    return _GENERATE(jax.random.split(jax.random.key(seed), n), params)
 
 
 def test_same_key_same_layout_and_keys_differ():
-    a = _layouts(G.GeneratorParams(), 4, seed=1)
-    b = _layouts(G.GeneratorParams(), 4, seed=1)
+    a = _layouts(G.GeneratorParams(), seed=1)
+    b = _layouts(G.GeneratorParams(), seed=1)
     np.testing.assert_array_equal(a.world.circle_center, b.world.circle_center)
     assert not np.allclose(a.waypoints[0], a.waypoints[1])
 
@@ -44,7 +47,7 @@ def test_layouts_are_passable():
 
 def test_obstacle_sizes_within_params():
     params = G.GeneratorParams()
-    layouts = _layouts(params, 32)
+    layouts = _layouts(params)
     r = np.asarray(layouts.world.circle_radius)[np.asarray(layouts.world.circle_valid)]
     assert r.min() >= 0.05 and r.max() <= params.obstacle_max_radius + 1e-6
     seg = np.asarray(layouts.world.seg_end - layouts.world.seg_start)
@@ -52,54 +55,55 @@ def test_obstacle_sizes_within_params():
     assert lengths.max() <= 2 * params.obstacle_max_radius + 1e-5
 
 
-def _nominal_position(waypoints, t, speed):
-    """Where a vehicle driving the closed mission at ``speed`` from waypoint 0 is at ``t``."""
+def _nominal_positions(waypoints, times, speed):
+    """(T, 2) where a vehicle driving the closed mission at ``speed`` from waypoint 0 is at ``times``."""
     loop = np.concatenate([waypoints, waypoints[:1]])
-    remaining = speed * t
-    for a, b in zip(loop[:-1], loop[1:]):
-        length = np.linalg.norm(b - a)
-        if remaining <= length:
-            return a + (b - a) * remaining / length
-        remaining -= length
-    return loop[-1]
+    lengths = np.linalg.norm(np.diff(loop, axis=0), axis=-1)
+    ends = np.cumsum(lengths)
+    travelled = np.minimum(speed * np.asarray(times), ends[-1])
+    leg = np.minimum(np.searchsorted(ends, travelled), len(lengths) - 1)
+    fraction = (travelled - (ends[leg] - lengths[leg])) / lengths[leg]
+    return loop[leg] + (loop[leg + 1] - loop[leg]) * fraction[:, None]
 
 
 def test_encounters_meet_the_vehicle_on_its_leg_from_within_view():
     base = G.GeneratorParams(walls_prob=0.0, encounter_speed=0.2, vehicle_speed=0.5)
     for kind in ("crossing_prob", "head_on_prob", "overtaking_prob"):
         params = base._replace(**{kind: 1.0})
-        layouts = _layouts(params, 16, seed=4)
+        layouts = _layouts(params, seed=4)
         met = 0
         for i in range(16):
             w = jax.tree.map(lambda x: np.asarray(x[i], np.float64), layouts.world)
             wps = np.asarray(layouts.waypoints[i], np.float64)
             moving = np.asarray(layouts.world.circle_valid[i]) & (np.linalg.norm(w.circle_velocity, axis=-1) > 0)
+            times = np.linspace(0.0, 200.0, 4001)
+            vehicle = _nominal_positions(wps, times, 0.5)
             for c, v in zip(w.circle_center[moving], w.circle_velocity[moving]):
                 assert abs(np.linalg.norm(v) - 0.2) < 1e-5
-                times = np.linspace(0.0, 200.0, 4001)
-                gaps = [np.linalg.norm(c + v * t - _nominal_position(wps, t, 0.5)) for t in times]
+                gaps = np.linalg.norm(c + v * times[:, None] - vehicle, axis=-1)
                 t_meet = times[int(np.argmin(gaps))]
                 # They meet (within the obstacle band's lateral offset), after at most the
-                # allowed travel, and the obstacle is ahead of the vehicle until then.
-                assert min(gaps) <= params.max_lateral + 0.02, (kind, i, min(gaps))
+                # allowed travel, and the obstacle is in view 4 s before.
+                assert gaps.min() <= params.max_lateral + 0.02, (kind, i, gaps.min())
                 assert 0.2 * t_meet <= params.encounter_max_travel + 0.1
-                p0 = _nominal_position(wps, max(t_meet - 4.0, 0.0), 0.5)
-                heading = _nominal_position(wps, max(t_meet - 4.0, 0.0) + 0.1, 0.5) - p0
-                to_obstacle = c + v * max(t_meet - 4.0, 0.0) - p0
+                before = max(t_meet - 4.0, 0.0)
+                p0, p1 = _nominal_positions(wps, [before, before + 0.1], 0.5)
+                heading = p1 - p0
+                to_obstacle = c + v * before - p0
                 bearing = np.degrees(np.arctan2(heading[0] * to_obstacle[1] - heading[1] * to_obstacle[0],
                                                 heading @ to_obstacle))
                 assert abs(bearing) < 60.0, (kind, i, bearing)  # inside the 120 deg field of view
                 met += 1
         assert met >= 8, (kind, met)
     # Polygons move too, their edges as one.
-    layouts = _layouts(base._replace(crossing_prob=1.0, box_prob=1.0), 8, seed=5)
+    layouts = _layouts(base._replace(crossing_prob=1.0, box_prob=1.0), seed=5)
     seg_v = np.asarray(layouts.world.seg_velocity)[np.asarray(layouts.world.seg_valid)]
     assert (np.linalg.norm(seg_v, axis=-1) > 0).mean() > 0.3
 
 
 def test_no_encounters_leave_the_layout_as_before():
-    a = _layouts(G.GeneratorParams(), 8, seed=2)
-    b = _layouts(G.GeneratorParams(encounter_speed=0.3, vehicle_speed=0.7), 8, seed=2)
+    a = _layouts(G.GeneratorParams(), seed=2)
+    b = _layouts(G.GeneratorParams(encounter_speed=0.3, vehicle_speed=0.7), seed=2)
     for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
         np.testing.assert_array_equal(x, y)
     np.testing.assert_array_equal(a.world.seg_velocity, 0.0)
