@@ -33,7 +33,7 @@ from .ilos import ILOS, GuidanceParams, Path, pad_path
 from .lidar import LidarParams
 from .pid import FrontseatParams
 from .presets import VehiclePreset, domain_of, get_preset
-from .scenarios import Scenario, builtin_names, load_scenario
+from .scenarios import Scenario, builtin_names, load_scenario, size_bucket
 from .sim import Environment, SimState, initial_sim_state, sim_step
 from .broadphase import near_world as broadphase_near_world
 from .world import World, advance
@@ -133,8 +133,13 @@ class NavEnv:
         self.broadphase_min_envs = int(broadphase_min_envs)
         names = builtin_names(domain_of(vehicle)) if builtins is None else list(builtins)
         # Entries are built-in names, ``builtin:NAME`` or scenario JSON paths.
-        self.builtin_scenarios = [load_scenario(n if n.startswith("builtin:") or n.endswith(".json") else
-                                                "builtin:" + n) for n in names]
+        self.builtin_scenarios = [load_scenario(n) for n in names]
+        # Padded to fit every scenario of the mix (their size buckets), never refused.
+        for scenario in self.builtin_scenarios:
+            circles, segments, waypoints = size_bucket(scenario)
+            self.max_circles = max(self.max_circles, circles)
+            self.max_segments = max(self.max_segments, segments)
+            self.max_waypoints = max(self.max_waypoints, waypoints)
         self._builtin_bank = self._stack_scenarios(self.builtin_scenarios) if names else None
 
     # ---------------------------------------------------------------- params and layouts

@@ -22,7 +22,7 @@ import os
 import sys
 import time
 
-from . import suite
+from . import compile_cache, suite
 from .evaluator import EvalError, episode_records, shared_evaluator, summarize
 from .export import PolicyError, check_observation, load_policy
 from .scenarios import VEHICLES, ScenarioError, builtin_names, load_scenario
@@ -159,6 +159,7 @@ def _run_suite(args, weights, manifest) -> None:
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    compile_cache.enable()
     try:
         _check(args)
         weights, manifest = _policy(args.policy)

@@ -441,12 +441,15 @@ def size_bucket(scenario: Scenario) -> tuple:
 
 
 def load_scenario(source) -> Scenario:
-    """A Scenario from a path, ``builtin:NAME`` or an already-parsed dict."""
+    """A Scenario from a path, ``builtin:NAME`` (or a bare built-in name that is not a
+    ``.json`` path) or an already-parsed dict."""
     if isinstance(source, Scenario):
         return source
     if isinstance(source, dict):
         return parse_scenario(source)
     source = str(source)
+    if source in BUILTINS and not os.path.isfile(source):
+        source = "builtin:" + source
     if source.startswith("builtin:"):
         name = source[len("builtin:"):]
         if name not in BUILTINS:

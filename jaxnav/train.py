@@ -33,6 +33,8 @@ import sys
 import time
 import warnings
 
+from . import compile_cache
+
 CHECKPOINT_DIR = "checkpoints"
 
 
@@ -462,13 +464,23 @@ def config_from_args(args):
     if "vehicle" in overrides and "domain" not in overrides:
         overrides["domain"] = domain_of(str(overrides["vehicle"]))
     try:
-        return preset(args.preset, **overrides)
+        config = preset(args.preset, **overrides)
     except (TypeError, ValueError) as err:
         raise RunError(str(err)) from None
+    from .scenarios import ScenarioError, load_scenario
+
+    # Every scenario of the mix is read before any run folder exists.
+    for spec in config.scenarios:
+        try:
+            load_scenario(spec)
+        except ScenarioError as err:
+            raise RunError(f"scenarios: {err}") from None
+    return config
 
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    compile_cache.enable()
     try:
         config = config_from_args(args)
         init_distributed(args)

@@ -103,6 +103,9 @@ def test_a_finished_run_folder_has_every_output(tmp_path):
     (["--vehicle", "wamv", "--domain", "agv"], "not a agv vehicle"),
     (["--resume"], "--resume needs --out"),
     (["--preset", "fast", "--out", "/nonexistent/run", "--resume"], "does not exist"),
+    (["--set", 'scenarios=["builtin:no_such_mission"]'], "unknown built-in scenario 'no_such_mission'"),
+    (["--set", f"scenarios={json.dumps([os.path.join(DATA, 'malformed_sensors.json')])}"],
+     "sensors.waves.period_s: must be > 0"),
 ])
 def test_train_cli_refuses_bad_input(argv, message, capsys):
     assert train.main(argv + ["--no-progress"]) == 2
