@@ -21,8 +21,13 @@ from __future__ import annotations
 import functools
 import math
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
+from .disturb import disturbance_params, perturb_layout
+from .env import NavEnv
+from .qnet import q_values
 from .scenarios import BASE_SIZES, load_scenario, size_bucket
 
 
@@ -62,11 +67,6 @@ def make_evaluator(env, episodes: int):
     True: one layout per episode) or None (each episode draws its own procedural layout).
     The loop stops when every episode is done (while_loop), so short missions are cheap.
     """
-    import jax
-    import jax.numpy as jnp
-
-    from .qnet import q_values
-
     def run(weights, key, params, layout, max_decisions, batched):
         k_reset, k_loop = jax.random.split(key)
         reset_keys = jax.random.split(k_reset, episodes)
@@ -169,8 +169,6 @@ class Evaluator:
     def _for_sizes(self, sizes):
         """-> (env, run) padded to ``sizes`` (circles, segments, waypoints), built once."""
         if sizes not in self._sized:
-            from .env import NavEnv
-
             circles, segments, waypoints = sizes
             env = NavEnv(self.vehicle, num_beams=self.num_beams, agent_period_steps=self.agent_period_steps,
                          builtins=[], max_circles=circles, max_segments=segments, max_waypoints=waypoints,
@@ -205,11 +203,6 @@ class Evaluator:
         sizes: the smallest padding to use (a suite pads every scenario alike, so that
         one compiled program serves them all).
         """
-        import jax
-        import jax.numpy as jnp
-
-        from .disturb import disturbance_params
-
         env, run = self._for_sizes(self.sizes_for(scenario, sizes))
         sensors = scenario.sensors
         noise = (0.0, 0.0) if nominal else (sensors.lidar_noise_std_m, sensors.lidar_dropout)
@@ -244,9 +237,6 @@ class Evaluator:
         otherwise drawn apart, from their own key stream (``PROCEDURAL_STREAM``), and run
         by the program padded to ``sizes`` that scenarios share.
         """
-        import jax
-        import jax.numpy as jnp
-
         env, run = self._for_sizes(BASE_SIZES if sizes is None else tuple(sizes))
         params, decisions = self._params(env, weights, max_control_steps * 0.1, lidar_noise,
                                          generator_prob=1.0, **overrides)
@@ -285,18 +275,12 @@ PROCEDURAL_STREAM = 0x5017E
 @functools.cache
 def _layout_batch(env):
     """Jitted vmapped ``env.random_layout`` over episode keys, one per env."""
-    import jax
-
     return jax.jit(jax.vmap(env.random_layout, (0, None)))
 
 
 @functools.cache
 def _perturb_batch():
     """The jitted per-episode draw (vmapped ``disturb.perturb_layout``), compiled once."""
-    import jax
-
-    from .disturb import perturb_layout
-
     return jax.jit(jax.vmap(perturb_layout, (0, None, None, None, None, None)))
 
 

@@ -52,10 +52,12 @@ def trajectory(weights, scenario, vehicle: str | None = None, seed: int = 0):
 
     from .presets import get_preset
     from .qnet import q_values
+    from .scenarios import size_bucket
     from .sim import initial_sim_state, rollout, scenario_inputs
 
     preset = get_preset(vehicle or scenario.vehicle)
-    world, path, env, position, heading = jax.tree.map(jnp.asarray, scenario_inputs(scenario, 16, 64))
+    circles, segments, _ = size_bucket(scenario)
+    world, path, env, position, heading = jax.tree.map(jnp.asarray, scenario_inputs(scenario, circles, segments))
     state = initial_sim_state(preset, world, position, heading, jnp)
     steps = int(math.ceil(scenario.time_limit_s / 0.1))
     policy = None

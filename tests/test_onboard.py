@@ -101,6 +101,10 @@ def test_onboard_cli(policy_file, tmp_path):
     assert len(lines) == 5 and all(x["mode"] == "mission" for x in lines)
     out = run("--policy", str(tmp_path / "missing.npz"), "--selftest")
     assert out.returncode == 2 and "no such policy file" in out.stderr and "Traceback" not in out.stderr
+    malformed = os.path.join(ROOT, "tests", "data", "malformed_sensors.json")
+    out = run("--policy", policy_file[0], "--selftest", "--scenario", malformed)
+    assert out.returncode == 2 and "sensors.waves.period_s: must be > 0" in out.stderr
+    assert "Traceback" not in out.stderr and len(out.stderr.strip().splitlines()) == 1
     assert WAMV.kind == "vessel"
 
 
