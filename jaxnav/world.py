@@ -76,7 +76,8 @@ def pack_world(circles, segments, max_circles: int, max_segments: int, dtype=np.
     """
     circles = np.asarray(circles, dtype=np.float64).reshape(-1, 5)
     # A segment without a velocity stands still.
-    segments = np.asarray([tuple(s) + (0.0, 0.0) * (len(s) == 4) for s in segments], np.float64).reshape(-1, 6)
+    segments = np.asarray([tuple(s) if len(s) == 6 else tuple(s) + (0.0, 0.0) for s in segments],
+                          np.float64).reshape(-1, 6)
     if len(circles) > max_circles:
         raise ValueError(f"world has {len(circles)} circles but only {max_circles} circle slots")
     if len(segments) > max_segments:
