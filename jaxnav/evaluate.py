@@ -23,7 +23,7 @@ import sys
 import time
 
 from . import compile_cache, suite
-from .evaluator import EvalError, episode_records, shared_evaluator, summarize
+from .evaluator import EvalError, episode_records, shared_evaluator
 from .export import PolicyError, check_observation, load_policy
 from .scenarios import VEHICLES, ScenarioError, builtin_names, load_scenario
 
@@ -109,9 +109,9 @@ def _run_scenarios(args, weights) -> None:
     for scenario in scenarios:
         vehicle = args.vehicle or (scenario.vehicle if args.domain in (None, scenario.domain)
                                    else ("agv" if domain == "agv" else "wamv"))
-        metrics = shared_evaluator(vehicle, episodes).rollout(weights, scenario, args.seed, nominal=args.nominal)
-        result = {"scenario": scenario.name, "vehicle": vehicle, "nominal": args.nominal, "seed": args.seed,
-                  **summarize(metrics, 0.1)}
+        evaluator = shared_evaluator(vehicle, episodes)
+        metrics = evaluator.rollout(weights, scenario, args.seed, nominal=args.nominal)
+        result = evaluator.result(scenario, metrics, args.seed, args.nominal)
         print(json.dumps(result), flush=True)
         results.append(result)
         records += episode_records(metrics, 0.1, scenario=scenario.name, vehicle=vehicle, seed=args.seed,

@@ -180,8 +180,8 @@ class Evaluator:
         """The padded sizes ``rollout`` uses for ``scenario``: its bucket, raised to ``at_least``."""
         return tuple(max(a, b) for a, b in zip(size_bucket(scenario), at_least))
 
-    def _params(self, env, weights, time_limit_s: float, lidar_noise=(0.0, 0.0), **overrides):
-        max_steps = int(math.ceil(time_limit_s / 0.1))
+    def _params(self, env, weights, max_steps: int, lidar_noise=(0.0, 0.0), **overrides):
+        """-> (EnvParams for episodes of ``max_steps`` control steps, their decision count)."""
         autonomy = env.preset.autonomy
         if weights is None:
             # No agent: the gate can never open.
@@ -206,12 +206,12 @@ class Evaluator:
         env, run = self._for_sizes(self.sizes_for(scenario, sizes))
         sensors = scenario.sensors
         noise = (0.0, 0.0) if nominal else (sensors.lidar_noise_std_m, sensors.lidar_dropout)
-        params, decisions = self._params(env, weights, scenario.time_limit_s, noise)
+        params, decisions = self._params(env, weights, int(math.ceil(scenario.time_limit_s / 0.1)), noise)
         try:
             layout = env.scenario_arrays(scenario)
         except ValueError as err:
             raise EvalError(f"scenario {scenario.name!r} does not fit the evaluator: {err}") from None
-        w = None if weights is None else {k: jnp.asarray(v) for k, v in weights.items()}
+        w = _device_weights(weights)
         key = jax.random.key(seed)
         if not nominal:
             world, path, env_arrays, position, heading = layout
@@ -224,8 +224,11 @@ class Evaluator:
 
     def evaluate(self, weights, scenario, seed: int = 0, nominal: bool = False, disturbances=None) -> dict:
         """``rollout`` summarised: DESIGN.md's keys, rates with Wilson 95 % intervals."""
-        metrics = self.rollout(weights, scenario, seed, nominal, disturbances)
-        return {"scenario": scenario.name, "vehicle": self.env.preset.name, "nominal": bool(nominal),
+        return self.result(scenario, self.rollout(weights, scenario, seed, nominal, disturbances), seed, nominal)
+
+    def result(self, scenario, metrics, seed: int, nominal: bool) -> dict:
+        """One scenario's result row: its name, the vehicle, seed, nominal and ``summarize``'s keys."""
+        return {"scenario": scenario.name, "vehicle": self.env.preset.name, "nominal": bool(nominal), "seed": seed,
                 **summarize(metrics, 0.1)}
 
     def rollout_procedural(self, weights, seed: int = 0, max_control_steps: int = 3000, lidar_noise=(0.0, 0.0),
@@ -238,9 +241,9 @@ class Evaluator:
         by the program padded to ``sizes`` that scenarios share.
         """
         env, run = self._for_sizes(BASE_SIZES if sizes is None else tuple(sizes))
-        params, decisions = self._params(env, weights, max_control_steps * 0.1, lidar_noise,
+        params, decisions = self._params(env, weights, int(max_control_steps), lidar_noise,
                                          generator_prob=1.0, **overrides)
-        w = None if weights is None else {k: jnp.asarray(v) for k, v in weights.items()}
+        w = _device_weights(weights)
         key = jax.random.key(seed)
         layout = None
         if sizes is not None:
@@ -255,6 +258,11 @@ class Evaluator:
         metrics = self.rollout_procedural(weights, seed, max_control_steps, max_wind=0.0, max_current=0.0)
         result = summarize(metrics, 0.1)
         return {"success": result["success"], "mean_xte_m": result["mean_xte_m"]}
+
+
+def _device_weights(weights):
+    """Flat Q-network weights as device arrays (None: no agent)."""
+    return None if weights is None else {k: jnp.asarray(v) for k, v in weights.items()}
 
 
 @functools.cache
