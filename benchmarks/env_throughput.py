@@ -6,7 +6,7 @@
 Full stack per control step: 24-beam LiDAR against the padded world (16 circle + 40
 segment slots = 56 primitives including the 4 walls), dynamics, ILOS + PID, Algorithm 1,
 collision check, the sensor-noise hook (off by default, as in training); random actions; auto-reset. ``--reset-fraction F`` draws ceil(F N) fresh layouts
-per decision (optimistic resets, ``NavEnv.batch_step``); 1 draws one per env. Compile time is measured
+per decision (optimistic resets, ``VecEnv.batch_step``); 1 draws one per env. Compile time is measured
 separately (the first call). Memory per env: the state's buffers, and the peak of the
 compiled program (XLA's memory analysis: arguments + outputs + temporaries - aliased)
 divided by the env count.
@@ -21,11 +21,11 @@ import time
 
 import jax
 
-from jaxnav.env import NavEnv
+from jaxnav.vec import VecEnv
 
 
 def bench(vehicle, num_envs, decisions=20, repeats=3, reset_fraction=1.0):
-    env = NavEnv(vehicle)
+    env = VecEnv.make(vehicle)
     params = env.default_params()
     num_resets = max(1, math.ceil(reset_fraction * num_envs))
 
@@ -40,7 +40,7 @@ def bench(vehicle, num_envs, decisions=20, repeats=3, reset_fraction=1.0):
         return jax.lax.scan(body, state, keys)
 
     reset_keys = jax.random.split(jax.random.key(0), num_envs)
-    _, state = jax.jit(jax.vmap(env.reset, (0, None)))(reset_keys, params)
+    _, state = jax.jit(jax.vmap(env.env.reset, (0, None)))(reset_keys, params)
     keys = jax.random.split(jax.random.key(1), decisions)
     t0 = time.perf_counter()
     fn = jax.jit(run).lower(keys, state).compile()

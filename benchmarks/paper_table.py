@@ -37,9 +37,9 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from jaxnav.dqn import VEHICLES_BY_DOMAIN, preset  # noqa: E402
+from jaxnav.config import VEHICLES_BY_DOMAIN, preset  # noqa: E402
 from jaxnav.evaluator import Evaluator, wilson_interval  # noqa: E402
-from jaxnav.export import load_policy  # noqa: E402
+from jaxnav.policy_file import load_policy  # noqa: E402
 from jaxnav.scenarios import builtin_names, load_scenario  # noqa: E402
 
 # Paper Table 2: (test, our scenario, which agent, mean XTE, mean XTE activated, max XTE).

@@ -57,20 +57,21 @@ def _row(summary, **labels):
 
 def _tuned(preset, gains):
     """The preset with heading PID (kp, kd), guidance and turn-slowdown overrides (traceable)."""
-    fs = preset.frontseat
+    params = preset.params
+    fs = params.frontseat
     heading = fs.heading._replace(**{k: gains[k] for k in ("kp", "kd") if k in gains})
-    guidance = preset.guidance._replace(**{k: v for k, v in gains.items() if k in preset.guidance._fields})
-    return dataclasses.replace(preset, guidance=guidance, frontseat=fs._replace(
-        heading=heading, turn_slowdown=gains.get("turn_slowdown", fs.turn_slowdown)))
+    guidance = params.guidance._replace(**{k: v for k, v in gains.items() if k in params.guidance._fields})
+    return dataclasses.replace(preset, params=params._replace(guidance=guidance, frontseat=fs._replace(
+        heading=heading, turn_slowdown=gains.get("turn_slowdown", fs.turn_slowdown))))
 
 
 def run_case(scenario_name, vehicle, steps, law, guidance=None):
     scenario = load_scenario("builtin:" + scenario_name)
     preset = _tuned(presets.get_preset(vehicle), guidance or {})
     world, path, env, pos, heading = scenario_inputs(scenario)
-    state = initial_sim_state(preset, world, pos, heading)
+    state = initial_sim_state(world, pos, heading)
     def closed_loop(s):
-        final, trace = rollout(preset, s, path, env, steps, law=law)
+        final, trace = rollout(preset.kind, preset.params, s, path, env, steps, law=law)
         return _xte_summary(final, trace), trace
 
     summary, trace = jax.jit(closed_loop)(state)
@@ -93,7 +94,8 @@ def _wamv_wind_run():
 
 def _summarised_rollout(preset, inputs, env, steps, law):
     world, path, _, pos, heading = inputs
-    return _xte_summary(*rollout(preset, initial_sim_state(preset, world, pos, heading), path, env, steps, law=law))
+    return _xte_summary(*rollout(preset.kind, preset.params, initial_sim_state(world, pos, heading), path, env, steps,
+                                law=law))
 
 
 def run_robustness(steps=6000, law="ilos"):

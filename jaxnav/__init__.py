@@ -11,3 +11,13 @@ __version__ = "0.1.0"
 # degrees, counter-clockwise (left) positive.
 ACTION_NAMES = ("HLT", "LT", "S", "RT", "HRT")
 ACTION_OFFSETS_DEG = (80.0, 40.0, 0.0, -40.0, -80.0)
+
+# Eq. 6's L_i: LiDAR sectors the agent observes (the policy file records it).
+AGENT_BEAMS = 24
+# The control period of the whole stack (10 Hz), seconds.
+CONTROL_DT_S = 0.1
+# Scenario domains and vehicle presets (jaxnav.presets holds each vehicle's numbers).
+DOMAINS = ("agv", "asv")
+VEHICLES = ("agv", "wamv", "otter", "bream")
+VEHICLE_DOMAIN = {"agv": "agv", "wamv": "asv", "otter": "asv", "bream": "asv"}
+DEFAULT_VEHICLE = {"agv": "agv", "asv": "wamv"}

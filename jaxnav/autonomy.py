@@ -239,11 +239,12 @@ def objective_waypoint(path: Path, guidance: GuidanceState, xp=None):
     return xp.asarray(path.points)[_clip(guidance.leg, 1, path.count - 1, xp)]
 
 
-def control_step(kind: str, autonomy: AutonomyParams, guidance_params: GuidanceParams, frontseat: FrontseatParams,
-                 state: AutonomyState, ranges, position, heading, speed, path: Path, action, tick, dt,
-                 law: str = ILOS, xp=None):
+def control_step(kind: str, params, state: AutonomyState, ranges, position, heading, speed, path: Path, action, tick,
+                 dt, law: str = ILOS, xp=None):
     """One 10 Hz step of Algorithm 1 + guidance + frontseat.
 
+    kind: static, ``vehicles.DIFF_DRIVE`` or ``vehicles.VESSEL``; params: the vehicle's
+    ``presets.VehicleParams`` (its autonomy, guidance and frontseat parts are used).
     ranges: (B,) clean agent-resolution scan; position (2,), heading rad, speed m/s;
     action: () int, the agent's latest decision (used only at a tick with the gate open);
     tick: () bool, an agent prediction instant. Returns (command (2,), new state, info)
@@ -251,6 +252,7 @@ def control_step(kind: str, autonomy: AutonomyParams, guidance_params: GuidanceP
     ``xp``: the namespace of the scalar state (default: picked from the arguments; the
     vehicle passes ``_scalar``, with ``ranges`` still a NumPy array).
     """
+    autonomy = params.autonomy
     xp = xp or namespace(state, ranges, position, heading, action, tick)
     gate = gate_open(autonomy, ranges, xp)
     new_temp = temporary_waypoint(position, heading, action, autonomy.waypoint_distance, xp)
@@ -262,10 +264,10 @@ def control_step(kind: str, autonomy: AutonomyParams, guidance_params: GuidanceP
     has_temp = xp.where(tick, gate | held, state.has_temp)
     active = has_temp
 
-    psi_mission, y_e, guidance = guidance_step(guidance_params, state.guidance, position, path, dt, law,
+    psi_mission, y_e, guidance = guidance_step(params.guidance, state.guidance, position, path, dt, law,
                                                integrate=xp.logical_not(active), xp=xp)
     psi_temp = los_heading(temp_start, temp_wp, position, autonomy.temp_lookahead, xp)
     desired = xp.where(active, psi_temp, psi_mission)
-    command, fs = frontseat_step(kind, frontseat, state.frontseat, desired, heading, speed, dt, active, xp=xp)
+    command, fs = frontseat_step(kind, params.frontseat, state.frontseat, desired, heading, speed, dt, active, xp=xp)
     new_state = AutonomyState(guidance, fs, temp_start, temp_wp, has_temp, active, closed_ticks)
     return command, new_state, (desired, xp.abs(y_e), active)

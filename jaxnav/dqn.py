@@ -29,8 +29,6 @@ steps.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import json
 import math
 from typing import NamedTuple, Sequence
 
@@ -42,182 +40,12 @@ import optax
 from flax import struct
 
 from . import replay as R
-from .env import NUM_ACTIONS, MixedEnv, NavEnv
+from .config import TrainConfig
+from .env import NUM_ACTIONS
+from .vec import MixedEnv, VecEnv
 
-LOSSES = ("huber", "mse")
-OPTIMIZERS = ("adam", "rmsprop")
-EPSILON_SCHEDULES = ("linear", "per_episode")
-LR_SCHEDULES = ("constant", "linear")
-TRANSITIONS = ("agent", "decision")
-DOMAINS = ("agv", "asv", "both")
 # Name of the vmap axis over seeds: the env agrees its batch-level conds over it.
 SEED_AXIS = "seeds"
-# "both": the batch split between the ground robot and the WAM-V (MixedEnv).
-VEHICLES_BY_DOMAIN = {"agv": ("agv",), "asv": ("wamv", "otter", "bream"), "both": ("agv+wamv",)}
-
-
-@dataclasses.dataclass(frozen=True)
-class TrainConfig:
-    """Every number of a run. Frozen: ``dataclasses.replace`` makes a modified copy."""
-
-    domain: str = "agv"
-    vehicle: str = "agv"
-    # 512, not 256: the same decisions in half the iterations (replay ratio 2 instead of 4)
-    # ran 549k against 416k control-steps/s (benchmarks/train_throughput.py) and still
-    # completed the four built-in missions with seeds 0, 1 and 2 (39.9-40.8 s wall against
-    # 49 s); competent (benchmarks/time_to_competence.py) at 15.0 s against 14.0 s.
-    num_envs: int = 512
-    total_steps: int = 1_536_000  # agent decisions summed over the envs (per seed)
-    num_seeds: int = 1
-    seed: int = 0
-    # network
-    hidden: tuple = (64, 64)
-    dropout: float = 0.0
-    dueling: bool = False
-    double: bool = True
-    # optimisation
-    loss: str = "huber"
-    optimizer: str = "adam"
-    learning_rate: float = 3e-4  # 1e-3 was competent once then unstable (time_to_competence)
-    rmsprop_decay: float = 0.9
-    # "linear" decays to lr_end_fraction x lr over the run: with a constant rate the greedy
-    # policy's validation success fell from 1.0 to 0.66 by the end of the default run
-    # (training collision rate 0.06 -> 0.50); with the decay it stays at 0.97-1.0 (seeds 0-2).
-    lr_schedule: str = "linear"
-    lr_end_fraction: float = 0.1
-    max_grad_norm: float = 10.0
-    gamma: float = 0.99
-    batch_size: int = 256
-    # A third of the default run's transitions. Measured (default run, seed 0): with 131,072
-    # (the last ~2 % of the data) the policy peaked by 40 % of training and then degraded
-    # (training collision rate 0.48 over the last 20 chunks, an arena collision in eval);
-    # with 1,048,576: 0.23 and every ground mission completed. Polyak tau 0.005 (0.67) and
-    # lr 1e-4 (slower) did not help.
-    buffer_size: int = 1_048_576
-    learning_starts: int = 10_000  # decisions collected before the first update
-    updates_per_iteration: int = 4  # replay ratio = updates * batch / num_envs
-    target_update_every: int = 250  # gradient steps between target updates
-    tau: float = 1.0  # 1: hard copy; < 1: Polyak averaging at each target update
-    # exploration
-    epsilon_schedule: str = "linear"
-    epsilon_start: float = 1.0
-    epsilon_end: float = 0.05
-    epsilon_fraction: float = 0.3  # linear: share of total_steps to reach epsilon_end
-    epsilon_decay: float = 0.99  # per_episode: epsilon *= decay at each episode of an env
-    # environment
-    # Agent consulted only while the gate is open, as on the vehicle: measured to train better
-    # (benchmarks/time_to_competence.py; see the README) than commanding at every decision.
-    ask_always: bool = False
-    transitions: str = "agent"  # "agent" (semi-MDP between agent decisions) or "decision"
-    agent_period_steps: int = 5  # control steps per decision (2 Hz at 10 Hz control)
-    max_control_steps: int = 3000  # per training episode (5 min); the paper used 6,000
-    scenarios: tuple = ()  # fixed layouts mixed into resets (built-in names or JSON paths); () = the domain's built-ins
-    generator_prob: float = 0.75  # share of resets drawing a procedural layout instead
-    # Fresh layouts drawn per decision, as a share of num_envs (optimistic resets,
-    # NavEnv.batch_step): a reset costs about a decision; 1/16 still exceeds the envs
-    # that finish per decision in the default run (at most ~5 of 256 measured).
-    reset_fraction: float = 0.0625
-    # loop
-    iterations_per_chunk: int = 100
-    checkpoint_every: int = 250_000  # decisions; fired when a chunk crosses the boundary
-    keep_checkpoints: int = 3
-    # Randomised episodes per built-in mission in eval.json: with none colliding, the
-    # Wilson 95 % upper bound on the collision rate is 3.7 % at 100 (49 % at 4).
-    eval_episodes: int = 100
-    validate_every: int = 2  # chunks between validations on procedural layouts (0: off, export the last)
-    validation_layouts: int = 32
-    devices: int = 0  # 0: all devices (of every process under jax.distributed); the env batch is split over them
-
-    @property
-    def vehicles(self) -> tuple:
-        """The vehicle presets trained on: ('agv',) or, for domain 'both', ('agv', 'wamv')."""
-        return tuple(str(self.vehicle).split("+"))
-
-    def validate(self) -> "TrainConfig":
-        problems = []
-        if self.domain not in DOMAINS:
-            problems.append(f"domain {self.domain!r} is not one of {DOMAINS}")
-        elif self.vehicle not in VEHICLES_BY_DOMAIN[self.domain]:
-            problems.append(f"vehicle {self.vehicle!r} is not a {self.domain} vehicle "
-                            f"({', '.join(VEHICLES_BY_DOMAIN[self.domain])})")
-        for name in ("num_envs", "total_steps", "num_seeds", "batch_size", "buffer_size", "iterations_per_chunk",
-                     "updates_per_iteration", "target_update_every", "agent_period_steps", "max_control_steps",
-                     "checkpoint_every", "keep_checkpoints"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                problems.append(f"{name} must be a positive integer, got {value!r}")
-        for name in ("learning_starts", "eval_episodes", "devices", "seed", "validate_every", "validation_layouts"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
-                problems.append(f"{name} must be a non-negative integer, got {value!r}")
-        for name in ("dueling", "double", "ask_always"):
-            if not isinstance(getattr(self, name), bool):
-                problems.append(f"{name} must be true or false, got {getattr(self, name)!r}")
-        if not self.hidden or any(not isinstance(w, int) or w < 1 for w in self.hidden):
-            problems.append(f"hidden must be a non-empty tuple of positive layer widths, got {self.hidden!r}")
-        checks = [("loss", LOSSES), ("optimizer", OPTIMIZERS), ("epsilon_schedule", EPSILON_SCHEDULES),
-                  ("lr_schedule", LR_SCHEDULES), ("transitions", TRANSITIONS)]
-        for name, allowed in checks:
-            if getattr(self, name) not in allowed:
-                problems.append(f"{name} {getattr(self, name)!r} is not one of {allowed}")
-        ranges = [("dropout", 0.0, 0.95), ("generator_prob", 0.0, 1.0), ("reset_fraction", 1e-9, 1.0),
-                  ("gamma", 0.0, 1.0), ("tau", 1e-6, 1.0), ("epsilon_start", 0.0, 1.0),
-                  ("epsilon_end", 0.0, 1.0), ("epsilon_fraction", 1e-9, 1.0), ("epsilon_decay", 0.0, 1.0),
-                  ("rmsprop_decay", 0.0, 1.0), ("lr_end_fraction", 0.0, 1.0)]
-        for name, lo, hi in ranges:
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not (lo <= value <= hi) or not math.isfinite(value):
-                problems.append(f"{name} must be in [{lo}, {hi}], got {value!r}")
-        if len(self.vehicles) > 1 and isinstance(self.num_envs, int) and self.num_envs % len(self.vehicles):
-            problems.append(f"num_envs {self.num_envs} must be divisible by the {len(self.vehicles)} vehicles "
-                            f"of {self.vehicle!r}")
-        if len(self.vehicles) > 1 and self.scenarios:
-            problems.append("scenarios cannot be given for domain 'both' (each vehicle trains on its own built-ins)")
-        for name in ("learning_rate", "max_grad_norm"):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-                problems.append(f"{name} must be a positive number, got {value!r}")
-        if problems:
-            raise ValueError("invalid training config: " + "; ".join(problems))
-        return self
-
-    def to_json(self) -> dict:
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_json(cls, data: dict) -> "TrainConfig":
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"unknown training config keys: {', '.join(unknown)}")
-        data = dict(data)
-        for name in ("hidden", "scenarios"):
-            if name in data:
-                data[name] = tuple(data[name])
-        return cls(**data).validate()
-
-    def digest(self) -> str:
-        """SHA-256 of the canonical JSON: names a config in exports and checkpoints."""
-        return hashlib.sha256(json.dumps(self.to_json(), sort_keys=True).encode()).hexdigest()
-
-
-PRESETS = {
-    # What learns fastest on this machine (benchmarks/time_to_competence.py).
-    "fast": TrainConfig(),
-    # The paper / ROBOTIS TurtleBot3 DQN: 3 ReLU layers of 64, dropout 0.2, linear head,
-    # RMSprop 2.5e-4 rho 0.9, batch 64, MSE, hard target copy every 2,000 updates,
-    # epsilon 1.0 x0.99 per episode to 0.05, episodes of 6,000 control steps.
-    "paper": TrainConfig(hidden=(64, 64, 64), dropout=0.2, double=False, loss="mse", optimizer="rmsprop",
-                         learning_rate=2.5e-4, lr_schedule="constant", batch_size=64, updates_per_iteration=1,
-                         target_update_every=2000,
-                         epsilon_schedule="per_episode", max_control_steps=6000, learning_starts=64),
-}
-
-
-def preset(name: str, **overrides) -> TrainConfig:
-    if name not in PRESETS:
-        raise ValueError(f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}")
-    return dataclasses.replace(PRESETS[name], **overrides).validate()
 
 
 # ----------------------------------------------------------------------------- network
@@ -362,8 +190,8 @@ class Trainer:
         if len(config.vehicles) > 1:
             self.env = MixedEnv(config.vehicles, agent_period_steps=config.agent_period_steps)
         else:
-            self.env = NavEnv(config.vehicle, agent_period_steps=config.agent_period_steps,
-                              builtins=list(config.scenarios) or None)
+            self.env = VecEnv.make(config.vehicle, agent_period_steps=config.agent_period_steps,
+                                   builtins=list(config.scenarios) or None)
         self.env_params = self.env.default_params(ask_always=1.0 if config.ask_always else 0.0,
                                                   max_control_steps=config.max_control_steps,
                                                   generator_prob=float(config.generator_prob))
@@ -543,9 +371,6 @@ class Trainer:
         """One jitted chunk (``iterations_per_chunk`` iterations of every seed). The input
         state is donated: do not reuse it."""
         return self._chunk(state)
-
-    def greedy_params(self, state: TrainState, seed: int = 0):
-        return jax.tree.map(lambda x: x[seed], state.params)
 
 
 _TRAINERS: dict = {}

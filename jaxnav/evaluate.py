@@ -22,10 +22,11 @@ import os
 import sys
 import time
 
-from . import compile_cache, suite
+from . import AGENT_BEAMS, CONTROL_DT_S, DEFAULT_VEHICLE, DOMAINS, VEHICLES, compile_cache, suite
 from .evaluator import EvalError, episode_records, shared_evaluator
-from .export import PolicyError, check_observation, load_policy
-from .scenarios import VEHICLES, ScenarioError, builtin_names, load_scenario
+from .plots import plot_scenarios
+from .policy_file import PolicyError, check_observation, load_policy
+from .scenarios import ScenarioError, builtin_names, load_scenario
 
 DEFAULT_EPISODES = 100
 DEFAULT_SUITE_EPISODES = 500
@@ -54,7 +55,7 @@ def _parser():
                         help="run a named suite of conditions instead of scenarios")
     parser.add_argument("--conditions", default=None, metavar="NAME[,NAME...]",
                         help="suite: run only these conditions (NAME or DOMAIN:NAME)")
-    parser.add_argument("--domain", choices=("agv", "asv"), default=None,
+    parser.add_argument("--domain", choices=DOMAINS, default=None,
                         help="scenarios: the domain whose vehicle runs them (default: each scenario's own); "
                              "suite: the policy's domain, listed first (default: the policy file's)")
     parser.add_argument("--vehicle", default=None, help=f"vehicle preset: {', '.join(VEHICLES)}")
@@ -97,7 +98,7 @@ def _policy(path: str):
     if path == "none":
         return None, {}
     weights, manifest = load_policy(path)
-    check_observation(manifest, 24, path)
+    check_observation(manifest, AGENT_BEAMS, path)
     return weights, manifest
 
 
@@ -108,13 +109,13 @@ def _run_scenarios(args, weights) -> None:
     results, records = [], []
     for scenario in scenarios:
         vehicle = args.vehicle or (scenario.vehicle if args.domain in (None, scenario.domain)
-                                   else ("agv" if domain == "agv" else "wamv"))
+                                   else DEFAULT_VEHICLE[domain])
         evaluator = shared_evaluator(vehicle, episodes)
         metrics = evaluator.rollout(weights, scenario, args.seed, nominal=args.nominal)
         result = evaluator.result(scenario, metrics, args.seed, args.nominal)
         print(json.dumps(result), flush=True)
         results.append(result)
-        records += episode_records(metrics, 0.1, scenario=scenario.name, vehicle=vehicle, seed=args.seed,
+        records += episode_records(metrics, CONTROL_DT_S, scenario=scenario.name, vehicle=vehicle, seed=args.seed,
                                    nominal=args.nominal)
     if args.json:
         with open(args.json, "w") as f:
@@ -123,15 +124,12 @@ def _run_scenarios(args, weights) -> None:
         with open(args.per_episode, "w") as f:
             f.writelines(json.dumps(r) + "\n" for r in records)
     if args.plot:
-        # Matplotlib only when a plot is asked for (an optional extra).
-        from .plots import plot_scenarios
-
         plot_scenarios(weights, scenarios, args.plot, vehicle=args.vehicle)
 
 
 def _run_suite(args, weights, manifest) -> None:
     policy_domain = args.domain or manifest.get("trained_with", {}).get("domain") or "agv"
-    policy_domain = "agv" if policy_domain not in ("agv", "asv") else policy_domain
+    policy_domain = "agv" if policy_domain not in DOMAINS else policy_domain
     episodes = args.episodes or DEFAULT_SUITE_EPISODES
     start = time.perf_counter()
     progress = lambda row: print(json.dumps({k: row[k] for k in ("domain", "condition", "vehicle", "episodes",

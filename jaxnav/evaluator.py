@@ -25,8 +25,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import AGENT_BEAMS, CONTROL_DT_S
 from .disturb import disturbance_params, perturb_layout
 from .env import NavEnv
+from .vec import VecEnv
 from .qnet import q_values
 from .scenarios import BASE_SIZES, load_scenario, size_bucket
 
@@ -58,7 +60,7 @@ def wilson_interval(successes: int, trials: int, z: float = Z95) -> list:
     return [low, high]
 
 
-def make_evaluator(env, episodes: int):
+def make_evaluator(vec: VecEnv, episodes: int):
     """-> jitted ``run(weights|None, key, params, layout, max_decisions, batched) -> EpisodeMetrics``
     batched over episodes.
 
@@ -67,6 +69,8 @@ def make_evaluator(env, episodes: int):
     True: one layout per episode) or None (each episode draws its own procedural layout).
     The loop stops when every episode is done (while_loop), so short missions are cheap.
     """
+    env = vec.env
+
     def run(weights, key, params, layout, max_decisions, batched):
         k_reset, k_loop = jax.random.split(key)
         reset_keys = jax.random.split(k_reset, episodes)
@@ -76,7 +80,7 @@ def make_evaluator(env, episodes: int):
             axis = 0 if batched else None
             reset = jax.vmap(env.reset_to, (0, None, axis, axis, axis, axis, axis))
             obs, state = reset(reset_keys, params, *layout)
-        step = env.batch_step_env  # vmapped step_env; broad phase from env.broadphase_min_envs (bit-identical)
+        step = vec.batch_step_env  # vmapped step_env; broad phase from vec.broadphase_min_envs (bit-identical)
 
         def act(o):
             if weights is None:
@@ -155,7 +159,7 @@ class Evaluator:
     """Compiled evaluators of one vehicle and episode count, one per padded size
     (``size_bucket``); reuse it across scenarios and policies."""
 
-    def __init__(self, vehicle: str, episodes: int = 4, num_beams: int = 24, agent_period_steps: int = 5,
+    def __init__(self, vehicle: str, episodes: int = 4, num_beams: int = AGENT_BEAMS, agent_period_steps: int = 5,
                  agent_always: bool = False):
         """agent_always: the agent commands at every decision (as in training with
         ``ask_always``) instead of only while the gate is open."""
@@ -171,9 +175,9 @@ class Evaluator:
         if sizes not in self._sized:
             circles, segments, waypoints = sizes
             env = NavEnv(self.vehicle, num_beams=self.num_beams, agent_period_steps=self.agent_period_steps,
-                         builtins=[], max_circles=circles, max_segments=segments, max_waypoints=waypoints,
-                         broadphase_min_envs=BROADPHASE_MIN_EPISODES)
-            self._sized[sizes] = (env, make_evaluator(env, self.episodes))
+                         builtins=[], max_circles=circles, max_segments=segments, max_waypoints=waypoints)
+            self._sized[sizes] = (env, make_evaluator(VecEnv(env, broadphase_min_envs=BROADPHASE_MIN_EPISODES),
+                                                      self.episodes))
         return self._sized[sizes]
 
     def sizes_for(self, scenario, at_least=BASE_SIZES) -> tuple:
@@ -182,14 +186,15 @@ class Evaluator:
 
     def _params(self, env, weights, max_steps: int, lidar_noise=(0.0, 0.0), **overrides):
         """-> (EnvParams for episodes of ``max_steps`` control steps, their decision count)."""
-        autonomy = env.preset.autonomy
+        vehicle = env.preset.params
+        autonomy = vehicle.autonomy
         if weights is None:
             # No agent: the gate can never open.
             autonomy = autonomy._replace(safety_threshold=-1.0)
-        lidar_params = env.preset.lidar._replace(noise_std=float(lidar_noise[0]), dropout_prob=float(lidar_noise[1]))
+        lidar_params = vehicle.lidar._replace(noise_std=float(lidar_noise[0]), dropout_prob=float(lidar_noise[1]))
         params = env.default_params(ask_always=float(self.agent_always and weights is not None),
-                                    max_control_steps=max_steps, autonomy=autonomy, lidar=lidar_params,
-                                    **overrides)
+                                    max_control_steps=max_steps,
+                                    vehicle=vehicle._replace(autonomy=autonomy, lidar=lidar_params), **overrides)
         return params, -(-max_steps // env.agent_period_steps)
 
     def rollout(self, weights, scenario, seed: int = 0, nominal: bool = False, disturbances=None,
@@ -206,7 +211,7 @@ class Evaluator:
         env, run = self._for_sizes(self.sizes_for(scenario, sizes))
         sensors = scenario.sensors
         noise = (0.0, 0.0) if nominal else (sensors.lidar_noise_std_m, sensors.lidar_dropout)
-        params, decisions = self._params(env, weights, int(math.ceil(scenario.time_limit_s / 0.1)), noise)
+        params, decisions = self._params(env, weights, int(math.ceil(scenario.time_limit_s / CONTROL_DT_S)), noise)
         try:
             layout = env.scenario_arrays(scenario)
         except ValueError as err:
@@ -229,7 +234,7 @@ class Evaluator:
     def result(self, scenario, metrics, seed: int, nominal: bool) -> dict:
         """One scenario's result row: its name, the vehicle, seed, nominal and ``summarize``'s keys."""
         return {"scenario": scenario.name, "vehicle": self.env.preset.name, "nominal": bool(nominal), "seed": seed,
-                **summarize(metrics, 0.1)}
+                **summarize(metrics, CONTROL_DT_S)}
 
     def rollout_procedural(self, weights, seed: int = 0, max_control_steps: int = 3000, lidar_noise=(0.0, 0.0),
                            sizes=None, **overrides):
@@ -256,7 +261,7 @@ class Evaluator:
         layouts (never the built-ins): the trainer's model selection, kept apart from the
         built-in missions it reports on."""
         metrics = self.rollout_procedural(weights, seed, max_control_steps, max_wind=0.0, max_current=0.0)
-        result = summarize(metrics, 0.1)
+        result = summarize(metrics, CONTROL_DT_S)
         return {"success": result["success"], "mean_xte_m": result["mean_xte_m"]}
 
 
@@ -266,7 +271,7 @@ def _device_weights(weights):
 
 
 @functools.cache
-def shared_evaluator(vehicle: str, episodes: int, num_beams: int = 24, agent_period_steps: int = 5,
+def shared_evaluator(vehicle: str, episodes: int, num_beams: int = AGENT_BEAMS, agent_period_steps: int = 5,
                      agent_always: bool = False) -> Evaluator:
     """One ``Evaluator`` per configuration in this process, so that every caller (CLI,
     suite, trainer, tests) reuses its compiled programs."""

@@ -1,4 +1,4 @@
-"""Figures in the paper's style; matplotlib is imported only when a figure is drawn.
+"""Figures in the paper's style; matplotlib (an optional extra) is imported only when a figure is drawn.
 
 - ``plot_training_curves``: average max-Q and mean episode return vs training (Fig. 6).
 - ``plot_scenarios``: trajectories (Figs. 5, 7-10): mission waypoints as green squares,
@@ -9,6 +9,16 @@
 from __future__ import annotations
 
 import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import CONTROL_DT_S
+from .presets import get_preset
+from .qnet import q_values
+from .scenarios import size_bucket
+from .sim import initial_sim_state, rollout, scenario_inputs
 
 
 def _pyplot():
@@ -46,32 +56,21 @@ def plot_training_curves(lines: list, path: str) -> str:
 def trajectory(weights, scenario, vehicle: str | None = None, seed: int = 0):
     """Closed-loop noise-free run of one scenario -> dict of NumPy traces (pose, active,
     temp_waypoint, circles, valid) and the scenario arrays."""
-    import jax
-    import jax.numpy as jnp
-    import numpy as np
-
-    from .presets import get_preset
-    from .qnet import q_values
-    from .scenarios import size_bucket
-    from .sim import initial_sim_state, rollout, scenario_inputs
-
     preset = get_preset(vehicle or scenario.vehicle)
     circles, segments, _ = size_bucket(scenario)
     world, path, env, position, heading = jax.tree.map(jnp.asarray, scenario_inputs(scenario, circles, segments))
-    state = initial_sim_state(preset, world, position, heading, jnp)
-    steps = int(math.ceil(scenario.time_limit_s / 0.1))
+    state = initial_sim_state(world, position, heading, jnp)
+    steps = int(math.ceil(scenario.time_limit_s / CONTROL_DT_S))
     policy = None
     if weights is not None:
         w = {k: jnp.asarray(v) for k, v in weights.items()}
         policy = lambda obs: jnp.argmax(q_values(w, obs, jnp)).astype(jnp.int32)
-    _, trace = jax.jit(lambda s: rollout(preset, s, path, env, steps, policy=policy))(state)
+    _, trace = jax.jit(lambda s: rollout(preset.kind, preset.params, s, path, env, steps, policy=policy))(state)
     return {k: np.asarray(v) for k, v in trace.items()}
 
 
 def plot_scenarios(weights, scenarios, path: str, vehicle: str | None = None) -> str:
     """One panel per scenario, in the paper's colours; returns ``path``."""
-    import numpy as np
-
     plt = _pyplot()
     n = len(scenarios)
     cols = min(n, 3)

@@ -7,7 +7,9 @@ with that vehicle's preset and unchanged weights (the paper's cross-domain exper
 from __future__ import annotations
 
 import dataclasses
+from typing import NamedTuple
 
+from . import VEHICLE_DOMAIN, VEHICLES
 from . import vehicles as V
 from .autonomy import AutonomyParams
 from .ilos import GuidanceParams
@@ -15,20 +17,29 @@ from .lidar import LidarParams
 from .pid import FrontseatParams, PIDGains
 
 
-@dataclasses.dataclass(frozen=True)
-class VehiclePreset:
-    name: str
-    kind: str  # vehicles.DIFF_DRIVE | vehicles.VESSEL (static)
-    dynamics: object  # DiffDriveParams | VesselParams
+class VehicleParams(NamedTuple):
+    """Every tunable number of one vehicle's stack, one pytree (leaves can be vmapped:
+    domain randomisation). ``sim.sim_step`` and ``autonomy.control_step`` take it whole."""
+
+    dynamics: object  # vehicles.DiffDriveParams | vehicles.VesselParams
     lidar: LidarParams
     guidance: GuidanceParams
     frontseat: FrontseatParams
     autonomy: AutonomyParams
 
+
+@dataclasses.dataclass(frozen=True)
+class VehiclePreset:
+    """A named vehicle: its static kind and its default numbers."""
+
+    name: str
+    kind: str  # vehicles.DIFF_DRIVE | vehicles.VESSEL (static)
+    params: VehicleParams
+
     @property
-    def footprint_radius(self) -> float:
-        """Radius of the footprint capsule (a disc when ``dynamics.half_length`` is 0)."""
-        return self.dynamics.radius
+    def capsule(self) -> bool:
+        """Static: the footprint is a hull capsule (a vessel), not a disc (the ground robot)."""
+        return bool(self.params.dynamics.half_length)
 
 
 def _vessel_frontseat(p: V.VesselParams, cruise, heading, heading_avoid, speed, slowdown=2.0):
@@ -50,9 +61,7 @@ def _heading_gains(p: V.VesselParams, kp, ki, kd, integral_limit):
                     integral_limit=integral_limit)
 
 
-AGV = VehiclePreset(
-    name="agv",
-    kind=V.DIFF_DRIVE,
+AGV = VehiclePreset(name="agv", kind=V.DIFF_DRIVE, params=VehicleParams(
     dynamics=V.AGV,
     lidar=LidarParams(max_range=3.0),
     # Integrating only within 0.2 m of the leg: integrating the return after an avoidance
@@ -81,12 +90,10 @@ AGV = VehiclePreset(
     # The vessels keep 0: they did not collide without it and their XTE grew with it.
     autonomy=AutonomyParams(safety_threshold=1.25, waypoint_distance=2.0, max_range=3.0, temp_lookahead=0.8,
                             release_ticks=1.0),
-)
+))
 
 _W = V.WAMV
-WAMV = VehiclePreset(
-    name="wamv",
-    kind=V.VESSEL,
+WAMV = VehiclePreset(name="wamv", kind=V.VESSEL, params=VehicleParams(
     dynamics=_W,
     lidar=LidarParams(max_range=15.0),
     # Tuned with Fossen's ILOS on the 5 m/s wind run: exploratory vmapped sweeps (kp 300..2500,
@@ -109,7 +116,7 @@ WAMV = VehiclePreset(
         speed=PIDGains(kp=150.0, ki=30.0, kd=0.0, out_min=-200.0, out_max=200.0, integral_limit=100.0),
     ),
     autonomy=AutonomyParams(safety_threshold=10.0, waypoint_distance=5.0, max_range=15.0, temp_lookahead=4.0),
-)
+))
 
 # Small vessels (Otter, BREAM) share guidance, speed loop and autonomy numbers; they differ
 # in dynamics, cruise speed and heading gains.
@@ -120,32 +127,31 @@ _SMALL_VESSEL_AUTONOMY = AutonomyParams(safety_threshold=7.0, waypoint_distance=
                                         temp_lookahead=2.5)
 
 _O = V.OTTER
-OTTER = VehiclePreset(
-    name="otter", kind=V.VESSEL, dynamics=_O, lidar=LidarParams(max_range=15.0), guidance=_SMALL_VESSEL_GUIDANCE,
+OTTER = VehiclePreset(name="otter", kind=V.VESSEL, params=VehicleParams(
+    dynamics=_O, lidar=LidarParams(max_range=15.0), guidance=_SMALL_VESSEL_GUIDANCE,
     frontseat=_vessel_frontseat(_O, cruise=1.5, heading=_heading_gains(_O, 60.0, 2.0, 40.0, 10.0),
                                 heading_avoid=_heading_gains(_O, 100.0, 2.0, 50.0, 10.0), speed=_SMALL_VESSEL_SPEED),
     autonomy=_SMALL_VESSEL_AUTONOMY,
-)
+))
 
 _B = V.BREAM
-BREAM = VehiclePreset(
-    name="bream", kind=V.VESSEL, dynamics=_B, lidar=LidarParams(max_range=15.0), guidance=_SMALL_VESSEL_GUIDANCE,
+BREAM = VehiclePreset(name="bream", kind=V.VESSEL, params=VehicleParams(
+    dynamics=_B, lidar=LidarParams(max_range=15.0), guidance=_SMALL_VESSEL_GUIDANCE,
     frontseat=_vessel_frontseat(_B, cruise=1.2, heading=_heading_gains(_B, 120.0, 4.0, 100.0, 20.0),
                                 heading_avoid=_heading_gains(_B, 200.0, 4.0, 120.0, 20.0), speed=_SMALL_VESSEL_SPEED),
     autonomy=_SMALL_VESSEL_AUTONOMY,
-)
+))
 
-PRESETS = {p.name: p for p in (AGV, WAMV, OTTER, BREAM)}
-DOMAIN_DEFAULT = {"agv": "agv", "asv": "wamv"}
+VEHICLE_PRESETS = {p.name: p for p in (AGV, WAMV, OTTER, BREAM)}
+assert tuple(VEHICLE_PRESETS) == VEHICLES, "jaxnav.VEHICLES and the presets must name the same vehicles"
 
 
 def domain_of(vehicle: str) -> str:
     """'agv' for the ground robot, 'asv' for a vessel, 'both' for a '+'-joined mix."""
-    return "both" if "+" in vehicle else ("agv" if vehicle == "agv" else "asv")
+    return "both" if "+" in vehicle else VEHICLE_DOMAIN.get(vehicle, "asv")
 
 
 def get_preset(name: str) -> VehiclePreset:
-    if name not in PRESETS:
-        raise ValueError(f"unknown vehicle {name!r}; choose one of {sorted(PRESETS)}")
-    return PRESETS[name]
-
+    if name not in VEHICLE_PRESETS:
+        raise ValueError(f"unknown vehicle {name!r}; choose one of {sorted(VEHICLE_PRESETS)}")
+    return VEHICLE_PRESETS[name]

@@ -17,12 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from . import geo
+from . import DEFAULT_VEHICLE, DOMAINS, VEHICLES, geo
 from .world import World, bounds_segments, box_segments, pack_world, polygon_segments
 
-DOMAINS = ("agv", "asv")
-VEHICLES = ("agv", "wamv", "bream", "otter")
-DEFAULT_VEHICLE = {"agv": "agv", "asv": "wamv"}
 # The paper's episode limit: 6,000 control steps of 0.1 s.
 DEFAULT_TIME_LIMIT_S = 600.0
 

@@ -4,13 +4,16 @@ the benchmarks; written over an array namespace (the sensor-noise hook needs JAX
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
-from . import lidar, vehicles
+import numpy as np
+
+from . import AGENT_BEAMS, CONTROL_DT_S, lidar, vehicles
 from ._xp import materialize, namespace
-from .autonomy import AutonomyState, control_step
+from .autonomy import AutonomyState, autonomy_init, build_observation, control_step, objective_waypoint
 from .ilos import ILOS, Path, pad_path
-from .presets import VehiclePreset
+from .presets import VehicleParams
 from .world import World, advance, footprint_clearance
 
 
@@ -35,45 +38,37 @@ def speed_over_ground(kind, state: vehicles.VehicleState, current, xp):
     return c * g[0] + s * g[1]  # speed along the heading, what the speed loop holds
 
 
-def sim_step(preset: VehiclePreset, state: SimState, path: Path, env: Environment, action, tick, dt,
-             num_beams: int = lidar.DEFAULT_NUM_BEAMS, law: str = ILOS, ranges=None, dynamics=None,
-             lidar_params=None, guidance=None, frontseat=None, autonomy=None):
-    """Advance one control step. Parameter overrides (dynamics, lidar_params, ...) let the
-    environment pass vmapped, randomised numbers instead of the preset's constants.
+def sim_step(kind: str, params: VehicleParams, state: SimState, path: Path, env: Environment, action, tick, dt,
+             num_beams: int = AGENT_BEAMS, law: str = ILOS, ranges=None):
+    """Advance one control step of vehicle ``kind`` (static: ``vehicles.DIFF_DRIVE`` has a
+    disc footprint, ``vehicles.VESSEL`` a hull capsule) with the numbers ``params`` (one
+    pytree, which may be vmapped and randomised).
 
     ``ranges`` (B,) may be given (a noisy scan); otherwise a noise-free scan is cast.
     Returns (new state, info dict: ranges, desired_heading, xte, active, consulted, collided, clearance:
     metres from the footprint's spine, a point for a disc; collided when <= its radius).
     """
     xp = namespace(state, path, env, action, tick)
-    dynamics = preset.dynamics if dynamics is None else dynamics
-    lidar_params = preset.lidar if lidar_params is None else lidar_params
-    guidance = preset.guidance if guidance is None else guidance
-    frontseat = preset.frontseat if frontseat is None else frontseat
-    autonomy = preset.autonomy if autonomy is None else autonomy
     pose = state.vehicle.pose
     if ranges is None:
-        ranges = lidar.scan(state.world, pose[:2], pose[2], lidar_params, num_beams)
-    speed = speed_over_ground(preset.kind, state.vehicle, env.current, xp)
+        ranges = lidar.scan(state.world, pose[:2], pose[2], params.lidar, num_beams)
+    speed = speed_over_ground(kind, state.vehicle, env.current, xp)
     command, auto, (desired, xte, active) = control_step(
-        preset.kind, autonomy, guidance, frontseat, state.autonomy, ranges, pose[:2], pose[2], speed, path,
-        action, tick, dt, law)
+        kind, params, state.autonomy, ranges, pose[:2], pose[2], speed, path, action, tick, dt, law)
     command, auto, desired = materialize((command, auto, desired), xp)
-    vehicle = materialize(vehicles.step(preset.kind, dynamics, state.vehicle, command, env.wind, env.current, dt), xp)
+    vehicle = materialize(vehicles.step(kind, params.dynamics, state.vehicle, command, env.wind, env.current, dt), xp)
     world = advance(state.world, dt)
-    # The preset decides (statically) whether the footprint is a disc or a hull capsule.
-    gap = footprint_clearance(world, vehicle.pose, dynamics.half_length if preset.dynamics.half_length else 0.0, xp)
+    half_length = params.dynamics.half_length if kind == vehicles.VESSEL else 0.0
+    gap = footprint_clearance(world, vehicle.pose, half_length, xp)
     # consulted: the agent's action of this tick took effect (not a waypoint held after
     # the gate closed), what the trainer's transitions run between.
     info = {"ranges": ranges, "desired_heading": desired, "xte": xte, "active": active,
-            "consulted": active & (auto.closed_ticks == 0), "collided": gap <= dynamics.radius, "clearance": gap,
-            "command": command}
+            "consulted": active & (auto.closed_ticks == 0), "collided": gap <= params.dynamics.radius,
+            "clearance": gap, "command": command}
     return SimState(vehicle=vehicle, autonomy=auto, world=world), info
 
 
-def initial_sim_state(preset: VehiclePreset, world: World, position, heading, xp=None) -> SimState:
-    from .autonomy import autonomy_init
-
+def initial_sim_state(world: World, position, heading, xp=None) -> SimState:
     xp = xp or namespace(world, position, heading)
     position = xp.asarray(position, dtype=world.circle_radius.dtype)
     heading = xp.asarray(heading, dtype=position.dtype)
@@ -83,10 +78,6 @@ def initial_sim_state(preset: VehiclePreset, world: World, position, heading, xp
 
 def scenario_inputs(scenario, max_circles: int = 16, max_segments: int = 64, max_waypoints: int | None = None):
     """Host-side: (world, path, env, start position, start heading rad) as float32 NumPy."""
-    import math
-
-    import numpy as np
-
     points = scenario.mission_waypoints().astype(np.float32)
     try:
         path = pad_path(points, max_waypoints or len(points), np)
@@ -98,8 +89,9 @@ def scenario_inputs(scenario, max_circles: int = 16, max_segments: int = 64, max
         math.radians(scenario.start_heading_deg))
 
 
-def rollout(preset: VehiclePreset, state: SimState, path: Path, env: Environment, steps: int, dt: float = 0.1,
-            agent_period_steps: int = 5, policy=None, law: str = ILOS, num_beams: int = lidar.DEFAULT_NUM_BEAMS):
+def rollout(kind: str, params: VehicleParams, state: SimState, path: Path, env: Environment, steps: int,
+            dt: float = CONTROL_DT_S, agent_period_steps: int = 5, policy=None, law: str = ILOS,
+            num_beams: int = AGENT_BEAMS):
     """Closed loop for ``steps`` control steps under ``jax.lax.scan`` (trace with jit).
 
     policy: None (mission following only: the agent never answers, so the gate never
@@ -107,23 +99,21 @@ def rollout(preset: VehiclePreset, state: SimState, path: Path, env: Environment
     Returns (final state, per-step trace dict of pose, xte, active, collided, done,
     temp_waypoint). Steps after the mission is done or after a collision are frozen.
     """
-    import jax
+    import jax  # the simulator's closed loop; the rest of this module also runs under NumPy
     import jax.numpy as jnp
-
-    from .autonomy import build_observation, objective_waypoint
 
     def body(carry, t):
         s, finished = carry
-        ranges = lidar.scan(s.world, s.vehicle.pose[:2], s.vehicle.pose[2], preset.lidar, num_beams)
+        ranges = lidar.scan(s.world, s.vehicle.pose[:2], s.vehicle.pose[2], params.lidar, num_beams)
         tick = (t % agent_period_steps) == 0
         if policy is None:
             action = jnp.int32(2)
             tick = jnp.asarray(False)
         else:
-            obs = build_observation(preset.autonomy, ranges, s.vehicle.pose[:2], s.vehicle.pose[2],
+            obs = build_observation(params.autonomy, ranges, s.vehicle.pose[:2], s.vehicle.pose[2],
                                     objective_waypoint(path, s.autonomy.guidance))
             action = policy(obs)
-        new, info = sim_step(preset, s, path, env, action, tick, dt, num_beams, law, ranges=ranges)
+        new, info = sim_step(kind, params, s, path, env, action, tick, dt, num_beams, law, ranges=ranges)
         new = jax.tree.map(lambda a, b: jnp.where(finished, a, b), s, new)
         done_now = new.autonomy.guidance.done | info["collided"]
         trace = {"pose": new.vehicle.pose, "xte": info["xte"], "active": info["active"] & ~finished,

@@ -26,13 +26,13 @@ import dataclasses
 import json
 import time
 
+from . import CONTROL_DT_S, DEFAULT_VEHICLE
 from . import generator as G
 from .evaluator import shared_evaluator, summarize
 from .presets import domain_of, get_preset
 from .scenarios import builtin_names, load_scenario
 
 SUITES = ("robustness",)
-PROCEDURAL_VEHICLE = {"agv": "agv", "asv": "wamv"}
 # A built-in that the long-mission condition loops three times, per domain.
 LONG_MISSION = {"agv": "agv_square", "asv": "asv_lake"}
 LONG_LAPS = 3
@@ -63,9 +63,9 @@ def _generator(vehicle: str) -> G.GeneratorParams:
 
 def conditions(domain: str) -> list:
     """The suite's conditions of one domain, in table order."""
-    vehicle = PROCEDURAL_VEHICLE[domain]
-    preset = get_preset(vehicle)
-    cruise, max_range = float(preset.frontseat.cruise_speed), float(preset.lidar.max_range)
+    vehicle = DEFAULT_VEHICLE[domain]
+    params = get_preset(vehicle).params
+    cruise, max_range = float(params.frontseat.cruise_speed), float(params.lidar.max_range)
     static = _generator(vehicle)._replace(moving_prob=0.0)
     calm = {"max_wind": 0.0, "max_current": 0.0}
     moving = 0.4 * cruise
@@ -140,7 +140,7 @@ def run_suite(weights, policy_domain: str, episodes: int = 500, seed: int = 0, p
             metrics = evaluator.rollout(weights, cond.scenario, seed, sizes=SUITE_SIZES)
         row = {"condition": cond.name, "domain": cond.domain, "vehicle": cond.vehicle,
                "cross_domain": cond.domain != policy_domain, "description": cond.description,
-               **summarize(metrics, 0.1), "wall_s": round(time.perf_counter() - start, 2)}
+               **summarize(metrics, CONTROL_DT_S), "wall_s": round(time.perf_counter() - start, 2)}
         rows.append(row)
         if progress is not None:
             progress(row)

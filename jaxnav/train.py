@@ -29,99 +29,25 @@ import dataclasses
 import json
 import math
 import os
+import shutil
 import sys
 import time
-import warnings
+
+import jax
+import numpy as np
+from jax.experimental import multihost_utils
 
 from . import compile_cache
-
-CHECKPOINT_DIR = "checkpoints"
-
-
-class RunError(ValueError):
-    """A run folder or command line that cannot be used; the message names the problem."""
-
-
-# --------------------------------------------------------------------------- checkpoints
-
-
-def _manager(run_dir: str, keep: int, create: bool = True):
-    import orbax.checkpoint as ocp
-
-    options = ocp.CheckpointManagerOptions(max_to_keep=keep, create=create, enable_async_checkpointing=False)
-    return ocp.CheckpointManager(os.path.abspath(os.path.join(run_dir, CHECKPOINT_DIR)), options=options)
-
-
-def save_checkpoint(manager, step: int, state, config, metrics_lines: int):
-    import orbax.checkpoint as ocp
-
-    meta = {"config": config.to_json(), "config_sha256": config.digest(), "env_steps": step,
-            "metrics_lines": metrics_lines}
-    manager.save(step, args=ocp.args.Composite(state=ocp.args.StandardSave(state), meta=ocp.args.JsonSave(meta)))
-    manager.wait_until_finished()
-    # The config beside the checkpoint, readable without Orbax.
-    import jax
-
-    if jax.process_index() != 0:
-        return
-    with open(os.path.join(str(manager.directory), f"config_{step}.json"), "w") as f:
-        json.dump(meta, f, indent=2)
-
-
-def restore_latest(manager, abstract_state, step: int | None = None):
-    """-> (state, meta) from the newest checkpoint that restores (or exactly ``step``)."""
-    import orbax.checkpoint as ocp
-
-    steps = sorted(manager.all_steps(), reverse=True)
-    if step is not None:
-        if step not in steps:
-            raise RunError(f"no checkpoint at step {step}; available: {sorted(steps)}")
-        steps = [step]
-    for candidate in steps:
-        try:
-            restored = manager.restore(candidate, args=ocp.args.Composite(
-                state=ocp.args.StandardRestore(abstract_state), meta=ocp.args.JsonRestore()))
-            return restored["state"], restored["meta"]
-        except Exception as err:  # noqa: BLE001 - any unreadable checkpoint is skipped, loudly
-            warnings.warn(f"checkpoint at step {candidate} could not be restored ({type(err).__name__}: "
-                          f"{str(err)[:200]}); trying the previous one", stacklevel=2)
-    raise RunError(f"{manager.directory}: no checkpoint could be restored")
-
-
-def _abstract(state):
-    import jax
-
-    return jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=getattr(x, "sharding", None)),
-                        state)
-
-
-def load_run_config(run_dir: str):
-    from .dqn import TrainConfig
-
-    path = os.path.join(run_dir, "config.json")
-    if not os.path.isfile(path):
-        raise RunError(f"{run_dir}: not a run folder (no config.json)")
-    try:
-        with open(path) as f:
-            return TrainConfig.from_json(json.load(f))
-    except (json.JSONDecodeError, TypeError, ValueError) as err:
-        raise RunError(f"{path}: unreadable config ({err})") from None
-
-
-def restore_for_export(run_dir: str, step: int | None = None):
-    """-> (config, state, step) of a run's checkpoint, for ``jaxnav.export``."""
-    import jax
-
-    from .dqn import trainer_for
-
-    config = load_run_config(run_dir)
-    if not os.path.isdir(os.path.join(run_dir, CHECKPOINT_DIR)):
-        raise RunError(f"{run_dir}: no checkpoints folder")
-    trainer = trainer_for(config)
-    abstract = _abstract(trainer.init(jax.random.PRNGKey(config.seed)))
-    manager = _manager(run_dir, config.keep_checkpoints, create=False)
-    state, meta = restore_latest(manager, abstract, step)
-    return config, state, int(meta["env_steps"])
+from .config import TRAIN_PRESETS, VEHICLES_BY_DOMAIN, TrainConfig, preset
+from .dqn import trainer_for
+from .evaluator import evaluate_builtins, shared_evaluator
+from .plots import plot_training_curves
+from .policy_file import load_policy
+from .presets import domain_of
+from .runs import (BEST_POLICY, METRICS_FILE, RunError, abstract_state, best_validation, check_run_folder,
+                   checkpoint_manager, export_state, policy_weights, read_metrics, restore_latest, save_checkpoint,
+                   write_config)
+from .scenarios import ScenarioError, builtin_names, load_scenario
 
 
 def better_validation(candidate: dict, best: dict) -> bool:
@@ -132,37 +58,10 @@ def better_validation(candidate: dict, best: dict) -> bool:
     return candidate["mean_xte_m"] < best.get("mean_xte_m", math.inf)
 
 
-def policy_weights(state, seed: int = 0) -> dict:
-    import jax
-    import numpy as np
-
-    from .qnet import flatten_flax_params
-
-    params = jax.device_get(jax.tree.map(lambda x: x[seed], state.params))
-    return {k: np.asarray(v, np.float32) for k, v in flatten_flax_params(params).items()}
-
-
-def export_state(config, state, out: str, seed: int = 0, step: int | None = None, validation=None,
-                 weights: dict | None = None) -> str:
-    """Write seed ``seed``'s greedy policy (or the given ``weights`` of it) to ``out``."""
-    from . import presets
-    from .export import build_manifest, save_policy
-
-    weights = policy_weights(state, seed) if weights is None else weights
-    p = presets.get_preset(config.vehicles[0])
-    manifest = build_manifest(weights, hidden=config.hidden, dueling=config.dueling, num_beams=24,
-                              vehicle=config.vehicle, domain=config.domain, autonomy=p.autonomy, lidar=p.lidar,
-                              agent_period_steps=config.agent_period_steps, dt=0.1, config_sha256=config.digest(),
-                              extra={"seed_index": seed, "env_steps": step, "validation": validation})
-    return save_policy(out, weights, manifest)
-
-
 # --------------------------------------------------------------------------- the run
 
 
 def _chunk_line(chunk: int, env_steps: int, wall: float, metrics, config) -> dict:
-    import numpy as np
-
     m = {k: np.asarray(v, np.float64) for k, v in metrics.items()}
     episodes = np.maximum(m["episodes"], 1)
     per_seed = {
@@ -186,108 +85,106 @@ def _chunk_line(chunk: int, env_steps: int, wall: float, metrics, config) -> dic
     }
 
 
-def _read_lines(path: str) -> list:
-    if not os.path.isfile(path):
-        return []
-    lines = []
-    with open(path) as f:
-        for line in f:
-            try:
-                lines.append(json.loads(line))
-            except json.JSONDecodeError:
-                break  # a line cut by a kill: everything after it is not trusted
-    return lines
+def _process_sync():
+    """A barrier over the processes of a jax.distributed run (a no-op with one)."""
+    if jax.process_count() == 1:
+        return lambda name: None
+    return lambda name: multihost_utils.sync_global_devices(f"jaxnav.train:{name}")
 
 
-def run(config, out: str, resume: bool = False, progress: bool = True, finish: bool = True,
-        stop_after_chunks: int | None = None) -> dict:
-    """Train ``config`` into the run folder ``out``. ``stop_after_chunks`` ends early
-    (after a checkpoint), as a crash would: for tests of ``--resume``."""
-    import jax
-    from jax.experimental import multihost_utils
+def open_run(config, out: str, resume: bool, trainer, primary: bool, sync):
+    """Create (or, resuming, reopen) the run folder -> (state, checkpoint manager, metric lines).
 
-    from .dqn import trainer_for
-
-    t_start = time.perf_counter()
-    # Under jax.distributed every process runs this same loop (each chunk is one program
-    # over all their devices; Orbax writes each process's shards); process 0 alone writes
-    # the files of the run folder. Every process checks the folder before any write, so
-    # they all stop on the same error.
-    primary = jax.process_index() == 0
-    sync = (lambda name: multihost_utils.sync_global_devices(f"jaxnav.train:{name}")) \
-        if jax.process_count() > 1 else (lambda name: None)
-    config_path = os.path.join(out, "config.json")
-    if resume:
-        saved = load_run_config(out)
-        if saved != config:
-            changed = [f.name for f in dataclasses.fields(config) if getattr(saved, f.name) != getattr(config, f.name)]
-            raise RunError(f"--resume: the run in {out} was trained with a different config "
-                           f"({', '.join(changed)}); resume with the same options")
-    else:
-        if os.path.exists(config_path):
-            raise RunError(f"{out} already holds a run; pass --resume to continue it or choose another --out")
+    Under jax.distributed every process checks the folder before any write, so they all
+    stop on the same error; process 0 alone writes the run folder's files."""
+    check_run_folder(config, out, resume)
     sync("checked")
     if primary and not resume:
-        os.makedirs(out, exist_ok=True)
-        with open(config_path, "w") as f:
-            json.dump(config.to_json(), f, indent=2)
+        write_config(config, out)
     sync("created")
-
-    trainer = trainer_for(config)
     state = trainer.init(jax.random.PRNGKey(config.seed))
-    manager = _manager(out, config.keep_checkpoints)
-    metrics_path = os.path.join(out, "metrics.jsonl")
+    manager = checkpoint_manager(out, config.keep_checkpoints)
+    metrics_path = os.path.join(out, METRICS_FILE)
     lines = []
     if resume and manager.latest_step() is not None:
-        state, meta = restore_latest(manager, _abstract(state))
-        lines = _read_lines(metrics_path)[: int(meta["metrics_lines"])]
+        state, meta = restore_latest(manager, abstract_state(state))
+        lines = read_metrics(metrics_path)[: int(meta["metrics_lines"])]
         sync("read")
         if primary:
             with open(metrics_path, "w") as f:
                 f.writelines(json.dumps(line) + "\n" for line in lines)
     elif primary and os.path.exists(metrics_path):
         os.remove(metrics_path)  # a run that died before its first checkpoint starts over
+    return state, manager, lines
+
+
+class ModelSelection:
+    """Validation of seed 0's greedy policy on fixed procedural layouts (the same every
+    time), one validator per vehicle trained on (the score is their mean); the best so
+    far (highest success, then lowest mean XTE) is written to ``best.npz``. Success alone
+    saturates early in a run and stops telling checkpoints apart, while their XTE on the
+    built-in missions still differs."""
+
+    def __init__(self, config, out: str, resume: bool, primary: bool):
+        self.config, self.primary = config, primary
+        self.path = os.path.join(out, BEST_POLICY)
+        self.best = {"score": -1.0, "mean_xte_m": math.inf, "env_steps": 0}
+        self.validators = []
+        if config.validate_every and config.validation_layouts:
+            self.validators = [shared_evaluator(v, config.validation_layouts,
+                                                agent_period_steps=config.agent_period_steps)
+                               for v in config.vehicles]
+            if resume:
+                self.best = best_validation(out) or self.best
+
+    @property
+    def enabled(self) -> bool:
+        return bool(self.validators)
+
+    def due(self, chunk: int, num_chunks: int) -> bool:
+        return self.enabled and (chunk % self.config.validate_every == 0 or chunk == num_chunks)
+
+    def validate(self, state, env_steps: int, line: dict):
+        """Score seed 0 now; adds validation_success / validation_mean_xte_m to ``line``."""
+        weights = policy_weights(state, 0)
+        results = [v.validate(weights, seed=self.config.seed + 12345) for v in self.validators]
+        score = sum(r["success"] for r in results) / len(results)
+        xte = sum(r["mean_xte_m"] for r in results) / len(results)
+        line["validation_success"] = score
+        line["validation_mean_xte_m"] = xte
+        candidate = {"score": score, "mean_xte_m": xte, "env_steps": env_steps}
+        if better_validation(candidate, self.best):
+            self.best = candidate
+            if self.primary:
+                export_state(self.config, state, self.path, 0, env_steps, validation=candidate, weights=weights)
+
+
+def run(config, out: str, resume: bool = False, progress: bool = True, finish: bool = True,
+        stop_after_chunks: int | None = None) -> dict:
+    """Train ``config`` into the run folder ``out``. ``stop_after_chunks`` ends early
+    (after a checkpoint), as a crash would: for tests of ``--resume``.
+
+    Under jax.distributed every process runs this same loop (each chunk is one program
+    over all their devices; Orbax writes each process's shards)."""
+    t_start = time.perf_counter()
+    primary = jax.process_index() == 0
+    sync = _process_sync()
+    trainer = trainer_for(config)
+    state, manager, lines = open_run(config, out, resume, trainer, primary, sync)
     env_steps = int(jax.device_get(state.env_steps[0]))
-    done_chunks = env_steps // trainer.steps_per_chunk
+    done_chunks = chunk = env_steps // trainer.steps_per_chunk
     wall_offset = lines[-1]["wall_s"] if lines else 0.0
-
-    validators, best_path = [], os.path.join(out, "best.npz")
-    best = {"score": -1.0, "mean_xte_m": math.inf, "env_steps": 0}
-    if config.validate_every and config.validation_layouts:
-        from .evaluator import shared_evaluator
-
-        # One per vehicle trained on; the score is their mean.
-        validators = [shared_evaluator(v, config.validation_layouts, agent_period_steps=config.agent_period_steps)
-                      for v in config.vehicles]
-        if resume and os.path.isfile(best_path):
-            from .export import load_policy
-
-            best = load_policy(best_path)[1]["extra"]["validation"]
+    selection = ModelSelection(config, out, resume, primary)
     bar = _progress(config.total_steps, env_steps, progress and primary)
-    chunk = done_chunks
-    with open(metrics_path if primary else os.devnull, "a") as log:
+    with open(os.path.join(out, METRICS_FILE) if primary else os.devnull, "a") as log:
         while chunk < trainer.num_chunks:
             state, metrics = trainer.run_chunk(state)
             metrics = jax.device_get(metrics)
             chunk += 1
             old_steps, env_steps = env_steps, chunk * trainer.steps_per_chunk
             line = _chunk_line(chunk, env_steps, wall_offset + time.perf_counter() - t_start, metrics, config)
-            if validators and (chunk % config.validate_every == 0 or chunk == trainer.num_chunks):
-                # Seed 0 on fixed procedural layouts (the same every time); the best so far is
-                # kept: the highest success, then the lowest mean XTE. Success alone saturates
-                # at 1.0 early in a run and stopped telling checkpoints apart, while their XTE
-                # on the built-in missions still differed by ~25 % (agv_arena 0.32-0.40 m, seed 0).
-                weights = policy_weights(state, 0)
-                results = [v.validate(weights, seed=config.seed + 12345) for v in validators]
-                score = sum(r["success"] for r in results) / len(results)
-                xte = sum(r["mean_xte_m"] for r in results) / len(results)
-                line["validation_success"] = score
-                line["validation_mean_xte_m"] = xte
-                candidate = {"score": score, "mean_xte_m": xte, "env_steps": env_steps}
-                if better_validation(candidate, best):
-                    best = candidate
-                    if primary:
-                        export_state(config, state, best_path, 0, env_steps, validation=best, weights=weights)
+            if selection.due(chunk, trainer.num_chunks):
+                selection.validate(state, env_steps, line)
             log.write(json.dumps(line) + "\n")
             log.flush()
             lines.append(line)
@@ -305,19 +202,15 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
         # Reading a policy out of the (replicated) global state is a step every process takes.
         weights = [policy_weights(state, seed) for seed in range(config.num_seeds)]
         if primary:
-            summary.update(_finish(config, weights, out, lines, env_steps, best_path if validators else None))
+            summary.update(_finish(config, weights, out, lines, env_steps,
+                                   selection.path if selection.enabled else None))
         sync("finished")
     summary["total_wall_s"] = round(time.perf_counter() - t_start, 2)
     return summary
 
 
 def _finish(config, weights, out, lines, env_steps, best_path=None) -> dict:
-    import shutil
-
-    from .evaluator import evaluate_builtins, shared_evaluator
-    from .presets import domain_of
-    from .scenarios import builtin_names
-
+    """The run's policy files, eval.json and training curves."""
     policies = []
     for seed in range(config.num_seeds):
         name = "policy_last.npz" if seed == 0 else f"policy_seed{seed}.npz"
@@ -328,40 +221,41 @@ def _finish(config, weights, out, lines, env_steps, best_path=None) -> dict:
     policies[0] = os.path.join(out, "policy.npz")
     result = {"policy": policies[0]}
     if config.eval_episodes > 0:
-        from .export import load_policy
-
-        evals = []
-        for vehicle in config.vehicles:
-            evaluator = shared_evaluator(vehicle, config.eval_episodes, agent_period_steps=config.agent_period_steps)
-            names = builtin_names(domain_of(vehicle))
-            for seed, path in enumerate(policies):
-                weights, _ = load_policy(path)
-                for row in evaluate_builtins(weights, vehicle, names, config.eval_episodes, seed=1000 + seed,
-                                             evaluator=evaluator):
-                    evals.append(dict(row, seed_index=seed, policy=os.path.basename(path)))
-        with open(os.path.join(out, "eval.json"), "w") as f:
-            json.dump(evals, f, indent=2)
-        result["eval"] = {r["scenario"]: {"episodes": r["episodes"], "success": r["success"],
-                                          "collisions": r["collisions"],
-                                          "collision_ci95": [round(x, 4) for x in r["collision_ci95"]],
-                                          "mean_xte_m": round(r["mean_xte_m"], 4)} for r in evals
-                          if r["seed_index"] == 0}
-        result["eval_success"] = sum(r["success"] for r in evals) / len(evals)
+        result.update(_evaluate_policies(config, policies, out))
     try:
-        from .plots import plot_training_curves
-
         result["curves"] = plot_training_curves(lines, os.path.join(out, "training_curves.png"))
-    except ImportError:
+    except ImportError:  # matplotlib is an optional extra
         print("jaxnav.train: matplotlib is not installed; skipping training_curves.png "
               "(pip install 'jaxnav[plots]')", file=sys.stderr)
     return result
+
+
+def _evaluate_policies(config, policies, out) -> dict:
+    """Randomised episodes of every built-in mission for each seed's policy -> eval.json."""
+    evals = []
+    for vehicle in config.vehicles:
+        evaluator = shared_evaluator(vehicle, config.eval_episodes, agent_period_steps=config.agent_period_steps)
+        names = builtin_names(domain_of(vehicle))
+        for seed, path in enumerate(policies):
+            weights, _ = load_policy(path)
+            for row in evaluate_builtins(weights, vehicle, names, config.eval_episodes, seed=1000 + seed,
+                                         evaluator=evaluator):
+                evals.append(dict(row, seed_index=seed, policy=os.path.basename(path)))
+    with open(os.path.join(out, "eval.json"), "w") as f:
+        json.dump(evals, f, indent=2)
+    return {"eval": {r["scenario"]: {"episodes": r["episodes"], "success": r["success"],
+                                     "collisions": r["collisions"],
+                                     "collision_ci95": [round(x, 4) for x in r["collision_ci95"]],
+                                     "mean_xte_m": round(r["mean_xte_m"], 4)} for r in evals
+                     if r["seed_index"] == 0},
+            "eval_success": sum(r["success"] for r in evals) / len(evals)}
 
 
 def _progress(total, initial, enabled):
     if not enabled:
         return None
     try:
-        from tqdm import tqdm
+        from tqdm import tqdm  # optional: no bar without it
     except ImportError:
         return None
     return tqdm(total=total, initial=min(initial, total), unit="dec", unit_scale=True, dynamic_ncols=True,
@@ -387,12 +281,10 @@ def _close(bar):
 
 
 def build_parser():
-    from .dqn import PRESETS
-
     parser = argparse.ArgumentParser(prog="python -m jaxnav.train", description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter,
                                      epilog="Any other TrainConfig field: --set NAME=VALUE (JSON value), repeatable.")
-    parser.add_argument("--preset", default="fast", choices=sorted(PRESETS), help="base config (default: fast)")
+    parser.add_argument("--preset", default="fast", choices=sorted(TRAIN_PRESETS), help="base config (default: fast)")
     parser.add_argument("--domain", choices=("agv", "asv", "both"), default=None,
                         help="both: half the envs are the ground robot, half the WAM-V, one agent")
     parser.add_argument("--vehicle", default=None, help="agv | wamv | otter | bream | agv+wamv "
@@ -427,7 +319,6 @@ def init_distributed(args):
         raise RunError("--coordinator, --num-processes and --process-id go together")
     if all(given) and not (args.num_processes >= 1 and 0 <= args.process_id < args.num_processes):
         raise RunError(f"--process-id {args.process_id} must be in [0, --num-processes {args.num_processes})")
-    import jax
 
     # CPU hosts exchange gradients through gloo (XLA's CPU collectives); GPUs use NCCL.
     jax.config.update("jax_cpu_collectives_implementation", "gloo")
@@ -441,9 +332,6 @@ def init_distributed(args):
 
 
 def config_from_args(args):
-    from .dqn import TrainConfig, VEHICLES_BY_DOMAIN, preset
-    from .presets import domain_of
-
     overrides = {}
     fields = {f.name for f in dataclasses.fields(TrainConfig)}
     for item in args.set:
@@ -467,7 +355,6 @@ def config_from_args(args):
         config = preset(args.preset, **overrides)
     except (TypeError, ValueError) as err:
         raise RunError(str(err)) from None
-    from .scenarios import ScenarioError, load_scenario
 
     # Every scenario of the mix is read before any run folder exists.
     for spec in config.scenarios:
@@ -486,8 +373,6 @@ def main(argv=None) -> int:
         init_distributed(args)
         if args.resume and not args.out:
             raise RunError("--resume needs --out, the run folder to continue")
-        import jax
-
         if jax.process_count() > 1 and not args.out:
             raise RunError(f"a run over {jax.process_count()} processes needs --out, a folder all of them see")
         out = args.out or os.path.join(
@@ -498,8 +383,6 @@ def main(argv=None) -> int:
     except RunError as err:
         print(f"jaxnav.train: error: {err}", file=sys.stderr)
         return 2
-    import jax
-
     if jax.process_index() == 0:
         print(json.dumps(summary))
     return 0

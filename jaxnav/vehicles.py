@@ -139,16 +139,6 @@ BREAM = VesselParams(
 
 AGV = DiffDriveParams()
 
-PRESETS = {"agv": (DIFF_DRIVE, AGV), "wamv": (VESSEL, WAMV), "otter": (VESSEL, OTTER), "bream": (VESSEL, BREAM)}
-
-
-def preset(name: str):
-    """(kind, params) of a named vehicle preset; ValueError naming the choices otherwise."""
-    if name not in PRESETS:
-        raise ValueError(f"unknown vehicle {name!r}; choose one of {sorted(PRESETS)}")
-    return PRESETS[name]
-
-
 def initial_state(position, heading, xp=np) -> VehicleState:
     position = xp.asarray(position)
     pose = xp.stack([position[0], position[1], xp.asarray(heading, dtype=position.dtype)])

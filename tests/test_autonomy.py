@@ -79,7 +79,8 @@ def test_control_step_arms_and_drops_the_temporary_waypoint():
     near[12] = 0.8
     far = np.full(24, 3.0)
     # Algorithm 1 as printed: the waypoint goes at the first tick with the gate closed.
-    args = (preset.kind, preset.autonomy._replace(release_ticks=0.0), preset.guidance, preset.frontseat)
+    vehicle = preset.params
+    args = (preset.kind, vehicle._replace(autonomy=vehicle.autonomy._replace(release_ticks=0.0)))
     _, s, (_, _, active) = autonomy.control_step(*args, state, near, np.zeros(2), 0.0, 0.5, path, 0, False, 0.1)
     assert not active and not s.has_temp  # gate open between ticks: wait for the tick
     _, s, (desired, _, active) = autonomy.control_step(*args, s, near, np.zeros(2), 0.0, 0.5, path, 0, True, 0.1)
@@ -100,8 +101,8 @@ def test_release_ticks_hold_the_last_waypoint_without_consulting_the_agent(relea
     near = np.full(24, 3.0)
     near[12] = 0.8
     far = np.full(24, 3.0)
-    params = preset.autonomy._replace(release_ticks=float(release_ticks))
-    args = (preset.kind, params, preset.guidance, preset.frontseat)
+    vehicle = preset.params
+    args = (preset.kind, vehicle._replace(autonomy=vehicle.autonomy._replace(release_ticks=float(release_ticks))))
     step = lambda s, ranges, action: autonomy.control_step(*args, s, ranges, np.zeros(2), 0.0, 0.5, path, action,
                                                            True, 0.1)
     _, s, (_, _, active) = step(autonomy.autonomy_init(np.zeros(2), 0.0), near, 0)
@@ -130,14 +131,14 @@ def test_a_held_tick_is_not_an_agent_decision():
     preset = presets.AGV
     path = Path(points=np.array([[0.0, 0.0], [20.0, 0.0]]), count=np.int32(2))
     world = pack_world([(1.2, 0.0, 0.2, 0.0, 0.0)], [], 4, 4, np.float64)
-    state = sim.initial_sim_state(preset, world, np.zeros(2), 0.0, np)
+    state = sim.initial_sim_state(world, np.zeros(2), 0.0, np)
     env = sim.Environment(wind=np.zeros(2), current=np.zeros(2))
     near = np.full(24, 3.0)
     near[12] = 0.8
     far = np.full(24, 3.0)
     flags = []
     for ranges in (near, far, far):
-        state, info = sim.sim_step(preset, state, path, env, 2, True, 0.1, 24, ranges=ranges)
+        state, info = sim.sim_step(preset.kind, preset.params, state, path, env, 2, True, 0.1, 24, ranges=ranges)
         flags.append((bool(info["active"]), bool(info["consulted"])))
-    assert preset.autonomy.release_ticks == 1.0
+    assert preset.params.autonomy.release_ticks == 1.0
     assert flags == [(True, True), (True, False), (False, False)]

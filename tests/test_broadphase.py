@@ -1,6 +1,5 @@
-"""The environment's broad phase: bit compaction against NumPy, the near world against
-brute force, and batch decisions through it bit-identical to the full world, on the
-fast path and on the fallback."""
+"""The broad phase: bit compaction against NumPy and the near world against brute force
+(batch decisions through it: ``test_vec``)."""
 
 import jax
 import jax.numpy as jnp
@@ -8,7 +7,6 @@ import numpy as np
 import pytest
 
 from jaxnav.broadphase import first_true, near_world
-from jaxnav.env import NavEnv
 from jaxnav.world import point_segment_distance
 
 
@@ -48,35 +46,3 @@ def test_near_world_holds_every_primitive_within_reach():
         assert bool(complete[i]) == (len(want_c) <= 4 and len(want_s) <= 16)
         if complete[i]:
             assert got_c == want_c and got_s == want_s
-
-
-@pytest.mark.parametrize("vehicle,slots", [("agv", (4, 16)), ("agv", (1, 1)), ("wamv", (4, 16))])
-def test_batch_decisions_through_the_broad_phase_equal_the_full_world(vehicle, slots):
-    """12 decisions of 32 envs with random actions: every output of ``batch_step_env``
-    equals vmapped ``step_env`` exactly. (1, 1) slots overflow in some env at most
-    decisions, so the batch fallback is what runs there."""
-    env = NavEnv(vehicle, broadphase_slots=slots, broadphase_min_envs=1)
-    params = env.default_params()
-    n = 32
-    _, state = jax.jit(jax.vmap(env.reset, (0, None)))(jax.random.split(jax.random.key(0), n), params)
-
-    @jax.jit
-    def both(keys, state, actions):
-        through = env.batch_step_env(keys, state, actions, params)
-        full = jax.vmap(env.step_env, (0, 0, 0, None))(keys, state, actions, params)
-        exact = jax.vmap(lambda *x: env._step_env(*x, params, True)[1])(keys, state, actions)
-        return through, full, exact
-
-    exact_share = []
-    for t in range(12):
-        k_a, k_s = jax.random.split(jax.random.key(10 + t))
-        actions = jax.random.randint(k_a, (n,), 0, 5)
-        got, want, exact = both(jax.random.split(k_s, n), state, actions)
-        for a, b in zip(jax.tree.leaves(got), jax.tree.leaves(want)):
-            np.testing.assert_array_equal(a, b)
-        exact_share.append(float(np.mean(exact)))
-        state = want[1]  # envs that finished keep stepping (no reset): still a valid comparison
-    if slots == (1, 1):
-        assert min(exact_share) < 1.0  # the fallback ran
-    else:
-        assert np.mean(exact_share) > 0.95  # the broad phase ran

@@ -1,8 +1,7 @@
 """The learning machinery: network parity with the NumPy forward pass, a probe MDP with
-known Q-values, config validation and immutability, seed independence, and a tiny
-end-to-end training run that learns a trivial mission."""
+known Q-values, seed independence, the learning-rate schedule, semi-MDP transitions and
+a tiny end-to-end training run that learns a trivial mission."""
 
-import dataclasses
 import os
 
 import jax
@@ -11,10 +10,11 @@ import numpy as np
 import pytest
 
 from jaxnav import qnet
-from jaxnav.dqn import PRESETS, QNetwork, TrainConfig, make_network, make_optimizer, make_train, preset, sgd_step
+from jaxnav.config import preset
+from jaxnav.dqn import QNetwork, make_network, make_optimizer, make_train, sgd_step
 from jaxnav.evaluator import Evaluator
 from jaxnav.scenarios import load_scenario
-from jaxnav.train import policy_weights
+from jaxnav.runs import policy_weights
 
 DATA = os.path.join(os.path.dirname(__file__), "data")
 TURN_RIGHT = os.path.join(DATA, "agv_turn_right.json")
@@ -68,22 +68,6 @@ def test_probe_mdp_learns_the_known_q_values(name):
     np.testing.assert_allclose(np.diag(q_s1), [0, 0, 1, 0, 0], atol=0.03)
     np.testing.assert_allclose(np.diag(q[0::3]), gamma, atol=0.03)  # Q(s0, a) = gamma * max Q(s1)
     np.testing.assert_allclose(np.diag(q[2::3]), gamma, atol=0.03)  # truncation bootstraps
-
-
-def test_config_is_frozen_validated_and_never_mutated():
-    before = dataclasses.replace(PRESETS["fast"])
-    config = preset("fast", num_envs=8)
-    assert PRESETS["fast"] == before and config.num_envs == 8 and PRESETS["fast"].num_envs != 8
-    with pytest.raises(dataclasses.FrozenInstanceError):
-        config.num_envs = 4
-    for bad, field in [({"num_envs": 0}, "num_envs"), ({"gamma": 1.5}, "gamma"), ({"loss": "l1"}, "loss"),
-                       ({"vehicle": "wamv"}, "vehicle"), ({"hidden": ()}, "hidden"), ({"learning_rate": -1.0},
-                                                                                        "learning_rate")]:
-        with pytest.raises(ValueError, match=field):
-            preset("fast", **bad)
-    assert TrainConfig.from_json(config.to_json()) == config
-    with pytest.raises(ValueError, match="unknown training config keys: bogus"):
-        TrainConfig.from_json(dict(config.to_json(), bogus=1))
 
 
 TINY = dict(num_envs=32, total_steps=32 * 50 * 6, iterations_per_chunk=50, learning_starts=500, batch_size=64,

@@ -1,6 +1,6 @@
-"""The batched environment: batching, determinism, compile count, bounds, missions, collisions."""
+"""The single-env MDP: vmap equals a loop, determinism, compile count, bounds, missions,
+collisions, and one scan per decision equal to scanning every control step."""
 
-import dataclasses
 
 import chex
 import jax
@@ -65,7 +65,8 @@ def test_same_key_same_trajectory_and_one_compile(batched_step):
 def test_observations_bounded_and_finite_with_wind_and_noise(vehicle):
     env = NavEnv(vehicle)
     params = env.default_params()
-    params = params.replace(lidar=params.lidar._replace(noise_std=0.05, dropout_prob=0.05, dropout_nan=1.0),
+    params = params.replace(vehicle=params.vehicle._replace(lidar=params.vehicle.lidar._replace(
+        noise_std=0.05, dropout_prob=0.05, dropout_nan=1.0)),
                             max_wind=8.0)
 
     def run(key):
@@ -132,61 +133,14 @@ def test_collisions_are_detected_against_each_primitive(obstacle):
     assert pose[0] < 4.0  # stopped at the surface, no tunnelling through
 
 
-def test_batch_step_optimistic_resets_go_to_the_finished_envs_in_order():
-    num_envs, num_resets = 5, 2
-    obs, state = jax.vmap(ENV.reset, (0, None))(jax.random.split(jax.random.key(3), num_envs), PARAMS)
-    # Envs 0, 2 and 3 hit the time limit on this decision; 1 and 4 go on.
-    ending = jnp.array([True, False, True, True, False])
-    state = state.replace(time=jnp.where(ending, PARAMS.max_control_steps - 1, 0).astype(jnp.int32))
-    actions = jnp.full(num_envs, 2, jnp.int32)
-    key = jax.random.key(11)
-    out_obs, out_state, _, terminated, truncated, info = jax.jit(ENV.batch_step, static_argnums=4)(
-        key, state, actions, PARAMS, num_resets)
-    np.testing.assert_array_equal(info["done"], ending)
-    # Reference: the same per-env decisions and the same fresh layouts, by hand.
-    k_step, k_reset = jax.random.split(key)
-    ref_obs, ref_state, *_ = jax.vmap(ENV.step_env, (0, 0, 0, None))(jax.random.split(k_step, num_envs), state,
-                                                                      actions, PARAMS)
-    fresh_obs, fresh_state = jax.vmap(ENV.reset, (0, None))(jax.random.split(k_reset, num_resets), PARAMS)
-    expected = {0: ("fresh", 0), 1: ("step", 1), 2: ("fresh", 1), 3: ("fresh", 0), 4: ("step", 4)}
-    for i, (source, j) in expected.items():
-        want_obs, want_pose = ((fresh_obs[j], fresh_state.sim.vehicle.pose[j]) if source == "fresh" else
-                               (ref_obs[j], ref_state.sim.vehicle.pose[j]))
-        # Separately compiled programs may round differently (fusion): 1e-6 tolerance.
-        np.testing.assert_allclose(out_obs[i], want_obs, atol=1e-6)
-        np.testing.assert_allclose(out_state.sim.vehicle.pose[i], want_pose, atol=1e-6)
-    np.testing.assert_allclose(info["final_obs"], ref_obs, atol=1e-6)
-    assert int(out_state.time[0]) == 0 and int(out_state.time[1]) == int(ref_state.time[1])
-
-
-def test_mixed_env_is_each_vehicle_on_its_share_of_the_batch():
-    from jaxnav.env import MixedEnv
-
-    mixed = MixedEnv(("agv", "wamv"))
-    params = mixed.default_params()
-    key = jax.random.key(5)
-    obs, state = mixed.batch_reset(key, 4, params)
-    assert obs.shape == (4, 28) and len(state) == 2
-    actions = jnp.array([0, 1, 3, 4], jnp.int32)
-    out = jax.jit(mixed.batch_step, static_argnums=4)(jax.random.key(6), state, actions, params, 2)
-    keys = jax.random.split(jax.random.key(6), 2)
-    for i, env in enumerate(mixed.envs):
-        ref = jax.jit(env.batch_step, static_argnums=4)(keys[i], state[i], actions[2 * i:2 * i + 2], params[i], 1)
-        np.testing.assert_allclose(out[0][2 * i:2 * i + 2], ref[0], atol=1e-6)
-        np.testing.assert_allclose(out[2][2 * i:2 * i + 2], ref[2], atol=1e-4)
-        np.testing.assert_allclose(out[1][i].sim.vehicle.pose, ref[1].sim.vehicle.pose, atol=1e-5)
-    with pytest.raises(ValueError, match="divisible"):
-        mixed.batch_reset(key, 3, params)
-
-
 def test_one_scan_per_decision_equals_scanning_every_control_step():
     """The env casts the LiDAR once per decision (Algorithm 1 reads it only at the tick);
     the closed loop must match ``sim.rollout``, which scans at every control step."""
     from jaxnav.sim import initial_sim_state, rollout
 
     scenario = load_scenario("builtin:agv_square")
-    lidar_clean = PARAMS.lidar._replace(noise_std=0.0, dropout_prob=0.0)
-    params = PARAMS.replace(lidar=lidar_clean, ask_always=jnp.float32(0.0))
+    vehicle = PARAMS.vehicle._replace(lidar=PARAMS.vehicle.lidar._replace(noise_std=0.0, dropout_prob=0.0))
+    params = PARAMS.replace(vehicle=vehicle, ask_always=jnp.float32(0.0))
     world, path, env_wind, pos, heading = ENV.scenario_arrays(scenario)
     decisions, period = 80, ENV.agent_period_steps
     # Start beside the first box so that the gate opens; action 1 (40 deg left) throughout.
@@ -199,9 +153,8 @@ def test_one_scan_per_decision_equals_scanning_every_control_step():
         poses.append(np.asarray(state.sim.vehicle.pose))
         active.append(bool(info["agent_active"]))
         assert not bool(term)
-    preset = dataclasses.replace(ENV.preset, lidar=lidar_clean)
-    sim0 = initial_sim_state(preset, world, start, heading)
-    _, trace = jax.jit(lambda s: rollout(preset, s, path, env_wind, decisions * period,
+    sim0 = initial_sim_state(world, start, heading)
+    _, trace = jax.jit(lambda s: rollout(ENV.kind, vehicle, s, path, env_wind, decisions * period,
                                          policy=lambda obs: jnp.int32(1)))(sim0)
     reference = np.asarray(trace["pose"])[period - 1::period]
     assert sum(active) >= 5  # the agent was really consulted

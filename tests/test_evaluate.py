@@ -7,8 +7,8 @@ import os
 import numpy as np
 import pytest
 
-from jaxnav import evaluate, export, suite
-from jaxnav.presets import AGV
+from jaxnav import evaluate, suite
+from tests.policies import random_policy
 
 DATA = os.path.join(os.path.dirname(__file__), "data")
 POLICY = os.path.join(DATA, "agv_policy_s0.npz")
@@ -18,14 +18,7 @@ KEYS = {"success", "collisions", "waypoints_reached", "mission_completed", "mean
 
 
 def _policy(tmp_path, num_beams):
-    rng = np.random.default_rng(0)
-    weights = {"hidden_0/kernel": rng.normal(size=(4 + num_beams, 8)).astype(np.float32),
-               "hidden_0/bias": np.zeros(8, np.float32),
-               "head/kernel": rng.normal(size=(8, 5)).astype(np.float32), "head/bias": np.zeros(5, np.float32)}
-    manifest = export.build_manifest(weights, hidden=(8,), dueling=False, num_beams=num_beams, vehicle="agv",
-                                     domain="agv", autonomy=AGV.autonomy, lidar=AGV.lidar, agent_period_steps=5,
-                                     dt=0.1)
-    return export.save_policy(str(tmp_path / f"p{num_beams}.npz"), weights, manifest)
+    return random_policy(tmp_path, num_beams)
 
 
 def _refused(argv, capsys):

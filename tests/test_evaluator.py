@@ -11,7 +11,7 @@ import pytest
 
 from jaxnav.env import NavEnv
 from jaxnav.evaluator import episode_records, shared_evaluator, summarize, wilson_interval
-from jaxnav.export import load_policy
+from jaxnav.policy_file import load_policy
 from jaxnav.qnet import q_values
 from jaxnav.scenarios import Disturbances, load_scenario, parse_scenario, size_bucket
 

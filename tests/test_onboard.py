@@ -10,9 +10,9 @@ import sys
 import numpy as np
 import pytest
 
-from jaxnav import export
-from jaxnav.presets import AGV, WAMV
+from jaxnav.presets import WAMV
 from tests.blocker import BLOCK
+from tests.policies import write_policy
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -28,11 +28,7 @@ def policy_file(tmp_path_factory):
     net = QNetwork(hidden=(64, 64))
     params = net.init(jax.random.key(0), jnp.zeros((1, 28)))
     weights = {k: np.asarray(v, np.float32) for k, v in flatten_flax_params(params).items()}
-    manifest = export.build_manifest(weights, hidden=(64, 64), dueling=False, num_beams=24, vehicle="agv",
-                                     domain="agv", autonomy=AGV.autonomy, lidar=AGV.lidar, agent_period_steps=5,
-                                     dt=0.1)
-    path = str(tmp_path_factory.mktemp("policy") / "p.npz")
-    export.save_policy(path, weights, manifest)
+    path = write_policy(tmp_path_factory.mktemp("policy") / "p.npz", weights, hidden=(64, 64))
     return path, net, params
 
 
@@ -114,23 +110,23 @@ import numpy as np
 import jax
 jax.config.update("jax_enable_x64", True)
 import jax.numpy as jnp
-from jaxnav import export, qnet
+from jaxnav import policy_file, qnet
 from jaxnav.presets import get_preset
 from jaxnav.scenarios import load_scenario
 from jaxnav.sim import initial_sim_state, rollout, scenario_inputs
 
 policy_path, name, steps, out = sys.argv[1:5]
-weights, _ = export.load_policy(policy_path)
+weights, _ = policy_file.load_policy(policy_path)
 scenario = load_scenario(name)
 preset = get_preset(scenario.vehicle)
 world, path, env, position, heading = scenario_inputs(scenario, 16, 64)
 as64 = lambda tree: jax.tree.map(lambda x: jnp.asarray(x, jnp.float64) if np.asarray(x).dtype.kind == "f"
                                  else jnp.asarray(x), tree)
 world, path, env = as64(world), as64(path), as64(env)
-state = initial_sim_state(preset, world, jnp.asarray(position, jnp.float64), jnp.float64(heading), jnp)
+state = initial_sim_state(world, jnp.asarray(position, jnp.float64), jnp.float64(heading), jnp)
 w = {k: jnp.asarray(v) for k, v in weights.items()}
 policy = lambda obs: jnp.argmax(qnet.q_values(w, obs.astype(jnp.float32), jnp)).astype(jnp.int32)
-_, trace = jax.jit(lambda s: rollout(preset, s, path, env, int(steps), policy=policy))(state)
+_, trace = jax.jit(lambda s: rollout(preset.kind, preset.params, s, path, env, int(steps), policy=policy))(state)
 np.savez(out, pose=np.asarray(trace["pose"]), valid=np.asarray(trace["valid"]), active=np.asarray(trace["active"]))
 """
 

@@ -46,7 +46,7 @@ def test_heading_measurement_difference_is_wrapped():
 
 
 def test_gain_switching_selects_the_aggressive_set():
-    fs = presets.AGV.frontseat
+    fs = presets.AGV.params.frontseat
     assert select_gains(True, fs.heading, fs.heading_avoid) == fs.heading_avoid
     assert select_gains(False, fs.heading, fs.heading_avoid) == fs.heading
     cmd_n, _ = frontseat_step(DIFF_DRIVE, fs, frontseat_init(0.0, 0.5), 0.2, 0.0, 0.5, 0.1, active=False)
@@ -55,7 +55,7 @@ def test_gain_switching_selects_the_aggressive_set():
 
 
 def test_vessel_command_is_two_thrusts_within_limits():
-    p = presets.WAMV.frontseat
+    p = presets.WAMV.params.frontseat
     rng = np.random.default_rng(0)
     for surge, yaw in rng.uniform(-1000, 1000, (200, 2)):
         t = allocate_thrust(p, surge, yaw)

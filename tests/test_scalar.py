@@ -84,9 +84,9 @@ def test_closed_loop_of_algorithm_1_guidance_and_pid_matches_numpy(vehicle, law)
     position, heading, speed = points[0] + rng.normal(size=2), float(rng.uniform(-3, 3)), 0.5
     state_n = autonomy.autonomy_init(np.asarray(position), heading, np)
     state_s = autonomy.autonomy_init(Vec2(*position), heading, sx)
-    args = (preset.kind, preset.autonomy, preset.guidance, preset.frontseat)
+    args = (preset.kind, preset.params)
     active_steps = 0
-    threshold, max_range = preset.autonomy.safety_threshold, preset.autonomy.max_range
+    threshold, max_range = preset.params.autonomy.safety_threshold, preset.params.autonomy.max_range
     for k in range(400):
         ranges = np.full(24, max_range)
         if rng.uniform() < 0.5:
@@ -118,7 +118,7 @@ def test_observation_matches_an_independent_formula():
     """Eq. 6 from a Vec2 position/objective (the vehicle's call) against the formula
     written out here with NumPy."""
     rng = np.random.default_rng(3)
-    params = presets.WAMV.autonomy
+    params = presets.WAMV.params.autonomy
     for _ in range(100):
         ranges = rng.uniform(0, params.max_range, 24)
         pos, goal, heading = rng.uniform(-300, 300, 2), rng.uniform(-300, 300, 2), rng.uniform(-4, 4)

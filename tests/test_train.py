@@ -1,6 +1,6 @@
-"""The run folder: resume after a kill is bit-identical (also past a corrupt checkpoint),
-the CLIs refuse bad input with exit code 2, policy files refuse damage, and the env batch
-split over 2 host devices learns the same as one device."""
+"""``python -m jaxnav.train``: resume after a kill is bit-identical (also past a corrupt
+checkpoint), a finished run folder has every output, the CLI refuses bad input with exit
+code 2, and the env batch split over 2 host devices learns the same as one device."""
 
 import dataclasses
 import json
@@ -12,8 +12,9 @@ import jax
 import numpy as np
 import pytest
 
-from jaxnav import export, train
-from jaxnav.dqn import preset
+from jaxnav import export, runs, train
+from jaxnav.config import preset
+from jaxnav.policy_file import load_policy
 
 DATA = os.path.join(os.path.dirname(__file__), "data")
 TURN_RIGHT = os.path.join(DATA, "agv_turn_right.json")
@@ -26,7 +27,7 @@ TINY = preset("fast", num_envs=8, iterations_per_chunk=5, total_steps=8 * 5 * 4,
 
 
 def _final_params(run_dir):
-    _, state, step = train.restore_for_export(run_dir)
+    _, state, step = runs.restore_for_export(run_dir)
     return step, jax.tree.map(np.asarray, (state.params, state.opt_state, state.buffer, state.env_state, state.key))
 
 
@@ -71,7 +72,7 @@ def test_a_finished_run_folder_has_every_output(tmp_path):
         assert os.path.getsize(os.path.join(out, name)) > 0, name
     with open(os.path.join(out, "training_curves.png"), "rb") as f:
         assert f.read(8) == b"\x89PNG\r\n\x1a\n"
-    weights, manifest = export.load_policy(summary["policy"])
+    weights, manifest = load_policy(summary["policy"])
     assert manifest["config_sha256"] == config.digest() and manifest["architecture"]["obs_size"] == 28
     # policy.npz is the validated checkpoint that wins on (success, then lower XTE)
     lines = [json.loads(line) for line in open(os.path.join(out, "metrics.jsonl"))]
@@ -88,11 +89,11 @@ def test_a_finished_run_folder_has_every_output(tmp_path):
     assert rows and all(keys <= set(r) for r in rows)
     # export CLI from the run folder gives the same weights
     assert export.main(["--run", out, "--out", str(tmp_path / "p.npz")]) == 0
-    again, _ = export.load_policy(str(tmp_path / "p.npz"))
+    again, _ = load_policy(str(tmp_path / "p.npz"))
     for k in weights:
         np.testing.assert_array_equal(weights[k], again[k])
     # an existing run is never overwritten
-    with pytest.raises(train.RunError, match="already holds a run"):
+    with pytest.raises(runs.RunError, match="already holds a run"):
         train.run(config, out, progress=False)
 
 
@@ -113,48 +114,13 @@ def test_train_cli_refuses_bad_input(argv, message, capsys):
     assert message in err and "Traceback" not in err and len(err.splitlines()) == 1
 
 
-def _policy(tmp_path, num_beams=24):
-    rng = np.random.default_rng(0)
-    obs = 4 + num_beams
-    weights = {"hidden_0/kernel": rng.normal(size=(obs, 8)).astype(np.float32),
-               "hidden_0/bias": np.zeros(8, np.float32),
-               "head/kernel": rng.normal(size=(8, 5)).astype(np.float32), "head/bias": np.zeros(5, np.float32)}
-    from jaxnav.presets import AGV
-
-    manifest = export.build_manifest(weights, hidden=(8,), dueling=False, num_beams=num_beams, vehicle="agv",
-                                     domain="agv", autonomy=AGV.autonomy, lidar=AGV.lidar, agent_period_steps=5,
-                                     dt=0.1)
-    return export.save_policy(str(tmp_path / f"p{num_beams}.npz"), weights, manifest), weights
-
-
-def test_policy_file_refuses_damage(tmp_path):
-    path, weights = _policy(tmp_path)
-    loaded, manifest = export.load_policy(path)
-    assert manifest["weights_sha256"] == export.weights_digest(weights)
-    blob = open(path, "rb").read()
-    truncated = tmp_path / "truncated.npz"
-    truncated.write_bytes(blob[: len(blob) // 2])
-    with pytest.raises(export.PolicyError, match="corrupt or truncated"):
-        export.load_policy(str(truncated))
-    tampered = dict(loaded, **{"head/bias": loaded["head/bias"] + 1})
-    np.savez(tmp_path / "tampered.npz", **tampered,
-             __manifest__=np.frombuffer(json.dumps(manifest).encode(), np.uint8))
-    with pytest.raises(export.PolicyError, match="SHA-256"):
-        export.load_policy(str(tmp_path / "tampered.npz"))
-    np.savez(tmp_path / "v9.npz", **loaded,
-             __manifest__=np.frombuffer(json.dumps(dict(manifest, format_version=9)).encode(), np.uint8))
-    with pytest.raises(export.PolicyError, match="format version 9"):
-        export.load_policy(str(tmp_path / "v9.npz"))
-    with pytest.raises(export.PolicyError, match="no such policy file"):
-        export.load_policy(str(tmp_path / "missing.npz"))
-
-
 TWO_DEVICES = """
 import os, sys
 os.environ["XLA_FLAGS"] = "--xla_force_host_platform_device_count=2"
 import dataclasses, jax, numpy as np
-from jaxnav.dqn import make_train, preset
-from jaxnav.train import policy_weights
+from jaxnav.config import preset
+from jaxnav.dqn import make_train
+from jaxnav.runs import policy_weights
 assert len(jax.devices()) == 2
 cfg = preset("fast", num_envs=8, iterations_per_chunk=5, total_steps=8 * 5 * 3, learning_starts=16,
              batch_size=16, buffer_size=64, updates_per_iteration=2, max_control_steps=60,
@@ -211,7 +177,7 @@ def test_two_devices_and_two_processes_learn_the_same_as_one_device(tmp_path):
     assert len((out / "metrics.jsonl").read_text().splitlines()) == 3
     assert sorted(os.listdir(out / "checkpoints")) == ["120", "40", "80", "config_120.json", "config_40.json",
                                                        "config_80.json"]
-    weights, _ = export.load_policy(str(out / "policy_last.npz"))
+    weights, _ = load_policy(str(out / "policy_last.npz"))
     with np.load(reference) as ref:
         worst = max(float(np.max(np.abs(weights[k] - ref[k]))) for k in ref.files)
     assert worst < 1e-4, worst

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from jaxnav import vehicles as V
+from jaxnav.presets import get_preset
 
 DT = 0.1
 
@@ -22,7 +23,7 @@ def run_vessel(params, command, steps, wind=(0.0, 0.0), current=(0.0, 0.0), stat
 
 @pytest.mark.parametrize("name", ["wamv", "otter", "bream"])
 def test_steady_surge_where_thrust_equals_damping(name):
-    _, params = V.preset(name)
+    params = get_preset(name).params.dynamics
     thrust = 2 * params.max_thrust
     # In still air the hull's own motion makes a head wind: air drag cx u^2 adds to Xuu.
     d1, d2 = params.damping_linear[0], params.damping_quadratic[0] + params.wind_coefficients[0]
@@ -62,7 +63,7 @@ def test_wamv_steady_turn_closed_form():
 
 @pytest.mark.parametrize("name", ["wamv", "otter", "bream"])
 def test_mirrored_thrust_mirrors_path(name):
-    _, p = V.preset(name)
+    p = get_preset(name).params.dynamics
     _, left = run_vessel(p, [0.3 * p.max_thrust, 0.8 * p.max_thrust], 300)
     _, right = run_vessel(p, [0.8 * p.max_thrust, 0.3 * p.max_thrust], 300)
     np.testing.assert_allclose(left[:, 0], right[:, 0], atol=1e-9)
@@ -85,7 +86,7 @@ def test_wind_drift_direction_and_speed():
 
 @pytest.mark.parametrize("name", ["wamv", "otter", "bream"])
 def test_current_carries_zero_thrust_vessel(name):
-    _, p = V.preset(name)
+    p = get_preset(name).params.dynamics
     current = np.array([0.4, -0.3])
     # Start at rest over ground: water-relative velocity is minus the current.
     start = V.VehicleState(pose=np.array([0.0, 0.0, 0.7]),
@@ -98,7 +99,7 @@ def test_current_carries_zero_thrust_vessel(name):
 
 @pytest.mark.parametrize("name", ["wamv", "otter", "bream"])
 def test_no_blow_up_at_max_thrust_and_wind(name):
-    _, p = V.preset(name)
+    p = get_preset(name).params.dynamics
     rng = np.random.default_rng(0)
     state = V.initial_state(np.zeros(2), 0.0)
     for k in range(3000):
@@ -155,8 +156,3 @@ def test_jax_matches_numpy():
     for _ in range(50):
         sj, sn = f(sj), V.vessel_step(V.WAMV, sn, cmd, wind, cur, DT)
     np.testing.assert_allclose(sj.pose, sn.pose, atol=1e-3)
-
-
-def test_unknown_preset_names_choices():
-    with pytest.raises(ValueError, match="unknown vehicle 'boat'"):
-        V.preset("boat")

@@ -30,13 +30,14 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .. import AGENT_BEAMS, CONTROL_DT_S
 from .. import _scalar as sx
 from .. import geo
 from .._scalar import Vec2
 from ..autonomy import (autonomy_init, build_observation, control_step, gate_open, objective_waypoint, resample_scan,
                         scan_sectors, sector_plan)
-from ..export import check_observation, load_policy
 from ..ilos import ILOS, Path
+from ..policy_file import check_observation, load_policy
 from ..presets import get_preset
 from ..qnet import layers, q_values
 
@@ -98,7 +99,7 @@ class Autonomy:
     def __init__(self, agent: Agent | None, vehicle: str, mission, loop: bool = False, laps: int = 1,
                  frame: str = "geodetic", origin=None, agent_period_s: float | None = None, law: str = ILOS,
                  max_scan_age_s: float = 1.0, max_fix_speed_mps: float = 15.0, max_fix_rejects: int = 5,
-                 dt: float = 0.1):
+                 dt: float = CONTROL_DT_S):
         self.preset = get_preset(vehicle)
         self.agent = agent
         self.max_scan_age = float(max_scan_age_s)
@@ -107,16 +108,17 @@ class Autonomy:
         self.law = law
         self.dt = float(dt)
         if agent is not None:
-            check_observation(agent.manifest, 24, agent.path)
+            check_observation(agent.manifest, AGENT_BEAMS, agent.path)
             trained = agent.manifest["trained_with"]
             period = agent_period_s if agent_period_s is not None else trained["agent_period_steps"] * self.dt
         else:
             period = agent_period_s if agent_period_s is not None else 0.5
         self.agent_period_s = float(period)
-        self.num_beams = 24
+        self.num_beams = AGENT_BEAMS
         # Without an agent the gate never opens: mission following only.
-        self.autonomy = self.preset.autonomy if agent is not None else self.preset.autonomy._replace(
-            safety_threshold=-1.0)
+        vehicle = self.preset.params
+        self.params = vehicle if agent is not None else vehicle._replace(
+            autonomy=vehicle.autonomy._replace(safety_threshold=-1.0))
         points = np.asarray(mission, np.float64)
         if points.ndim != 2 or points.shape[1] != 2 or len(points) < 2 or not np.all(np.isfinite(points)):
             raise ValueError("mission must be at least two finite (lat, lon) or (x, y) points")
@@ -172,7 +174,7 @@ class Autonomy:
         self.position, self.last_fix_time = fix, t
 
     def _scan(self, t, ranges, angle_min, angle_increment, scan_time, diag):
-        p = self.preset
+        p = self.params
         ranges = np.asarray(ranges, np.float64) if ranges is not None else np.zeros(0)
         ok = ranges.ndim == 1 and ranges.size > 0 and _finite(angle_min) and _finite(angle_increment)
         if ok and self.scan_length is None:
@@ -205,7 +207,6 @@ class Autonomy:
         along the heading; ranges (N,) metres with beam i at angle_min + i * angle_increment
         (rad, CCW from the bow). Returns mode, command, desired heading/speed, temporary
         waypoint, action and diagnostics."""
-        p = self.preset
         diag = dict(_CLEAN)
         t = float(t)
         if not _finite(compass_deg):
@@ -231,12 +232,12 @@ class Autonomy:
         if tick:
             self.last_tick = t
         q = None
-        if tick and self.agent is not None and gate_open(self.autonomy, sectors, np):
+        if tick and self.agent is not None and gate_open(self.params.autonomy, sectors, np):
             goal = objective_waypoint(self.path, self.state.guidance, sx)
-            obs = build_observation(self.autonomy, sectors, position, yaw, goal, np)
+            obs = build_observation(self.params.autonomy, sectors, position, yaw, goal, np)
             self.action, q = self.agent.act(obs)
         command, self.state, (desired, xte, active) = control_step(
-            p.kind, self.autonomy, p.guidance, p.frontseat, self.state, sectors, position, yaw, speed, self.path,
+            self.preset.kind, self.params, self.state, sectors, position, yaw, speed, self.path,
             self.action, tick, self.dt, self.law, xp=sx)
         temp = None
         if active:
@@ -245,6 +246,6 @@ class Autonomy:
                 else list(tw)
         return {"mode": "avoid" if active else "mission", "command": list(command),
                 "desired_heading_deg": geo.yaw_to_compass(desired, xp=sx), "cruise_speed": float(
-                    p.frontseat.cruise_speed), "action": self.action if active else None,
+                    self.params.frontseat.cruise_speed), "action": self.action if active else None,
                 "q_values": None if q is None else q.tolist(), "temp_waypoint": temp,
                 "xte_m": xte, "mission_done": bool(self.state.guidance.done), "diagnostics": diag}

@@ -25,9 +25,9 @@ import sys
 import numpy as np
 
 from . import Agent, Autonomy
-from .. import geo, lidar, vehicles
-from ..export import PolicyError
-from ..scenarios import ScenarioError, load_scenario
+from .. import AGENT_BEAMS, geo, lidar, vehicles
+from ..policy_file import PolicyError
+from ..scenarios import ScenarioError, load_scenario, size_bucket
 from ..world import advance, footprint_clearance
 
 
@@ -39,22 +39,23 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
     Returns completed, collided, steps and ``poses`` (T, 3): the vehicle pose (x, y m, yaw
     rad ENU) after each control step that was taken, and ``active`` (T,) bool.
     """
-    preset = auto.preset
-    world = scenario.world(16, 64)
+    kind, params = auto.preset.kind, auto.params
+    circles, segments, _ = size_bucket(scenario)
+    world = scenario.world(circles, segments)
     state = vehicles.initial_state(np.asarray(scenario.start_position, np.float64),
                                    np.float64(math.radians(scenario.start_heading_deg)), np)
     # The simulated scan has the agent's own beams at the sector centres.
-    step_angle = preset.lidar.fov / 24
-    angle_min = -preset.lidar.fov / 2 + step_angle / 2
+    step_angle = params.lidar.fov / AGENT_BEAMS
+    angle_min = -params.lidar.fov / 2 + step_angle / 2
     wind, current = np.asarray(scenario.wind, float), np.asarray(scenario.current, float)
     steps = int(round(scenario.time_limit_s / auto.dt)) if steps is None else int(steps)
     collided, out, poses, active = False, {}, [], []
     for k in range(steps):
         t = k * auto.dt
         pose = state.pose
-        ranges = lidar.scan(world, pose[:2], pose[2], preset.lidar, 24)
+        ranges = lidar.scan(world, pose[:2], pose[2], params.lidar, AGENT_BEAMS)
         fix = geo.enu_to_geodetic(pose[0], pose[1], *auto.origin) if geodetic else (pose[0], pose[1])
-        if preset.kind == vehicles.DIFF_DRIVE:
+        if kind == vehicles.DIFF_DRIVE:
             speed = state.velocity[0]
         else:
             g = vehicles.ground_velocity(state, current, np)
@@ -62,11 +63,11 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
         out = auto.step(t, fix[0], fix[1], geo.yaw_to_compass(pose[2]), speed, ranges, angle_min, step_angle)
         if out["mission_done"]:
             break
-        state = vehicles.step(preset.kind, preset.dynamics, state, np.asarray(out["command"]), wind, current, auto.dt)
+        state = vehicles.step(kind, params.dynamics, state, np.asarray(out["command"]), wind, current, auto.dt)
         world = advance(world, auto.dt)
         poses.append(np.array(state.pose, np.float64))
         active.append(out["mode"] == "avoid")
-        if footprint_clearance(world, np.asarray(state.pose), preset.dynamics.half_length, np) <= preset.dynamics.radius:
+        if footprint_clearance(world, np.asarray(state.pose), params.dynamics.half_length, np) <= params.dynamics.radius:
             collided = True
             break
     return {"completed": bool(out.get("mission_done")), "collided": collided, "steps": len(poses),

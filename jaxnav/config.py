@@ -1,0 +1,189 @@
+"""``TrainConfig``: every number of a training run, and the named presets.
+
+Imports no JAX, so ``python -m jaxnav.train --help`` can list every field with its
+default and help text (``field_help``) without loading the accelerator stack. A frozen
+dataclass: ``dataclasses.replace`` (or ``preset(name, **overrides)``) makes a modified
+copy, ``validate`` names every bad field at once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+
+from . import DEFAULT_VEHICLE
+
+LOSSES = ("huber", "mse")
+OPTIMIZERS = ("adam", "rmsprop")
+EPSILON_SCHEDULES = ("linear", "per_episode")
+LR_SCHEDULES = ("constant", "linear")
+TRANSITIONS = ("agent", "decision")
+# Training domains: the scenario domains, and "both": the batch split between the
+# ground robot and the WAM-V (vec.MixedEnv).
+TRAIN_DOMAINS = ("agv", "asv", "both")
+VEHICLES_BY_DOMAIN = {"agv": ("agv",), "asv": ("wamv", "otter", "bream"),
+                      "both": (f"{DEFAULT_VEHICLE['agv']}+{DEFAULT_VEHICLE['asv']}",)}
+
+
+def _field(default, help: str):  # noqa: A002 - argparse's name for it
+    return dataclasses.field(default=default, metadata={"help": help})
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    """Every number of a run. Each field's ``metadata["help"]`` is its documentation
+    (the README's tuning history says why the defaults are what they are)."""
+
+    domain: str = _field("agv", "agv (ground robot), asv (a vessel) or both (half the envs each, one agent)")
+    vehicle: str = _field("agv", "vehicle preset trained on: agv | wamv | otter | bream | agv+wamv")
+    # 512: the same decisions in half the iterations of 256, faster and as competent.
+    num_envs: int = _field(512, "parallel environments per seed")
+    total_steps: int = _field(1_536_000, "agent decisions summed over the envs, per seed")
+    num_seeds: int = _field(1, "independent agents trained side by side (vmapped)")
+    seed: int = _field(0, "PRNG seed: the same seed reproduces the run exactly")
+    # network
+    hidden: tuple = _field((64, 64), "widths of the Q-network's ReLU hidden layers")
+    dropout: float = _field(0.0, "dropout after the last hidden layer (training only)")
+    dueling: bool = _field(False, "dueling head (V + A - mean A) instead of a linear one")
+    double: bool = _field(True, "double DQN target (online argmax, target value)")
+    # optimisation
+    loss: str = _field("huber", "TD loss: huber | mse")
+    optimizer: str = _field("adam", "adam | rmsprop")
+    learning_rate: float = _field(3e-4, "initial learning rate")
+    rmsprop_decay: float = _field(0.9, "RMSprop's rho")
+    # A constant rate let the greedy policy degrade late in the default run.
+    lr_schedule: str = _field("linear", "constant, or linear decay to lr_end_fraction x learning_rate")
+    lr_end_fraction: float = _field(0.1, "final learning rate as a share of the initial one (linear schedule)")
+    max_grad_norm: float = _field(10.0, "global gradient-norm clip")
+    gamma: float = _field(0.99, "discount per agent decision")
+    batch_size: int = _field(256, "transitions per gradient step")
+    # A third of the default run's transitions: a 131k buffer peaked early and degraded.
+    buffer_size: int = _field(1_048_576, "replay capacity in transitions (rounded to a multiple of num_envs)")
+    learning_starts: int = _field(10_000, "decisions collected before the first gradient step")
+    updates_per_iteration: int = _field(4, "gradient steps per decision of every env (replay ratio x num_envs / batch)")
+    target_update_every: int = _field(250, "gradient steps between target-network updates")
+    tau: float = _field(1.0, "1: hard target copy; < 1: Polyak averaging at each target update")
+    # exploration
+    epsilon_schedule: str = _field("linear", "linear (over epsilon_fraction of the run) | per_episode (x decay)")
+    epsilon_start: float = _field(1.0, "initial exploration rate")
+    epsilon_end: float = _field(0.05, "final exploration rate")
+    epsilon_fraction: float = _field(0.3, "linear: share of total_steps to reach epsilon_end")
+    epsilon_decay: float = _field(0.99, "per_episode: epsilon x= decay at each episode end of an env")
+    # environment
+    # Consulting the agent only while the gate is open, as on the vehicle, trained better.
+    ask_always: bool = _field(False, "the agent commands at every decision, not only while Algorithm 1's gate is open")
+    transitions: str = _field("agent", "agent: semi-MDP transitions between agent decisions | decision: every decision")
+    agent_period_steps: int = _field(5, "control steps (0.1 s) per agent decision: 5 = 2 Hz")
+    max_control_steps: int = _field(3000, "training episode limit in control steps (the paper used 6,000)")
+    scenarios: tuple = _field((), "fixed layouts mixed into resets (built-in names or JSON paths); () = the domain's built-ins")
+    generator_prob: float = _field(0.75, "share of resets drawing a procedural layout instead of a fixed one")
+    # A reset costs about a decision; 1/16 still exceeds the envs that finish per decision.
+    reset_fraction: float = _field(0.0625, "fresh layouts drawn per decision as a share of num_envs (optimistic resets)")
+    # loop
+    iterations_per_chunk: int = _field(100, "decisions of every env per jitted chunk (one log line, one progress tick)")
+    checkpoint_every: int = _field(250_000, "decisions between checkpoints (fired when a chunk crosses the boundary)")
+    keep_checkpoints: int = _field(3, "checkpoints kept in the run folder")
+    # With none colliding, the Wilson 95 % upper bound on the collision rate is 3.7 % at 100.
+    eval_episodes: int = _field(100, "randomised episodes per built-in mission in eval.json (0: no evaluation)")
+    validate_every: int = _field(2, "chunks between validations on procedural layouts (0: off, export the last)")
+    validation_layouts: int = _field(32, "procedural layouts of each validation (the same every time)")
+    devices: int = _field(0, "devices the env batch is split over (0: all, of every process under jax.distributed)")
+
+    @property
+    def vehicles(self) -> tuple:
+        """The vehicle presets trained on: ('agv',) or, for domain 'both', ('agv', 'wamv')."""
+        return tuple(str(self.vehicle).split("+"))
+
+    def validate(self) -> "TrainConfig":
+        problems = []
+        if self.domain not in TRAIN_DOMAINS:
+            problems.append(f"domain {self.domain!r} is not one of {TRAIN_DOMAINS}")
+        elif self.vehicle not in VEHICLES_BY_DOMAIN[self.domain]:
+            problems.append(f"vehicle {self.vehicle!r} is not a {self.domain} vehicle "
+                            f"({', '.join(VEHICLES_BY_DOMAIN[self.domain])})")
+        for name in ("num_envs", "total_steps", "num_seeds", "batch_size", "buffer_size", "iterations_per_chunk",
+                     "updates_per_iteration", "target_update_every", "agent_period_steps", "max_control_steps",
+                     "checkpoint_every", "keep_checkpoints"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                problems.append(f"{name} must be a positive integer, got {value!r}")
+        for name in ("learning_starts", "eval_episodes", "devices", "seed", "validate_every", "validation_layouts"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+                problems.append(f"{name} must be a non-negative integer, got {value!r}")
+        for name in ("dueling", "double", "ask_always"):
+            if not isinstance(getattr(self, name), bool):
+                problems.append(f"{name} must be true or false, got {getattr(self, name)!r}")
+        if not self.hidden or any(not isinstance(w, int) or w < 1 for w in self.hidden):
+            problems.append(f"hidden must be a non-empty tuple of positive layer widths, got {self.hidden!r}")
+        checks = [("loss", LOSSES), ("optimizer", OPTIMIZERS), ("epsilon_schedule", EPSILON_SCHEDULES),
+                  ("lr_schedule", LR_SCHEDULES), ("transitions", TRANSITIONS)]
+        for name, allowed in checks:
+            if getattr(self, name) not in allowed:
+                problems.append(f"{name} {getattr(self, name)!r} is not one of {allowed}")
+        ranges = [("dropout", 0.0, 0.95), ("generator_prob", 0.0, 1.0), ("reset_fraction", 1e-9, 1.0),
+                  ("gamma", 0.0, 1.0), ("tau", 1e-6, 1.0), ("epsilon_start", 0.0, 1.0),
+                  ("epsilon_end", 0.0, 1.0), ("epsilon_fraction", 1e-9, 1.0), ("epsilon_decay", 0.0, 1.0),
+                  ("rmsprop_decay", 0.0, 1.0), ("lr_end_fraction", 0.0, 1.0)]
+        for name, lo, hi in ranges:
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not (lo <= value <= hi) or not math.isfinite(value):
+                problems.append(f"{name} must be in [{lo}, {hi}], got {value!r}")
+        if len(self.vehicles) > 1 and isinstance(self.num_envs, int) and self.num_envs % len(self.vehicles):
+            problems.append(f"num_envs {self.num_envs} must be divisible by the {len(self.vehicles)} vehicles "
+                            f"of {self.vehicle!r}")
+        if len(self.vehicles) > 1 and self.scenarios:
+            problems.append("scenarios cannot be given for domain 'both' (each vehicle trains on its own built-ins)")
+        for name in ("learning_rate", "max_grad_norm"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                problems.append(f"{name} must be a positive number, got {value!r}")
+        if problems:
+            raise ValueError("invalid training config: " + "; ".join(problems))
+        return self
+
+    def to_json(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, data: dict) -> "TrainConfig":
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown training config keys: {', '.join(unknown)}")
+        data = dict(data)
+        for name in ("hidden", "scenarios"):
+            if name in data:
+                data[name] = tuple(data[name])
+        return cls(**data).validate()
+
+    def digest(self) -> str:
+        """SHA-256 of the canonical JSON: names a config in exports and checkpoints."""
+        return hashlib.sha256(json.dumps(self.to_json(), sort_keys=True).encode()).hexdigest()
+
+
+def field_help() -> dict:
+    """{field name: (default, help text)} in declaration order, for the CLI."""
+    return {f.name: (f.default, f.metadata.get("help", "")) for f in dataclasses.fields(TrainConfig)}
+
+
+TRAIN_PRESETS = {
+    # What learns fastest on this machine (benchmarks/time_to_competence.py).
+    "fast": TrainConfig(),
+    # The paper / ROBOTIS TurtleBot3 DQN: 3 ReLU layers of 64, dropout 0.2, linear head,
+    # RMSprop 2.5e-4 rho 0.9, batch 64, MSE, hard target copy every 2,000 updates,
+    # epsilon 1.0 x0.99 per episode to 0.05, episodes of 6,000 control steps.
+    "paper": TrainConfig(hidden=(64, 64, 64), dropout=0.2, double=False, loss="mse", optimizer="rmsprop",
+                         learning_rate=2.5e-4, lr_schedule="constant", batch_size=64, updates_per_iteration=1,
+                         target_update_every=2000,
+                         epsilon_schedule="per_episode", max_control_steps=6000, learning_starts=64),
+}
+
+
+def preset(name: str, **overrides) -> TrainConfig:
+    """A named preset with ``overrides`` applied, validated."""
+    if name not in TRAIN_PRESETS:
+        raise ValueError(f"unknown preset {name!r}; choose one of {', '.join(TRAIN_PRESETS)}")
+    return dataclasses.replace(TRAIN_PRESETS[name], **overrides).validate()

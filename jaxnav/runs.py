@@ -1,0 +1,167 @@
+"""Run folders: the config beside the run, Orbax checkpoints of the whole training
+state, and the policy files written from them (as brax keeps ``training/checkpoint.py``).
+
+Layout of a run folder (``jaxnav.train`` documents the rest):
+    config.json                   the full TrainConfig
+    checkpoints/<step>/           Orbax: ``state`` (TrainState) and ``meta`` (JSON)
+    checkpoints/config_<step>.json  the meta beside it, readable without Orbax
+
+A checkpoint that cannot be read is skipped, with a warning, for the one before it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import warnings
+
+import jax
+import numpy as np
+import orbax.checkpoint as ocp
+
+from . import AGENT_BEAMS, CONTROL_DT_S
+from .config import TrainConfig
+from .dqn import trainer_for
+from .policy_file import build_manifest, load_policy, save_policy
+from .presets import get_preset
+from .qnet import flatten_flax_params
+
+CHECKPOINT_DIR = "checkpoints"
+CONFIG_FILE = "config.json"
+METRICS_FILE = "metrics.jsonl"
+BEST_POLICY = "best.npz"
+
+
+class RunError(ValueError):
+    """A run folder or command line that cannot be used; the message names the problem."""
+
+
+# --------------------------------------------------------------------------- the folder
+
+
+def load_run_config(run_dir: str) -> TrainConfig:
+    path = os.path.join(run_dir, CONFIG_FILE)
+    if not os.path.isfile(path):
+        raise RunError(f"{run_dir}: not a run folder (no {CONFIG_FILE})")
+    try:
+        with open(path) as f:
+            return TrainConfig.from_json(json.load(f))
+    except (json.JSONDecodeError, TypeError, ValueError) as err:
+        raise RunError(f"{path}: unreadable config ({err})") from None
+
+
+def check_run_folder(config: TrainConfig, out: str, resume: bool):
+    """Refuse a folder that already holds a run (unless resuming it) or a resume with
+    another config; writes nothing."""
+    if resume:
+        saved = load_run_config(out)
+        if saved != config:
+            changed = [f.name for f in dataclasses.fields(config) if getattr(saved, f.name) != getattr(config, f.name)]
+            raise RunError(f"--resume: the run in {out} was trained with a different config "
+                           f"({', '.join(changed)}); resume with the same options")
+    elif os.path.exists(os.path.join(out, CONFIG_FILE)):
+        raise RunError(f"{out} already holds a run; pass --resume to continue it or choose another --out")
+
+
+def write_config(config: TrainConfig, out: str):
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, CONFIG_FILE), "w") as f:
+        json.dump(config.to_json(), f, indent=2)
+
+
+def read_metrics(path: str) -> list:
+    """The lines of a metrics.jsonl up to the first one cut by a kill (nothing after it is trusted)."""
+    if not os.path.isfile(path):
+        return []
+    lines = []
+    with open(path) as f:
+        for line in f:
+            try:
+                lines.append(json.loads(line))
+            except json.JSONDecodeError:
+                break
+    return lines
+
+
+# --------------------------------------------------------------------------- checkpoints
+
+
+def checkpoint_manager(run_dir: str, keep: int, create: bool = True) -> ocp.CheckpointManager:
+    options = ocp.CheckpointManagerOptions(max_to_keep=keep, create=create, enable_async_checkpointing=False)
+    return ocp.CheckpointManager(os.path.abspath(os.path.join(run_dir, CHECKPOINT_DIR)), options=options)
+
+
+def save_checkpoint(manager, step: int, state, config: TrainConfig, metrics_lines: int):
+    meta = {"config": config.to_json(), "config_sha256": config.digest(), "env_steps": step,
+            "metrics_lines": metrics_lines}
+    manager.save(step, args=ocp.args.Composite(state=ocp.args.StandardSave(state), meta=ocp.args.JsonSave(meta)))
+    manager.wait_until_finished()
+    if jax.process_index() != 0:
+        return
+    with open(os.path.join(str(manager.directory), f"config_{step}.json"), "w") as f:
+        json.dump(meta, f, indent=2)
+
+
+def restore_latest(manager, abstract_state, step: int | None = None):
+    """-> (state, meta) from the newest checkpoint that restores (or exactly ``step``)."""
+    steps = sorted(manager.all_steps(), reverse=True)
+    if step is not None:
+        if step not in steps:
+            raise RunError(f"no checkpoint at step {step}; available: {sorted(steps)}")
+        steps = [step]
+    for candidate in steps:
+        try:
+            restored = manager.restore(candidate, args=ocp.args.Composite(
+                state=ocp.args.StandardRestore(abstract_state), meta=ocp.args.JsonRestore()))
+            return restored["state"], restored["meta"]
+        except Exception as err:  # noqa: BLE001 - any unreadable checkpoint is skipped, loudly
+            warnings.warn(f"checkpoint at step {candidate} could not be restored ({type(err).__name__}: "
+                          f"{str(err)[:200]}); trying the previous one", stacklevel=2)
+    raise RunError(f"{manager.directory}: no checkpoint could be restored")
+
+
+def abstract_state(state):
+    """Shapes, dtypes and shardings of ``state``: what Orbax restores into."""
+    return jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=getattr(x, "sharding", None)),
+                        state)
+
+
+def restore_for_export(run_dir: str, step: int | None = None):
+    """-> (config, state, step) of a run's checkpoint, for ``jaxnav.export``."""
+    config = load_run_config(run_dir)
+    if not os.path.isdir(os.path.join(run_dir, CHECKPOINT_DIR)):
+        raise RunError(f"{run_dir}: no checkpoints folder")
+    trainer = trainer_for(config)
+    abstract = abstract_state(trainer.init(jax.random.PRNGKey(config.seed)))
+    manager = checkpoint_manager(run_dir, config.keep_checkpoints, create=False)
+    state, meta = restore_latest(manager, abstract, step)
+    return config, state, int(meta["env_steps"])
+
+
+# --------------------------------------------------------------------------- policy files
+
+
+def policy_weights(state, seed: int = 0) -> dict:
+    """Seed ``seed``'s online network as the policy file's float32 arrays."""
+    params = jax.device_get(jax.tree.map(lambda x: x[seed], state.params))
+    return {k: np.asarray(v, np.float32) for k, v in flatten_flax_params(params).items()}
+
+
+def export_state(config: TrainConfig, state, out: str, seed: int = 0, step: int | None = None, validation=None,
+                 weights: dict | None = None) -> str:
+    """Write seed ``seed``'s greedy policy (or the given ``weights`` of it) to ``out``."""
+    weights = policy_weights(state, seed) if weights is None else weights
+    vehicle = get_preset(config.vehicles[0]).params
+    manifest = build_manifest(weights, hidden=config.hidden, dueling=config.dueling, num_beams=AGENT_BEAMS,
+                              vehicle=config.vehicle, domain=config.domain, autonomy=vehicle.autonomy,
+                              lidar=vehicle.lidar, agent_period_steps=config.agent_period_steps, dt=CONTROL_DT_S,
+                              config_sha256=config.digest(),
+                              extra={"seed_index": seed, "env_steps": step, "validation": validation})
+    return save_policy(out, weights, manifest)
+
+
+def best_validation(run_dir: str) -> dict | None:
+    """The validation record of a run's best policy so far (None before the first)."""
+    path = os.path.join(run_dir, BEST_POLICY)
+    return load_policy(path)[1]["extra"]["validation"] if os.path.isfile(path) else None
