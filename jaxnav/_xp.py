@@ -1,9 +1,16 @@
-"""Array-namespace dispatch without importing JAX.
+"""Array-namespace dispatch without importing JAX, and the one place that knows the
+namespaces apart.
 
 The guidance, control, geodesy and observation math is written once and runs under
 ``numpy`` on the vehicle and under ``jax.numpy`` in the simulator. A function picks the
 namespace from its arguments: if any leaf is a JAX array or tracer, ``jax.numpy``
 (imported only then); otherwise ``numpy``. This keeps ``jaxnav.onboard`` free of JAX.
+
+Three namespaces: ``jax.numpy`` (batched, traced), ``numpy`` (one vehicle's beams and
+network) and ``_scalar`` (one vehicle's handful of scalars, Python ``math``). Where XLA
+and NumPy want different formulations of the same operation, this module offers it
+once (``wrap_angle``, ``clip``, ``leg_direction``, ``prepend``, ``smallest``, ...); the
+shared math never asks which namespace it runs under.
 """
 
 from __future__ import annotations
@@ -17,6 +24,9 @@ from . import _scalar
 
 PI = math.pi
 TWO_PI = 2.0 * math.pi
+# Up to this many obstacle primitives, XLA gets a loop over them unrolled into a running
+# minimum (it fuses under vmap); above it, and always under NumPy, dense (B, P) arrays.
+UNROLL_MAX_PRIMITIVES = 32
 
 
 def _is_jax(value) -> bool:
@@ -77,7 +87,7 @@ def clip(x, lo, hi, xp):
 def wrap_angle(angle, xp=None):
     """Wrap radians to (-pi, pi]; works elementwise on any array namespace."""
     xp = xp or namespace(angle)
-    if xp is np or xp is _scalar:
+    if not is_traced(xp):
         return PI - xp.mod(PI - angle, TWO_PI)
     # XLA:CPU lowers a float remainder to one scalar fmodf call per element (4.9 ns
     # against 0.5 ns for a vectorised floor, measured at 400k elements): the same
@@ -94,8 +104,62 @@ def materialize(value, xp):
     consumers: XLA otherwise fuses an elementwise chain into every consumer and runs it
     again in each, libm calls (sin, cos, atan2) included, measured as the largest
     fusions of a decision. Identity under NumPy and the scalar namespace."""
-    if xp is np or xp is _scalar:
+    if not is_traced(xp):
         return value
     import jax
 
     return jax.lax.optimization_barrier(value)
+
+
+def is_traced(xp) -> bool:
+    """The namespace is XLA's (``jax.numpy``): batched under vmap, compiled."""
+    return xp is not np and xp is not _scalar
+
+
+def default_float(xp):
+    """The float dtype of fresh arrays: float64 on the vehicle (NumPy, ``_scalar``),
+    float32 in the simulator."""
+    return np.float32 if is_traced(xp) else np.float64
+
+
+def scalar_namespace(xp):
+    """The namespace for one vehicle's scalars: under NumPy a 0-d call costs ~1 us and
+    ``math`` ~50 ns, so ``_scalar``; under JAX (batched) ``xp`` itself."""
+    return _scalar if xp is np else xp
+
+
+def dense_over_primitives(xp, count: int) -> bool:
+    """Loop over ``count`` obstacle primitives as dense (B, P) arrays (True: NumPy, or a
+    large world under XLA, where unrolling adds compile time for little run time) or
+    unrolled into a running minimum (False: XLA runs a reduction over a short minor
+    axis as its own pass under vmap; the unrolled chain fuses)."""
+    return not is_traced(xp) or count > UNROLL_MAX_PRIMITIVES
+
+
+def leg_direction(angle, dx, dy, xp):
+    """(cos, sin) of ``angle`` = atan2(dy, dx). XLA:CPU calls libm per element for sin and
+    cos (5.6 ns) against ~1.5 ns for a sqrt and a divide, so under JAX the unit vector
+    (dx, dy) / |(dx, dy)| (a zero-length leg keeps atan2(0, 0) = 0, i.e. (1, 0)); on the
+    vehicle two ``math`` calls beat five Python-level operations."""
+    if not is_traced(xp):
+        return xp.cos(angle), xp.sin(angle)
+    length = xp.sqrt(dx * dx + dy * dy)
+    safe = xp.maximum(length, 1e-30)
+    return xp.where(length > 0.0, dx / safe, 1.0), xp.where(length > 0.0, dy / safe, 0.0)
+
+
+def smallest(values):
+    """The minimum of a 1-D array: NumPy's argmin costs a quarter of its min (~0.2 us
+    against ~0.8 us), same answer (a NaN is found by both); XLA's min is one reduction."""
+    if isinstance(values, np.ndarray):
+        return values[values.argmin()]
+    return values.min()
+
+
+def prepend(scalars, vector, xp, dtype=None):
+    """``[*scalars, *vector]`` as one (len(scalars) + V,) array of ``dtype`` (default the
+    vector's); NumPy takes the list of scalars directly, XLA stacks them."""
+    if not is_traced(xp):
+        return np.concatenate([scalars, vector], dtype=dtype or vector.dtype)
+    dtype = dtype or vector.dtype
+    return xp.concatenate([xp.stack(scalars).astype(dtype), vector.astype(dtype)])

@@ -40,8 +40,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import ACTION_OFFSETS_DEG, _scalar
-from ._xp import clip as _clip, namespace, norm2, wrap_angle
+from . import ACTION_OFFSETS_DEG
+from ._xp import clip as _clip, namespace, norm2, prepend, scalar_namespace, smallest, wrap_angle
+from .geo import action_bearing, destination_point
 from .ilos import ILOS, GuidanceParams, GuidanceState, Path, guidance_step, los_heading
 from .ilos import initial_state as guidance_init
 from .pid import FrontseatParams, FrontseatState, frontseat_init, frontseat_step
@@ -104,18 +105,13 @@ def temporary_waypoint(position, heading, action, distance, xp=None):
 
 def temporary_waypoint_geodetic(lat_deg, lon_deg, compass_heading_deg, action, distance):
     """Geodetic twin (paper Eq. 8-10): (lat, lon) of the temporary waypoint."""
-    from .geo import action_bearing, destination_point
-
     return destination_point(lat_deg, lon_deg, action_bearing(compass_heading_deg, action), distance)
 
 
 def gate_open(params: AutonomyParams, ranges, xp=None):
     """Algorithm 1's test: the minimum LiDAR range is at or below the safety threshold.
-    ``xp`` is accepted for the callers' uniformity; the array's own methods serve both."""
-    if isinstance(ranges, np.ndarray):
-        # NumPy's argmin costs a quarter of its min (~0.2 us against ~0.8 us), same answer.
-        return ranges[ranges.argmin()] <= params.safety_threshold
-    return ranges.min() <= params.safety_threshold
+    ``xp`` is accepted for the callers' uniformity."""
+    return smallest(ranges) <= params.safety_threshold
 
 
 def build_observation(params: AutonomyParams, ranges, position, heading, objective, xp=None):
@@ -125,9 +121,7 @@ def build_observation(params: AutonomyParams, ranges, position, heading, objecti
     Every value is clipped into [0, 1] where it is made, so the whole is in [0, 1].
     """
     xp = xp or namespace(ranges, position, heading, objective)
-    # The four header values are scalars: under NumPy (one vehicle) they are computed
-    # with ``math`` (a 0-d NumPy call costs ~1 us, ``math`` ~50 ns); under JAX, batched.
-    hx = _scalar if xp is np else xp
+    hx = scalar_namespace(xp)  # the four header values are scalars
     num_beams = ranges.shape[-1]
     to_goal = objective - position
     theta_goal = wrap_angle(hx.arctan2(to_goal[1], to_goal[0]) - heading, hx)
@@ -141,9 +135,7 @@ def build_observation(params: AutonomyParams, ranges, position, heading, objecti
         _clip(beam_angle / params.fov + 0.5, 0.0, 1.0, hx),
         scaled[nearest],  # the minimum: clipping keeps the order
     ]
-    if xp is np:
-        return np.concatenate([header, scaled], dtype=np.float32)  # the network's input dtype
-    return xp.concatenate([xp.stack(header).astype(scaled.dtype), scaled])
+    return prepend(header, scaled, xp, np.float32)  # the network's input dtype
 
 
 class ScanDiagnostics(NamedTuple):
@@ -183,53 +175,44 @@ def sector_plan(sector, num_beams: int) -> SectorPlan:
                       complete=np.array_equal(filled, np.arange(num_beams)))
 
 
-def resample_scan(ranges, angle_min, angle_increment, num_beams: int, fov, max_range, xp=None, sector=None):
-    """A real scan of any beam count and field of view -> the agent's ``num_beams`` sectors.
+def resample_scan(ranges, angle_min, angle_increment, num_beams: int, fov, max_range, sector=None):
+    """A real scan of any beam count and field of view -> the agent's ``num_beams`` sectors
+    (the vehicle's side of the sensor; NumPy: the simulator casts its sectors directly).
 
     ranges: (N,) metres; beam i points at angle_min + i * angle_increment (rad, CCW,
     relative to heading). Each agent sector takes the minimum of the raw beams that fall
     in it; NaN/inf mean no return (max_range), values <= 0 are invalid and also treated as
     no return (counted), values beyond max_range are capped. A sector no raw beam falls in
-    reads max_range. ``sector``: ``scan_sectors`` of this geometry if already computed
-    (or, under NumPy, its ``sector_plan``).
+    reads max_range. ``sector``: this geometry's ``sector_plan`` (or ``scan_sectors``) if
+    already computed.
     Returns (sector ranges (num_beams,), ScanDiagnostics).
     """
-    xp = xp or namespace(ranges)
-    ranges = xp.asarray(ranges)
+    ranges = np.asarray(ranges)
     n = ranges.shape[-1]
     if sector is None:
-        sector = scan_sectors(n, angle_min, angle_increment, num_beams, fov, xp)
-    if xp is np:
-        # A segmented min over pre-grouped beams in a few NumPy calls: on the vehicle a
-        # call's dispatch (~0.5 us) costs more than its arithmetic.
-        plan = sector if isinstance(sector, SectorPlan) else sector_plan(sector, num_beams)
-        # (Extremes by arg-index: NumPy's argmin/argmax cost a quarter of its min/max.)
-        if n and ranges[ranges.argmin()] > 0.0:
-            # The usual scan: real returns, and +inf for no echo (ROS REP 117), which the
-            # cap below turns into max_range. A NaN, -inf or <= 0 fails ``min > 0``.
-            no_return = int(np.count_nonzero(ranges == np.inf)) if ranges[ranges.argmax()] == np.inf else 0
-            clean, invalid = ranges, 0
-        else:
-            capped = np.minimum(ranges, max_range)  # +inf -> max_range; NaN stays NaN
-            clean = np.where(capped > 0.0, capped, max_range)  # NaN, -inf and <= 0 -> max_range
-            invalid = int(np.count_nonzero((ranges <= 0.0) & (ranges > -np.inf)))
-            no_return = int(n - np.count_nonzero(np.isfinite(ranges)))
-        diag = ScanDiagnostics(invalid=invalid, no_return=no_return, out_of_fov=plan.out_of_fov)
-        if not plan.order.size:  # no raw beam inside the field of view
-            return np.full((num_beams,), max_range, dtype=clean.dtype), diag
-        minima = np.minimum(np.minimum.reduceat(clean.take(plan.order), plan.starts), max_range)
-        if plan.complete:
-            return minima, diag
-        sectors = np.full((num_beams,), max_range, dtype=clean.dtype)
-        sectors[plan.filled] = minima
-        return sectors, diag
-    finite = xp.isfinite(ranges)
-    invalid = finite & (ranges <= 0.0)
-    clean = xp.where(finite & ~invalid, xp.minimum(ranges, max_range), max_range)
-    inside = sector >= 0
-    empty = xp.full((num_beams,), max_range, dtype=clean.dtype)
-    sectors = empty.at[xp.where(inside, sector, num_beams)].min(clean, mode="drop")
-    diag = ScanDiagnostics(invalid=xp.sum(invalid), no_return=xp.sum(~finite), out_of_fov=xp.sum(~inside))
+        sector = scan_sectors(n, angle_min, angle_increment, num_beams, fov, np)
+    # A segmented min over pre-grouped beams in a few NumPy calls: on the vehicle a
+    # call's dispatch (~0.5 us) costs more than its arithmetic.
+    plan = sector if isinstance(sector, SectorPlan) else sector_plan(sector, num_beams)
+    # (Extremes by arg-index: NumPy's argmin/argmax cost a quarter of its min/max.)
+    if n and ranges[ranges.argmin()] > 0.0:
+        # The usual scan: real returns, and +inf for no echo (ROS REP 117), which the
+        # cap below turns into max_range. A NaN, -inf or <= 0 fails ``min > 0``.
+        no_return = int(np.count_nonzero(ranges == np.inf)) if ranges[ranges.argmax()] == np.inf else 0
+        clean, invalid = ranges, 0
+    else:
+        capped = np.minimum(ranges, max_range)  # +inf -> max_range; NaN stays NaN
+        clean = np.where(capped > 0.0, capped, max_range)  # NaN, -inf and <= 0 -> max_range
+        invalid = int(np.count_nonzero((ranges <= 0.0) & (ranges > -np.inf)))
+        no_return = int(n - np.count_nonzero(np.isfinite(ranges)))
+    diag = ScanDiagnostics(invalid=invalid, no_return=no_return, out_of_fov=plan.out_of_fov)
+    if not plan.order.size:  # no raw beam inside the field of view
+        return np.full((num_beams,), max_range, dtype=clean.dtype), diag
+    minima = np.minimum(np.minimum.reduceat(clean.take(plan.order), plan.starts), max_range)
+    if plan.complete:
+        return minima, diag
+    sectors = np.full((num_beams,), max_range, dtype=clean.dtype)
+    sectors[plan.filled] = minima
     return sectors, diag
 
 

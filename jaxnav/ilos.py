@@ -30,8 +30,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import _scalar
-from ._xp import clip as _clip, dot2, namespace, norm2, wrap_angle
+from ._xp import clip as _clip, default_float, dot2, leg_direction, namespace, norm2, wrap_angle
 
 LOS, ILOS, ALOS, WORLD_ILOS = "los", "ilos", "alos", "wilos"
 LAWS = (LOS, ILOS, ALOS, WORLD_ILOS)
@@ -86,7 +85,7 @@ class GuidanceState(NamedTuple):
 def initial_state(xp=None, dtype=None) -> GuidanceState:
     """Approaching waypoint 1 (the vehicle starts at or near waypoint 0), integrators zero."""
     xp = xp or np
-    dtype = dtype or (np.float64 if xp is np else np.float32)
+    dtype = dtype or default_float(xp)
     zero = xp.zeros((), dtype)
     return GuidanceState(leg=xp.asarray(1, dtype=np.int32), y_int=zero, beta_hat=zero, done=xp.asarray(False),
                          drift=xp.zeros((2,), dtype))
@@ -97,17 +96,7 @@ def leg_geometry(a, b, position, xp=None):
     xp = xp or namespace(a, b, position)
     dx, dy = b[0] - a[0], b[1] - a[1]
     pi_h = xp.arctan2(dy, dx)
-    if xp is np or xp is _scalar:
-        c, s = xp.cos(pi_h), xp.sin(pi_h)
-    else:
-        # (cos, sin) of pi_h as the unit leg vector: XLA:CPU calls libm per element for
-        # sin/cos (5.6 ns) against ~1.5 ns for a sqrt and a divide (on the vehicle the
-        # other way round: two math calls beat five Python-level ones). A zero-length
-        # leg keeps atan2(0, 0) = 0, i.e. (1, 0).
-        length = xp.sqrt(dx * dx + dy * dy)
-        safe = xp.maximum(length, 1e-30)
-        c = xp.where(length > 0.0, dx / safe, 1.0)
-        s = xp.where(length > 0.0, dy / safe, 0.0)
+    c, s = leg_direction(pi_h, dx, dy, xp)
     y_e = -(position[0] - a[0]) * s + (position[1] - a[1]) * c
     along_left = (b[0] - position[0]) * c + (b[1] - position[1]) * s
     return pi_h, y_e, along_left
@@ -186,10 +175,3 @@ def guidance_step(params: GuidanceParams, state: GuidanceState, position, path: 
         new = GuidanceState(state.leg, state.y_int, _clip(beta, -params.max_sideslip, params.max_sideslip, xp),
                             state.done, state.drift)
     return wrap_angle(psi_d, xp), y_e, new
-
-
-def cross_track_error(path: Path, leg, position, xp=None):
-    """|y_e| (m) to the nominal mission leg ``leg`` (DESIGN.md definition)."""
-    xp = xp or namespace(path, leg, position)
-    a, b = active_leg(path, leg, xp)
-    return xp.abs(leg_geometry(a, b, position, xp)[1])

@@ -18,10 +18,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._xp import materialize, namespace
-from .world import UNROLL_MAX_PRIMITIVES, World
+from . import AGENT_BEAMS
+from ._xp import default_float, dense_over_primitives, materialize, namespace
+from .world import World
 
-DEFAULT_NUM_BEAMS = 24
 DEFAULT_FOV_RAD = math.radians(120.0)
 # Relative tolerance under which a beam is treated as parallel to a segment.
 _PARALLEL_EPS = 1e-9
@@ -47,7 +47,7 @@ class LidarParams(NamedTuple):
 def beam_angles(num_beams: int, fov, xp=None):
     """Beam angles (num_beams,) in radians relative to heading: sector centres of the FOV."""
     xp = xp or namespace(fov)
-    index = xp.arange(num_beams, dtype=np.float32 if xp is not np else np.float64)
+    index = xp.arange(num_beams, dtype=default_float(xp))
     return -fov / 2.0 + (index + 0.5) * (fov / num_beams)
 
 
@@ -103,7 +103,7 @@ def cast_rays(world, origin, directions, max_range):
     ey = world.seg_end[:, 1] - world.seg_start[:, 1]
     wx = world.seg_start[:, 0] - origin[0]
     wy = world.seg_start[:, 1] - origin[1]
-    if xp is np or ocx.shape[0] + ex.shape[0] > UNROLL_MAX_PRIMITIVES:
+    if dense_over_primitives(xp, ocx.shape[0] + ex.shape[0]):
         # Dense (B, P) arrays: a handful of NumPy calls; under XLA for a large world
         # (the full padded one, cast for resets and fallbacks), where unrolling would
         # add compile time for little run time.
@@ -132,7 +132,7 @@ def cast_rays(world, origin, directions, max_range):
     return xp.minimum(nearest, max_range)
 
 
-def scan(world: World, position, heading, params: LidarParams, num_beams: int = DEFAULT_NUM_BEAMS):
+def scan(world: World, position, heading, params: LidarParams, num_beams: int = AGENT_BEAMS):
     """Noise-free scan (num_beams,) metres from a sensor at ``position`` (2,) with ENU
     ``heading`` (rad); ranges in [0, params.max_range]."""
     xp = namespace(world, position, heading, params)

@@ -12,13 +12,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._xp import dot2, namespace
+from ._xp import dense_over_primitives, dot2, namespace
 
 FAR = 1e9  # distance reported by an empty (masked) primitive slot, metres
-# Under XLA, worlds of up to this many slots (the environment's broad-phase near world,
-# 20) are processed unrolled over primitives, one fused pass; larger ones (the full
-# padded world of resets and fallbacks) as dense arrays, which compile faster.
-UNROLL_MAX_PRIMITIVES = 32
 
 
 class World(NamedTuple):
@@ -131,7 +127,7 @@ def _nearest(world: World, to_circle, to_segment, xp):
     """The smallest of the per-primitive distances (C,) and (S,), masked slots excluded."""
     to_circle = xp.where(world.circle_valid, to_circle, FAR)
     to_segment = xp.where(world.seg_valid, to_segment, FAR)
-    if xp is np or to_circle.shape[-1] + to_segment.shape[-1] > UNROLL_MAX_PRIMITIVES:
+    if dense_over_primitives(xp, to_circle.shape[-1] + to_segment.shape[-1]):
         return xp.minimum(xp.min(to_circle), xp.min(to_segment))
     # A running minimum over the primitives: under vmap XLA runs a reduction over a
     # short minor axis as its own pass (see ``lidar.cast_rays``); this fuses.

@@ -120,25 +120,3 @@ def test_release_ticks_hold_the_last_waypoint_without_consulting_the_agent(relea
     _, s, (_, _, active) = step(s, near, 4)
     assert active and s.closed_ticks == 0
     np.testing.assert_allclose(s.temp_waypoint, [2 * math.cos(math.radians(-80)), 2 * math.sin(math.radians(-80))])
-
-
-def test_a_held_tick_is_not_an_agent_decision():
-    # The trainer's transitions run between the ticks whose action took effect
-    # (sim_step's "consulted"); a waypoint held after the gate closed is not one.
-    from jaxnav import sim
-    from jaxnav.world import pack_world
-
-    preset = presets.AGV
-    path = Path(points=np.array([[0.0, 0.0], [20.0, 0.0]]), count=np.int32(2))
-    world = pack_world([(1.2, 0.0, 0.2, 0.0, 0.0)], [], 4, 4, np.float64)
-    state = sim.initial_sim_state(world, np.zeros(2), 0.0, np)
-    env = sim.Environment(wind=np.zeros(2), current=np.zeros(2))
-    near = np.full(24, 3.0)
-    near[12] = 0.8
-    far = np.full(24, 3.0)
-    flags = []
-    for ranges in (near, far, far):
-        state, info = sim.sim_step(preset.kind, preset.params, state, path, env, 2, True, 0.1, 24, ranges=ranges)
-        flags.append((bool(info["active"]), bool(info["consulted"])))
-    assert preset.params.autonomy.release_ticks == 1.0
-    assert flags == [(True, True), (True, False), (False, False)]

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from jaxnav.broadphase import first_true, near_world
+from jaxnav.env import NavEnv
 from jaxnav.world import point_segment_distance
 
 

@@ -144,7 +144,7 @@ def test_jax_unrolled_and_dense_casts_match_shapely():
     import jax
     import jax.numpy as jnp
 
-    from jaxnav.world import UNROLL_MAX_PRIMITIVES
+    from jaxnav._xp import UNROLL_MAX_PRIMITIVES
 
     rng = np.random.default_rng(3)
     small = lambda: pack_world([(*rng.uniform(-4, 4, 2), rng.uniform(0.2, 1.0), 0, 0) for _ in range(3)] +

@@ -189,7 +189,7 @@ class Autonomy:
                 self.sector = sector_plan(scan_sectors(ranges.size, geometry[1], geometry[2], self.num_beams,
                                                        p.autonomy.fov, np), self.num_beams)
             sectors, d = resample_scan(ranges, angle_min, angle_increment, self.num_beams, p.autonomy.fov,
-                                       p.lidar.max_range, np, sector=self.sector)
+                                       p.lidar.max_range, sector=self.sector)
             self.last_scan, self.last_scan_time = sectors, stamp
             diag["invalid_returns"], diag["no_returns"], diag["out_of_fov"] = d.invalid, d.no_return, d.out_of_fov
         else:
