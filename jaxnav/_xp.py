@@ -52,7 +52,7 @@ def namespace(*values):
         return np
     for value in _leaves(values):
         if _is_jax(value):
-            import jax.numpy as jnp
+            import jax.numpy as jnp  # a JAX value exists, so JAX is loaded already
 
             return jnp
     return np
@@ -106,7 +106,7 @@ def materialize(value, xp):
     fusions of a decision. Identity under NumPy and the scalar namespace."""
     if not is_traced(xp):
         return value
-    import jax
+    import jax  # only reached under JAX: the vehicle never imports it
 
     return jax.lax.optimization_barrier(value)
 

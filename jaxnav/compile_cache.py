@@ -28,7 +28,7 @@ def enable() -> str | None:
     setting = os.environ.get(ENV_VAR, "").strip()
     if setting.lower() in _OFF:
         return None
-    import jax
+    import jax  # imported by the CLIs' main() only, so --help and errors stay fast
 
     if jax.config.jax_compilation_cache_dir:
         return jax.config.jax_compilation_cache_dir

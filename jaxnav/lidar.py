@@ -153,7 +153,7 @@ def apply_sensor_effects(key, ranges, params: LidarParams):
     Noisy ranges are clipped to [0, max_range]; a dropped beam reads NaN when
     ``dropout_nan`` is set (what a Hokuyo reports for no echo), else max_range.
     """
-    import jax
+    import jax  # this module also serves the NumPy-only vehicle, which never gets here
     import jax.numpy as jnp
 
     key_noise, key_drop = jax.random.split(key)

@@ -22,7 +22,7 @@ from .sim import initial_sim_state, rollout, scenario_inputs
 
 
 def _pyplot():
-    import matplotlib
+    import matplotlib  # an optional extra: only when a figure is drawn
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -166,7 +166,7 @@ def markdown(rows) -> str:
 
 def plot(rows, path: str, title: str = "") -> str:
     """Success and collision rates per condition with 95 % CI whiskers -> ``path`` (PNG)."""
-    import matplotlib
+    import matplotlib  # an optional extra
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -18,6 +18,7 @@ a summary (completed, collided, steps).
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import sys
@@ -111,8 +112,6 @@ def replay(agent, path: str):
 
 
 def main(argv=None) -> int:
-    import argparse
-
     parser = argparse.ArgumentParser(prog="python -m jaxnav.onboard", description=__doc__.split("\n\n")[0])
     parser.add_argument("--policy", required=True, help="exported policy .npz, or 'none'")
     parser.add_argument("--replay", default=None, help="JSON-lines sensor log (format in --help)")
