@@ -16,14 +16,21 @@ Actions: brax's agents emit continuous vectors, so ``action_size`` = 1 and a val
 (+1 = hard left, 0 = straight, -1 = hard right, the same sign as ENU yaw). An integer
 action is taken as the index 0..4 itself. Note that brax's ``AutoResetWrapper`` restarts
 an env from its own first state (the same layout every episode); for fresh layouts per
-episode use ``NavEnv.step`` / ``batch_step`` directly.
+episode use ``NavEnv.step`` / ``VecEnv.batch_step`` directly.
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
+
 import jax
 import jax.numpy as jnp
-from brax.envs.base import Env, State
+
+# brax's import prints "Failed to import warp" (an optional MuJoCo backend) to stdout,
+# which would corrupt the JSON lines a user's script prints; it is not an error here.
+with contextlib.redirect_stdout(io.StringIO()):
+    from brax.envs.base import Env, State
 
 from .env import NUM_ACTIONS, EnvParams, NavEnv
 

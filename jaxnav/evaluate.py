@@ -47,7 +47,7 @@ def _scenarios(specs):
 
 def _parser():
     parser = argparse.ArgumentParser(prog="python -m jaxnav.evaluate", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--policy", required=True, help="exported policy .npz, or 'none' for no agent")
+    parser.add_argument("--policy", required=True, help="exported policy .npz, a run folder (its policy.npz), or 'none' for no agent")
     parser.add_argument("--scenario", action="append", default=None,
                         help="scenario JSON file, folder of JSON files, or builtin:NAME (repeatable; "
                              "default: every built-in of the domain)")
@@ -97,6 +97,11 @@ def _check(args):
 def _policy(path: str):
     if path == "none":
         return None, {}
+    if os.path.isdir(path):
+        # A run folder: its selected policy (what python -m jaxnav.train wrote as policy.npz).
+        folder, path = path, os.path.join(path, "policy.npz")
+        if not os.path.isfile(path):
+            raise EvalError(f"{folder}: a folder without policy.npz (not a finished run folder)")
     weights, manifest = load_policy(path)
     check_observation(manifest, AGENT_BEAMS, path)
     return weights, manifest

@@ -47,3 +47,11 @@ def test_integer_action_is_the_navenv_decision():
     obs, _, reward, *_ = jax.jit(env.nav.step_env)(k_step, state.pipeline_state, jnp.int32(0), env.params)
     np.testing.assert_allclose(after.obs, obs, atol=1e-6)
     np.testing.assert_allclose(after.reward, reward, atol=1e-5)
+
+
+def test_importing_the_adapter_prints_nothing():
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", "import jaxnav.brax_env"], capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout == "", out.stdout
