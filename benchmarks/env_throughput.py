@@ -26,7 +26,7 @@ from jaxnav.vec import VecEnv
 
 def bench(vehicle, num_envs, decisions=20, repeats=3, reset_fraction=1.0):
     env = VecEnv.make(vehicle)
-    params = env.default_params()
+    params = env.default_params
     num_resets = max(1, math.ceil(reset_fraction * num_envs))
 
     def run(keys, state):

@@ -65,7 +65,9 @@ def _train(name: str, work: str, domain: str, steps_fraction: float, seed: int) 
         return out
     vehicle = VEHICLES_BY_DOMAIN[domain][0]
     config = preset("fast", domain=domain, vehicle=vehicle, seed=seed)
-    config = dataclasses.replace(config, total_steps=int(config.total_steps * steps_fraction)).validate()
+    chunk = config.num_envs * config.iterations_per_chunk  # whole chunks, as the trainer ran them before
+    steps = -(-int(config.total_steps * steps_fraction) // chunk) * chunk
+    config = dataclasses.replace(config, total_steps=steps).validate()
     print(f"training {name}: {config.vehicle}, {config.total_steps:,} decisions -> {out}", flush=True)
     run(config, out, progress=False)
     return out

@@ -1,22 +1,25 @@
 """A ``brax.envs.Env`` over ``NavEnv``, for brax's training wrappers and agents
 (``pip install -e ".[brax]"``; imported only by whoever imports this module).
 
-    from brax.envs.wrappers import training
-    env = training.wrap(BraxNavEnv("agv"), episode_length=1200)   # vmap + episode + auto-reset
+    env = wrap_for_training(BraxNavEnv("agv"))     # vmap + episode limit + fresh-layout auto-reset
     state = jax.jit(env.reset)(jax.random.split(jax.random.PRNGKey(0), 256))  # raw keys, as brax's wrappers want
-    state = jax.jit(env.step)(state, actions)                       # actions (256, 1) or (256,) int
+    state = jax.jit(env.step)(state, actions)       # actions (256, 1) or (256,) int
+    # brax's agents: ppo.train(environment=BraxNavEnv("agv"), wrap_env_fn=wrap_for_training, ...)
 
 One brax step = one agent decision (``NavEnv.step_env``: 5 control steps at 2 Hz), with
-no auto-reset inside: brax's ``AutoResetWrapper`` does it. ``done`` = terminated or
-truncated (float, as brax wants); ``info['truncation']`` marks the time limit so that
-agents bootstrap through it.
+no auto-reset inside. Standalone, ``done`` = terminated or truncated (float, as brax
+wants) and ``info['truncation']`` marks the env's own time limit. Under
+``wrap_for_training`` the time limit is brax's ``EpisodeWrapper``'s (by default the env's
+own, in decisions) and the env reports terminations only, so the limit reaches brax's
+agents as a truncation (they bootstrap through it); brax's own ``training.wrap`` would
+turn the env's limit into a termination, since its EpisodeWrapper rewrites ``truncation``.
 
 Actions: brax's agents emit continuous vectors, so ``action_size`` = 1 and a value a in
 [-1, 1] is the heading offset a x 80 degrees rounded to the nearest of the five actions
 (+1 = hard left, 0 = straight, -1 = hard right, the same sign as ENU yaw). An integer
-action is taken as the index 0..4 itself. Note that brax's ``AutoResetWrapper`` restarts
-an env from its own first state (the same layout every episode); for fresh layouts per
-episode use ``NavEnv.step`` / ``VecEnv.batch_step`` directly.
+action is taken as the index 0..4 itself. brax's ``AutoResetWrapper`` restarts an env
+from its own first state (the same layout every episode); ``FreshResetWrapper`` (in
+``wrap_for_training``) draws a fresh layout for every new episode.
 """
 
 from __future__ import annotations
@@ -30,7 +33,8 @@ import jax.numpy as jnp
 # brax's import prints "Failed to import warp" (an optional MuJoCo backend) to stdout,
 # which would corrupt the JSON lines a user's script prints; it is not an error here.
 with contextlib.redirect_stdout(io.StringIO()):
-    from brax.envs.base import Env, State
+    from brax.envs.base import Env, State, Wrapper
+    from brax.envs.wrappers import training
 
 from .env import NUM_ACTIONS, EnvParams, NavEnv
 
@@ -45,9 +49,16 @@ class BraxNavEnv(Env):
     """vehicle: preset name; params: ``EnvParams`` (default: the vehicle's); other keyword
     arguments go to ``NavEnv``."""
 
-    def __init__(self, vehicle: str = "agv", params: EnvParams | None = None, **env_kwargs):
+    def __init__(self, vehicle: str = "agv", params: EnvParams | None = None, own_time_limit: bool = True,
+                 **env_kwargs):
+        """own_time_limit False: never end an episode on the env's time limit (a wrapper's
+        episode limit does it); ``decision_limit`` keeps the value it had."""
         self.nav = NavEnv(vehicle, **env_kwargs)
-        self.params = self.nav.default_params() if params is None else params
+        self.params = self.nav.default_params if params is None else params
+        self.own_time_limit = bool(own_time_limit)
+        self.decision_limit = -(-int(self.params.max_control_steps) // self.nav.agent_period_steps)
+        if not own_time_limit:
+            self.params = self.params.replace(max_control_steps=jnp.int32(2 ** 30))
 
     def reset(self, rng: jax.Array) -> State:
         k_reset, k_next = jax.random.split(rng)
@@ -83,3 +94,44 @@ class BraxNavEnv(Env):
     @property
     def backend(self) -> str:
         return "jaxnav"
+
+
+class FreshResetWrapper(Wrapper):
+    """brax's ``AutoResetWrapper`` with a fresh layout per episode: an env that is done
+    restarts from ``reset`` with a new key (from its own key chain), not from its first
+    state. Wraps a vmapped env (``VmapWrapper``)."""
+
+    def reset(self, rng: jax.Array) -> State:
+        return self.env.reset(rng)
+
+    def step(self, state: State, action: jax.Array) -> State:
+        if "steps" in state.info:
+            state.info.update(steps=jnp.where(state.done, jnp.zeros_like(state.info["steps"]), state.info["steps"]))
+        state = self.env.step(state.replace(done=jnp.zeros_like(state.done)), action)
+        keys = jax.vmap(lambda k: jax.random.split(k))(state.info["rng"])
+        fresh = self.env.reset(keys[:, 0])
+
+        def where_done(new, old):
+            done = jnp.reshape(state.done, (-1,) + (1,) * (old.ndim - 1)) > 0
+            return jnp.where(done, new, old)
+
+        pipeline_state = jax.tree.map(where_done, fresh.pipeline_state, state.pipeline_state)
+        obs = where_done(fresh.obs, state.obs)
+        info = dict(state.info, rng=where_done(fresh.info["rng"], keys[:, 1]))
+        return state.replace(pipeline_state=pipeline_state, obs=obs, info=info)
+
+
+def wrap_for_training(env: BraxNavEnv, episode_length: int | None = None, action_repeat: int = 1,
+                      randomization_fn=None) -> Wrapper:
+    """brax's ``wrap_env_fn``: vmap, an episode limit (default: the env's own, in
+    decisions) that brax's agents see as a truncation, and fresh layouts at every reset.
+    ``randomization_fn`` is not supported (jaxnav randomises through ``EnvParams``)."""
+    if randomization_fn is not None:
+        raise ValueError("randomization_fn is not supported: vmap over EnvParams instead")
+    limit = env.decision_limit if episode_length is None else int(episode_length)
+    inner = BraxNavEnv.__new__(BraxNavEnv)
+    inner.__dict__.update(env.__dict__)
+    if env.own_time_limit:
+        inner.own_time_limit = False
+        inner.params = env.params.replace(max_control_steps=jnp.int32(2 ** 30))
+    return FreshResetWrapper(training.VmapWrapper(training.EpisodeWrapper(inner, limit, action_repeat)))

@@ -12,6 +12,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import os
 
 from . import DEFAULT_VEHICLE
 
@@ -25,6 +26,13 @@ TRANSITIONS = ("agent", "decision")
 TRAIN_DOMAINS = ("agv", "asv", "both")
 VEHICLES_BY_DOMAIN = {"agv": ("agv",), "asv": ("wamv", "otter", "bream"),
                       "both": (f"{DEFAULT_VEHICLE['agv']}+{DEFAULT_VEHICLE['asv']}",)}
+
+
+CONFIG_FILE = "config.json"
+
+
+class RunError(ValueError):
+    """A run folder or command line that cannot be used; the message names the problem."""
 
 
 def _field(default, help: str):  # noqa: A002 - argparse's name for it
@@ -140,6 +148,12 @@ class TrainConfig:
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
                 problems.append(f"{name} must be a positive number, got {value!r}")
+        if not problems:
+            chunk = self.num_envs * self.iterations_per_chunk
+            if self.total_steps % chunk:
+                problems.append(f"total_steps {self.total_steps} is not a whole number of chunks (num_envs "
+                                f"{self.num_envs} x iterations_per_chunk {self.iterations_per_chunk} = {chunk} "
+                                f"decisions); give a multiple of {chunk} or a smaller iterations_per_chunk")
         if problems:
             raise ValueError("invalid training config: " + "; ".join(problems))
         return self
@@ -187,3 +201,15 @@ def preset(name: str, **overrides) -> TrainConfig:
     if name not in TRAIN_PRESETS:
         raise ValueError(f"unknown preset {name!r}; choose one of {', '.join(TRAIN_PRESETS)}")
     return dataclasses.replace(TRAIN_PRESETS[name], **overrides).validate()
+
+
+def load_run_config(run_dir: str) -> TrainConfig:
+    """The config a run folder was trained with (its config.json); RunError otherwise."""
+    path = os.path.join(run_dir, CONFIG_FILE)
+    if not os.path.isfile(path):
+        raise RunError(f"{run_dir}: not a run folder (no {CONFIG_FILE})")
+    try:
+        with open(path) as f:
+            return TrainConfig.from_json(json.load(f))
+    except (json.JSONDecodeError, TypeError, ValueError) as err:
+        raise RunError(f"{path}: unreadable config ({err})") from None

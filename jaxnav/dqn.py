@@ -78,12 +78,18 @@ def make_network(config: TrainConfig) -> QNetwork:
     return QNetwork(hidden=tuple(config.hidden), dropout=float(config.dropout), dueling=bool(config.dueling))
 
 
-def make_optimizer(config: TrainConfig):
+def learning_rate(config: TrainConfig):
+    """The learning rate: a float, or an optax schedule of the gradient-step count."""
     lr = config.learning_rate
     if config.lr_schedule == "linear":
         # Over every gradient step of the run (the optimiser's own count, so resumable).
         iterations = -(-config.total_steps // config.num_envs)
         lr = optax.linear_schedule(lr, lr * config.lr_end_fraction, max(iterations * config.updates_per_iteration, 1))
+    return lr
+
+
+def make_optimizer(config: TrainConfig):
+    lr = learning_rate(config)
     if config.optimizer == "adam":
         opt = optax.adam(lr)
     else:
@@ -192,7 +198,7 @@ class Trainer:
         else:
             self.env = VecEnv.make(config.vehicle, agent_period_steps=config.agent_period_steps,
                                    builtins=list(config.scenarios) or None)
-        self.env_params = self.env.default_params(ask_always=1.0 if config.ask_always else 0.0,
+        self.env_params = self.env.make_params(ask_always=1.0 if config.ask_always else 0.0,
                                                   max_control_steps=config.max_control_steps,
                                                   generator_prob=float(config.generator_prob))
         self.network = make_network(config)

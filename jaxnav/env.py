@@ -166,7 +166,30 @@ class NavEnv:
     def observation_size(self) -> int:
         return observation_size(self.num_beams)
 
-    def default_params(self, **overrides) -> EnvParams:
+    # gymnax's interface: spaces, the number of actions, default params as a property.
+
+    @property
+    def num_actions(self) -> int:
+        return NUM_ACTIONS
+
+    def action_space(self, params: EnvParams | None = None) -> "Discrete":
+        """Eq. 7's five heading offsets, 0..4 = HLT, LT, S, RT, HRT."""
+        return Discrete(NUM_ACTIONS)
+
+    def observation_space(self, params: EnvParams | None = None) -> "Box":
+        """Eq. 6: (4 + B,) float32 in [0, 1]."""
+        return Box(0.0, 1.0, (self.observation_size,), jnp.float32)
+
+    @property
+    def name(self) -> str:
+        return f"jaxnav-{self.preset.name}"
+
+    @property
+    def default_params(self) -> EnvParams:
+        """The vehicle's own numbers (``make_params`` changes some of them)."""
+        return self.make_params()
+
+    def make_params(self, **overrides) -> EnvParams:
         vessel = self.kind == VESSEL
         gen = G.GeneratorParams.for_vessel() if vessel else G.GeneratorParams()
         base = dict(vehicle=self.preset.params, generator=gen, max_wind=6.0 if vessel else 0.0,
@@ -207,8 +230,9 @@ class NavEnv:
 
     # ---------------------------------------------------------------- reset
 
-    def reset(self, key, params: EnvParams):
+    def reset(self, key, params: EnvParams | None = None):
         """-> (obs (4 + B,), state) of a fresh random layout."""
+        params = self.default_params if params is None else params
         k_layout, k_scan = jax.random.split(key)
         layout = self.random_layout(k_layout, params)
         return self.reset_to(k_scan, params, *layout)
@@ -316,20 +340,53 @@ class NavEnv:
         info = {"agent_active": jnp.any(consulted), "waypoints_reached": reached, "collided": collided}
         return (self.observe(new_state, params), new_state, reward, terminated, truncated, info), excursion
 
-    def step_env(self, key, state: EnvState, action, params: EnvParams):
+    def step_env(self, key, state: EnvState, action, params: EnvParams | None = None):
         """One decision without auto-reset -> (obs, state, reward, terminated, truncated, info)."""
+        params = self.default_params if params is None else params
         return self.decide(key, state, action, params)[0]
 
-    def step(self, key, state: EnvState, action, params: EnvParams):
-        """One decision with auto-reset. ``info['final_obs']`` is the true last observation
-        and ``info['episode']`` the finished episode's metrics (valid where done)."""
+    def step(self, key, state: EnvState, action, params: EnvParams | None = None):
+        """One decision with auto-reset (gymnax's ``step``). ``info['final_observation']``
+        (also ``final_obs``) is the true last observation, ``info['episode']`` the finished
+        episode's metrics (valid where done), ``info['terminated']`` / ``['truncated']``."""
+        params = self.default_params if params is None else params
         k_step, k_reset = jax.random.split(key)
         obs, new_state, reward, terminated, truncated, info = self.step_env(k_step, state, action, params)
         done = terminated | truncated
         reset_obs, reset_state = self.reset(k_reset, params)
-        info = dict(info, final_obs=obs, episode=new_state.metrics, done=done)
+        info = dict(info, final_obs=obs, final_observation=obs, episode=new_state.metrics, done=done,
+                    terminated=terminated, truncated=truncated)
         obs_out, state_out = auto_reset(done, reset_obs, reset_state, obs, new_state)
         return obs_out, state_out, reward, terminated, truncated, info
+
+
+class Discrete(NamedTuple):
+    """gymnax's ``spaces.Discrete``: actions 0..n-1 (duck-typed, no gymnax import)."""
+
+    n: int
+    shape: tuple = ()
+    dtype: object = jnp.int32
+
+    def sample(self, key):
+        return jax.random.randint(key, self.shape, 0, self.n).astype(self.dtype)
+
+    def contains(self, x):
+        return jnp.logical_and(x >= 0, x < self.n)
+
+
+class Box(NamedTuple):
+    """gymnax's ``spaces.Box``: values in [low, high] of ``shape`` (duck-typed)."""
+
+    low: float
+    high: float
+    shape: tuple
+    dtype: object = jnp.float32
+
+    def sample(self, key):
+        return jax.random.uniform(key, self.shape, self.dtype, self.low, self.high)
+
+    def contains(self, x):
+        return jnp.all(jnp.logical_and(x >= self.low, x <= self.high))
 
 
 def _random_vector(k_mag, k_dir, max_norm):

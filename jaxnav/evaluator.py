@@ -192,7 +192,7 @@ class Evaluator:
             # No agent: the gate can never open.
             autonomy = autonomy._replace(safety_threshold=-1.0)
         lidar_params = vehicle.lidar._replace(noise_std=float(lidar_noise[0]), dropout_prob=float(lidar_noise[1]))
-        params = env.default_params(ask_always=float(self.agent_always and weights is not None),
+        params = env.make_params(ask_always=float(self.agent_always and weights is not None),
                                     max_control_steps=max_steps,
                                     vehicle=vehicle._replace(autonomy=autonomy, lidar=lidar_params), **overrides)
         return params, -(-max_steps // env.agent_period_steps)

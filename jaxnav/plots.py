@@ -1,5 +1,8 @@
 """Figures in the paper's style; matplotlib (an optional extra) is imported only when a figure is drawn.
 
+    python -m jaxnav.plots RUN                 # re-plot RUN/training_curves.png from its metrics.jsonl
+    python -m jaxnav.plots RUN_A RUN_B ... --out compare.png [--key success_rate]
+
 - ``plot_training_curves``: average max-Q and mean episode return vs training (Fig. 6).
 - ``plot_scenarios``: trajectories (Figs. 5, 7-10): mission waypoints as green squares,
   obstacles in red (true shapes), the agent's temporary-waypoint segments in red, the
@@ -8,7 +11,11 @@
 
 from __future__ import annotations
 
+import argparse
+import json
 import math
+import os
+import sys
 
 import jax
 import jax.numpy as jnp
@@ -31,22 +38,65 @@ def _pyplot():
 
 
 def plot_training_curves(lines: list, path: str) -> str:
-    """lines: metrics.jsonl records. Writes a PNG with two panels; returns ``path``."""
+    """lines: metrics.jsonl records (of one run). Writes a PNG of four panels: average max-Q
+    and mean episode return (paper Fig. 6), training success and collision rates, and
+    validation success and mean XTE (what selects the policy). A band shows the spread over
+    seeds (min to max) where a run trained several. Returns ``path``."""
     plt = _pyplot()
-    steps = [line["env_steps"] for line in lines]
-    fig, (ax_q, ax_r) = plt.subplots(1, 2, figsize=(10, 3.8))
-    ax_q.plot(steps, [line["mean_max_q"] for line in lines], color="tab:blue")
-    ax_q.set_xlabel("agent decisions")
-    ax_q.set_ylabel("average max Q")
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7))
+    (ax_q, ax_r), (ax_s, ax_v) = axes
+    steps = np.asarray([line["env_steps"] for line in lines], float)
+
+    def draw(ax, key, label, color):
+        mean = [line.get(key) for line in lines]
+        keep = [i for i, v in enumerate(mean) if v is not None]
+        if not keep:
+            return
+        ax.plot(steps[keep], [mean[i] for i in keep], color=color, label=label)
+        per_seed = [line.get("per_seed", {}).get(key) for line in lines]
+        if all(per_seed[i] is not None and len(per_seed[i]) > 1 for i in keep):
+            values = np.asarray([per_seed[i] for i in keep], float)
+            ax.fill_between(steps[keep], values.min(1), values.max(1), color=color, alpha=0.2, lw=0)
+
+    draw(ax_q, "mean_max_q", "average max Q", "tab:blue")
+    draw(ax_r, "mean_return", "mean episode return", "tab:red")
+    draw(ax_s, "success_rate", "success", "tab:green")
+    draw(ax_s, "collision_rate", "collision", "tab:red")
+    draw(ax_v, "validation_success", "validation success", "tab:green")
+    ax_x = ax_v.twinx()
+    draw(ax_x, "validation_mean_xte_m", "validation mean XTE (m)", "tab:purple")
     ax_q.set_title("Average max Q")
-    with_eps = [(s, line["mean_return"]) for s, line in zip(steps, lines) if line["mean_return"] is not None]
-    if with_eps:
-        ax_r.plot(*zip(*with_eps), color="tab:red")
-    ax_r.set_xlabel("agent decisions")
-    ax_r.set_ylabel("mean episode return")
     ax_r.set_title("Total reward")
-    for ax in (ax_q, ax_r):
+    ax_s.set_title("Training episodes")
+    ax_s.set_ylim(-0.02, 1.02)
+    ax_v.set_title("Validation (model selection)")
+    ax_v.set_ylim(-0.02, 1.02)
+    ax_x.set_ylabel("mean XTE (m)")
+    for ax in axes.flat:
+        ax.set_xlabel("agent decisions")
         ax.grid(alpha=0.3)
+    for ax in (ax_s, ax_v, ax_x):
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="lower right" if ax is not ax_x else "upper right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def compare_runs(runs: list, path: str, key: str = "success_rate") -> str:
+    """One curve of ``key`` per run folder (its metrics.jsonl) -> ``path`` (PNG)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for run in runs:
+        lines = _metrics(run)
+        points = [(line["env_steps"], line[key]) for line in lines if line.get(key) is not None]
+        if points:
+            ax.plot(*zip(*points), label=os.path.basename(os.path.normpath(run)))
+    ax.set_xlabel("agent decisions")
+    ax.set_ylabel(key)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -111,3 +161,36 @@ def plot_scenarios(weights, scenarios, path: str, vehicle: str | None = None) ->
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def _metrics(run: str) -> list:
+    path = os.path.join(run, "metrics.jsonl")
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"{run}: no metrics.jsonl (not a run folder)")
+    with open(path) as f:
+        return [json.loads(line) for line in f if line.strip()]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m jaxnav.plots", description="Re-plot one run's training "
+                                     "curves, or compare several runs, from their metrics.jsonl.")
+    parser.add_argument("runs", nargs="+", help="run folders written by python -m jaxnav.train")
+    parser.add_argument("--out", default=None, help="PNG (default: RUN/training_curves.png for one run)")
+    parser.add_argument("--key", default="success_rate", help="metrics.jsonl key compared across runs")
+    args = parser.parse_args(argv)
+    try:
+        if len(args.runs) == 1 and args.out is None:
+            path = plot_training_curves(_metrics(args.runs[0]), os.path.join(args.runs[0], "training_curves.png"))
+        else:
+            for run in args.runs:
+                _metrics(run)
+            path = compare_runs(args.runs, args.out or "compare.png", args.key)
+    except (FileNotFoundError, json.JSONDecodeError, ImportError) as err:
+        print(f"jaxnav.plots: error: {err}", file=sys.stderr)
+        return 2
+    print(json.dumps({"plot": path}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -4,7 +4,8 @@ state, and the policy files written from them (as brax keeps ``training/checkpoi
 Layout of a run folder (``jaxnav.train`` documents the rest):
     config.json                   the full TrainConfig
     checkpoints/<step>/           Orbax: ``state`` (TrainState) and ``meta`` (JSON)
-    checkpoints/config_<step>.json  the meta beside it, readable without Orbax
+    checkpoints/config_<step>.json  the meta beside it, readable without Orbax (pruned with it)
+    run_info.json                 package versions, devices, command line of each start
 
 A checkpoint that cannot be read is skipped, with a warning, for the one before it.
 """
@@ -12,8 +13,12 @@ A checkpoint that cannot be read is skipped, with a warning, for the one before 
 from __future__ import annotations
 
 import dataclasses
+import importlib.metadata as metadata
 import json
 import os
+import platform
+import sys
+import time
 import warnings
 
 import jax
@@ -21,34 +26,19 @@ import numpy as np
 import orbax.checkpoint as ocp
 
 from . import AGENT_BEAMS, CONTROL_DT_S
-from .config import TrainConfig
+from .config import CONFIG_FILE, RunError, TrainConfig, load_run_config
 from .dqn import trainer_for
 from .policy_file import build_manifest, load_policy, save_policy
 from .presets import get_preset
 from .qnet import flatten_flax_params
 
 CHECKPOINT_DIR = "checkpoints"
-CONFIG_FILE = "config.json"
 METRICS_FILE = "metrics.jsonl"
 BEST_POLICY = "best.npz"
-
-
-class RunError(ValueError):
-    """A run folder or command line that cannot be used; the message names the problem."""
+RUN_INFO = "run_info.json"
 
 
 # --------------------------------------------------------------------------- the folder
-
-
-def load_run_config(run_dir: str) -> TrainConfig:
-    path = os.path.join(run_dir, CONFIG_FILE)
-    if not os.path.isfile(path):
-        raise RunError(f"{run_dir}: not a run folder (no {CONFIG_FILE})")
-    try:
-        with open(path) as f:
-            return TrainConfig.from_json(json.load(f))
-    except (json.JSONDecodeError, TypeError, ValueError) as err:
-        raise RunError(f"{path}: unreadable config ({err})") from None
 
 
 def check_run_folder(config: TrainConfig, out: str, resume: bool):
@@ -68,6 +58,33 @@ def write_config(config: TrainConfig, out: str):
     os.makedirs(out, exist_ok=True)
     with open(os.path.join(out, CONFIG_FILE), "w") as f:
         json.dump(config.to_json(), f, indent=2)
+
+
+def write_run_info(out: str, resumed_at: int | None = None):
+    """Append this start of the run (versions, devices, command line) to run_info.json."""
+    def version(package):
+        try:
+            return metadata.version(package)
+        except metadata.PackageNotFoundError:
+            return None
+
+    path = os.path.join(out, RUN_INFO)
+    starts = []
+    if os.path.isfile(path):
+        try:
+            with open(path) as f:
+                starts = json.load(f).get("starts", [])
+        except (json.JSONDecodeError, AttributeError):
+            starts = []
+    starts.append({
+        "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "resumed_at_decisions": resumed_at, "command": sys.argv,
+        "python": platform.python_version(), "platform": platform.platform(),
+        "packages": {p: version(p) for p in ("jaxnav", "jax", "jaxlib", "flax", "optax", "orbax-checkpoint",
+                                             "numpy")},
+        "devices": [str(d) for d in jax.devices()], "process_count": jax.process_count(),
+    })
+    with open(path, "w") as f:
+        json.dump({"starts": starts}, f, indent=2)
 
 
 def read_metrics(path: str) -> list:
@@ -99,8 +116,14 @@ def save_checkpoint(manager, step: int, state, config: TrainConfig, metrics_line
     manager.wait_until_finished()
     if jax.process_index() != 0:
         return
-    with open(os.path.join(str(manager.directory), f"config_{step}.json"), "w") as f:
+    directory = str(manager.directory)
+    with open(os.path.join(directory, f"config_{step}.json"), "w") as f:
         json.dump(meta, f, indent=2)
+    # Each copy goes with its checkpoint when Orbax prunes that one (keep_checkpoints).
+    kept = {f"config_{s}.json" for s in manager.all_steps()}
+    for name in os.listdir(directory):
+        if name.startswith("config_") and name.endswith(".json") and name not in kept:
+            os.remove(os.path.join(directory, name))
 
 
 def restore_latest(manager, abstract_state, step: int | None = None):

@@ -66,8 +66,12 @@ class VecEnv:
     def agent_period_steps(self) -> int:
         return self.env.agent_period_steps
 
-    def default_params(self, **overrides) -> EnvParams:
-        return self.env.default_params(**overrides)
+    @property
+    def default_params(self) -> EnvParams:
+        return self.env.default_params
+
+    def make_params(self, **overrides) -> EnvParams:
+        return self.env.make_params(**overrides)
 
     def batch_reset(self, key, num_envs: int, params: EnvParams):
         """``num_envs`` fresh envs -> (obs (N, 4 + B), batched state)."""
@@ -128,7 +132,8 @@ class VecEnv:
             finished = jnp.nonzero(done, size=num_resets, fill_value=num_envs)[0]
             which = jnp.zeros(num_envs, jnp.int32).at[finished].set(jnp.arange(num_resets), mode="drop")
             reset_obs, reset_state = jax.tree.map(lambda x: x[which], (reset_obs, reset_state))
-        info = dict(info, final_obs=obs, episode=new_state.metrics, done=done)
+        info = dict(info, final_obs=obs, final_observation=obs, episode=new_state.metrics, done=done,
+                    terminated=terminated, truncated=truncated)
         obs_out, state_out = auto_reset(done, reset_obs, reset_state, obs, new_state)
         return obs_out, state_out, reward, terminated, truncated, info
 
@@ -152,8 +157,12 @@ class MixedEnv:
     def observation_size(self) -> int:
         return self.envs[0].observation_size
 
-    def default_params(self, **overrides):
-        return tuple(env.default_params(**overrides) for env in self.envs)
+    @property
+    def default_params(self):
+        return tuple(env.default_params for env in self.envs)
+
+    def make_params(self, **overrides):
+        return tuple(env.make_params(**overrides) for env in self.envs)
 
     def _split(self, num_envs: int) -> int:
         if num_envs % len(self.envs):

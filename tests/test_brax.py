@@ -55,3 +55,23 @@ def test_importing_the_adapter_prints_nothing():
 
     out = subprocess.run([sys.executable, "-c", "import jaxnav.brax_env"], capture_output=True, text=True)
     assert out.returncode == 0 and out.stdout == "", out.stdout
+
+
+def test_wrap_for_training_truncates_at_the_env_limit_and_draws_fresh_layouts():
+    from jaxnav.brax_env import wrap_for_training
+
+    nav = BraxNavEnv("agv")
+    nav.params = nav.params.replace(max_control_steps=jnp.int32(15))  # 3 decisions
+    nav.decision_limit = 3
+    env = wrap_for_training(nav)
+    state = jax.jit(env.reset)(jax.random.split(jax.random.PRNGKey(1), 4))
+    first_layout = np.asarray(state.pipeline_state.path.points)
+    step = jax.jit(env.step)
+    for t in range(3):
+        state = step(state, jnp.zeros((4, 1)))
+    # The env's own limit reaches the agent as a truncation, not a termination ...
+    np.testing.assert_array_equal(state.done, 1.0)
+    np.testing.assert_array_equal(state.info["truncation"], 1.0)
+    # ... and the next episodes start on fresh layouts, not on each env's first one.
+    assert not np.allclose(np.asarray(state.pipeline_state.path.points), first_layout)
+    assert int(np.asarray(state.pipeline_state.time).max()) == 0

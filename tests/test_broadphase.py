@@ -27,7 +27,7 @@ def test_first_true_is_numpys_flatnonzero(size, k):
 
 def test_near_world_holds_every_primitive_within_reach():
     env = NavEnv("agv")
-    params = env.default_params()
+    params = env.default_params
     _, state = jax.jit(jax.vmap(env.reset, (0, None)))(jax.random.split(jax.random.key(3), 64), params)
     world, points = state.sim.world, state.sim.vehicle.pose[:, :2]
     reach, horizon = 4.0, 0.5

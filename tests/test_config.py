@@ -30,6 +30,9 @@ def test_config_is_frozen_validated_and_never_mutated():
         TrainConfig.from_json(dict(config.to_json(), bogus=1))
     with pytest.raises(ValueError, match="unknown preset 'fastest'"):
         preset("fastest")
+    # Never silently rounded up to a whole chunk.
+    with pytest.raises(ValueError, match="total_steps 10 is not a whole number of chunks .* = 51200 decisions"):
+        preset("fast", total_steps=10)
 
 
 def test_every_field_is_documented_and_every_preset_is_valid():

@@ -111,7 +111,8 @@ def test_seeds_differ_in_init_and_exploration():
 def test_linear_learning_rate_schedule_decays_to_its_end_fraction():
     import optax
 
-    config = preset("fast", num_envs=4, total_steps=40, updates_per_iteration=2, lr_schedule="linear",
+    config = preset("fast", num_envs=4, total_steps=40, iterations_per_chunk=10, updates_per_iteration=2,
+                    lr_schedule="linear",
                     lr_end_fraction=0.1, learning_rate=1e-2)
     optimizer = make_optimizer(config)
     params = {"w": jnp.zeros(3)}

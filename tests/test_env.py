@@ -12,7 +12,7 @@ from jaxnav.env import NavEnv
 from jaxnav.scenarios import load_scenario
 
 ENV = NavEnv("agv")
-PARAMS = ENV.default_params()
+PARAMS = ENV.default_params
 N = 3
 
 
@@ -64,7 +64,7 @@ def test_same_key_same_trajectory_and_one_compile(batched_step):
 @pytest.mark.parametrize("vehicle", ["agv", "wamv", "bream", "otter"])
 def test_observations_bounded_and_finite_with_wind_and_noise(vehicle):
     env = NavEnv(vehicle)
-    params = env.default_params()
+    params = env.default_params
     params = params.replace(vehicle=params.vehicle._replace(lidar=params.vehicle.lidar._replace(
         noise_std=0.05, dropout_prob=0.05, dropout_nan=1.0)),
                             max_wind=8.0)
@@ -159,3 +159,55 @@ def test_one_scan_per_decision_equals_scanning_every_control_step():
     reference = np.asarray(trace["pose"])[period - 1::period]
     assert sum(active) >= 5  # the agent was really consulted
     np.testing.assert_allclose(np.array(poses), reference, atol=1e-4)
+
+
+def test_gymnax_wrappers_and_a_purejaxrl_style_loop_run_navenv():
+    """gymnax's own LogWrapper(FlattenObservationWrapper(NavEnv)) and a purejaxrl-style loop
+    (spaces sized from the env, vmapped reset/step under lax.scan, a policy-gradient update
+    on the batch) run, and the wrappers see ``final_observation`` and the episode ends."""
+    gymnax_wrappers = pytest.importorskip("gymnax.wrappers.purerl")
+    env = NavEnv("agv", builtins=[], num_legs=2)
+    params = env.make_params(max_control_steps=25)  # 5 decisions: episodes end inside the loop
+    wrapped = gymnax_wrappers.LogWrapper(gymnax_wrappers.FlattenObservationWrapper(env))
+    obs_size = wrapped.observation_space(params).shape[0]
+    num_actions = env.action_space(params).n
+    assert (obs_size, num_actions, env.num_actions) == (28, 5, 5)
+    num_envs, steps = 4, 8
+
+    def logits_fn(w, obs):
+        return obs @ w
+
+    def rollout(w, key):
+        k_reset, k_loop = jax.random.split(key)
+        obs, state = jax.vmap(wrapped.reset, (0, None))(jax.random.split(k_reset, num_envs), params)
+
+        def body(carry, k):
+            obs, state = carry
+            k_act, k_step = jax.random.split(k)
+            action = jax.random.categorical(k_act, logits_fn(w, obs))
+            next_obs, state, reward, terminated, truncated, info = jax.vmap(wrapped.step, (0, 0, 0, None))(
+                jax.random.split(k_step, num_envs), state, action, params)
+            return (next_obs, state), (obs, action, reward, terminated | truncated, info["returned_episode"])
+
+        _, trace = jax.lax.scan(body, (obs, state), jax.random.split(k_loop, steps))
+        return trace
+
+    def loss(w, trace):
+        obs, action, reward, _, _ = trace
+        logp = jax.nn.log_softmax(logits_fn(w, obs))
+        taken = jnp.take_along_axis(logp, action[..., None], axis=-1)[..., 0]
+        return -jnp.mean(taken * (reward - reward.mean()))
+
+    @jax.jit
+    def update(w, key):
+        trace = rollout(w, key)
+        grad = jax.grad(loss)(w, trace)
+        return w - 0.01 * grad, trace
+
+    w = jnp.zeros((obs_size, num_actions))
+    for i in range(3):
+        w, trace = update(w, jax.random.key(i))
+    obs, _, reward, done, returned = trace
+    assert obs.shape == (steps, num_envs, 28) and bool(jnp.all(jnp.isfinite(reward)))
+    assert bool(jnp.any(done)) and bool(jnp.array_equal(done, returned))
+    assert float(jnp.abs(w).sum()) > 0.0

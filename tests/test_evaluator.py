@@ -82,7 +82,7 @@ def test_nominal_equals_the_single_env_mdp_step_by_step(evaluator, agent):
                                "obstacles": [{"type": "box", "center": [4.0, 0.1], "size": [0.4, 0.4]}]})
     batched = summarize(evaluator.rollout(agent, scenario, seed=0, nominal=True), 0.1)
     env = NavEnv("agv", builtins=[])
-    params = env.default_params(ask_always=0.0, max_control_steps=int(math.ceil(scenario.time_limit_s / 0.1)))
+    params = env.make_params(ask_always=0.0, max_control_steps=int(math.ceil(scenario.time_limit_s / 0.1)))
     step = jax.jit(env.step_env)
     obs, state = env.reset_to(jax.random.key(0), params, *env.scenario_arrays(scenario))
     weights = {k: jax.numpy.asarray(v) for k, v in agent.items()}

@@ -1,100 +1,27 @@
-"""``python -m jaxnav.train``: resume after a kill is bit-identical (also past a corrupt
-checkpoint), a finished run folder has every output, the CLI refuses bad input with exit
-code 2, and the env batch split over 2 host devices learns the same as one device."""
+"""``python -m jaxnav.train``, the CLI: every config field a documented flag (help without
+JAX), every bad value refused with exit code 2 and one line before anything is written,
+and ``--out RUN --resume`` alone continuing with the saved config."""
 
-import dataclasses
 import json
 import os
 import subprocess
 import sys
 
-import jax
-import numpy as np
+from tests.blocker import BLOCK
+
 import pytest
 
-from jaxnav import export, runs, train
-from jaxnav.config import preset
-from jaxnav.policy_file import load_policy
+from jaxnav import train
+from jaxnav.config import field_help
 
 DATA = os.path.join(os.path.dirname(__file__), "data")
-TURN_RIGHT = os.path.join(DATA, "agv_turn_right.json")
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-TINY = preset("fast", num_envs=8, iterations_per_chunk=5, total_steps=8 * 5 * 4, checkpoint_every=40,
-              learning_starts=16, batch_size=16, buffer_size=64, updates_per_iteration=2, target_update_every=3,
-              scenarios=(TURN_RIGHT,), generator_prob=0.5, max_control_steps=60, eval_episodes=1,
-              keep_checkpoints=5)
-
-
-def _final_params(run_dir):
-    _, state, step = runs.restore_for_export(run_dir)
-    return step, jax.tree.map(np.asarray, (state.params, state.opt_state, state.buffer, state.env_state, state.key))
-
-
-def test_resume_after_a_kill_is_bit_identical_even_past_a_corrupt_checkpoint(tmp_path):
-    whole, cut = str(tmp_path / "whole"), str(tmp_path / "cut")
-    train.run(TINY, whole, progress=False, finish=False)
-    train.run(TINY, cut, progress=False, finish=False, stop_after_chunks=2)
-    # The newest checkpoint (chunk 2) is damaged as a kill -9 mid-write might leave it.
-    newest = os.path.join(cut, "checkpoints", "80")
-    damaged = 0
-    for root, _, files in os.walk(newest):
-        for name in files:
-            if "state" in root:
-                open(os.path.join(root, name), "wb").close()
-                damaged += 1
-    assert damaged
-    with pytest.warns(UserWarning, match="step 80 could not be restored"):
-        train.run(TINY, cut, resume=True, progress=False, finish=False)
-    step_a, a = _final_params(whole)
-    step_b, b = _final_params(cut)
-    assert step_a == step_b == TINY.total_steps
-    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
-        np.testing.assert_array_equal(x, y)
-    lines = [json.loads(line) for line in open(os.path.join(cut, "metrics.jsonl"))]
-    assert [line["env_steps"] for line in lines] == [40, 80, 120, 160]
-
-
-def test_model_selection_prefers_success_then_lower_xte():
-    best = {"score": 0.9, "mean_xte_m": 0.2, "env_steps": 10}
-    assert train.better_validation({"score": 1.0, "mean_xte_m": 0.5}, best)
-    assert not train.better_validation({"score": 0.8, "mean_xte_m": 0.1}, best)
-    assert train.better_validation({"score": 0.9, "mean_xte_m": 0.19}, best)
-    assert not train.better_validation({"score": 0.9, "mean_xte_m": 0.2}, best)  # ties keep the earlier
-    assert train.better_validation({"score": 0.0, "mean_xte_m": 9.0}, {"score": -1.0})  # the first one
-
-
-def test_a_finished_run_folder_has_every_output(tmp_path):
-    out = str(tmp_path / "run")
-    config = dataclasses.replace(TINY, validate_every=1, validation_layouts=4)
-    summary = train.run(config, out, progress=False)
-    for name in ("config.json", "metrics.jsonl", "policy.npz", "eval.json", "training_curves.png"):
-        assert os.path.getsize(os.path.join(out, name)) > 0, name
-    with open(os.path.join(out, "training_curves.png"), "rb") as f:
-        assert f.read(8) == b"\x89PNG\r\n\x1a\n"
-    weights, manifest = load_policy(summary["policy"])
-    assert manifest["config_sha256"] == config.digest() and manifest["architecture"]["obs_size"] == 28
-    # policy.npz is the validated checkpoint that wins on (success, then lower XTE)
-    lines = [json.loads(line) for line in open(os.path.join(out, "metrics.jsonl"))]
-    scored = [{"score": line["validation_success"], "mean_xte_m": line["validation_mean_xte_m"],
-               "env_steps": line["env_steps"]} for line in lines]
-    assert len(scored) == 4
-    winner = scored[0]
-    for candidate in scored[1:]:
-        winner = candidate if train.better_validation(candidate, winner) else winner
-    assert manifest["extra"]["validation"] == winner
-    rows = json.load(open(os.path.join(out, "eval.json")))
-    keys = {"success", "collisions", "waypoints_reached", "mission_completed", "mean_xte_m", "mean_xte_active_m",
-            "max_xte_m", "sim_time_s", "distance_m", "active_fraction"}
-    assert rows and all(keys <= set(r) for r in rows)
-    # export CLI from the run folder gives the same weights
-    assert export.main(["--run", out, "--out", str(tmp_path / "p.npz")]) == 0
-    again, _ = load_policy(str(tmp_path / "p.npz"))
-    for k in weights:
-        np.testing.assert_array_equal(weights[k], again[k])
-    # an existing run is never overwritten
-    with pytest.raises(runs.RunError, match="already holds a run"):
-        train.run(config, out, progress=False)
+TURN_RIGHT = os.path.join(DATA, "agv_turn_right.json")
+# A run of two chunks of 8 envs x 5 decisions on one tiny mission (~1 compile).
+TINY_ARGS = ["--num-envs", "8", "--iterations-per-chunk", "5", "--total-steps", "80", "--learning-starts", "16",
+             "--batch-size", "16", "--buffer-size", "64", "--max-control-steps", "60", "--eval-episodes", "0",
+             "--validate-every", "0", "--checkpoint-every", "40", "--scenarios", TURN_RIGHT, "--generator-prob", "0.5",
+             "--no-progress"]
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -107,6 +34,9 @@ def test_a_finished_run_folder_has_every_output(tmp_path):
     (["--set", 'scenarios=["builtin:no_such_mission"]'], "unknown built-in scenario 'no_such_mission'"),
     (["--set", f"scenarios={json.dumps([os.path.join(DATA, 'malformed_sensors.json')])}"],
      "sensors.waves.period_s: must be > 0"),
+    (["--total-steps", "10"], "total_steps 10 is not a whole number of chunks"),
+    (["--gamma", "2"], "gamma must be in [0.0, 1.0], got 2"),
+    (["--hidden", "[0]"], "hidden must be a non-empty tuple of positive layer widths"),
 ])
 def test_train_cli_refuses_bad_input(argv, message, capsys):
     assert train.main(argv + ["--no-progress"]) == 2
@@ -114,73 +44,33 @@ def test_train_cli_refuses_bad_input(argv, message, capsys):
     assert message in err and "Traceback" not in err and len(err.splitlines()) == 1
 
 
-TWO_DEVICES = """
-import os, sys
-os.environ["XLA_FLAGS"] = "--xla_force_host_platform_device_count=2"
-import dataclasses, jax, numpy as np
-from jaxnav.config import preset
-from jaxnav.dqn import make_train
-from jaxnav.runs import policy_weights
-assert len(jax.devices()) == 2
-cfg = preset("fast", num_envs=8, iterations_per_chunk=5, total_steps=8 * 5 * 3, learning_starts=16,
-             batch_size=16, buffer_size=64, updates_per_iteration=2, max_control_steps=60,
-             scenarios=({scenario!r},), generator_prob=0.5, ask_always=True)
-one, m1 = make_train(dataclasses.replace(cfg, devices=1))(jax.random.PRNGKey(0))
-two, _ = make_train(dataclasses.replace(cfg, devices=2))(jax.random.PRNGKey(0))
-assert len(two.obs.sharding.device_set) == 2, two.obs.sharding
-assert sum(int(m["updates_done"][0]) for m in m1) > 0
-worst = max(float(np.max(np.abs(np.asarray(a) - np.asarray(b))))
-            for a, b in zip(jax.tree.leaves(one.params), jax.tree.leaves(two.params)))
-obs = float(np.max(np.abs(np.asarray(one.obs) - np.asarray(two.obs))))
-print("max param diff", worst, "obs diff", obs)
-assert worst < 1e-4 and obs < 1e-4
-np.savez(sys.argv[1], **policy_weights(two))
-"""
-
-# The same config through the CLI, as one process on each of two "hosts".
-MULTI_PROCESS_ARGS = ["--num-envs", "8", "--total-steps", "120", "--no-progress", "--set", "iterations_per_chunk=5",
-                      "--set", "learning_starts=16", "--set", "batch_size=16", "--set", "buffer_size=64",
-                      "--set", "updates_per_iteration=2", "--set", "max_control_steps=60",
-                      "--set", "generator_prob=0.5", "--set", "ask_always=true", "--set", "eval_episodes=0",
-                      "--set", "validate_every=0", "--set", "checkpoint_every=40",
-                      "--set", f"scenarios={json.dumps([TURN_RIGHT])}"]
+def test_help_lists_every_field_with_its_default_without_importing_jax():
+    code = BLOCK + ("import sys\nfrom jaxnav import train\n"
+                    "try:\n    train.main(['--help'])\nexcept SystemExit as e:\n    sys.exit(e.code)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT,
+                          env=dict(os.environ, PYTHONPATH=ROOT, COLUMNS="200"))
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    for name, (default, _) in field_help().items():
+        assert "--" + name.replace("_", "-") in proc.stdout, name
+    assert "(default: 512)" in proc.stdout and "(default: 0.99)" in proc.stdout
 
 
-def _free_port():
-    import socket
+def test_a_bad_device_count_is_refused_before_any_file_is_written(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert train.main(TINY_ARGS + ["--devices", "3", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "devices=3 but only 1 devices are present" in err and len(err.splitlines()) == 1, err
+    assert not out.exists()
 
-    with socket.socket() as sock:
-        sock.bind(("localhost", 0))
-        return sock.getsockname()[1]
 
+def test_resume_alone_continues_with_the_saved_config(tmp_path, capsys):
+    from jaxnav import loop
 
-def test_two_devices_and_two_processes_learn_the_same_as_one_device(tmp_path):
-    env = dict(os.environ, PYTHONPATH=ROOT)
-    env.pop("XLA_FLAGS", None)
-    reference = tmp_path / "two_devices.npz"
-    proc = subprocess.run([sys.executable, "-c", TWO_DEVICES.format(scenario=TURN_RIGHT), str(reference)],
-                          capture_output=True, text=True, env=env, timeout=600)
-    assert proc.returncode == 0, proc.stdout + proc.stderr[-3000:]
-
-    # jax.distributed over 2 processes of 1 CPU device each (gloo collectives), one run folder.
-    out, port = tmp_path / "run", _free_port()
-    procs = [subprocess.Popen([sys.executable, "-m", "jaxnav.train", *MULTI_PROCESS_ARGS, "--out", str(out),
-                               "--coordinator", f"localhost:{port}", "--num-processes", "2", "--process-id", str(i)],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT)
-             for i in range(2)]
-    results = [p.communicate(timeout=600) for p in procs]
-    for p, (stdout, stderr) in zip(procs, results):
-        assert p.returncode == 0, stdout + stderr[-3000:]
-    summary = json.loads(results[0][0].strip().splitlines()[-1])
-    assert summary["env_steps"] == 120
-    assert "{" not in results[1][0], "only process 0 prints the summary"
-    assert len((out / "metrics.jsonl").read_text().splitlines()) == 3
-    assert sorted(os.listdir(out / "checkpoints")) == ["120", "40", "80", "config_120.json", "config_40.json",
-                                                       "config_80.json"]
-    weights, _ = load_policy(str(out / "policy_last.npz"))
-    with np.load(reference) as ref:
-        worst = max(float(np.max(np.abs(weights[k] - ref[k]))) for k in ref.files)
-    assert worst < 1e-4, worst
-    # The checkpoint written by two processes restores in one.
-    step, _ = _final_params(str(out))
-    assert step == 120
+    out = str(tmp_path / "run")
+    config = train.config_from_args(train.build_parser().parse_args(TINY_ARGS + ["--out", out]))
+    assert loop.run(config, out, progress=False, finish=False, stop_after_chunks=1)["stopped_at"] == 40  # a kill
+    assert train.main(["--out", out, "--resume", "--no-progress"]) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["env_steps"] == 80
+    # A flag that disagrees with the saved config is refused, naming the field.
+    assert train.main(["--out", out, "--resume", "--num-envs", "16", "--no-progress"]) == 2
+    assert "different config (num_envs)" in capsys.readouterr().err

@@ -12,7 +12,7 @@ from jaxnav.vec import MixedEnv, VecEnv, agree_all
 
 ENV = NavEnv("agv")
 VEC = VecEnv(ENV)
-PARAMS = ENV.default_params()
+PARAMS = ENV.default_params
 
 
 @pytest.mark.parametrize("vehicle,slots", [("agv", (4, 16)), ("agv", (1, 1)), ("wamv", (4, 16))])
@@ -22,7 +22,7 @@ def test_batch_decisions_through_the_broad_phase_equal_the_full_world(vehicle, s
     decisions, so the batch fallback is what runs there."""
     vec = VecEnv.make(vehicle, broadphase_slots=slots, broadphase_min_envs=1)
     env = vec.env
-    params = env.default_params()
+    params = env.default_params
     n = 32
     _, state = jax.jit(jax.vmap(env.reset, (0, None)))(jax.random.split(jax.random.key(0), n), params)
 
@@ -77,7 +77,7 @@ def test_batch_step_optimistic_resets_go_to_the_finished_envs_in_order():
 
 def test_mixed_env_is_each_vehicle_on_its_share_of_the_batch():
     mixed = MixedEnv(("agv", "wamv"))
-    params = mixed.default_params()
+    params = mixed.default_params
     key = jax.random.key(5)
     obs, state = mixed.batch_reset(key, 4, params)
     assert obs.shape == (4, 28) and len(state) == 2
