@@ -172,13 +172,17 @@ class NavEnv:
     def num_actions(self) -> int:
         return NUM_ACTIONS
 
-    def action_space(self, params: EnvParams | None = None) -> "Discrete":
-        """Eq. 7's five heading offsets, 0..4 = HLT, LT, S, RT, HRT."""
-        return Discrete(NUM_ACTIONS)
+    def action_space(self, params: EnvParams | None = None):
+        """Eq. 7's five heading offsets, 0..4 = HLT, LT, S, RT, HRT (gymnax's Discrete where
+        gymnax is installed: its wrappers check the class)."""
+        spaces = _gymnax_spaces()
+        return spaces.Discrete(NUM_ACTIONS) if spaces else Discrete(NUM_ACTIONS)
 
-    def observation_space(self, params: EnvParams | None = None) -> "Box":
-        """Eq. 6: (4 + B,) float32 in [0, 1]."""
-        return Box(0.0, 1.0, (self.observation_size,), jnp.float32)
+    def observation_space(self, params: EnvParams | None = None):
+        """Eq. 6: (4 + B,) float32 in [0, 1] (gymnax's Box where gymnax is installed)."""
+        spaces = _gymnax_spaces()
+        box = spaces.Box if spaces else Box
+        return box(0.0, 1.0, (self.observation_size,), jnp.float32)
 
     @property
     def name(self) -> str:
@@ -360,8 +364,17 @@ class NavEnv:
         return obs_out, state_out, reward, terminated, truncated, info
 
 
+def _gymnax_spaces():
+    """gymnax's spaces module, or None without gymnax (an optional extra)."""
+    try:
+        from gymnax.environments import spaces
+    except ImportError:
+        return None
+    return spaces
+
+
 class Discrete(NamedTuple):
-    """gymnax's ``spaces.Discrete``: actions 0..n-1 (duck-typed, no gymnax import)."""
+    """gymnax's ``spaces.Discrete`` without gymnax: actions 0..n-1."""
 
     n: int
     shape: tuple = ()
@@ -375,7 +388,7 @@ class Discrete(NamedTuple):
 
 
 class Box(NamedTuple):
-    """gymnax's ``spaces.Box``: values in [low, high] of ``shape`` (duck-typed)."""
+    """gymnax's ``spaces.Box`` without gymnax: values in [low, high] of ``shape``."""
 
     low: float
     high: float

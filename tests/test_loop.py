@@ -79,7 +79,9 @@ def test_a_finished_run_folder_has_every_output(tmp_path):
     lines = [json.loads(line) for line in open(os.path.join(out, "metrics.jsonl"))]
     for key in ("mean_episode_control_steps", "mean_waypoints", "decisions_per_s", "learning_rate", "wall_s"):
         assert key in lines[-1], key
-    assert lines[-1]["learning_rate"] < lines[0]["learning_rate"]  # the linear decay
+    # The linear decay, at the gradient steps taken so far (20 iterations x 2 per run).
+    done = sum(line["updates"] for line in lines)
+    assert abs(lines[-1]["learning_rate"] - 3e-4 * (1 - 0.9 * done / 40)) < 1e-9, (done, lines[-1])
     assert json.load(open(os.path.join(out, "run_info.json")))["starts"][0]["packages"]["jax"]
     scored = [{"score": line["validation_success"], "mean_xte_m": line["validation_mean_xte_m"],
                "env_steps": line["env_steps"]} for line in lines]

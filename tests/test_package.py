@@ -25,7 +25,8 @@ def test_import_jaxnav_does_not_import_jax():
 
 # DESIGN.md's tiers, top (CLIs) to bottom; an import may point within its tier or down.
 TIERS = [
-    {"train", "evaluate", "export", "plots", "suite", "onboard", "onboard.__main__"},
+    {"train", "evaluate", "export", "suite", "onboard", "onboard.__main__"},
+    {"loop", "plots"},
     {"runs"},
     {"evaluator", "disturb"},
     {"dqn", "config", "replay"},
@@ -74,7 +75,7 @@ def _import_graph():
 def test_imports_point_down_the_tiers_without_a_cycle():
     graph = _import_graph()
     tier = {m: i for i, names in enumerate(TIERS) for m in names}
-    assert set(graph) - {""} == set(tier), set(graph) ^ set(tier)
+    assert set(graph) - {""} == set(tier), (set(graph) - {""}) ^ set(tier)
     upward = [(m, t) for m, ts in graph.items() if m for t in ts if tier[t] < tier[m]]
     assert not upward, upward
 
