@@ -25,6 +25,7 @@ from its own first state (the same layout every episode); ``FreshResetWrapper`` 
 from __future__ import annotations
 
 import contextlib
+import copy
 import io
 
 import jax
@@ -129,9 +130,7 @@ def wrap_for_training(env: BraxNavEnv, episode_length: int | None = None, action
     if randomization_fn is not None:
         raise ValueError("randomization_fn is not supported: vmap over EnvParams instead")
     limit = env.decision_limit if episode_length is None else int(episode_length)
-    inner = BraxNavEnv.__new__(BraxNavEnv)
-    inner.__dict__.update(env.__dict__)
-    if env.own_time_limit:
-        inner.own_time_limit = False
-        inner.params = env.params.replace(max_control_steps=jnp.int32(2 ** 30))
+    inner = copy.copy(env)  # the same env without its own time limit (the wrapper's is the one)
+    inner.own_time_limit = False
+    inner.params = env.params.replace(max_control_steps=jnp.int32(2 ** 30))
     return FreshResetWrapper(training.VmapWrapper(training.EpisodeWrapper(inner, limit, action_repeat)))
