@@ -14,6 +14,7 @@ from jaxnav.scenarios import load_scenario
 ENV = NavEnv("agv")
 PARAMS = ENV.default_params
 N = 3
+RESET = jax.jit(jax.vmap(ENV.reset, (0, None)))  # eager vmap dispatches primitive by primitive
 
 
 @pytest.fixture(scope="module")
@@ -23,7 +24,7 @@ def batched_step():
 
 def _rollout(step, key, actions):
     keys = jax.random.split(key, N)
-    obs, state = jax.vmap(ENV.reset, (0, None))(keys, PARAMS)
+    obs, state = RESET(keys, PARAMS)
     out = []
     for t, a in enumerate(actions):
         step_keys = jax.vmap(lambda k: jax.random.fold_in(k, t))(keys)
@@ -34,7 +35,7 @@ def _rollout(step, key, actions):
 
 def test_vmap_equals_a_loop_of_single_steps(batched_step):
     keys = jax.random.split(jax.random.key(1), N)
-    obs, state = jax.vmap(ENV.reset, (0, None))(keys, PARAMS)
+    obs, state = RESET(keys, PARAMS)
     actions = jnp.array([0, 2, 4], jnp.int32)
     b_obs, b_state, b_rew, *_ = batched_step(keys, state, actions, PARAMS)
     single = jax.jit(ENV.step)

@@ -50,7 +50,9 @@ def test_batch_decisions_through_the_broad_phase_equal_the_full_world(vehicle, s
 
 def test_batch_step_optimistic_resets_go_to_the_finished_envs_in_order():
     num_envs, num_resets = 5, 2
-    obs, state = jax.vmap(ENV.reset, (0, None))(jax.random.split(jax.random.key(3), num_envs), PARAMS)
+    # Jitted: eager vmap dispatches the reset's primitives one by one (minutes here).
+    reset = jax.jit(jax.vmap(ENV.reset, (0, None)))
+    obs, state = reset(jax.random.split(jax.random.key(3), num_envs), PARAMS)
     # Envs 0, 2 and 3 hit the time limit on this decision; 1 and 4 go on.
     ending = jnp.array([True, False, True, True, False])
     state = state.replace(time=jnp.where(ending, PARAMS.max_control_steps - 1, 0).astype(jnp.int32))
@@ -61,9 +63,9 @@ def test_batch_step_optimistic_resets_go_to_the_finished_envs_in_order():
     np.testing.assert_array_equal(info["done"], ending)
     # Reference: the same per-env decisions and the same fresh layouts, by hand.
     k_step, k_reset = jax.random.split(key)
-    ref_obs, ref_state, *_ = jax.vmap(ENV.step_env, (0, 0, 0, None))(jax.random.split(k_step, num_envs), state,
+    ref_obs, ref_state, *_ = jax.jit(jax.vmap(ENV.step_env, (0, 0, 0, None)))(jax.random.split(k_step, num_envs), state,
                                                                       actions, PARAMS)
-    fresh_obs, fresh_state = jax.vmap(ENV.reset, (0, None))(jax.random.split(k_reset, num_resets), PARAMS)
+    fresh_obs, fresh_state = reset(jax.random.split(k_reset, num_resets), PARAMS)
     expected = {0: ("fresh", 0), 1: ("step", 1), 2: ("fresh", 1), 3: ("fresh", 0), 4: ("step", 4)}
     for i, (source, j) in expected.items():
         want_obs, want_pose = ((fresh_obs[j], fresh_state.sim.vehicle.pose[j]) if source == "fresh" else
@@ -79,7 +81,7 @@ def test_mixed_env_is_each_vehicle_on_its_share_of_the_batch():
     mixed = MixedEnv(("agv", "wamv"))
     params = mixed.default_params
     key = jax.random.key(5)
-    obs, state = mixed.batch_reset(key, 4, params)
+    obs, state = jax.jit(mixed.batch_reset, static_argnums=1)(key, 4, params)
     assert obs.shape == (4, 28) and len(state) == 2
     actions = jnp.array([0, 1, 3, 4], jnp.int32)
     out = jax.jit(mixed.batch_step, static_argnums=4)(jax.random.key(6), state, actions, params, 2)
