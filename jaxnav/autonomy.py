@@ -43,9 +43,9 @@ import numpy as np
 from . import ACTION_OFFSETS_DEG
 from ._xp import clip as _clip, namespace, norm2, prepend, scalar_namespace, smallest, wrap_angle
 from .geo import action_bearing, destination_point
-from .ilos import ILOS, GuidanceParams, GuidanceState, Path, guidance_step, los_heading
+from .ilos import ILOS, GuidanceState, Path, guidance_step, los_heading
 from .ilos import initial_state as guidance_init
-from .pid import FrontseatParams, FrontseatState, frontseat_init, frontseat_step
+from .pid import FrontseatState, frontseat_init, frontseat_step
 
 # The objective distance saturates at this many LiDAR ranges (60 m ground robot, 300 m vessel).
 DISTANCE_SCALE = 20.0

@@ -16,8 +16,6 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numpy as np
-
 from . import AGENT_BEAMS
 from ._xp import default_float, dense_over_primitives, materialize, namespace
 from .world import World

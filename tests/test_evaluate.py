@@ -4,7 +4,6 @@ every malformed input refused with one clear line and exit code 2."""
 import json
 import os
 
-import numpy as np
 import pytest
 
 from jaxnav import evaluate, suite
