@@ -59,7 +59,7 @@ class BraxNavEnv(Env):
         self.own_time_limit = bool(own_time_limit)
         self.decision_limit = -(-int(self.params.max_control_steps) // self.nav.agent_period_steps)
         if not own_time_limit:
-            self.params = self.params.replace(max_control_steps=jnp.int32(2 ** 30))
+            self.params = _without_time_limit(self.params)
 
     def reset(self, rng: jax.Array) -> State:
         k_reset, k_next = jax.random.split(rng)
@@ -97,6 +97,11 @@ class BraxNavEnv(Env):
         return "jaxnav"
 
 
+def _without_time_limit(params: EnvParams) -> EnvParams:
+    """``params`` whose time limit is never reached (a wrapper's episode limit ends episodes)."""
+    return params.replace(max_control_steps=jnp.int32(2 ** 30))
+
+
 class FreshResetWrapper(Wrapper):
     """brax's ``AutoResetWrapper`` with a fresh layout per episode: an env that is done
     restarts from ``reset`` with a new key (from its own key chain), not from its first
@@ -132,5 +137,5 @@ def wrap_for_training(env: BraxNavEnv, episode_length: int | None = None, action
     limit = env.decision_limit if episode_length is None else int(episode_length)
     inner = copy.copy(env)  # the same env without its own time limit (the wrapper's is the one)
     inner.own_time_limit = False
-    inner.params = env.params.replace(max_control_steps=jnp.int32(2 ** 30))
+    inner.params = _without_time_limit(env.params)
     return FreshResetWrapper(training.VmapWrapper(training.EpisodeWrapper(inner, limit, action_repeat)))

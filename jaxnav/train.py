@@ -150,9 +150,9 @@ def config_from_args(args) -> TrainConfig:
             config = dataclasses.replace(load_run_config(args.out), **overrides).validate()
         else:
             config = preset(args.preset or "fast", **overrides)
+    except RunError:
+        raise
     except (TypeError, ValueError) as err:
-        if isinstance(err, RunError):
-            raise
         raise RunError(str(err)) from None
     for spec in config.scenarios:
         try:
