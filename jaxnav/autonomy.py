@@ -28,7 +28,10 @@ Observation (Eq. 6), 4 + B values in [0, 1] (B = agent beams, 24):
     [1] d_1: distance to it / (DISTANCE_SCALE * max_range), clipped to 1
     [2] theta_2: angle of the nearest LiDAR return relative to heading, theta / fov + 1/2
     [3] d_2: nearest range / max_range
-    [4:] L_i: range_i / max_range, beams ascending CCW (right to left)
+    [4:4+B] L_i: range_i / max_range, beams ascending CCW (right to left)
+With a scan history of H (the moving-obstacle issue's motion cue; H = 0 is the paper),
+H x B more values follow: the scans of the H previous agent ticks, most recent first,
+each normalised as L_i. A history starts filled with the first scan (nothing moved yet).
 Normalising by the vehicle's own LiDAR range is what lets one agent serve a 3 m ground
 robot and a 15 m vessel (paper 5.2). Pure functions over NumPy or JAX.
 """
@@ -53,8 +56,30 @@ OBS_HEADER = ("theta_goal", "dist_goal", "theta_obstacle", "dist_obstacle")
 ACTION_OFFSETS_RAD = tuple(math.radians(a) for a in ACTION_OFFSETS_DEG)
 
 
-def observation_size(num_beams: int) -> int:
-    return len(OBS_HEADER) + num_beams
+def observation_size(num_beams: int, scan_history: int = 0) -> int:
+    return len(OBS_HEADER) + num_beams * (1 + scan_history)
+
+
+def history_for_width(width: int, num_beams: int) -> int:
+    """The scan history H of an observation of ``width`` values (``observation_size``
+    inverted); ValueError where no H fits."""
+    history, rest = divmod(int(width) - len(OBS_HEADER), int(num_beams))
+    if rest or history < 1:
+        raise ValueError(f"an observation of {width} values is not Eq. 6 plus whole scans of {num_beams} beams")
+    return history - 1
+
+
+def initial_history(ranges, scan_history: int, xp=None):
+    """The history of a first scan (B,): (H, B), every row that scan."""
+    xp = xp or namespace(ranges)
+    return xp.broadcast_to(ranges, (scan_history,) + ranges.shape[-1:])
+
+
+def push_history(history, ranges, xp=None):
+    """After an agent tick: the tick's scan (B,) becomes the newest row of ``history``
+    (H, B), the oldest row drops out."""
+    xp = xp or namespace(history, ranges)
+    return xp.concatenate([ranges[None], history], axis=0)[: history.shape[0]]
 
 
 class AutonomyParams(NamedTuple):
@@ -114,8 +139,9 @@ def gate_open(params: AutonomyParams, ranges, xp=None):
     return smallest(ranges) <= params.safety_threshold
 
 
-def build_observation(params: AutonomyParams, ranges, position, heading, objective, xp=None):
-    """Eq. 6 from a clean agent-resolution scan (B,) metres -> (4 + B,) in [0, 1].
+def build_observation(params: AutonomyParams, ranges, position, heading, objective, xp=None, history=None):
+    """Eq. 6 from a clean agent-resolution scan (B,) metres -> (4 + B,) in [0, 1]; with
+    ``history`` (H, B) metres (the previous ticks' scans, newest first) -> (4 + B (1 + H),).
 
     ``ranges`` must already be finite and within [0, max_range] (see ``resample_scan``).
     Every value is clipped into [0, 1] where it is made, so the whole is in [0, 1].
@@ -135,6 +161,9 @@ def build_observation(params: AutonomyParams, ranges, position, heading, objecti
         _clip(beam_angle / params.fov + 0.5, 0.0, 1.0, hx),
         scaled[nearest],  # the minimum: clipping keeps the order
     ]
+    if history is not None and history.shape[0]:
+        past = _clip(history.reshape(-1) / params.max_range, 0.0, 1.0, xp)
+        scaled = xp.concatenate([scaled, past.astype(scaled.dtype)])
     return prepend(header, scaled, xp, np.float32)  # the network's input dtype
 
 

@@ -86,6 +86,10 @@ class TrainConfig:
     agent_period_steps: int = _field(5, "control steps (0.1 s) per agent decision: 5 = 2 Hz")
     max_control_steps: int = _field(3000, "training episode limit in control steps (the paper used 6,000)")
     scenarios: tuple = _field((), "fixed layouts mixed into resets (built-in names or JSON paths); () = the domain's built-ins")
+    scan_history: int = _field(0, "previous decisions' scans appended to Eq. 6's observation (0: the paper's; motion needs >= 1)")
+    drifting_prob: float | None = _field(None, "share of procedural circles drifting in a random direction (null: the generator's, 0 ground, 0.1 vessels)")
+    encounter_prob: float = _field(0.0, "share of procedural obstacles timed to cross, meet head-on or be overtaken on their leg (a third each)")
+    obstacle_speed_fraction: float = _field(0.4, "speed of moving obstacles as a share of the vehicle's cruise speed")
     generator_prob: float = _field(0.75, "share of resets drawing a procedural layout instead of a fixed one")
     # A reset costs about a decision; 1/16 still exceeds the envs that finish per decision.
     reset_fraction: float = _field(0.0625, "fresh layouts drawn per decision as a share of num_envs (optimistic resets)")
@@ -117,7 +121,7 @@ class TrainConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 problems.append(f"{name} must be a positive integer, got {value!r}")
-        for name in ("learning_starts", "eval_episodes", "devices", "seed", "validate_every", "validation_layouts"):
+        for name in ("scan_history", "learning_starts", "eval_episodes", "devices", "seed", "validate_every", "validation_layouts"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 problems.append(f"{name} must be a non-negative integer, got {value!r}")
@@ -131,7 +135,8 @@ class TrainConfig:
         for name, allowed in checks:
             if getattr(self, name) not in allowed:
                 problems.append(f"{name} {getattr(self, name)!r} is not one of {allowed}")
-        ranges = [("dropout", 0.0, 0.95), ("generator_prob", 0.0, 1.0), ("reset_fraction", 1e-9, 1.0),
+        ranges = [("dropout", 0.0, 0.95), ("generator_prob", 0.0, 1.0), 
+                  ("encounter_prob", 0.0, 1.0), ("obstacle_speed_fraction", 0.0, 0.9), ("reset_fraction", 1e-9, 1.0),
                   ("gamma", 0.0, 1.0), ("tau", 1e-6, 1.0), ("epsilon_start", 0.0, 1.0),
                   ("epsilon_end", 0.0, 1.0), ("epsilon_fraction", 1e-9, 1.0), ("epsilon_decay", 0.0, 1.0),
                   ("rmsprop_decay", 0.0, 1.0), ("lr_end_fraction", 0.0, 1.0)]
@@ -139,6 +144,9 @@ class TrainConfig:
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not (lo <= value <= hi) or not math.isfinite(value):
                 problems.append(f"{name} must be in [{lo}, {hi}], got {value!r}")
+        if self.drifting_prob is not None and (not isinstance(self.drifting_prob, (int, float))
+                                               or not 0.0 <= self.drifting_prob <= 1.0):
+            problems.append(f"drifting_prob must be null or in [0.0, 1.0], got {self.drifting_prob!r}")
         if len(self.vehicles) > 1 and isinstance(self.num_envs, int) and self.num_envs % len(self.vehicles):
             problems.append(f"num_envs {self.num_envs} must be divisible by the {len(self.vehicles)} vehicles "
                             f"of {self.vehicle!r}")

@@ -188,19 +188,43 @@ def agent_transitions(pending: Pending, obs, action, reward, final_obs, terminat
     return rows, jnp.concatenate([closing, ending]), opened._replace(valid=opened.valid & ~done)
 
 
+def with_moving_obstacles(params, config: TrainConfig):
+    """The env's params with the config's moving obstacles in its procedural layouts:
+    ``drifting_prob`` of the circles drifting and ``encounter_prob`` of the obstacles timed
+    to meet the vehicle (crossing, head-on, overtaken: a third each), at
+    ``obstacle_speed_fraction`` of the vehicle's cruise speed. Unset (None, 0): the
+    generator's own numbers."""
+    cruise = params.vehicle.frontseat.cruise_speed
+    speed = config.obstacle_speed_fraction * cruise
+    changes = {}
+    if config.drifting_prob is not None:
+        changes.update(moving_prob=config.drifting_prob, max_obstacle_speed=speed)
+    if config.encounter_prob > 0:
+        share = config.encounter_prob / 3.0
+        changes.update(crossing_prob=share, head_on_prob=share, overtaking_prob=share, encounter_speed=speed,
+                       vehicle_speed=cruise)
+    changes = {k: jnp.asarray(v, jnp.float32) for k, v in changes.items()}
+    return params.replace(generator=params.generator._replace(**changes)) if changes else params
+
+
 class Trainer:
     """Builds the env, network, optimiser, buffer and the jitted chunk of one config."""
 
     def __init__(self, config: TrainConfig):
         self.config = config.validate()
         if len(config.vehicles) > 1:
-            self.env = MixedEnv(config.vehicles, agent_period_steps=config.agent_period_steps)
+            self.env = MixedEnv(config.vehicles, agent_period_steps=config.agent_period_steps,
+                                scan_history=config.scan_history)
         else:
             self.env = VecEnv.make(config.vehicle, agent_period_steps=config.agent_period_steps,
-                                   builtins=list(config.scenarios) or None)
-        self.env_params = self.env.make_params(ask_always=1.0 if config.ask_always else 0.0,
-                                                  max_control_steps=config.max_control_steps,
-                                                  generator_prob=float(config.generator_prob))
+                                   builtins=list(config.scenarios) or None, scan_history=config.scan_history)
+        params = self.env.make_params(ask_always=1.0 if config.ask_always else 0.0,
+                                      max_control_steps=config.max_control_steps,
+                                      generator_prob=float(config.generator_prob))
+        if isinstance(self.env, MixedEnv):
+            self.env_params = tuple(with_moving_obstacles(p, config) for p in params)
+        else:
+            self.env_params = with_moving_obstacles(params, config)
         self.network = make_network(config)
         self.optimizer = make_optimizer(config)
         self.obs_size = self.env.observation_size

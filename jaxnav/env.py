@@ -4,7 +4,8 @@ One RL step = one agent decision. Between two decisions the environment runs
 ``agent_period_steps`` control steps (10 Hz) of the full stack (LiDAR -> Algorithm 1 ->
 ILOS -> PID -> dynamics), checking collisions at every control step.
 
-Observation: float32 (4 + num_beams,) in [0, 1], Eq. 6 (see ``autonomy``).
+Observation: float32 (4 + num_beams,) in [0, 1], Eq. 6 (see ``autonomy``), followed by
+    the scans of the ``scan_history`` previous decisions ((4 + B (1 + H),): motion).
 Action: int32 () in 0..4 = HLT, LT, S, RT, HRT (heading offsets +80 .. -80 degrees).
 Reward per decision (Eq. 1-3): -100 on collision; else +50 per mission waypoint reached
     plus R_theta R_d with R_theta = 5 (1 - 2 |theta| / pi) (theta: bearing of the
@@ -33,7 +34,7 @@ from . import AGENT_BEAMS, CONTROL_DT_S
 from . import generator as G
 from . import lidar
 from ._xp import norm2, wrap_angle
-from .autonomy import build_observation, objective_waypoint, observation_size
+from .autonomy import build_observation, initial_history, objective_waypoint, observation_size, push_history
 from .ilos import ILOS, Path, pad_path
 from .presets import VehicleParams, VehiclePreset, domain_of, get_preset
 from .scenarios import Scenario, builtin_names, load_scenario, size_bucket
@@ -81,6 +82,7 @@ class EnvState:
     path: Path  # points (W, 2), count ()
     env: Environment  # wind (2,), current (2,)
     ranges: jax.Array  # (B,) scan at the current pose (what the agent observes)
+    history: jax.Array  # (H, B) the scans of the H previous decisions, newest first
     goal_distance: jax.Array  # () D_g, m
     time: jax.Array  # () int32 control steps
     metrics: EpisodeMetrics
@@ -133,12 +135,16 @@ class NavEnv:
     agent_period_steps: control steps per decision (5 = 2 Hz at 10 Hz control);
     num_legs, slots_per_leg: procedural layout size; builtins: names of built-in
     scenarios mixed into resets (default: every built-in of the vehicle's domain);
-    max_circles, max_segments, max_waypoints: padded sizes (raised to fit the layouts).
+    max_circles, max_segments, max_waypoints: padded sizes (raised to fit the layouts);
+    scan_history: previous decisions' scans in the observation (0: Eq. 6 as printed).
     """
 
     def __init__(self, vehicle: str = "agv", num_beams: int = AGENT_BEAMS, agent_period_steps: int = 5,
                  num_legs: int = 4, slots_per_leg: int = 2, law: str = ILOS, builtins=None, max_circles: int = 16,
-                 max_segments: int = 40, max_waypoints: int = 10):
+                 max_segments: int = 40, max_waypoints: int = 10, scan_history: int = 0):
+        if int(scan_history) < 0:
+            raise ValueError(f"scan_history must be >= 0, got {scan_history}")
+        self.scan_history = int(scan_history)
         self.preset: VehiclePreset = get_preset(vehicle)
         self.kind = self.preset.kind
         self.num_beams = int(num_beams)
@@ -164,7 +170,7 @@ class NavEnv:
 
     @property
     def observation_size(self) -> int:
-        return observation_size(self.num_beams)
+        return observation_size(self.num_beams, self.scan_history)
 
     # gymnax's interface: spaces, the number of actions, default params as a property.
 
@@ -179,7 +185,8 @@ class NavEnv:
         return spaces.Discrete(NUM_ACTIONS) if spaces else Discrete(NUM_ACTIONS)
 
     def observation_space(self, params: EnvParams | None = None):
-        """Eq. 6: (4 + B,) float32 in [0, 1] (gymnax's Box where gymnax is installed)."""
+        """Eq. 6 and the scan history: (4 + B (1 + H),) float32 in [0, 1] (gymnax's Box
+        where gymnax is installed)."""
         spaces = _gymnax_spaces()
         box = spaces.Box if spaces else Box
         return box(0.0, 1.0, (self.observation_size,), jnp.float32)
@@ -247,7 +254,7 @@ class NavEnv:
         ranges = self.scan(key, sim, params)
         goal = objective_waypoint(path, sim.autonomy.guidance, jnp)
         state = EnvState(sim=sim, path=path, env=env, ranges=ranges,
-                         goal_distance=norm2(goal - sim.vehicle.pose[:2], jnp), time=jnp.int32(0),
+                         history=initial_history(ranges, self.scan_history, jnp), goal_distance=norm2(goal - sim.vehicle.pose[:2], jnp), time=jnp.int32(0),
                          metrics=_zero_metrics())
         return self.observe(state, params), state
 
@@ -266,11 +273,11 @@ class NavEnv:
         return jnp.where(jnp.isnan(noisy), lidar_params.max_range, noisy)
 
     def observe(self, state: EnvState, params: EnvParams):
-        """Eq. 6: (4 + B,) float32 in [0, 1]."""
+        """Eq. 6 and the scan history: (4 + B (1 + H),) float32 in [0, 1]."""
         pose = state.sim.vehicle.pose
         goal = objective_waypoint(state.path, state.sim.autonomy.guidance, jnp)
         return build_observation(params.vehicle.autonomy, state.ranges, pose[:2], pose[2], goal,
-                                 jnp).astype(jnp.float32)
+                                 jnp, history=state.history).astype(jnp.float32)
 
     # ---------------------------------------------------------------- step
 
@@ -337,7 +344,8 @@ class NavEnv:
         truncated = (time >= params.max_control_steps) & ~terminated
         metrics = metrics._replace(ret=metrics.ret + reward, waypoints=metrics.waypoints + reached,
                                    completed=completed)
-        new_state = EnvState(sim=sim, path=state.path, env=state.env, ranges=ranges, goal_distance=goal_distance,
+        new_state = EnvState(sim=sim, path=state.path, env=state.env, ranges=ranges,
+                             history=push_history(state.history, state.ranges, jnp), goal_distance=goal_distance,
                              time=time, metrics=metrics)
         # agent_active: the action took effect (the agent was consulted at this decision's
         # tick), not merely that its waypoint was still held after the gate closed.

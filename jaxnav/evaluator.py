@@ -26,10 +26,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import AGENT_BEAMS, CONTROL_DT_S
+from .autonomy import history_for_width
 from .disturb import disturbance_params, perturb_layout
 from .env import NavEnv
 from .vec import VecEnv
-from .qnet import q_values
+from .qnet import input_width, q_values
 from .scenarios import BASE_SIZES, load_scenario, size_bucket
 
 
@@ -170,15 +171,18 @@ class Evaluator:
         self._sized = {}
         self.env, self._run = self._for_sizes(BASE_SIZES)
 
-    def _for_sizes(self, sizes):
-        """-> (env, run) padded to ``sizes`` (circles, segments, waypoints), built once."""
-        if sizes not in self._sized:
+    def _for_sizes(self, sizes, weights=None):
+        """-> (env, run) padded to ``sizes`` (circles, segments, waypoints), observing as
+        ``weights`` read (the scan history their input width implies), built once."""
+        history = 0 if weights is None else history_for_width(input_width(weights), self.num_beams)
+        if (sizes, history) not in self._sized:
             circles, segments, waypoints = sizes
             env = NavEnv(self.vehicle, num_beams=self.num_beams, agent_period_steps=self.agent_period_steps,
-                         builtins=[], max_circles=circles, max_segments=segments, max_waypoints=waypoints)
-            self._sized[sizes] = (env, make_evaluator(VecEnv(env, broadphase_min_envs=BROADPHASE_MIN_EPISODES),
-                                                      self.episodes))
-        return self._sized[sizes]
+                         builtins=[], max_circles=circles, max_segments=segments, max_waypoints=waypoints,
+                         scan_history=history)
+            self._sized[sizes, history] = (env, make_evaluator(
+                VecEnv(env, broadphase_min_envs=BROADPHASE_MIN_EPISODES), self.episodes))
+        return self._sized[sizes, history]
 
     def sizes_for(self, scenario, at_least=BASE_SIZES) -> tuple:
         """The padded sizes ``rollout`` uses for ``scenario``: its bucket, raised to ``at_least``."""
@@ -208,7 +212,7 @@ class Evaluator:
         sizes: the smallest padding to use (a suite pads every scenario alike, so that
         one compiled program serves them all).
         """
-        env, run = self._for_sizes(self.sizes_for(scenario, sizes))
+        env, run = self._for_sizes(self.sizes_for(scenario, sizes), weights)
         sensors = scenario.sensors
         noise = (0.0, 0.0) if nominal else (sensors.lidar_noise_std_m, sensors.lidar_dropout)
         params, decisions = self._params(env, weights, int(math.ceil(scenario.time_limit_s / CONTROL_DT_S)), noise)
@@ -245,7 +249,7 @@ class Evaluator:
         otherwise drawn apart, from their own key stream (``PROCEDURAL_STREAM``), and run
         by the program padded to ``sizes`` that scenarios share.
         """
-        env, run = self._for_sizes(BASE_SIZES if sizes is None else tuple(sizes))
+        env, run = self._for_sizes(BASE_SIZES if sizes is None else tuple(sizes), weights)
         params, decisions = self._params(env, weights, int(max_control_steps), lidar_noise,
                                          generator_prob=1.0, **overrides)
         w = _device_weights(weights)
@@ -256,11 +260,13 @@ class Evaluator:
             layout = _layout_batch(env)(keys, params)
         return jax.device_get(run(w, key, params, layout, jnp.int32(decisions), batched=layout is not None))
 
-    def validate(self, weights, seed: int = 0, max_control_steps: int = 3000) -> dict:
+    def validate(self, weights, seed: int = 0, max_control_steps: int = 3000, generator=None) -> dict:
         """Success rate and mean |XTE| (m, every control step) over ``episodes`` procedural
-        layouts (never the built-ins): the trainer's model selection, kept apart from the
-        built-in missions it reports on."""
-        metrics = self.rollout_procedural(weights, seed, max_control_steps, max_wind=0.0, max_current=0.0)
+        layouts (never the built-ins; ``generator``: training's GeneratorParams, default the
+        vehicle's): the trainer's model selection, kept apart from the built-in missions it
+        reports on."""
+        extra = {} if generator is None else {"generator": generator}
+        metrics = self.rollout_procedural(weights, seed, max_control_steps, max_wind=0.0, max_current=0.0, **extra)
         result = summarize(metrics, CONTROL_DT_S)
         return {"success": result["success"], "mean_xte_m": result["mean_xte_m"]}
 

@@ -117,8 +117,11 @@ class ModelSelection:
     saturates early in a run and stops telling checkpoints apart, while their XTE on the
     built-in missions still differs."""
 
-    def __init__(self, config, out: str, resume: bool, primary: bool):
+    def __init__(self, config, out: str, resume: bool, primary: bool, generators=None):
+        """generators: training's GeneratorParams per vehicle (its moving obstacles), the
+        validation layouts' (default: each vehicle's own)."""
         self.config, self.primary = config, primary
+        self.generators = list(generators) if generators is not None else [None] * len(config.vehicles)
         self.path = os.path.join(out, BEST_POLICY)
         self.best = {"score": -1.0, "mean_xte_m": math.inf, "env_steps": 0}
         self.validators = []
@@ -139,7 +142,8 @@ class ModelSelection:
     def validate(self, state, env_steps: int, line: dict):
         """Score seed 0 now; adds validation_success / validation_mean_xte_m to ``line``."""
         weights = policy_weights(state, 0)
-        results = [v.validate(weights, seed=self.config.seed + 12345) for v in self.validators]
+        results = [v.validate(weights, seed=self.config.seed + 12345, generator=g)
+                   for v, g in zip(self.validators, self.generators)]
         score = sum(r["success"] for r in results) / len(results)
         xte = sum(r["mean_xte_m"] for r in results) / len(results)
         line["validation_success"] = score
@@ -169,7 +173,8 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
     env_steps = int(jax.device_get(state.env_steps[0]))
     done_chunks = chunk = env_steps // trainer.steps_per_chunk
     wall_offset = lines[-1]["wall_s"] if lines else 0.0
-    selection = ModelSelection(config, out, resume, primary)
+    params = trainer.env_params if isinstance(trainer.env_params, tuple) else (trainer.env_params,)
+    selection = ModelSelection(config, out, resume, primary, [p.generator for p in params])
     bar = ProgressReport(config.total_steps, env_steps, progress and primary)
     schedule = learning_rate(config)
     chunk_start = time.perf_counter()

@@ -21,9 +21,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import CONTROL_DT_S
+from . import AGENT_BEAMS, CONTROL_DT_S
+from .autonomy import history_for_width
 from .presets import get_preset
-from .qnet import q_values
+from .qnet import input_width, q_values
 from .scenarios import size_bucket
 from .sim import initial_sim_state, rollout, scenario_inputs
 
@@ -111,11 +112,13 @@ def trajectory(weights, scenario, vehicle: str | None = None, seed: int = 0):
     world, path, env, position, heading = jax.tree.map(jnp.asarray, scenario_inputs(scenario, circles, segments))
     state = initial_sim_state(world, position, heading, jnp)
     steps = int(math.ceil(scenario.time_limit_s / CONTROL_DT_S))
-    policy = None
+    policy, history = None, 0
     if weights is not None:
         w = {k: jnp.asarray(v) for k, v in weights.items()}
         policy = lambda obs: jnp.argmax(q_values(w, obs, jnp)).astype(jnp.int32)
-    _, trace = jax.jit(lambda s: rollout(preset.kind, preset.params, s, path, env, steps, policy=policy))(state)
+        history = history_for_width(input_width(weights), AGENT_BEAMS)
+    _, trace = jax.jit(lambda s: rollout(preset.kind, preset.params, s, path, env, steps, policy=policy,
+                                         scan_history=history))(state)
     return {k: np.asarray(v) for k, v in trace.items()}
 
 

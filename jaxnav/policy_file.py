@@ -5,10 +5,15 @@ the vehicle (``jaxnav.onboard``). Layout of the file (``numpy.savez``, never pic
     weights named as ``jaxnav.qnet`` reads them (``hidden_0/kernel`` ...), float32;
     ``__manifest__``: uint8 bytes of a UTF-8 JSON object:
         format ("jaxnav-policy"), format_version, architecture (hidden, dueling,
-        num_actions, obs_size), observation (layout, num_beams, fov_deg,
-        distance_scale, normalisation), action_offsets_deg, trained_with (vehicle,
+        num_actions, obs_size), observation (layout, num_beams, scan_history,
+        history_period_s, fov_deg, distance_scale, normalisation), action_offsets_deg,
+        trained_with (vehicle,
         domain, autonomy and LiDAR numbers, agent rate), config_sha256,
         weights_sha256 (over names, dtypes, shapes and bytes in name order).
+
+Versions: 2 adds ``observation.scan_history`` (H previous agent ticks' scans after Eq. 6,
+newest first; 0 is the paper's observation) and ``history_period_s``; a version-1 file
+(always H = 0) still loads, and ``load_policy`` fills those two in.
 
 Loading (``load_policy``) imports NumPy only, so the onboard runtime can use it; it
 refuses a corrupt, truncated, tampered (hash mismatch) or other-version file with a
@@ -27,10 +32,11 @@ import zipfile
 import numpy as np
 
 from . import ACTION_OFFSETS_DEG
-from .autonomy import DISTANCE_SCALE, OBS_HEADER
+from .autonomy import DISTANCE_SCALE, OBS_HEADER, observation_size
 
 FORMAT = "jaxnav-policy"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+READABLE_VERSIONS = (1, 2)
 MANIFEST_KEY = "__manifest__"
 
 
@@ -51,21 +57,27 @@ def weights_digest(weights: dict) -> str:
 
 def build_manifest(weights: dict, *, hidden, dueling: bool, num_beams: int, vehicle: str, domain: str,
                    autonomy, lidar, agent_period_steps: int, dt: float, config_sha256: str = "",
-                   extra: dict | None = None) -> dict:
-    """autonomy: AutonomyParams and lidar: LidarParams the agent was trained with."""
-    obs_size = len(OBS_HEADER) + num_beams
+                   extra: dict | None = None, scan_history: int = 0) -> dict:
+    """autonomy: AutonomyParams and lidar: LidarParams the agent was trained with;
+    scan_history: previous agent ticks' scans in its observation."""
+    obs_size = observation_size(num_beams, scan_history)
+    past = [f"range_{i}_t-{k}" for k in range(1, scan_history + 1) for i in range(num_beams)]
     manifest = {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
         "architecture": {"type": "mlp", "hidden": [int(w) for w in hidden], "activation": "relu",
                          "dueling": bool(dueling), "num_actions": len(ACTION_OFFSETS_DEG), "obs_size": obs_size},
         "observation": {
-            "layout": list(OBS_HEADER) + [f"range_{i}" for i in range(num_beams)],
+            "layout": list(OBS_HEADER) + [f"range_{i}" for i in range(num_beams)] + past,
             "num_beams": int(num_beams),
+            "scan_history": int(scan_history),
+            "history_period_s": float(agent_period_steps * dt),
             "fov_deg": math.degrees(float(autonomy.fov)),
             "distance_scale": DISTANCE_SCALE,
             "normalisation": "theta_goal: (theta + pi) / 2pi; dist_goal: d / (distance_scale * max_range); "
-                             "theta_obstacle: angle / fov + 1/2; ranges: r / max_range; all clipped to [0, 1]",
+                             "theta_obstacle: angle / fov + 1/2; ranges: r / max_range (range_i_t-k: the scan "
+                             "k agent ticks earlier, the first tick's scan before there was one); all clipped "
+                             "to [0, 1]",
         },
         "action_offsets_deg": list(ACTION_OFFSETS_DEG),
         "trained_with": {
@@ -118,9 +130,16 @@ def load_policy(path: str):
         raise PolicyError(f"{path}: manifest is not valid JSON ({err})") from None
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         raise PolicyError(f"{path}: not a {FORMAT} file")
-    if manifest.get("format_version") != FORMAT_VERSION:
+    if manifest.get("format_version") not in READABLE_VERSIONS:
         raise PolicyError(f"{path}: format version {manifest.get('format_version')!r} is not supported "
-                          f"(this jaxnav reads version {FORMAT_VERSION})")
+                          f"(this jaxnav reads versions {', '.join(map(str, READABLE_VERSIONS))})")
+    observation = manifest.get("observation")
+    if isinstance(observation, dict) and manifest["format_version"] == 1:
+        # Version 1 had no history: the paper's observation, one scan.
+        trained = manifest.get("trained_with", {})
+        observation.setdefault("scan_history", 0)
+        observation.setdefault("history_period_s", trained.get("agent_period_steps", 5) * trained.get(
+            "control_dt_s", 0.1))
     for name, array in arrays.items():
         if array.dtype != np.float32:
             raise PolicyError(f"{path}: weight {name!r} is {array.dtype}, expected float32")
@@ -151,8 +170,14 @@ def _check_architecture(path, weights, manifest):
 
 
 def check_observation(manifest: dict, num_beams: int, source: str = "policy"):
-    """Refuse a policy whose observation layout does not match ``num_beams`` agent beams."""
-    expected = manifest["observation"]["num_beams"]
+    """Refuse a policy whose observation layout does not match ``num_beams`` agent beams,
+    or whose scan history does not add up to its network's input size."""
+    observation = manifest["observation"]
+    expected, history = observation["num_beams"], observation.get("scan_history", 0)
     if expected != num_beams:
         raise PolicyError(f"{source}: policy expects {expected} LiDAR beams "
                           f"(observation size {manifest['architecture']['obs_size']}), this setup gives {num_beams}")
+    if not isinstance(history, int) or history < 0 or \
+            observation_size(num_beams, history) != manifest["architecture"]["obs_size"]:
+        raise PolicyError(f"{source}: observation scan_history {history!r} with {num_beams} beams does not give "
+                          f"the network's input size {manifest['architecture']['obs_size']}")

@@ -24,6 +24,13 @@ def depth(weights) -> int:
     return count
 
 
+def input_width(weights) -> int:
+    """The observation size the network reads (its first layer's fan-in)."""
+    first = weights["hidden_0/kernel"] if depth(weights) else weights[
+        "value/kernel" if is_dueling(weights) else "head/kernel"]
+    return int(first.shape[0])
+
+
 def is_dueling(weights) -> bool:
     return "value/kernel" in weights
 

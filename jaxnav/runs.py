@@ -179,7 +179,7 @@ def export_state(config: TrainConfig, state, out: str, seed: int = 0, step: int 
     manifest = build_manifest(weights, hidden=config.hidden, dueling=config.dueling, num_beams=AGENT_BEAMS,
                               vehicle=config.vehicle, domain=config.domain, autonomy=vehicle.autonomy,
                               lidar=vehicle.lidar, agent_period_steps=config.agent_period_steps, dt=CONTROL_DT_S,
-                              config_sha256=config.digest(),
+                              config_sha256=config.digest(), scan_history=config.scan_history,
                               extra={"seed_index": seed, "env_steps": step, "validation": validation})
     return save_policy(out, weights, manifest)
 

@@ -11,7 +11,8 @@ import numpy as np
 
 from . import AGENT_BEAMS, CONTROL_DT_S, lidar, vehicles
 from ._xp import materialize, namespace
-from .autonomy import AutonomyState, autonomy_init, build_observation, control_step, objective_waypoint
+from .autonomy import (AutonomyState, autonomy_init, build_observation, control_step, initial_history,
+                       objective_waypoint, push_history)
 from .ilos import ILOS, Path, pad_path
 from .presets import VehicleParams
 from .world import World, advance, footprint_clearance
@@ -91,11 +92,12 @@ def scenario_inputs(scenario, max_circles: int = 16, max_segments: int = 64, max
 
 def rollout(kind: str, params: VehicleParams, state: SimState, path: Path, env: Environment, steps: int,
             dt: float = CONTROL_DT_S, agent_period_steps: int = 5, policy=None, law: str = ILOS,
-            num_beams: int = AGENT_BEAMS):
+            num_beams: int = AGENT_BEAMS, scan_history: int = 0):
     """Closed loop for ``steps`` control steps under ``jax.lax.scan`` (trace with jit).
 
     policy: None (mission following only: the agent never answers, so the gate never
-    arms) or a function obs (4 + B,) -> action () int, called at each agent tick.
+    arms) or a function obs (4 + B (1 + scan_history),) -> action () int, called at each
+    agent tick (the history: the scans of the previous ticks, as ``env.NavEnv`` keeps it).
     Returns (final state, per-step trace dict of pose, xte, active, collided, done,
     temp_waypoint). Steps after the mission is done or after a collision are frozen.
     """
@@ -103,23 +105,26 @@ def rollout(kind: str, params: VehicleParams, state: SimState, path: Path, env: 
     import jax.numpy as jnp
 
     def body(carry, t):
-        s, finished = carry
+        s, finished, history = carry
         ranges = lidar.scan(s.world, s.vehicle.pose[:2], s.vehicle.pose[2], params.lidar, num_beams)
         tick = (t % agent_period_steps) == 0
+        history = jnp.where(t == 0, initial_history(ranges, scan_history, jnp), history)
         if policy is None:
             action = jnp.int32(2)
             tick = jnp.asarray(False)
         else:
             obs = build_observation(params.autonomy, ranges, s.vehicle.pose[:2], s.vehicle.pose[2],
-                                    objective_waypoint(path, s.autonomy.guidance))
+                                    objective_waypoint(path, s.autonomy.guidance), history=history)
             action = policy(obs)
+        history = jnp.where(tick, push_history(history, ranges, jnp), history)
         new, info = sim_step(kind, params, s, path, env, action, tick, dt, num_beams, law, ranges=ranges)
         new = jax.tree.map(lambda a, b: jnp.where(finished, a, b), s, new)
         done_now = new.autonomy.guidance.done | info["collided"]
         trace = {"pose": new.vehicle.pose, "xte": info["xte"], "active": info["active"] & ~finished,
                  "collided": info["collided"] & ~finished, "valid": ~finished, "leg": new.autonomy.guidance.leg,
                  "temp_waypoint": new.autonomy.temp_waypoint, "circles": new.world.circle_center}
-        return (new, finished | done_now), trace
+        return (new, finished | done_now, history), trace
 
-    (final, _), trace = jax.lax.scan(body, (state, jnp.asarray(False)), jnp.arange(steps))
+    empty = jnp.zeros((scan_history, num_beams), state.world.circle_radius.dtype)
+    (final, _, _), trace = jax.lax.scan(body, (state, jnp.asarray(False), empty), jnp.arange(steps))
     return final, trace

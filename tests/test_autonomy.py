@@ -48,6 +48,35 @@ def test_observation_layout_and_bounds():
     np.testing.assert_allclose(obs[4:], ranges / 3.0)
 
 
+def test_the_scan_history_follows_eq6_newest_first_under_numpy_and_jax():
+    import jax.numpy as jnp
+
+    rng = np.random.default_rng(1)
+    scans = [rng.uniform(0.0, 4.0, 24) for _ in range(4)]  # some beyond the 3 m range: clipped
+    history = autonomy.initial_history(scans[0], 2, np)
+    assert history.shape == (2, 24) and np.array_equal(history, [scans[0], scans[0]])
+    for scan in scans[1:]:
+        history = autonomy.push_history(history, scan, np)
+    np.testing.assert_array_equal(history, [scans[3], scans[2]])  # the oldest dropped out
+    position, heading, goal = np.array([1.0, 2.0]), 0.3, np.array([9.0, -4.0])
+    obs = build_observation(A, scans[0], position, heading, goal, history=history)
+    plain = build_observation(A, scans[0], position, heading, goal)
+    assert obs.shape == (autonomy.observation_size(24, 2),) == (76,)
+    np.testing.assert_array_equal(obs[:28], plain)
+    np.testing.assert_allclose(obs[28:52], np.clip(scans[3] / 3.0, 0, 1), rtol=1e-6)
+    np.testing.assert_allclose(obs[52:], np.clip(scans[2] / 3.0, 0, 1), rtol=1e-6)
+    traced = build_observation(A, jnp.asarray(scans[0]), jnp.asarray(position), jnp.float32(heading),
+                               jnp.asarray(goal), jnp, history=jnp.asarray(history))
+    np.testing.assert_allclose(np.asarray(traced), obs, atol=1e-6)
+    pushed = autonomy.push_history(jnp.asarray(history), jnp.asarray(scans[1]), jnp)
+    np.testing.assert_allclose(np.asarray(pushed), [scans[1], scans[3]], rtol=1e-6)
+    # No history: nothing appended, and the width gives the history back.
+    assert autonomy.push_history(np.zeros((0, 24)), scans[0], np).shape == (0, 24)
+    assert [autonomy.history_for_width(autonomy.observation_size(24, h), 24) for h in range(4)] == [0, 1, 2, 3]
+    with pytest.raises(ValueError, match="not Eq. 6 plus whole scans"):
+        autonomy.history_for_width(30, 24)
+
+
 def test_resample_a_1081_beam_270_degree_scan():
     n, fov_raw = 1081, math.radians(270.0)
     inc = fov_raw / (n - 1)

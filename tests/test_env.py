@@ -162,6 +162,42 @@ def test_one_scan_per_decision_equals_scanning_every_control_step():
     np.testing.assert_allclose(np.array(poses), reference, atol=1e-4)
 
 
+def test_the_scan_history_is_the_previous_decisions_scans_as_the_simulator_keeps_them():
+    """With a scan history of 2 the env's observation carries the scans of the two
+    previous decisions; a policy that reads them drives the env and ``sim.rollout``
+    (which keeps its own history at the agent ticks) along the same path, past an
+    obstacle crossing the leg."""
+    from jaxnav.onboard.__main__ import crossing_encounter
+    from jaxnav.sim import initial_sim_state, rollout
+
+    env = NavEnv("agv", scan_history=2, builtins=[])
+    vehicle = PARAMS.vehicle._replace(lidar=PARAMS.vehicle.lidar._replace(noise_std=0.0, dropout_prob=0.0))
+    params = env.default_params.replace(vehicle=vehicle, ask_always=jnp.float32(0.0))
+    scenario = crossing_encounter(load_scenario("builtin:agv_square_clear"), "agv")
+    world, path, env_wind, pos, heading = env.scenario_arrays(scenario)
+    mix = jnp.asarray(np.random.default_rng(3).normal(size=(env.observation_size, 5)), jnp.float32)
+    policy = lambda obs: jnp.argmax(obs @ mix).astype(jnp.int32)
+    obs, state = env.reset_to(jax.random.key(0), params, world, path, env_wind, pos, heading)
+    assert obs.shape == (76,) and np.array_equal(obs[28:52], obs[52:]) and np.array_equal(obs[4:28], obs[28:52])
+    step = jax.jit(env.step_env)
+    decisions, poses, scans = 60, [], [np.asarray(state.ranges)]
+    for t in range(decisions):
+        obs, state, _, terminated, *_ = step(jax.random.key(t), state, policy(obs), params)
+        poses.append(np.asarray(state.sim.vehicle.pose))
+        scans.append(np.asarray(state.ranges))
+        np.testing.assert_array_equal(np.asarray(state.history), [scans[-2], scans[max(len(scans) - 3, 0)]])
+        if terminated:  # this random policy may well meet the obstacle
+            break
+    assert len(poses) > 30 and len({s.tobytes() for s in scans}) > 10  # the obstacle moves through the scan
+    sim0 = initial_sim_state(world, pos, heading)
+    _, trace = jax.jit(lambda s: rollout(env.kind, params.vehicle, s, path, env_wind, decisions * 5, policy=policy,
+                                         scan_history=2))(sim0)
+    reference = np.asarray(trace["pose"])[4::5][: len(poses)]
+    # The last decision may end in a collision part-way, where the rollout freezes.
+    np.testing.assert_allclose(np.array(poses[:-1]), reference[:-1], atol=1e-4)
+    assert np.asarray(trace["active"]).any()
+
+
 def test_gymnax_wrappers_and_a_purejaxrl_style_loop_run_navenv():
     """gymnax's own LogWrapper(FlattenObservationWrapper(NavEnv)) and a purejaxrl-style loop
     (spaces sized from the env, vmapped reset/step under lax.scan, a policy-gradient update

@@ -41,6 +41,8 @@ def test_onboard_runs_with_jax_blocked(policy_file):
     assert out.returncode == 0, out.stderr[-2000:]
     result = json.loads(out.stdout.strip().splitlines()[-1])
     assert result["completed"] and not result["collided"]
+    # The drifting-obstacle check ran too (this random policy may or may not avoid it).
+    assert result["drifting"]["steps"] > 0 and isinstance(result["drifting"]["collided"], bool)
 
 
 def test_onboard_actions_equal_the_jax_policy(policy_file):
@@ -110,15 +112,19 @@ import numpy as np
 import jax
 jax.config.update("jax_enable_x64", True)
 import jax.numpy as jnp
-from jaxnav import policy_file, qnet
+from jaxnav import autonomy, policy_file, qnet
+from jaxnav.onboard.__main__ import crossing_encounter
 from jaxnav.presets import get_preset
 from jaxnav.scenarios import load_scenario
 from jaxnav.sim import initial_sim_state, rollout, scenario_inputs
 
 policy_path, name, steps, out = sys.argv[1:5]
 weights, _ = policy_file.load_policy(policy_path)
-scenario = load_scenario(name)
+crossing = name.startswith("crossing:")
+scenario = load_scenario(name.removeprefix("crossing:"))
+scenario = crossing_encounter(scenario, scenario.vehicle) if crossing else scenario
 preset = get_preset(scenario.vehicle)
+history = autonomy.history_for_width(qnet.input_width(weights), 24)
 world, path, env, position, heading = scenario_inputs(scenario, 16, 64)
 as64 = lambda tree: jax.tree.map(lambda x: jnp.asarray(x, jnp.float64) if np.asarray(x).dtype.kind == "f"
                                  else jnp.asarray(x), tree)
@@ -126,27 +132,41 @@ world, path, env = as64(world), as64(path), as64(env)
 state = initial_sim_state(world, jnp.asarray(position, jnp.float64), jnp.float64(heading), jnp)
 w = {k: jnp.asarray(v) for k, v in weights.items()}
 policy = lambda obs: jnp.argmax(qnet.q_values(w, obs.astype(jnp.float32), jnp)).astype(jnp.int32)
-_, trace = jax.jit(lambda s: rollout(preset.kind, preset.params, s, path, env, int(steps), policy=policy))(state)
+_, trace = jax.jit(lambda s: rollout(preset.kind, preset.params, s, path, env, int(steps), policy=policy,
+                                     scan_history=history))(state)
 np.savez(out, pose=np.asarray(trace["pose"]), valid=np.asarray(trace["valid"]), active=np.asarray(trace["active"]))
 """
 
 
-@pytest.mark.parametrize("geodetic", [False, True], ids=["enu", "geodetic"])
-def test_closed_loop_onboard_matches_the_jax_simulator_step_for_step(policy_file, tmp_path, geodetic):
+@pytest.fixture(scope="module")
+def history_policy_file(tmp_path_factory):
+    """A random policy reading a scan history of 2 (76 inputs)."""
+    from tests.policies import random_weights
+
+    weights = random_weights(width=32, seed=4, scan_history=2)
+    return write_policy(tmp_path_factory.mktemp("history") / "h2.npz", weights, hidden=(32,), scan_history=2)
+
+
+@pytest.mark.parametrize("geodetic,history", [(False, False), (True, False), (False, True)],
+                         ids=["enu", "geodetic", "history-crossing"])
+def test_closed_loop_onboard_matches_the_jax_simulator_step_for_step(policy_file, history_policy_file, tmp_path,
+                                                                     geodetic, history):
     """The same mission driven through the NumPy ``Autonomy`` (fed fixes, compass and a
-    raw scan, as on the vehicle) and through the JAX simulator (x64) stays within 1e-4 m."""
+    raw scan, as on the vehicle) and through the JAX simulator (x64) stays within 1e-4 m;
+    with a scan history, the runtime keeps it itself, past an obstacle crossing the leg."""
     from jaxnav import geo
     from jaxnav.onboard import Agent, Autonomy
-    from jaxnav.onboard.__main__ import simulate
+    from jaxnav.onboard.__main__ import crossing_encounter, simulate
     from jaxnav.scenarios import load_scenario
 
-    path, _, _ = policy_file
-    name, steps = "builtin:agv_square", 900
+    path = history_policy_file if history else policy_file[0]
+    name, steps = ("crossing:builtin:agv_square_clear", 400) if history else ("builtin:agv_square", 900)
     out = tmp_path / "jax.npz"
     subprocess.run([sys.executable, "-c", PARITY_JAX, path, name, str(steps), str(out)], check=True, cwd=ROOT,
                    capture_output=True)
     reference = np.load(out)
-    scenario = load_scenario(name)
+    scenario = load_scenario(name.removeprefix("crossing:"))
+    scenario = crossing_encounter(scenario, "agv") if history else scenario
     points = scenario.mission_waypoints()
     origin = (40.43, -86.86)
     if geodetic:
@@ -158,7 +178,7 @@ def test_closed_loop_onboard_matches_the_jax_simulator_step_for_step(policy_file
     # The JAX rollout still steps the vehicle on the step that ends the mission; compare
     # the steps both took.
     n = min(onboard["steps"], int(reference["valid"].sum()))
-    assert n >= 300, n
+    assert n >= (200 if history else 300), n
     assert onboard["active"][:n].sum() >= 10  # the agent really was in command for a while
     np.testing.assert_array_equal(onboard["active"][:n], reference["active"][:n])
     gap = np.max(np.linalg.norm(onboard["poses"][:n, :2] - reference["pose"][:n, :2], axis=1))

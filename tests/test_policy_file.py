@@ -71,6 +71,25 @@ def test_a_beam_count_mismatch_is_refused(tmp_path):
     check_observation(manifest, 12)
 
 
+def test_a_scan_history_is_in_the_manifest_and_a_version_1_file_still_loads(tmp_path):
+    weights = random_weights(scan_history=2)
+    _, manifest = load_policy(write_policy(tmp_path / "h2.npz", weights, scan_history=2))
+    assert manifest["format_version"] == 2 and manifest["architecture"]["obs_size"] == 4 + 24 * 3
+    observation = manifest["observation"]
+    assert observation["scan_history"] == 2 and observation["history_period_s"] == pytest.approx(0.5)
+    assert observation["layout"][28] == "range_0_t-1" and observation["layout"][-1] == "range_23_t-2"
+    assert len(observation["layout"]) == 76
+    check_observation(manifest, 24)
+    inconsistent = dict(manifest, observation=dict(observation, scan_history=1))
+    with pytest.raises(PolicyError, match="scan_history 1 with 24 beams does not give the network's input size 76"):
+        check_observation(inconsistent, 24)
+    # A file written before the history existed (format 1, kept in tests/data).
+    _, old = load_policy(os.path.join(ROOT, "tests", "data", "agv_policy_s0.npz"))
+    assert old["format_version"] == 1 and old["observation"]["scan_history"] == 0
+    assert old["observation"]["history_period_s"] == pytest.approx(0.5)
+    check_observation(old, 24)
+
+
 def test_loading_needs_numpy_only(tmp_path):
     path = write_policy(tmp_path / "p.npz", random_weights())
     code = BLOCK + f"from jaxnav.policy_file import load_policy\nw, m = load_policy({path!r})\nprint(len(w))"

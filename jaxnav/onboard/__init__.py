@@ -34,8 +34,8 @@ from .. import AGENT_BEAMS, CONTROL_DT_S
 from .. import _scalar as sx
 from .. import geo
 from .._scalar import Vec2
-from ..autonomy import (autonomy_init, build_observation, control_step, gate_open, objective_waypoint, resample_scan,
-                        scan_sectors, sector_plan)
+from ..autonomy import (autonomy_init, build_observation, control_step, gate_open, initial_history, objective_waypoint,
+                        push_history, resample_scan, scan_sectors, sector_plan)
 from ..ilos import ILOS, Path
 from ..policy_file import check_observation, load_policy
 from ..presets import get_preset
@@ -43,12 +43,14 @@ from ..qnet import layers, q_values
 
 
 class Agent:
-    """The exported Q-network: observation (4 + B,) -> (action, Q-values (5,))."""
+    """The exported Q-network: observation (4 + B (1 + H),) -> (action, Q-values (5,));
+    H = ``scan_history``, the previous agent ticks' scans the policy reads."""
 
     def __init__(self, path: str):
         self.weights, self.manifest = load_policy(path)
         self.path = path
         self.num_beams = int(self.manifest["observation"]["num_beams"])
+        self.scan_history = int(self.manifest["observation"]["scan_history"])
         self.layers = layers(self.weights)
 
     def q(self, obs):
@@ -111,6 +113,11 @@ class Autonomy:
             check_observation(agent.manifest, AGENT_BEAMS, agent.path)
             trained = agent.manifest["trained_with"]
             period = agent_period_s if agent_period_s is not None else trained["agent_period_steps"] * self.dt
+            history_period = float(agent.manifest["observation"]["history_period_s"])
+            if agent.scan_history and abs(float(period) - history_period) > 1e-6:
+                # Its motion cue is the change between scans one agent period apart.
+                raise ValueError(f"{agent.path}: a policy with a scan history of {agent.scan_history} reads scans "
+                                 f"{history_period:g} s apart; agent_period_s {period:g} would change what it sees")
         else:
             period = agent_period_s if agent_period_s is not None else 0.5
         self.agent_period_s = float(period)
@@ -145,6 +152,11 @@ class Autonomy:
         self.heading = 0.0
         self.rejects = 0
         self.action = 2
+        # The agent-resolution scans of the previous agent ticks, newest first (the
+        # policy's motion cue), kept at every tick whether or not the agent is consulted,
+        # exactly as the simulator keeps them between decisions.
+        self.scan_history = agent.scan_history if agent is not None else 0
+        self.history = None
 
     # ------------------------------------------------------------------ sensors
 
@@ -232,10 +244,15 @@ class Autonomy:
         if tick:
             self.last_tick = t
         q = None
+        if tick and self.history is None:
+            self.history = initial_history(sectors, self.scan_history, np)
         if tick and self.agent is not None and gate_open(self.params.autonomy, sectors, np):
             goal = objective_waypoint(self.path, self.state.guidance, sx)
-            obs = build_observation(self.params.autonomy, sectors, position, yaw, goal, np)
+            obs = build_observation(self.params.autonomy, sectors, position, yaw, goal, np,
+                                    history=self.history)
             self.action, q = self.agent.act(obs)
+        if tick and self.scan_history:
+            self.history = push_history(self.history, sectors, np)
         command, self.state, (desired, xte, active) = control_step(
             self.preset.kind, self.params, self.state, sectors, position, yaw, speed, self.path,
             self.action, tick, self.dt, self.law, xp=sx)

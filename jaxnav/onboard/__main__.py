@@ -13,12 +13,15 @@ Prints one JSON line of commands per input line.
 ``--selftest`` flies the mission of a scenario (default builtin:asv_course_clear for
 vessels, builtin:agv_square_clear for the ground robot) in a NumPy simulation of the
 vehicle and LiDAR, feeding the runtime geodetic fixes and compass headings, and prints
-a summary (completed, collided, steps).
+a summary (completed, collided, steps); then, under ``drifting``, the same mission with
+one obstacle crossing its first leg at 40 % of the vehicle's cruise speed, timed to
+meet it (a moving obstacle, what the scan history is for).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -26,9 +29,10 @@ import sys
 import numpy as np
 
 from . import Agent, Autonomy
-from .. import AGENT_BEAMS, geo, lidar, vehicles
+from .. import AGENT_BEAMS, CONTROL_DT_S, geo, lidar, vehicles
 from ..policy_file import PolicyError
-from ..scenarios import ScenarioError, load_scenario, size_bucket
+from ..presets import get_preset
+from ..scenarios import Obstacle, ScenarioError, load_scenario, size_bucket
 from ..world import advance, footprint_clearance
 
 
@@ -83,11 +87,37 @@ def selftest(agent, scenario_spec: str | None, vehicle: str | None) -> dict:
     origin = scenario.origin or (40.43, -86.86)
     points = scenario.mission_waypoints()
     lat, lon = geo.enu_to_geodetic(points[:, 0], points[:, 1], *origin)
-    auto = Autonomy(agent, vehicle, np.stack([lat, lon], 1), origin=origin)
-    result = simulate(auto, scenario)
-    return {"scenario": scenario.name, "vehicle": vehicle, "completed": result["completed"],
-            "collided": result["collided"], "steps": result["steps"],
-            "sim_time_s": round(result["steps"] * auto.dt, 1)}
+    make = lambda: Autonomy(agent, vehicle, np.stack([lat, lon], 1), origin=origin)
+    summary = lambda result: {"completed": result["completed"], "collided": result["collided"],
+                              "steps": result["steps"], "sim_time_s": round(result["steps"] * CONTROL_DT_S, 1)}
+    result = simulate(make(), scenario)
+    drifting = simulate(make(), crossing_encounter(scenario, vehicle))
+    return {"scenario": scenario.name, "vehicle": vehicle, **summary(result), "drifting": summary(drifting)}
+
+
+def crossing_encounter(scenario, vehicle: str):
+    """``scenario`` plus one circle that crosses its first leg from the left at 40 % of
+    ``vehicle``'s cruise speed, timed to be where the vehicle is (at its cruise speed
+    from the start) when it crosses."""
+    params = get_preset(vehicle).params
+    cruise = float(params.frontseat.cruise_speed)
+    start = np.asarray(scenario.start_position, float)
+    points = scenario.mission_waypoints()
+    end = points[1] if np.allclose(points[0], start) else points[0]
+    leg = end - start
+    length = float(np.linalg.norm(leg))
+    along = leg / length
+    normal = np.array([-along[1], along[0]])
+    # The meeting is at most four LiDAR ranges along the leg, so the obstacle starts at
+    # most 1.6 ranges out (in view before the meeting), at the vehicle's arrival time.
+    along_track = min(length / 2, 4 * float(params.lidar.max_range))
+    speed = 0.4 * cruise
+    travel = speed * along_track / cruise
+    centre = start + along * along_track + normal * travel
+    radius = 0.25 * float(params.autonomy.waypoint_distance)
+    obstacle = Obstacle(kind="circle", center=tuple(map(float, centre)), radius=radius,
+                        velocity=tuple(map(float, -normal * speed)))
+    return dataclasses.replace(scenario, name=scenario.name + "+crossing", obstacles=(*scenario.obstacles, obstacle))
 
 
 def replay(agent, path: str):
