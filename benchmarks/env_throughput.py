@@ -1,7 +1,7 @@
 """Environment throughput in control steps per second (0.1 s of simulated time each).
 
     python benchmarks/env_throughput.py [--vehicles agv wamv] [--envs 1 256 1024 4096 16384]
-        [--reset-fraction 0.0625] [--json OUT]
+        [--reset-fraction 0.0625] [--scan-history H] [--encounter-prob P] [--drifting-prob P] [--json OUT]
 
 Full stack per control step: 24-beam LiDAR against the padded world (16 circle + 40
 segment slots = 56 primitives including the 4 walls), dynamics, ILOS + PID, Algorithm 1,
@@ -9,7 +9,9 @@ collision check, the sensor-noise hook (off by default, as in training); random 
 per decision (optimistic resets, ``VecEnv.batch_step``); 1 draws one per env. Compile time is measured
 separately (the first call). Memory per env: the state's buffers, and the peak of the
 compiled program (XLA's memory analysis: arguments + outputs + temporaries - aliased)
-divided by the env count.
+divided by the env count. ``--scan-history``, ``--encounter-prob`` and ``--drifting-prob``
+set the observation's history and the moving obstacles as the training config's fields
+of those names do (``dqn.with_moving_obstacles``).
 """
 
 import argparse
@@ -21,12 +23,16 @@ import time
 
 import jax
 
+from jaxnav.config import preset
+from jaxnav.dqn import with_moving_obstacles
 from jaxnav.vec import VecEnv
 
 
-def bench(vehicle, num_envs, decisions=20, repeats=3, reset_fraction=1.0):
-    env = VecEnv.make(vehicle)
-    params = env.default_params
+def bench(vehicle, num_envs, decisions=20, repeats=3, reset_fraction=1.0, scan_history=0, encounter_prob=0.0,
+          drifting_prob=None):
+    env = VecEnv.make(vehicle, scan_history=scan_history)
+    params = with_moving_obstacles(env.default_params, preset("fast", encounter_prob=encounter_prob,
+                                                               drifting_prob=drifting_prob))
     num_resets = max(1, math.ceil(reset_fraction * num_envs))
 
     def run(keys, state):
@@ -55,7 +61,8 @@ def bench(vehicle, num_envs, decisions=20, repeats=3, reset_fraction=1.0):
         best = min(best, time.perf_counter() - t0)
     control_steps = num_envs * decisions * env.agent_period_steps
     state_bytes = sum(x.nbytes for x in jax.tree.leaves(state))
-    return {"vehicle": vehicle, "num_envs": num_envs, "resets_per_decision": num_resets, "control_steps_per_s": control_steps / best,
+    return {"vehicle": vehicle, "num_envs": num_envs, "scan_history": scan_history, "encounter_prob": encounter_prob,
+            "drifting_prob": drifting_prob, "resets_per_decision": num_resets, "control_steps_per_s": control_steps / best,
             "decisions_per_s": num_envs * decisions / best, "compile_plus_first_run_s": compile_s,
             "run_s": best, "state_bytes_per_env": state_bytes / num_envs,
             # XLA's own account of the compiled program: inputs + outputs + temporaries.
@@ -70,12 +77,16 @@ def main():
     parser.add_argument("--envs", nargs="+", type=int, default=[1, 256, 1024, 4096, 16384])
     parser.add_argument("--decisions", type=int, default=20)
     parser.add_argument("--reset-fraction", type=float, default=1 / 16)
+    parser.add_argument("--scan-history", type=int, default=0)
+    parser.add_argument("--encounter-prob", type=float, default=0.0)
+    parser.add_argument("--drifting-prob", type=float, default=None)
     parser.add_argument("--json")
     args = parser.parse_args()
     rows = []
     for v in args.vehicles:
         for n in args.envs:
-            r = bench(v, n, args.decisions, reset_fraction=args.reset_fraction)
+            r = bench(v, n, args.decisions, reset_fraction=args.reset_fraction, scan_history=args.scan_history,
+                      encounter_prob=args.encounter_prob, drifting_prob=args.drifting_prob)
             rows.append(r)
             print(f"{v:5s} envs={n:6d} {r['control_steps_per_s']:12,.0f} control-steps/s  "
                   f"compile+first={r['compile_plus_first_run_s']:.1f}s  state={r['state_bytes_per_env']:.0f} B/env  "

@@ -82,7 +82,7 @@ class EnvState:
     path: Path  # points (W, 2), count ()
     env: Environment  # wind (2,), current (2,)
     ranges: jax.Array  # (B,) scan at the current pose (what the agent observes)
-    history: jax.Array  # (H, B) the scans of the H previous decisions, newest first
+    history: jax.Array | None  # (H, B) the scans of the H previous decisions, newest first; None for H = 0
     goal_distance: jax.Array  # () D_g, m
     time: jax.Array  # () int32 control steps
     metrics: EpisodeMetrics
@@ -254,7 +254,8 @@ class NavEnv:
         ranges = self.scan(key, sim, params)
         goal = objective_waypoint(path, sim.autonomy.guidance, jnp)
         state = EnvState(sim=sim, path=path, env=env, ranges=ranges,
-                         history=initial_history(ranges, self.scan_history, jnp), goal_distance=norm2(goal - sim.vehicle.pose[:2], jnp), time=jnp.int32(0),
+                         history=initial_history(ranges, self.scan_history, jnp) if self.scan_history else None,
+                         goal_distance=norm2(goal - sim.vehicle.pose[:2], jnp), time=jnp.int32(0),
                          metrics=_zero_metrics())
         return self.observe(state, params), state
 
@@ -344,8 +345,9 @@ class NavEnv:
         truncated = (time >= params.max_control_steps) & ~terminated
         metrics = metrics._replace(ret=metrics.ret + reward, waypoints=metrics.waypoints + reached,
                                    completed=completed)
-        new_state = EnvState(sim=sim, path=state.path, env=state.env, ranges=ranges,
-                             history=push_history(state.history, state.ranges, jnp), goal_distance=goal_distance,
+        history = None if state.history is None else push_history(state.history, state.ranges, jnp)
+        new_state = EnvState(sim=sim, path=state.path, env=state.env, ranges=ranges, history=history,
+                             goal_distance=goal_distance,
                              time=time, metrics=metrics)
         # agent_active: the action took effect (the agent was consulted at this decision's
         # tick), not merely that its waypoint was still held after the gate closed.

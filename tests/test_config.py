@@ -22,10 +22,14 @@ def test_config_is_frozen_validated_and_never_mutated():
         config.num_envs = 4
     for bad, field in [({"num_envs": 0}, "num_envs"), ({"gamma": 1.5}, "gamma"), ({"loss": "l1"}, "loss"),
                        ({"vehicle": "wamv"}, "vehicle"), ({"hidden": ()}, "hidden"), ({"learning_rate": -1.0},
-                                                                                        "learning_rate")]:
+                                                                                        "learning_rate"),
+                       ({"scan_history": -1}, "scan_history"), ({"drifting_prob": 1.5}, "drifting_prob"),
+                       ({"encounter_prob": -0.1}, "encounter_prob"), ({"obstacle_speed_fraction": 2.0},
+                                                                      "obstacle_speed_fraction")]:
         with pytest.raises(ValueError, match=field):
             preset("fast", **bad)
     assert TrainConfig.from_json(config.to_json()) == config
+    assert preset("fast", drifting_prob=None).drifting_prob is None  # null: the generator's own share
     with pytest.raises(ValueError, match="unknown training config keys: bogus"):
         TrainConfig.from_json(dict(config.to_json(), bogus=1))
     with pytest.raises(ValueError, match="unknown preset 'fastest'"):

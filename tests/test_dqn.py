@@ -152,3 +152,19 @@ def test_agent_transitions_span_the_decisions_without_the_agent():
                 (2.0, 2, 3.0 + g * 4.0, 99.0, 0.0),  # decision 2 -> termination at 3
                 (5.0, 5, 6.0, 99.0, g)]  # decision 5 ends in a truncation: bootstraps
     np.testing.assert_allclose(emitted, expected, rtol=1e-6)
+
+
+def test_moving_obstacles_in_training_follow_the_config_per_vehicle():
+    from jaxnav.config import preset
+    from jaxnav.dqn import with_moving_obstacles
+    from jaxnav.env import NavEnv
+
+    for vehicle, cruise in (("agv", 0.5), ("wamv", 1.5)):
+        params = NavEnv(vehicle, builtins=[]).default_params
+        assert with_moving_obstacles(params, preset("fast")) is params  # unset: the generator's own
+        config = preset("fast", drifting_prob=0.2, encounter_prob=0.3, obstacle_speed_fraction=0.4)
+        gen = with_moving_obstacles(params, config).generator
+        np.testing.assert_allclose([gen.moving_prob, gen.max_obstacle_speed, gen.crossing_prob, gen.head_on_prob,
+                                    gen.overtaking_prob, gen.encounter_speed, gen.vehicle_speed],
+                                   [0.2, 0.4 * cruise, 0.1, 0.1, 0.1, 0.4 * cruise, cruise], rtol=1e-6)
+        assert gen.min_radius == params.generator.min_radius  # the rest of the layout is the vehicle's
