@@ -1,6 +1,23 @@
-"""Test-session settings: the CLIs' persistent compilation cache stays off, so that tests
-neither read nor write the user's cache (``jaxnav.compile_cache``)."""
+"""Test-session settings: one persistent compilation cache for the whole session, in a
+fresh temporary folder (never the user's cache, never a previous session's), shared by
+the in-process tests and the CLI subprocesses they start (``jaxnav.compile_cache``).
+
+Many tests compile the same programs (the tiny trainer config in-process and again
+through ``python -m jaxnav.train``, the evaluator per vehicle); on 2 CPU cores compiling
+is most of the suite's time.
+"""
 
 import os
+import shutil
+import tempfile
 
-os.environ["JAXNAV_COMPILATION_CACHE"] = "off"
+_CACHE = tempfile.mkdtemp(prefix="jaxnav-test-xla-")
+os.environ["JAXNAV_COMPILATION_CACHE"] = _CACHE
+
+from jaxnav import compile_cache  # noqa: E402  (after the variable it reads)
+
+compile_cache.enable()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    shutil.rmtree(_CACHE, ignore_errors=True)

@@ -1,0 +1,12 @@
+"""Collision rates of every variant in this folder: python benchmarks/results/moving/summary.py"""
+import glob
+import json
+import os
+
+here = os.path.dirname(os.path.abspath(__file__))
+for path in sorted(glob.glob(os.path.join(here, "*.json"))):
+    if path.endswith(".train.json"):
+        continue
+    rows = json.load(open(path))["rows"]
+    cells = " ".join(f"{r['domain']}:{r['condition']}={r['collision_rate']:.3f}" for r in rows)
+    print(f"{os.path.basename(path)[:-5]:12s} {cells}")
