@@ -184,3 +184,16 @@ def test_closed_loop_onboard_matches_the_jax_simulator_step_for_step(policy_file
     gap = np.max(np.linalg.norm(onboard["poses"][:n, :2] - reference["pose"][:n, :2], axis=1))
     print(f"parity: {n} steps, {int(onboard['active'][:n].sum())} agent steps, max gap {gap:.2e} m")
     assert gap <= 1e-4, gap
+
+
+def test_a_history_policy_refuses_another_agent_period(history_policy_file):
+    from jaxnav.onboard import Agent, Autonomy
+
+    agent = Agent(history_policy_file)
+    assert agent.scan_history == 2
+    mission = [(0.0, 0.0), (20.0, 0.0)]
+    with pytest.raises(ValueError, match="scan history of 2 reads scans 0.5 s apart; agent_period_s 0.3"):
+        Autonomy(agent, "agv", mission, frame="enu", agent_period_s=0.3)
+    auto = Autonomy(agent, "agv", mission, frame="enu")
+    out = auto.step(0.0, 0.0, 0.0, 90.0, 0.0, np.full(24, 3.0), -math.radians(57.5), math.radians(5.0))
+    assert out["mode"] == "mission" and auto.history.shape == (2, 24)
