@@ -35,11 +35,14 @@ JETSON_NANO_FACTOR = (4.0, 6.0)
 
 
 def time_calls(agent, scans, warmup=100):
-    auto = Autonomy(agent, "wamv", [(40.43, -86.86), (40.431, -86.86)], agent_period_s=0.0)
+    # Every call is an agent tick: the clock advances one agent period per call (the
+    # policy's own, which a scan-history policy requires), the fix a little.
+    auto = Autonomy(agent, "wamv", [(40.43, -86.86), (40.431, -86.86)], max_scan_age_s=math.inf)
+    period = auto.agent_period_s
     times = []
     for k, scan in enumerate(scans):
         t0 = time.perf_counter()
-        auto.step(k * 0.1, 40.43 + 1e-7 * k, -86.86, 0.0, 1.0, scan, -math.pi, math.pi / 180)
+        auto.step(k * period, 40.43 + 1e-7 * k, -86.86, 0.0, 1.0, scan, -math.pi, math.pi / 180)
         times.append(time.perf_counter() - t0)
     return np.asarray(times[warmup:]) * 1e6
 
