@@ -14,16 +14,17 @@ import os
 import sys
 
 from .policy_file import PolicyError
-from .runs import RunError, export_state, restore_for_export
+from .runs import RunError, export_state, policy_weights, restore_params
 
 
 def export_run(run_dir: str, out: str | None = None, step: int | None = None, seed: int = 0) -> str:
-    """Restore a run's checkpoint (latest unless ``step``) and write seed ``seed``'s policy file."""
-    config, state, step = restore_for_export(run_dir, step)
+    """Restore the networks of a run's checkpoint (latest unless ``step``; nothing else is
+    read) and write seed ``seed``'s policy file."""
+    config, params, step = restore_params(run_dir, step)
     if not 0 <= seed < config.num_seeds:
         raise RunError(f"seed index {seed} is out of range: the run trained {config.num_seeds} seed(s)")
     out = out or os.path.join(run_dir, f"policy_step{step}_seed{seed}.npz")
-    return export_state(config, state, out, seed, step)
+    return export_state(config, None, out, seed, step, weights=policy_weights(None, seed, params))
 
 
 def main(argv=None) -> int:

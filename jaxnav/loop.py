@@ -110,6 +110,34 @@ def open_run(config, out: str, resume: bool, trainer, primary: bool, sync):
     return state, manager, lines
 
 
+TENSORBOARD_DIR = "tensorboard"
+
+
+class ScalarLog:
+    """A chunk's metrics line as TensorBoard scalars (tensorboardX, an optional extra):
+    every number of the line but the counters, at global step ``env_steps``; the
+    validation figures under ``validation/``, the rest under ``train/``. On resume the
+    events after the resumed step are purged (TensorBoard's ``purge_step``)."""
+
+    SKIP = ("chunk", "env_steps")
+
+    def __init__(self, folder: str, purge_step: int | None = None):
+        from tensorboardX import SummaryWriter  # the tensorboard extra
+
+        self.writer = SummaryWriter(folder, purge_step=purge_step)
+
+    def write(self, line: dict):
+        for key, value in line.items():
+            if key in self.SKIP or isinstance(value, bool) or not isinstance(value, (int, float)):
+                continue
+            tag = "validation/" + key[len("validation_"):] if key.startswith("validation_") else "train/" + key
+            self.writer.add_scalar(tag, value, line["env_steps"])
+        self.writer.flush()
+
+    def close(self):
+        self.writer.close()
+
+
 class ModelSelection:
     """Validation of seed 0's greedy policy on fixed procedural layouts (the same every
     time), one validator per vehicle trained on (the score is their mean); the best so
@@ -156,9 +184,10 @@ class ModelSelection:
 
 
 def run(config, out: str, resume: bool = False, progress: bool = True, finish: bool = True,
-        stop_after_chunks: int | None = None) -> dict:
+        stop_after_chunks: int | None = None, tensorboard: bool = False) -> dict:
     """Train ``config`` into the run folder ``out``. ``stop_after_chunks`` ends early
-    (after a checkpoint), as a crash would: for tests of ``--resume``.
+    (after a checkpoint), as a crash would: for tests of ``--resume``. ``tensorboard``:
+    each chunk's metrics also as TensorBoard scalars in ``out/tensorboard``.
 
     Under jax.distributed every process runs this same loop (each chunk is one program
     over all their devices; Orbax writes each process's shards)."""
@@ -176,6 +205,8 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
     params = trainer.env_params if isinstance(trainer.env_params, tuple) else (trainer.env_params,)
     selection = ModelSelection(config, out, resume, primary, [p.generator for p in params])
     bar = ProgressReport(config.total_steps, env_steps, progress and primary)
+    scalars = ScalarLog(os.path.join(out, TENSORBOARD_DIR), env_steps if resume else None) \
+        if tensorboard and primary else None
     schedule = learning_rate(config)
     chunk_start = time.perf_counter()
     with open(os.path.join(out, METRICS_FILE) if primary else os.devnull, "a") as log:
@@ -194,6 +225,8 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
             log.write(json.dumps(line) + "\n")
             log.flush()
             lines.append(line)
+            if scalars is not None:
+                scalars.write(line)
             last = chunk == trainer.num_chunks
             if last or (env_steps // config.checkpoint_every) > (old_steps // config.checkpoint_every):
                 save_checkpoint(manager, env_steps, state, config, len(lines))
@@ -201,8 +234,12 @@ def run(config, out: str, resume: bool = False, progress: bool = True, finish: b
             chunk_start = time.perf_counter()
             if stop_after_chunks is not None and chunk - done_chunks >= stop_after_chunks:
                 bar.close()
+                if scalars is not None:
+                    scalars.close()
                 return {"run": out, "stopped_at": env_steps}
     bar.close()
+    if scalars is not None:
+        scalars.close()
     summary = {"run": out, "env_steps": env_steps, "control_steps": env_steps * config.agent_period_steps,
                "train_wall_s": round(time.perf_counter() - t_start, 2)}
     if finish:

@@ -22,6 +22,7 @@ import time
 import warnings
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import orbax.checkpoint as ocp
 
@@ -126,8 +127,10 @@ def save_checkpoint(manager, step: int, state, config: TrainConfig, metrics_line
             os.remove(os.path.join(directory, name))
 
 
-def restore_latest(manager, abstract_state, step: int | None = None):
-    """-> (state, meta) from the newest checkpoint that restores (or exactly ``step``)."""
+def restore_latest(manager, abstract_state, step: int | None = None, partial: bool = False):
+    """-> (state, meta) from the newest checkpoint that restores (or exactly ``step``).
+    ``partial``: ``abstract_state`` names a part of the saved state (a dict of some of its
+    fields) and only that part is read from disk."""
     steps = sorted(manager.all_steps(), reverse=True)
     if step is not None:
         if step not in steps:
@@ -135,13 +138,23 @@ def restore_latest(manager, abstract_state, step: int | None = None):
         steps = [step]
     for candidate in steps:
         try:
-            restored = manager.restore(candidate, args=ocp.args.Composite(
-                state=ocp.args.StandardRestore(abstract_state), meta=ocp.args.JsonRestore()))
+            if partial:
+                # Orbax reads only the leaves named (the replay, most of a checkpoint, stays on disk).
+                state_args = ocp.args.PyTreeRestore(item=abstract_state, partial_restore=True,
+                                                    restore_args=jax.tree.map(_restore_args, abstract_state))
+            else:
+                state_args = ocp.args.StandardRestore(abstract_state)
+            restored = manager.restore(candidate, args=ocp.args.Composite(state=state_args,
+                                                                          meta=ocp.args.JsonRestore()))
             return restored["state"], restored["meta"]
         except Exception as err:  # noqa: BLE001 - any unreadable checkpoint is skipped, loudly
             warnings.warn(f"checkpoint at step {candidate} could not be restored ({type(err).__name__}: "
                           f"{str(err)[:200]}); trying the previous one", stacklevel=2)
     raise RunError(f"{manager.directory}: no checkpoint could be restored")
+
+
+def _restore_args(leaf):
+    return ocp.ArrayRestoreArgs(sharding=jax.sharding.SingleDeviceSharding(jax.devices()[0]), dtype=leaf.dtype)
 
 
 def abstract_state(state):
@@ -162,12 +175,27 @@ def restore_for_export(run_dir: str, step: int | None = None):
     return config, state, int(meta["env_steps"])
 
 
+def restore_params(run_dir: str, step: int | None = None):
+    """-> (config, params of every seed (the online networks, leading seed axis), step) of a
+    run's checkpoint, reading nothing else (no replay, optimiser or env state): what a
+    policy file needs. Shapes come from ``jax.eval_shape``, so nothing is compiled or run."""
+    config = load_run_config(run_dir)
+    if not os.path.isdir(os.path.join(run_dir, CHECKPOINT_DIR)):
+        raise RunError(f"{run_dir}: no checkpoints folder")
+    trainer = trainer_for(config)
+    shapes = jax.eval_shape(lambda key: trainer._init(trainer.seed_keys(key)), jax.ShapeDtypeStruct((2,), jnp.uint32))
+    manager = checkpoint_manager(run_dir, config.keep_checkpoints, create=False)
+    part, meta = restore_latest(manager, {"params": shapes.params}, step, partial=True)
+    return config, part["params"], int(meta["env_steps"])
+
+
 # --------------------------------------------------------------------------- policy files
 
 
-def policy_weights(state, seed: int = 0) -> dict:
-    """Seed ``seed``'s online network as the policy file's float32 arrays."""
-    params = jax.device_get(jax.tree.map(lambda x: x[seed], state.params))
+def policy_weights(state, seed: int = 0, params=None) -> dict:
+    """Seed ``seed``'s online network (of ``state``, or of ``params`` with a leading seed
+    axis) as the policy file's float32 arrays."""
+    params = jax.device_get(jax.tree.map(lambda x: x[seed], state.params if params is None else params))
     return {k: np.asarray(v, np.float32) for k, v in flatten_flax_params(params).items()}
 
 

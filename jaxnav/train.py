@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib.util
 import json
 import os
 import sys
@@ -46,7 +47,7 @@ from .presets import domain_of
 from .scenarios import ScenarioError, load_scenario
 
 # Flags that are not TrainConfig fields.
-_CLI_ONLY = ("preset", "out", "resume", "set", "no_progress", "coordinator", "num_processes", "process_id",
+_CLI_ONLY = ("preset", "out", "resume", "set", "no_progress", "tensorboard", "coordinator", "num_processes", "process_id",
              "distributed")
 
 
@@ -64,6 +65,9 @@ def build_parser():
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="set a config field (JSON value), repeatable; the same as --NAME VALUE")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar or per-chunk lines on stderr")
+    parser.add_argument("--tensorboard", action="store_true",
+                        help="also write each chunk's metrics as TensorBoard scalars to OUT/tensorboard "
+                             "(pip install 'jaxnav[tensorboard]')")
     fields = parser.add_argument_group("training config (TrainConfig; defaults of the fast preset)")
     for name, (default, text) in field_help().items():
         choices = {"domain": TRAIN_DOMAINS}.get(name)
@@ -170,6 +174,8 @@ def main(argv=None) -> int:
         if args.resume and not os.path.isdir(args.out):
             raise RunError(f"--resume: {args.out} does not exist")
         config = config_from_args(args)
+        if args.tensorboard and importlib.util.find_spec("tensorboardX") is None:
+            raise RunError("--tensorboard needs tensorboardX: pip install 'jaxnav[tensorboard]'")
         compile_cache.enable()
         init_distributed(args)
         # The training stack (JAX, Orbax, ~2 s to import): loaded once the flags are checked,
@@ -182,7 +188,7 @@ def main(argv=None) -> int:
             raise RunError(f"a run over {jax.process_count()} processes needs --out, a folder all of them see")
         out = args.out or os.path.join(
             "runs", f"{config.vehicle}-{args.preset or 'fast'}-s{config.seed}-{time.strftime('%Y%m%d-%H%M%S')}")
-        summary = run(config, out, resume=args.resume, progress=not args.no_progress)
+        summary = run(config, out, resume=args.resume, progress=not args.no_progress, tensorboard=args.tensorboard)
     except RunError as err:
         print(f"jaxnav.train: error: {err}", file=sys.stderr)
         return 2

@@ -65,12 +65,35 @@ def test_model_selection_prefers_success_then_lower_xte():
     assert loop.better_validation({"score": 0.0, "mean_xte_m": 9.0}, {"score": -1.0})  # the first one
 
 
+def _tensorboard_scalars(folder) -> dict:
+    """{tag: [(step, value), ...]} from the event files of ``folder``, read record by
+    record (TFRecord framing: length, its CRC, the Event proto, its CRC)."""
+    import struct
+
+    from tensorboardX.proto import event_pb2
+
+    scalars = {}
+    for name in sorted(os.listdir(folder)):
+        blob = open(os.path.join(folder, name), "rb").read()
+        at = 0
+        while at < len(blob):
+            (length,) = struct.unpack("<Q", blob[at:at + 8])
+            event = event_pb2.Event.FromString(blob[at + 12:at + 12 + length])
+            at += 12 + length + 4
+            for value in event.summary.value:
+                scalars.setdefault(value.tag, []).append((event.step, value.simple_value))
+    return scalars
+
+
 def test_a_finished_run_folder_has_every_output(tmp_path):
     out = str(tmp_path / "run")
     config = dataclasses.replace(TINY, validate_every=1, validation_layouts=4)
-    summary = loop.run(config, out, progress=False)
+    summary = loop.run(config, out, progress=False, tensorboard=True)
     for name in ("config.json", "metrics.jsonl", "policy.npz", "eval.json", "training_curves.png", "run_info.json"):
         assert os.path.getsize(os.path.join(out, name)) > 0, name
+    scalars = _tensorboard_scalars(os.path.join(out, loop.TENSORBOARD_DIR))
+    assert [step for step, _ in scalars["train/success_rate"]] == [40, 80, 120, 160]
+    assert len(scalars["validation/success"]) == 4 and "train/loss" in scalars and "train/chunk" not in scalars
     with open(os.path.join(out, "training_curves.png"), "rb") as f:
         assert f.read(8) == b"\x89PNG\r\n\x1a\n"
     weights, manifest = load_policy(summary["policy"])

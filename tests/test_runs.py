@@ -50,3 +50,16 @@ def test_config_copies_go_with_their_checkpoints_and_run_info_records_each_start
     runs.write_run_info(str(tmp_path), resumed_at=30)
     starts = json.load(open(tmp_path / runs.RUN_INFO))["starts"]
     assert [s["resumed_at_decisions"] for s in starts] == [None, 30] and starts[0]["devices"]
+
+
+def test_a_partial_restore_reads_the_named_part_only(tmp_path):
+    config = preset("fast")
+    manager = runs.checkpoint_manager(str(tmp_path), keep=2)
+    params = {"hidden_0": {"kernel": jnp.arange(12.0).reshape(1, 3, 4)}}
+    state = {"params": params, "buffer": jnp.ones((1, 50_000, 28)), "env_steps": jnp.int32(7)}
+    runs.save_checkpoint(manager, 10, state, config, 3)
+    shapes = {"params": runs.abstract_state(params)}
+    part, meta = runs.restore_latest(runs.checkpoint_manager(str(tmp_path), keep=2, create=False), shapes,
+                                     partial=True)
+    assert set(part) == {"params"} and meta["env_steps"] == 10 and meta["metrics_lines"] == 3
+    assert jnp.array_equal(part["params"]["hidden_0"]["kernel"], params["hidden_0"]["kernel"])

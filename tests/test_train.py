@@ -44,6 +44,17 @@ def test_train_cli_refuses_bad_input(argv, message, capsys):
     assert message in err and "Traceback" not in err and len(err.splitlines()) == 1
 
 
+def test_tensorboard_without_its_extra_is_refused_before_anything_is_written(tmp_path, monkeypatch, capsys):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "tensorboardX" else real(name, *a))
+    out = tmp_path / "run"
+    assert train.main(["--tensorboard", "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--tensorboard needs tensorboardX: pip install 'jaxnav[tensorboard]'" in err and not out.exists()
+
+
 def test_help_lists_every_field_with_its_default_without_importing_jax():
     code = BLOCK + ("import sys\nfrom jaxnav import train\n"
                     "try:\n    train.main(['--help'])\nexcept SystemExit as e:\n    sys.exit(e.code)\n")
