@@ -58,7 +58,7 @@ PAPER_ROWS = [
 
 
 def _train(name: str, work: str, domain: str, steps_fraction: float, seed: int) -> str:
-    from jaxnav.train import run
+    from jaxnav.loop import run
 
     out = os.path.join(work, name)
     if os.path.exists(os.path.join(out, "policy.npz")):

@@ -23,7 +23,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from jaxnav.dqn import Trainer  # noqa: E402
 from jaxnav.evaluator import Evaluator  # noqa: E402
 from jaxnav.scenarios import builtin_names, load_scenario  # noqa: E402
-from jaxnav.train import build_parser, config_from_args, policy_weights  # noqa: E402
+from jaxnav.runs import policy_weights  # noqa: E402
+from jaxnav.train import build_parser, config_from_args  # noqa: E402
 
 
 def main():

@@ -56,6 +56,7 @@ class TrainConfig:
     dropout: float = _field(0.0, "dropout after the last hidden layer (training only)")
     dueling: bool = _field(False, "dueling head (V + A - mean A) instead of a linear one")
     double: bool = _field(True, "double DQN target (online argmax, target value)")
+    init_policy: str = _field("", "policy file whose weights start the networks (fine-tuning; a shorter history is zero-padded)")
     # optimisation
     loss: str = _field("huber", "TD loss: huber | mse")
     optimizer: str = _field("adam", "adam | rmsprop")
@@ -128,6 +129,8 @@ class TrainConfig:
         for name in ("dueling", "double", "ask_always"):
             if not isinstance(getattr(self, name), bool):
                 problems.append(f"{name} must be true or false, got {getattr(self, name)!r}")
+        if not isinstance(self.init_policy, str):
+            problems.append(f"init_policy must be a policy file path or '', got {self.init_policy!r}")
         if not self.hidden or any(not isinstance(w, int) or w < 1 for w in self.hidden):
             problems.append(f"hidden must be a non-empty tuple of positive layer widths, got {self.hidden!r}")
         checks = [("loss", LOSSES), ("optimizer", OPTIMIZERS), ("epsilon_schedule", EPSILON_SCHEDULES),

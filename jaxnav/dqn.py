@@ -42,6 +42,8 @@ from flax import struct
 from . import replay as R
 from .config import TrainConfig
 from .env import NUM_ACTIONS
+from .policy_file import PolicyError, load_policy
+from .qnet import flatten_flax_params
 from .vec import MixedEnv, VecEnv
 
 # Name of the vmap axis over seeds: the env agrees its batch-level conds over it.
@@ -188,6 +190,30 @@ def agent_transitions(pending: Pending, obs, action, reward, final_obs, terminat
     return rows, jnp.concatenate([closing, ending]), opened._replace(valid=opened.valid & ~done)
 
 
+def initial_params(path: str, network: QNetwork, obs_size: int) -> dict:
+    """A policy file's weights as ``network``'s Flax params, to start training from
+    (fine-tuning). A policy that reads fewer inputs (a shorter scan history: the extra
+    inputs follow Eq. 6 and its scan) gets zero weights for the rest, so it starts out
+    acting exactly as it did. ValueError (a PolicyError) names a file or layer that does
+    not fit."""
+    weights, _ = load_policy(path)
+    shapes = flatten_flax_params(jax.eval_shape(network.init, jax.random.key(0), jnp.zeros((1, obs_size))))
+    if sorted(weights) != sorted(shapes):
+        raise PolicyError(f"init_policy {path}: layers {sorted(weights)} do not match this network's "
+                          f"{sorted(shapes)} (hidden, dueling)")
+    params = {}
+    for name, shape in shapes.items():
+        value = np.asarray(weights[name], np.float32)
+        if name == "hidden_0/kernel" and value.shape[0] < shape.shape[0] and value.shape[1:] == shape.shape[1:]:
+            value = np.concatenate([value, np.zeros((shape.shape[0] - value.shape[0],) + value.shape[1:],
+                                                    np.float32)])
+        if value.shape != shape.shape:
+            raise PolicyError(f"init_policy {path}: {name} is {value.shape}, this network's is {shape.shape}")
+        layer, leaf = name.split("/")
+        params.setdefault(layer, {})[leaf] = value
+    return {"params": params}
+
+
 def with_moving_obstacles(params, config: TrainConfig):
     """The env's params with the config's moving obstacles in its procedural layouts:
     ``drifting_prob`` of the circles drifting and ``encounter_prob`` of the obstacles timed
@@ -228,6 +254,8 @@ class Trainer:
         self.network = make_network(config)
         self.optimizer = make_optimizer(config)
         self.obs_size = self.env.observation_size
+        self.init_params = initial_params(config.init_policy, self.network, self.obs_size) if config.init_policy \
+            else None
         self.buffer_capacity = R.capacity_for(config.buffer_size, config.num_envs)
         self.steps_per_chunk = config.num_envs * config.iterations_per_chunk
         self.num_resets = max(1, math.ceil(config.reset_fraction * config.num_envs))
@@ -294,7 +322,8 @@ class Trainer:
     def _init_one(self, key) -> TrainState:
         k_net, k_env, k_loop = jax.random.split(key, 3)
         dummy = jnp.zeros((1, self.obs_size), jnp.float32)
-        params = self.network.init(k_net, dummy)
+        params = self.network.init(k_net, dummy) if self.init_params is None else jax.tree.map(jnp.asarray,
+                                                                                                 self.init_params)
         obs, env_state = self.env.batch_reset(k_env, self.config.num_envs, self.env_params)
         item = {"obs": obs[0], "action": jnp.int32(0), "reward": jnp.float32(0.0), "next_obs": obs[0],
                 "discount": jnp.float32(0.0)}

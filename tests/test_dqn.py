@@ -168,3 +168,21 @@ def test_moving_obstacles_in_training_follow_the_config_per_vehicle():
                                     gen.overtaking_prob, gen.encounter_speed, gen.vehicle_speed],
                                    [0.2, 0.4 * cruise, 0.1, 0.1, 0.1, 0.4 * cruise, cruise], rtol=1e-6)
         assert gen.min_radius == params.generator.min_radius  # the rest of the layout is the vehicle's
+
+
+def test_a_policy_file_starts_the_networks_and_a_shorter_history_is_zero_padded(tmp_path):
+    from jaxnav.dqn import initial_params
+    from jaxnav.policy_file import PolicyError
+    from tests.policies import random_weights, write_policy
+
+    weights = random_weights(width=16, seed=2)
+    path = write_policy(tmp_path / "p.npz", weights, hidden=(16,))
+    network = QNetwork(hidden=(16,))
+    obs = np.random.default_rng(0).uniform(size=(64, 28 + 24)).astype(np.float32)  # history 1
+    params = initial_params(path, network, 28 + 24)
+    q = np.asarray(network.apply(jax.tree.map(jnp.asarray, params), obs))
+    np.testing.assert_allclose(q, qnet.q_values(weights, obs[:, :28], np), atol=1e-5)  # acts as it did
+    with pytest.raises(PolicyError, match="do not match this network"):
+        initial_params(path, QNetwork(hidden=(16, 16)), 28)
+    with pytest.raises(PolicyError, match="hidden_0/kernel is"):
+        initial_params(path, network, 20)
