@@ -92,7 +92,7 @@ def test_a_finished_run_folder_has_every_output(tmp_path):
     for name in ("config.json", "metrics.jsonl", "policy.npz", "eval.json", "training_curves.png", "run_info.json"):
         assert os.path.getsize(os.path.join(out, name)) > 0, name
     scalars = _tensorboard_scalars(os.path.join(out, loop.TENSORBOARD_DIR))
-    assert [step for step, _ in scalars["train/success_rate"]] == [40, 80, 120, 160]
+    assert [step for step, _ in scalars["train/epsilon"]] == [40, 80, 120, 160]
     assert len(scalars["validation/success"]) == 4 and "train/loss" in scalars and "train/chunk" not in scalars
     with open(os.path.join(out, "training_curves.png"), "rb") as f:
         assert f.read(8) == b"\x89PNG\r\n\x1a\n"
