@@ -77,7 +77,8 @@ class BraxNavEnv(Env):
         k_step, k_next = jax.random.split(state.info["rng"])
         obs, env_state, reward, terminated, truncated, info = self.nav.step_env(k_step, state.pipeline_state, index,
                                                                                 self.params)
-        metrics = {"waypoints_reached": info["waypoints_reached"].astype(jnp.float32),
+        # Wrappers add metrics of their own (brax's EvalWrapper: "reward"); keep them.
+        metrics = {**state.metrics, "waypoints_reached": info["waypoints_reached"].astype(jnp.float32),
                    "collided": info["collided"].astype(jnp.float32),
                    "agent_active": info["agent_active"].astype(jnp.float32)}
         done = (terminated | truncated).astype(jnp.float32)
@@ -105,10 +106,12 @@ def _without_time_limit(params: EnvParams) -> EnvParams:
 class FreshResetWrapper(Wrapper):
     """brax's ``AutoResetWrapper`` with a fresh layout per episode: an env that is done
     restarts from ``reset`` with a new key (from its own key chain), not from its first
-    state. Wraps a vmapped env (``VmapWrapper``)."""
+    state. Wraps a vmapped env (``VmapWrapper``). ``info["time_out"]`` repeats the
+    episode limit's ``truncation``, as brax's PPO reads it with ``bootstrap_on_timeout``."""
 
     def reset(self, rng: jax.Array) -> State:
-        return self.env.reset(rng)
+        state = self.env.reset(rng)
+        return state.replace(info={**state.info, "time_out": jnp.zeros_like(state.done)})
 
     def step(self, state: State, action: jax.Array) -> State:
         if "steps" in state.info:
@@ -123,7 +126,7 @@ class FreshResetWrapper(Wrapper):
 
         pipeline_state = jax.tree.map(where_done, fresh.pipeline_state, state.pipeline_state)
         obs = where_done(fresh.obs, state.obs)
-        info = dict(state.info, rng=where_done(fresh.info["rng"], keys[:, 1]))
+        info = dict(state.info, rng=where_done(fresh.info["rng"], keys[:, 1]), time_out=state.info["truncation"])
         return state.replace(pipeline_state=pipeline_state, obs=obs, info=info)
 
 

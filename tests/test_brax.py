@@ -75,3 +75,25 @@ def test_wrap_for_training_truncates_at_the_env_limit_and_draws_fresh_layouts():
     # ... and the next episodes start on fresh layouts, not on each env's first one.
     assert not np.allclose(np.asarray(state.pipeline_state.path.points), first_layout)
     assert int(np.asarray(state.pipeline_state.time).max()) == 0
+
+
+def test_brax_ppo_trains_on_the_adapter_through_wrap_for_training():
+    """brax's own PPO (``wrap_env_fn=wrap_for_training``, bootstrapping through the episode
+    limit) runs a few iterations and returns a policy of the adapter's action size."""
+    from brax.training.agents.ppo import train as ppo
+
+    from jaxnav.brax_env import wrap_for_training
+
+    if not hasattr(jax, "device_put_replicated"):
+        # brax 0.14's PPO still calls jax.device_put_replicated, which JAX 0.10 removed:
+        # its drop-in replacement for the one CPU device (stacked copies).
+        jax.device_put_replicated = lambda x, devices: jax.tree.map(
+            lambda a: jnp.stack([jnp.asarray(a)] * len(devices)), x)
+    progress = []
+    make_policy, params, metrics = ppo.train(
+        environment=BraxNavEnv("agv"), num_timesteps=320, episode_length=20, wrap_env_fn=wrap_for_training,
+        num_envs=8, batch_size=8, num_minibatches=2, unroll_length=5, num_updates_per_batch=1, num_evals=2,
+        num_eval_envs=4, bootstrap_on_timeout=True, seed=0, progress_fn=lambda step, m: progress.append(step))
+    assert progress[-1] >= 320 and np.isfinite(float(metrics["eval/episode_reward"]))
+    action, _ = make_policy(params, deterministic=True)(jnp.zeros((28,)), jax.random.key(0))
+    assert action.shape == (1,) and 0 <= int(continuous_to_index(action)) <= 4
