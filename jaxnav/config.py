@@ -21,6 +21,7 @@ OPTIMIZERS = ("adam", "rmsprop")
 EPSILON_SCHEDULES = ("linear", "per_episode")
 LR_SCHEDULES = ("constant", "linear")
 TRANSITIONS = ("agent", "decision")
+TARGET_SYNCS = ("updates", "episode")
 # Training domains: the scenario domains, and "both": the batch split between the
 # ground robot and the WAM-V (vec.MixedEnv).
 TRAIN_DOMAINS = ("agv", "asv", "both")
@@ -72,8 +73,11 @@ class TrainConfig:
     buffer_size: int = _field(1_048_576, "replay capacity in transitions (rounded to a multiple of num_envs)")
     learning_starts: int = _field(10_000, "decisions collected before the first gradient step")
     updates_per_iteration: int = _field(4, "gradient steps per decision of every env (replay ratio x num_envs / batch)")
-    target_update_every: int = _field(250, "gradient steps between target-network updates")
+    target_update_every: int = _field(250, "gradient steps between target-network updates (target_sync 'updates')")
+    target_sync: str = _field("updates", "updates: every target_update_every steps | episode: a copy at any env's episode end")
+    online_bootstrap_steps: int = _field(0, "first gradient steps whose TD target uses the online network (ROBOTIS: 2,000)")
     tau: float = _field(1.0, "1: hard target copy; < 1: Polyak averaging at each target update")
+    goal_replaces_shaping: bool = _field(False, "a decision reaching a waypoint earns the goal reward alone (Eq. 1 as printed)")
     # exploration
     epsilon_schedule: str = _field("linear", "linear (over epsilon_fraction of the run) | per_episode (x decay)")
     epsilon_start: float = _field(1.0, "initial exploration rate")
@@ -122,11 +126,11 @@ class TrainConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 problems.append(f"{name} must be a positive integer, got {value!r}")
-        for name in ("scan_history", "learning_starts", "eval_episodes", "devices", "seed", "validate_every", "validation_layouts"):
+        for name in ("scan_history", "online_bootstrap_steps", "learning_starts", "eval_episodes", "devices", "seed", "validate_every", "validation_layouts"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 problems.append(f"{name} must be a non-negative integer, got {value!r}")
-        for name in ("dueling", "double", "ask_always"):
+        for name in ("dueling", "double", "ask_always", "goal_replaces_shaping"):
             if not isinstance(getattr(self, name), bool):
                 problems.append(f"{name} must be true or false, got {getattr(self, name)!r}")
         if not isinstance(self.init_policy, str):
@@ -134,7 +138,7 @@ class TrainConfig:
         if not self.hidden or any(not isinstance(w, int) or w < 1 for w in self.hidden):
             problems.append(f"hidden must be a non-empty tuple of positive layer widths, got {self.hidden!r}")
         checks = [("loss", LOSSES), ("optimizer", OPTIMIZERS), ("epsilon_schedule", EPSILON_SCHEDULES),
-                  ("lr_schedule", LR_SCHEDULES), ("transitions", TRANSITIONS)]
+                  ("lr_schedule", LR_SCHEDULES), ("transitions", TRANSITIONS), ("target_sync", TARGET_SYNCS)]
         for name, allowed in checks:
             if getattr(self, name) not in allowed:
                 problems.append(f"{name} {getattr(self, name)!r} is not one of {allowed}")
@@ -200,9 +204,14 @@ TRAIN_PRESETS = {
     # The paper / ROBOTIS TurtleBot3 DQN: 3 ReLU layers of 64, dropout 0.2, linear head,
     # RMSprop 2.5e-4 rho 0.9, batch 64, MSE, hard target copy every 2,000 updates,
     # epsilon 1.0 x0.99 per episode to 0.05, episodes of 6,000 control steps.
+    # ROBOTIS's regime (DESIGN.md): the target copied at episode ends (any env's: see
+    # dqn's target_sync), the online network bootstrapping itself for the first 2,000
+    # gradient steps, one gradient step of 64 per transition (16 envs, 16 steps per
+    # iteration: ROBOTIS's replay ratio), the goal reward replacing the shaping term.
     "paper": TrainConfig(hidden=(64, 64, 64), dropout=0.2, double=False, loss="mse", optimizer="rmsprop",
-                         learning_rate=2.5e-4, lr_schedule="constant", batch_size=64, updates_per_iteration=1,
-                         target_update_every=2000,
+                         learning_rate=2.5e-4, lr_schedule="constant", batch_size=64, num_envs=16,
+                         updates_per_iteration=16, total_steps=480_000, target_sync="episode",
+                         online_bootstrap_steps=2000, goal_replaces_shaping=True,
                          epsilon_schedule="per_episode", max_control_steps=6000, learning_starts=64),
 }
 

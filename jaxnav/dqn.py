@@ -104,11 +104,14 @@ def crossed(old, new, every):
     return (new // every) > (old // every)
 
 
-def td_loss(network: QNetwork, config: TrainConfig, params, target_params, batch, key):
-    """Mean loss over a minibatch of transitions, and the mean max-Q of the batch."""
+def td_loss(network: QNetwork, config: TrainConfig, params, target_params, batch, key, online_target=False):
+    """Mean loss over a minibatch of transitions, and the mean max-Q of the batch.
+    ``online_target``: the TD target bootstraps from the online network itself (ROBOTIS's
+    first gradient steps), not the target network."""
     q = network.apply(params, batch["obs"], deterministic=False, rngs={"dropout": key})
     q_taken = jnp.take_along_axis(q, batch["action"][:, None], axis=1)[:, 0]
-    q_next_target = network.apply(target_params, batch["next_obs"])
+    bootstrap = jax.tree.map(lambda o, t: jnp.where(online_target, o, t), params, target_params)
+    q_next_target = network.apply(bootstrap, batch["next_obs"])
     if config.double:
         best = jnp.argmax(network.apply(params, batch["next_obs"]), axis=1)
         next_value = jnp.take_along_axis(q_next_target, best[:, None], axis=1)[:, 0]
@@ -127,11 +130,12 @@ def sgd_step(network, optimizer, config: TrainConfig, carry, batch, key):
     """
     params, target_params, opt_state, updates = carry
     (loss, _), grads = jax.value_and_grad(td_loss, argnums=2, has_aux=True)(
-        network, config, params, target_params, batch, key)
+        network, config, params, target_params, batch, key, updates < config.online_bootstrap_steps)
     step, opt_state = optimizer.update(grads, opt_state, params)
     params = optax.apply_updates(params, step)
     new_updates = updates + 1
-    sync = crossed(updates, new_updates, config.target_update_every)
+    # With target_sync "episode" the copy happens in the iteration, at episode ends.
+    sync = crossed(updates, new_updates, config.target_update_every) & (config.target_sync == "updates")
     target_new = optax.incremental_update(params, target_params, config.tau)
     target_params = jax.tree.map(lambda t, n: jnp.where(sync, n, t), target_params, target_new)
     return (params, target_params, opt_state, new_updates), loss
@@ -246,7 +250,8 @@ class Trainer:
                                    builtins=list(config.scenarios) or None, scan_history=config.scan_history)
         params = self.env.make_params(ask_always=1.0 if config.ask_always else 0.0,
                                       max_control_steps=config.max_control_steps,
-                                      generator_prob=float(config.generator_prob))
+                                      generator_prob=float(config.generator_prob),
+                                      goal_replaces_shaping=1.0 if config.goal_replaces_shaping else 0.0)
         if isinstance(self.env, MixedEnv):
             self.env_params = tuple(with_moving_obstacles(p, config) for p in params)
         else:
@@ -397,6 +402,13 @@ class Trainer:
         learn = (env_steps >= max(c.learning_starts, c.batch_size)) & (buffer.size >= c.batch_size)
         (params, target_params, opt_state, updates), losses = self.learn(
             buffer, (state.params, state.target_params, state.opt_state, state.updates), k_update, learn)
+        if c.target_sync == "episode":
+            # ROBOTIS copies its one env's target at each episode end. Here any env's end
+            # copies it: with N envs ending episodes N times as often and N gradient steps
+            # per iteration (the paper preset's replay ratio), a copy still comes about
+            # once per episode length of gradient steps, as there.
+            sync = learn & jnp.any(done)
+            target_params = jax.tree.map(lambda t, p: jnp.where(sync, p, t), target_params, params)
         episode = info["episode"]
         success = episode.completed & ~episode.collided
         metrics = {

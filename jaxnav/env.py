@@ -55,6 +55,7 @@ class EnvParams:
     reward_collision: float = -100.0
     heading_reward_scale: float = 5.0
     distance_reward_exponent: float = 1.0  # 1: 2 ** (Dc/Dg) (ROBOTIS); 0: 2 Dc/Dg (paper's print)
+    goal_replaces_shaping: float = 0.0  # 1: a decision that reaches a waypoint earns the goal reward alone (Eq. 1)
     max_wind: float = 0.0  # m/s, uniform magnitude and direction per episode
     max_current: float = 0.0  # m/s
     ask_always: float = 1.0  # 1: the agent commands at every decision; 0: only when the gate is open
@@ -96,7 +97,8 @@ def _zero_metrics():
 def decision_reward(params: EnvParams, position, heading, goal, goal_distance, reached, collided):
     """Eq. 1-3 for one decision: -100 on collision; else 50 per mission waypoint reached
     plus R_theta R_d, R_theta = 5 (1 - 2 |theta| / pi), R_d = 2 ** (D_c / D_g) (or the
-    paper's printed 2 D_c / D_g). position (2,) m, heading rad, goal (2,) m; goal_distance
+    paper's printed 2 D_c / D_g); with ``goal_replaces_shaping`` (Eq. 1 as printed) a
+    decision that reaches a waypoint earns the goal reward without the shaping term. position (2,) m, heading rad, goal (2,) m; goal_distance
     D_g m; reached () int; collided () bool. -> () float32."""
     to_goal = goal - position
     distance = norm2(to_goal, jnp)
@@ -104,8 +106,9 @@ def decision_reward(params: EnvParams, position, heading, goal, goal_distance, r
     heading_reward = params.heading_reward_scale * (1.0 - 2.0 * jnp.abs(theta) / math.pi)
     ratio = distance / jnp.maximum(goal_distance, 1e-3)
     distance_reward = jnp.where(params.distance_reward_exponent > 0.5, 2.0 ** ratio, 2.0 * ratio)
+    shaping = jnp.where((params.goal_replaces_shaping > 0.5) & (reached > 0), 0.0, heading_reward * distance_reward)
     return jnp.where(collided, params.reward_collision,
-                     params.reward_goal * reached + heading_reward * distance_reward).astype(jnp.float32)
+                     params.reward_goal * reached + shaping).astype(jnp.float32)
 
 
 def accumulate_metrics(m: EpisodeMetrics, live, info, before: SimState, after: SimState) -> EpisodeMetrics:

@@ -11,7 +11,7 @@ import pytest
 
 from jaxnav import qnet
 from jaxnav.config import preset
-from jaxnav.dqn import QNetwork, make_network, make_optimizer, make_train, sgd_step
+from jaxnav.dqn import QNetwork, Trainer, make_network, make_optimizer, make_train, sgd_step
 from jaxnav.evaluator import Evaluator
 from jaxnav.scenarios import load_scenario
 from jaxnav.runs import policy_weights
@@ -49,7 +49,8 @@ def _probe_batch():
 
 @pytest.mark.parametrize("name", ["fast", "paper"])
 def test_probe_mdp_learns_the_known_q_values(name):
-    config = preset(name, learning_rate=3e-3, optimizer="adam", target_update_every=50, dropout=0.0)
+    config = preset(name, learning_rate=3e-3, optimizer="adam", target_update_every=50, dropout=0.0,
+                    target_sync="updates")
     net, opt = make_network(config), make_optimizer(config)
     params = net.init(jax.random.key(0), jnp.zeros((1, 28)))
     batch = _probe_batch()
@@ -186,3 +187,45 @@ def test_a_policy_file_starts_the_networks_and_a_shorter_history_is_zero_padded(
         initial_params(path, QNetwork(hidden=(16, 16)), 28)
     with pytest.raises(PolicyError, match="hidden_0/kernel is"):
         initial_params(path, network, 20)
+
+
+def test_robotis_target_regime_online_bootstrap_and_no_periodic_copy_in_episode_mode():
+    from jaxnav.dqn import td_loss
+
+    config = preset("paper", dropout=0.0)
+    assert (config.target_sync, config.online_bootstrap_steps, config.goal_replaces_shaping) == ("episode", 2000, True)
+    assert config.updates_per_iteration * config.batch_size == config.num_envs * 64  # one step of 64 per transition
+    net, opt = make_network(config), make_optimizer(config)
+    params = net.init(jax.random.key(0), jnp.zeros((1, 28)))
+    target = net.init(jax.random.key(1), jnp.zeros((1, 28)))
+    batch, key = _probe_batch(), jax.random.key(2)
+    online, _ = td_loss(net, config, params, target, batch, key, online_target=True)
+    itself, _ = td_loss(net, config, params, params, batch, key)
+    with_target, _ = td_loss(net, config, params, target, batch, key)
+    assert float(online) == float(itself) != float(with_target)
+    # In episode mode the gradient step never copies the target, however many steps pass.
+    carry = (params, target, opt.init(params), jnp.int32(config.target_update_every - 1))
+    (_, target_after, _, _), _ = sgd_step(net, opt, config, carry, batch, key)
+    assert all(bool(jnp.array_equal(a, b)) for a, b in zip(jax.tree.leaves(target_after), jax.tree.leaves(target)))
+
+
+def test_episode_ends_copy_the_target_network():
+    config = preset("paper", num_envs=4, iterations_per_chunk=1, total_steps=24, max_control_steps=10,
+                    scenarios=(os.path.join(os.path.dirname(__file__), "data", "agv_turn_right.json"),),
+                    buffer_size=64, batch_size=8, updates_per_iteration=2, learning_starts=8, dropout=0.0,
+                    reset_fraction=1.0, ask_always=True)
+    trainer = Trainer(config)
+    state = trainer.init(jax.random.PRNGKey(0))
+    same = lambda a, b: all(np.array_equal(x, y) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)))
+    copies = holds = 0
+    for _ in range(trainer.num_chunks):
+        before = jax.device_get(state.target_params)
+        state, m = trainer.run_chunk(state)  # one iteration per chunk
+        m, params, target = jax.device_get((m, state.params, state.target_params))
+        if m["updates_done"][0] and m["episodes"][0]:
+            assert same(target, params)  # an episode ended: the target is the online network
+            copies += 1
+        elif m["updates_done"][0]:
+            assert same(target, before) and not same(target, params)  # no episode ended: held
+            holds += 1
+    assert copies and holds, (copies, holds)  # episodes of two decisions: both cases occur

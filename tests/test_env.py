@@ -248,3 +248,16 @@ def test_gymnax_wrappers_and_a_purejaxrl_style_loop_run_navenv():
     assert obs.shape == (steps, num_envs, 28) and bool(jnp.all(jnp.isfinite(reward)))
     assert bool(jnp.any(done)) and bool(jnp.array_equal(done, returned))
     assert float(jnp.abs(w).sum()) > 0.0
+
+
+def test_the_goal_reward_replaces_the_shaping_term_when_asked():
+    from jaxnav.env import decision_reward
+
+    args = (jnp.zeros(2), jnp.float32(0.0), jnp.array([3.0, 4.0]), jnp.float32(10.0))
+    shaped = float(decision_reward(PARAMS, *args, jnp.int32(1), jnp.bool_(False)))
+    replacing = PARAMS.replace(goal_replaces_shaping=jnp.float32(1.0))
+    assert float(decision_reward(replacing, *args, jnp.int32(1), jnp.bool_(False))) == 50.0 < shaped
+    # Without a waypoint reached, and on a collision, the two agree.
+    for reached, collided in ((0, False), (1, True)):
+        assert float(decision_reward(replacing, *args, jnp.int32(reached), jnp.bool_(collided))) == \
+            float(decision_reward(PARAMS, *args, jnp.int32(reached), jnp.bool_(collided)))
