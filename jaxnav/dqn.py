@@ -110,7 +110,8 @@ def td_loss(network: QNetwork, config: TrainConfig, params, target_params, batch
     first gradient steps), not the target network."""
     q = network.apply(params, batch["obs"], deterministic=False, rngs={"dropout": key})
     q_taken = jnp.take_along_axis(q, batch["action"][:, None], axis=1)[:, 0]
-    bootstrap = jax.tree.map(lambda o, t: jnp.where(online_target, o, t), params, target_params)
+    bootstrap = target_params if online_target is False else jax.tree.map(
+        lambda o, t: jnp.where(online_target, o, t), params, target_params)
     q_next_target = network.apply(bootstrap, batch["next_obs"])
     if config.double:
         best = jnp.argmax(network.apply(params, batch["next_obs"]), axis=1)
@@ -130,7 +131,8 @@ def sgd_step(network, optimizer, config: TrainConfig, carry, batch, key):
     """
     params, target_params, opt_state, updates = carry
     (loss, _), grads = jax.value_and_grad(td_loss, argnums=2, has_aux=True)(
-        network, config, params, target_params, batch, key, updates < config.online_bootstrap_steps)
+        network, config, params, target_params, batch, key,
+        updates < config.online_bootstrap_steps if config.online_bootstrap_steps else False)
     step, opt_state = optimizer.update(grads, opt_state, params)
     params = optax.apply_updates(params, step)
     new_updates = updates + 1

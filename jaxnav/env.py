@@ -98,8 +98,9 @@ def decision_reward(params: EnvParams, position, heading, goal, goal_distance, r
     """Eq. 1-3 for one decision: -100 on collision; else 50 per mission waypoint reached
     plus R_theta R_d, R_theta = 5 (1 - 2 |theta| / pi), R_d = 2 ** (D_c / D_g) (or the
     paper's printed 2 D_c / D_g); with ``goal_replaces_shaping`` (Eq. 1 as printed) a
-    decision that reaches a waypoint earns the goal reward without the shaping term. position (2,) m, heading rad, goal (2,) m; goal_distance
-    D_g m; reached () int; collided () bool. -> () float32."""
+    decision that reaches a waypoint earns the goal reward without the shaping term.
+    position (2,) m, heading rad, goal (2,) m; goal_distance D_g m; reached () int;
+    collided () bool. -> () float32."""
     to_goal = goal - position
     distance = norm2(to_goal, jnp)
     theta = wrap_angle(jnp.arctan2(to_goal[1], to_goal[0]) - heading, jnp)
@@ -350,8 +351,7 @@ class NavEnv:
                                    completed=completed)
         history = None if state.history is None else push_history(state.history, state.ranges, jnp)
         new_state = EnvState(sim=sim, path=state.path, env=state.env, ranges=ranges, history=history,
-                             goal_distance=goal_distance,
-                             time=time, metrics=metrics)
+                             goal_distance=goal_distance, time=time, metrics=metrics)
         # agent_active: the action took effect (the agent was consulted at this decision's
         # tick), not merely that its waypoint was still held after the gate closed.
         info = {"agent_active": jnp.any(consulted), "waypoints_reached": reached, "collided": collided}
