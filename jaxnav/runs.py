@@ -163,14 +163,18 @@ def abstract_state(state):
                         state)
 
 
-def restore_for_export(run_dir: str, step: int | None = None):
-    """-> (config, state, step) of a run's checkpoint, for ``jaxnav.export``."""
+def _run_checkpoints(run_dir: str):
+    """-> (config, trainer, checkpoint manager) of an existing run folder; RunError otherwise."""
     config = load_run_config(run_dir)
     if not os.path.isdir(os.path.join(run_dir, CHECKPOINT_DIR)):
         raise RunError(f"{run_dir}: no checkpoints folder")
-    trainer = trainer_for(config)
+    return config, trainer_for(config), checkpoint_manager(run_dir, config.keep_checkpoints, create=False)
+
+
+def restore_for_export(run_dir: str, step: int | None = None):
+    """-> (config, state, step) of a run's checkpoint, the whole training state."""
+    config, trainer, manager = _run_checkpoints(run_dir)
     abstract = abstract_state(trainer.init(jax.random.PRNGKey(config.seed)))
-    manager = checkpoint_manager(run_dir, config.keep_checkpoints, create=False)
     state, meta = restore_latest(manager, abstract, step)
     return config, state, int(meta["env_steps"])
 
@@ -179,12 +183,8 @@ def restore_params(run_dir: str, step: int | None = None):
     """-> (config, params of every seed (the online networks, leading seed axis), step) of a
     run's checkpoint, reading nothing else (no replay, optimiser or env state): what a
     policy file needs. Shapes come from ``jax.eval_shape``, so nothing is compiled or run."""
-    config = load_run_config(run_dir)
-    if not os.path.isdir(os.path.join(run_dir, CHECKPOINT_DIR)):
-        raise RunError(f"{run_dir}: no checkpoints folder")
-    trainer = trainer_for(config)
+    config, trainer, manager = _run_checkpoints(run_dir)
     shapes = jax.eval_shape(lambda key: trainer._init(trainer.seed_keys(key)), jax.ShapeDtypeStruct((2,), jnp.uint32))
-    manager = checkpoint_manager(run_dir, config.keep_checkpoints, create=False)
     part, meta = restore_latest(manager, {"params": shapes.params}, step, partial=True)
     return config, part["params"], int(meta["env_steps"])
 

@@ -29,7 +29,7 @@ import sys
 import numpy as np
 
 from . import Agent, Autonomy
-from .. import AGENT_BEAMS, CONTROL_DT_S, geo, lidar, vehicles
+from .. import AGENT_BEAMS, geo, lidar, vehicles
 from ..policy_file import PolicyError
 from ..presets import get_preset
 from ..scenarios import Obstacle, ScenarioError, load_scenario, size_bucket
@@ -87,12 +87,14 @@ def selftest(agent, scenario_spec: str | None, vehicle: str | None) -> dict:
     origin = scenario.origin or (40.43, -86.86)
     points = scenario.mission_waypoints()
     lat, lon = geo.enu_to_geodetic(points[:, 0], points[:, 1], *origin)
-    make = lambda: Autonomy(agent, vehicle, np.stack([lat, lon], 1), origin=origin)
-    summary = lambda result: {"completed": result["completed"], "collided": result["collided"],
-                              "steps": result["steps"], "sim_time_s": round(result["steps"] * CONTROL_DT_S, 1)}
-    result = simulate(make(), scenario)
-    drifting = simulate(make(), crossing_encounter(scenario, vehicle))
-    return {"scenario": scenario.name, "vehicle": vehicle, **summary(result), "drifting": summary(drifting)}
+    def fly(mission):
+        auto = Autonomy(agent, vehicle, np.stack([lat, lon], 1), origin=origin)
+        result = simulate(auto, mission)
+        return {"completed": result["completed"], "collided": result["collided"], "steps": result["steps"],
+                "sim_time_s": round(result["steps"] * auto.dt, 1)}
+
+    return {"scenario": scenario.name, "vehicle": vehicle, **fly(scenario),
+            "drifting": fly(crossing_encounter(scenario, vehicle))}
 
 
 def crossing_encounter(scenario, vehicle: str):
