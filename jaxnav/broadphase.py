@@ -77,5 +77,6 @@ def near_world(world: World, point, radius, horizon_s, max_circles: int, max_seg
         circle_center=world.circle_center[ic], circle_radius=world.circle_radius[ic],
         circle_velocity=world.circle_velocity[ic], circle_valid=world.circle_valid[ic] & used_c,
         seg_start=world.seg_start[is_], seg_end=world.seg_end[is_], seg_valid=world.seg_valid[is_] & used_s,
-        seg_velocity=world.seg_velocity[is_])
+        seg_velocity=world.seg_velocity[is_], circle_height=world.circle_height[ic],
+        seg_height=world.seg_height[is_])
     return small, ~(over_c | over_s)

@@ -21,7 +21,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from .world import World
+from .world import TALL, World
 
 SHAPE_CIRCLE, SHAPE_BOX, SHAPE_TRIANGLE = 0, 1, 2
 SEGMENTS_PER_SLOT = 4
@@ -195,6 +195,8 @@ def generate(key, params: GeneratorParams, num_legs: int = 4, slots_per_leg: int
         seg_end=jnp.pad(seg_end, ((0, pad_s), (0, 0))).astype(dtype),
         seg_valid=jnp.pad(seg_valid, (0, pad_s)),
         seg_velocity=jnp.pad(seg_velocity, ((0, pad_s), (0, 0))).astype(dtype),
+        circle_height=jnp.full((max_circles,), TALL, dtype),
+        seg_height=jnp.full((max_segments,), TALL, dtype),
     )
     start_heading = jnp.arctan2(leg[0, 1], leg[0, 0])
     return Layout(waypoints=waypoints, world=world, start_position=waypoints[0], start_heading=start_heading)

@@ -33,12 +33,8 @@ _OBSTACLE_KEYS = {
     "polygon": ({"type", "points"}, {"velocity", "height_m"}),
 }
 _SENSOR_KEYS = {"lidar_noise_std_m", "lidar_dropout", "lidar_height_m", "lidar_tilt_deg", "gps_noise_std_m",
-                "compass_noise_std_deg", "waves"}
+                "compass_noise_std_deg", "imu_noise_std_deg", "water_rejection", "waves"}
 _WAVE_KEYS = {"pitch_amplitude_deg", "roll_amplitude_deg", "period_s"}
-# Parsed and validated, but refused until the wave-pitched LiDAR / GPS / compass model
-# exists: a key the simulator would ignore must never be accepted silently.
-_SENSOR_KEYS_NOT_SUPPORTED = ("waves", "lidar_height_m", "lidar_tilt_deg", "gps_noise_std_m",
-                              "compass_noise_std_deg")
 _DISTURBANCE_KEYS = ("start_jitter_m", "start_heading_jitter_deg", "obstacle_jitter_m", "obstacle_speed_jitter",
                      "wind_jitter", "current_jitter")
 
@@ -58,11 +54,40 @@ class Sensors:
     """How the vehicle's sensors err (the scenario's ``"sensors"`` block; default ideal).
 
     lidar_noise_std_m: Gaussian range noise per beam (m); lidar_dropout: per-beam
-    probability of no echo, in [0, 1].
+    probability of no echo, in [0, 1]; lidar_height_m: the scan plane above the water
+    (None: the vehicle preset's); lidar_tilt_deg: static mount tilt, + = scan plane down
+    at the bow; gps_noise_std_m: white noise per axis on each position fix;
+    compass_noise_std_deg: white noise on each heading reading; imu_noise_std_deg: white
+    noise on the pitch and roll the water rejection reads; water_rejection: whether the
+    autonomy drops returns that match the water's echo; waves: (pitch amplitude deg, roll
+    amplitude deg, period s) of the hull's motion, or None for calm water.
     """
 
     lidar_noise_std_m: float = 0.0
     lidar_dropout: float = 0.0
+    lidar_height_m: float | None = None
+    lidar_tilt_deg: float = 0.0
+    gps_noise_std_m: float = 0.0
+    compass_noise_std_deg: float = 0.0
+    imu_noise_std_deg: float = 0.0
+    water_rejection: bool = True
+    waves: tuple | None = None
+
+    @property
+    def sea_state(self) -> bool:
+        """The wave-pitched LiDAR or a noisy pose is asked for (``NavEnv(sensor_model=True)``)."""
+        return bool(self.waves or self.lidar_height_m is not None or self.lidar_tilt_deg or self.gps_noise_std_m
+                    or self.compass_noise_std_deg)
+
+    def to_dict(self) -> dict:
+        """The scenario's ``"sensors"`` block: the keys that differ from ideal."""
+        out = {k: v for k, v in dataclasses.asdict(self).items()
+               if k not in ("waves", "water_rejection") and v not in (None, 0.0)}
+        if not self.water_rejection:
+            out["water_rejection"] = False
+        if self.waves:
+            out["waves"] = dict(zip(("pitch_amplitude_deg", "roll_amplitude_deg", "period_s"), self.waves))
+        return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,8 +120,7 @@ class Obstacle:
     size: tuple = (0.0, 0.0)
     yaw_deg: float = 0.0
     points: tuple = ()
-    # Top above the water or ground (m); None = tall. Stored only: until the wave-pitched
-    # LiDAR model exists every obstacle is seen at any height.
+    # Top above the water or ground (m); None = tall. Only the wave-pitched LiDAR sees it.
     height_m: float | None = None
 
     def segments(self) -> list:
@@ -147,11 +171,15 @@ class Scenario:
     def world(self, max_circles: int, max_segments: int, dtype=np.float32) -> World:
         """Pack the obstacles and walls into padded arrays; ScenarioError if too many."""
         circles = [(*o.center, o.radius, *o.velocity) for o in self.obstacles if o.kind == "circle"]
+        circle_heights = [o.height_m for o in self.obstacles if o.kind == "circle"]
         segments = [(*s, *o.velocity) for o in self.obstacles for s in o.segments()]
+        seg_heights = [o.height_m for o in self.obstacles for _ in o.segments()]
         if self.bounds is not None:
-            segments += [(*s, 0.0, 0.0) for s in bounds_segments(self.bounds)]
+            walls = bounds_segments(self.bounds)
+            segments += [(*s, 0.0, 0.0) for s in walls]
+            seg_heights += [None] * len(walls)
         try:
-            return pack_world(circles, segments, max_circles, max_segments, dtype)
+            return pack_world(circles, segments, max_circles, max_segments, dtype, circle_heights, seg_heights)
         except ValueError as err:
             raise ScenarioError(f"scenario {self.name!r}: {err}") from None
 
@@ -185,7 +213,7 @@ class Scenario:
             "wind": list(self.wind), "current": list(self.current), "time_limit_s": self.time_limit_s,
         }
         if self.sensors != Sensors():
-            out["sensors"] = {k: v for k, v in dataclasses.asdict(self.sensors).items() if v}
+            out["sensors"] = self.sensors.to_dict()
         if self.disturbances is not None:
             out["disturbances"] = dataclasses.asdict(self.disturbances)
         if self.bounds is not None:
@@ -314,21 +342,28 @@ def _block(raw, key: str) -> dict:
 def _parse_sensors(raw) -> Sensors:
     raw = _block(raw, "sensors")
     _check_keys(raw, _SENSOR_KEYS, "sensors")
-    values = {k: _number(raw[k], f"sensors.{k}", non_negative=True) for k in raw if k != "waves"}
+    # The tilt is a signed angle (the mount may point the plane up); every other number
+    # is a magnitude.
+    values = {k: _number(raw[k], f"sensors.{k}", non_negative=(k != "lidar_tilt_deg"))
+              for k in raw if k not in ("waves", "water_rejection")}
+    waves = None
     if "waves" in raw:
-        waves = _block(raw["waves"], "sensors.waves")
-        _check_keys(waves, _WAVE_KEYS, "sensors.waves", _WAVE_KEYS)
-        for k in sorted(waves):
-            _number(waves[k], f"sensors.waves.{k}", positive=(k == "period_s"), non_negative=True)
+        block = _block(raw["waves"], "sensors.waves")
+        _check_keys(block, _WAVE_KEYS, "sensors.waves", _WAVE_KEYS)
+        waves = tuple(_number(block[k], f"sensors.waves.{k}", positive=(k == "period_s"), non_negative=True)
+                      for k in ("pitch_amplitude_deg", "roll_amplitude_deg", "period_s"))
+        if max(waves[:2]) >= 45.0:
+            raise ScenarioError(f"sensors.waves: amplitudes must be < 45 degrees, got {waves[0]} and {waves[1]}")
+    if abs(values.get("lidar_tilt_deg", 0.0)) >= 45.0:
+        raise ScenarioError(f"sensors.lidar_tilt_deg: must be within +-45 degrees, got {values['lidar_tilt_deg']}")
     if values.get("lidar_dropout", 0.0) > 1.0:
         raise ScenarioError(f"sensors.lidar_dropout: must be in [0, 1], got {values['lidar_dropout']}")
-    for k in _SENSOR_KEYS_NOT_SUPPORTED:
-        if k in raw:
-            raise ScenarioError(f"sensors.{k}: not supported yet (the wave-pitched LiDAR, GPS and compass model "
-                                "is not built); remove the key to evaluate with a level, ideal scan plane and "
-                                "the true pose")
-    return Sensors(lidar_noise_std_m=values.get("lidar_noise_std_m", 0.0),
-                   lidar_dropout=values.get("lidar_dropout", 0.0))
+    if "lidar_height_m" in values and values["lidar_height_m"] <= 0.0:
+        raise ScenarioError(f"sensors.lidar_height_m: must be > 0, got {values['lidar_height_m']}")
+    rejection = raw.get("water_rejection", True)
+    if not isinstance(rejection, bool):
+        raise ScenarioError(f"sensors.water_rejection: expected true or false, got {rejection!r}")
+    return Sensors(water_rejection=rejection, waves=waves, **values)
 
 
 def _parse_disturbances(raw) -> Disturbances:

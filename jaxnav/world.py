@@ -15,6 +15,7 @@ import numpy as np
 from ._xp import dense_over_primitives, dot2, namespace
 
 FAR = 1e9  # distance reported by an empty (masked) primitive slot, metres
+TALL = 1e6  # the height of an obstacle without one (a wall, a hull, a building), metres
 
 
 class World(NamedTuple):
@@ -28,6 +29,11 @@ class World(NamedTuple):
     seg_end:         (S, 2) float, metres ENU
     seg_valid:       (S,)   bool
     seg_velocity:    (S, 2) float, m/s ENU (the edges of a moving box or polygon drift together)
+    circle_height:   (C,)   float, metres: top above the water or ground (``TALL``: no top)
+    seg_height:      (S,)   float, metres: the same for segments (a wall is ``TALL``)
+
+    Heights matter only to the wave-pitched LiDAR (``lidar.scan`` with an attitude): a
+    beam passes over an obstacle lower than the beam where it gets there.
     """
 
     circle_center: object
@@ -38,6 +44,8 @@ class World(NamedTuple):
     seg_end: object
     seg_valid: object
     seg_velocity: object
+    circle_height: object
+    seg_height: object
 
     @property
     def max_circles(self) -> int:
@@ -61,14 +69,19 @@ def empty_world(max_circles: int, max_segments: int, dtype=np.float32) -> World:
         seg_end=np.zeros((s, 2), dtype),
         seg_valid=np.zeros((s,), bool),
         seg_velocity=np.zeros((s, 2), dtype),
+        circle_height=np.full((c,), TALL, dtype),
+        seg_height=np.full((s,), TALL, dtype),
     )
 
 
-def pack_world(circles, segments, max_circles: int, max_segments: int, dtype=np.float32) -> World:
+def pack_world(circles, segments, max_circles: int, max_segments: int, dtype=np.float32, circle_heights=None,
+               seg_heights=None) -> World:
     """Host-side: pad lists of primitives into a World.
 
     circles: sequence of (cx, cy, radius, vx, vy); segments: sequence of (x0, y0, x1, y1)
-    or (x0, y0, x1, y1, vx, vy). Raises ValueError if there are more primitives than slots.
+    or (x0, y0, x1, y1, vx, vy); circle_heights, seg_heights: one height (m, None = tall)
+    per primitive, or None for all tall. Raises ValueError if there are more primitives
+    than slots.
     """
     circles = np.asarray(circles, dtype=np.float64).reshape(-1, 5)
     # A segment without a velocity stands still.
@@ -88,6 +101,9 @@ def pack_world(circles, segments, max_circles: int, max_segments: int, dtype=np.
     world.seg_end[:ns] = segments[:, 2:4]
     world.seg_valid[:ns] = True
     world.seg_velocity[:ns] = segments[:, 4:6]
+    tall = lambda heights, n: [TALL if h is None else h for h in (heights if heights is not None else [None] * n)]
+    world.circle_height[:nc] = tall(circle_heights, nc)
+    world.seg_height[:ns] = tall(seg_heights, ns)
     return world
 
 

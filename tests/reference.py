@@ -29,3 +29,51 @@ def ray_range(geometry, origin, angle, max_range):
     if hit.is_empty:
         return max_range
     return min(max_range, Point(*o).distance(hit))
+
+
+def ray_range_3d(world, origin, height, azimuth, depression, max_range):
+    """The wave-pitched LiDAR's horizontal range, from explicit 3-D surfaces.
+
+    A ray leaves (x, y, height) along (cos az cos e, sin az cos e, -sin e) (e: the
+    depression, rad) and is followed by its slant length s. Candidates: the water plane
+    z = 0, each circle's vertical cylinder wall and its top disc z = h_c, each segment's
+    vertical rectangle [0, h_s]; the nearest s is returned as the horizontal s cos e,
+    capped at ``max_range``. Written apart from ``jaxnav.lidar`` (which intersects in the
+    horizontal plane and filters by a height band) so that the two can disagree.
+    """
+    o = np.array([origin[0], origin[1], height], float)
+    u = np.array([np.cos(azimuth) * np.cos(depression), np.sin(azimuth) * np.cos(depression), -np.sin(depression)])
+    best = np.inf
+    if u[2] < 0:
+        best = min(best, -height / u[2])
+    for c, r, h, ok in zip(np.asarray(world.circle_center, float), np.asarray(world.circle_radius, float),
+                           np.asarray(world.circle_height, float), np.asarray(world.circle_valid)):
+        if not ok:
+            continue
+        rel = o[:2] - c
+        if rel @ rel <= r * r and 0.0 <= height <= h:
+            best = 0.0
+            continue
+        a, b, q = u[:2] @ u[:2], 2 * rel @ u[:2], rel @ rel - r * r
+        disc = b * b - 4 * a * q
+        if a > 0 and disc >= 0:
+            for s in ((-b - np.sqrt(disc)) / (2 * a), (-b + np.sqrt(disc)) / (2 * a)):
+                if s >= 0 and 0.0 <= o[2] + s * u[2] <= h:
+                    best = min(best, s)
+        if u[2] != 0:
+            s = (h - height) / u[2]
+            point = o[:2] + s * u[:2] - c
+            if s >= 0 and point @ point <= r * r:
+                best = min(best, s)
+    for a0, a1, h, ok in zip(np.asarray(world.seg_start, float), np.asarray(world.seg_end, float),
+                             np.asarray(world.seg_height, float), np.asarray(world.seg_valid)):
+        if not ok:
+            continue
+        # The wall's plane: points a0 + w (a1 - a0) + z e_z; solve o + s u = that.
+        m = np.array([[u[0], -(a1 - a0)[0]], [u[1], -(a1 - a0)[1]]])
+        if abs(np.linalg.det(m)) < 1e-12:
+            continue
+        s, w = np.linalg.solve(m, (a0 - o[:2]))
+        if s >= 0 and 0.0 <= w <= 1.0 and 0.0 <= o[2] + s * u[2] <= h:
+            best = min(best, s)
+    return min(best * np.cos(depression), max_range)

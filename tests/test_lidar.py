@@ -7,7 +7,7 @@ import numpy as np
 from jaxnav import lidar
 from jaxnav.world import bounds_segments, box_segments, pack_world, polygon_segments
 
-from .reference import ray_range, world_geometry
+from .reference import ray_range, ray_range_3d, world_geometry
 
 TOL = 1e-5
 
@@ -165,3 +165,86 @@ def test_jax_unrolled_and_dense_casts_match_shapely():
             angles = heading + lidar.beam_angles(48, lidar.DEFAULT_FOV_RAD)
             ref = np.array([ray_range(geom, origin, a, 6.0) for a in angles])
             np.testing.assert_allclose(got, ref, atol=1e-4)
+
+
+def _heighted_world(rng, circles=8, dtype=np.float64, max_circles=8, max_segments=32):
+    """Random circles (some low buoys, some tall), walls and boxes with random heights."""
+    circles = [(*rng.uniform(-6, 6, 2), rng.uniform(0.1, 1.0), 0, 0) for _ in range(circles)]
+    heights = [float(rng.choice([rng.uniform(0.05, 1.0), 1e6])) for _ in circles]
+    segments = bounds_segments((-7, -7, 7, 7))
+    for _ in range(3):
+        segments += box_segments(rng.uniform(-6, 6, 2), rng.uniform(0.2, 1.5, 2), rng.uniform(-3, 3))
+    seg_heights = [None] * 4 + [float(h) for h in np.repeat(rng.uniform(0.05, 1.0, 3), 4)]
+    return pack_world(circles, segments, max_circles, max_segments, dtype, heights, seg_heights)
+
+
+def _compare_3d(world, origin, heading, params, pitch, roll, beams, cast=None, atol=1e-9):
+    cast = cast or (lambda: lidar.scan(world, np.asarray(origin, float), heading, params, beams, (pitch, roll)))
+    offsets = lidar.beam_angles(beams, params.fov)
+    depression = lidar.beam_depression(offsets, pitch, roll)
+    ref = [ray_range_3d(world, origin, params.mount_height, heading + a, e, params.max_range)
+           for a, e in zip(offsets, depression)]
+    np.testing.assert_allclose(np.asarray(cast(), float), ref, atol=atol)
+
+
+def test_wave_pitched_scan_against_3d_surfaces():
+    """The band-filtered planar cast equals explicit 3-D ray / water plane / cylinder wall
+    and top disc / wall rectangle intersection (float64, 1e-9 m), over random worlds,
+    mount heights and attitudes of up to 8 degrees."""
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        params = lidar.LidarParams(max_range=float(rng.choice([3.0, 15.0])), mount_height=float(rng.uniform(0.1, 1.5)))
+        pitch, roll = np.radians(rng.uniform(-8, 8, 2))
+        _compare_3d(_heighted_world(rng), rng.uniform(-5, 5, 2), float(rng.uniform(-3, 3)), params, pitch, roll, 48)
+
+
+def test_wave_pitched_scan_analytic_cases():
+    params = lidar.LidarParams(max_range=15.0, mount_height=0.3)
+    empty = pack_world([], [], 2, 2, np.float64)
+    # Bow down 2 degrees: the bow beam meets the water at h / tan(2 deg) = 8.59 m.
+    bow = lidar.scan(empty, np.zeros(2), 0.0, params, 2 * 12, (math.radians(2.0), 0.0))
+    expected = 0.3 / np.tan(math.radians(2.0) * np.cos(lidar.beam_angles(24, params.fov)))
+    np.testing.assert_allclose(bow, np.minimum(expected, 15.0), rtol=1e-12)
+    # A 0.35 m buoy 8 m ahead (the beams at +-2.5 deg meet it at 7.63 m): bow up 2 degrees
+    # they are 0.57 m high there, over it; level, or bow down 1 degree (0.17 m high there,
+    # the water at 17 m), they see it where the level scan does.
+    buoy = pack_world([(8.0, 0.0, 0.5, 0, 0)], [], 2, 2, np.float64, [0.35])
+    level = lidar.scan(buoy, np.zeros(2), 0.0, params, 24)[11:13]
+    assert abs(level.min() - 7.634) < 1e-3
+    for pitch_deg, ahead in ((-2.0, [15.0, 15.0]), (0.0, level), (1.0, level)):
+        ranges = lidar.scan(buoy, np.zeros(2), 0.0, params, 24, (math.radians(pitch_deg), 0.0))
+        np.testing.assert_allclose(ranges[11:13], ahead, atol=1e-12)
+    # Bow down 2 deg, the buoy 0.2 m high at 6 m: the beam passes over its near side
+    # (0.3 - 5.5 tan 2 = 0.108... below the top? 0.108 < 0.2, so it hits the wall at 5.5 m);
+    # a 0.05 m buoy is passed over and the beam drops onto its top at (0.3 - 0.05) / tan 2 = 7.16 m,
+    # beyond its far side (6.5 m): water at 8.59 m instead.
+    for top, ahead in ((0.2, 5.5), (0.05, 0.3 / math.tan(math.radians(2.0)))):
+        world = pack_world([(6.0, 0.0, 0.5, 0, 0)], [], 2, 2, np.float64, [top])
+        bow_beam = lidar.scan(world, np.zeros(2), 0.0, params._replace(fov=1e-6), 1, (math.radians(2.0), 0.0))
+        np.testing.assert_allclose(bow_beam[0], ahead, atol=1e-9)
+    # The level ideal plane (inf height) of the ground robot is the 2-D scan, bit for bit.
+    ideal = lidar.LidarParams(max_range=3.0)
+    world = _heighted_world(np.random.default_rng(8))
+    np.testing.assert_array_equal(lidar.scan(world, np.zeros(2), 0.4, ideal, 24, (0.05, -0.03)),
+                                  lidar.scan(world, np.zeros(2), 0.4, ideal, 24))
+
+
+def test_wave_pitched_scan_under_jit_unrolled_and_dense():
+    """The JAX casts (unrolled for a small world, dense for a large one), float32, against
+    the 3-D reference within 1e-3 m."""
+    import jax
+
+    from jaxnav._xp import UNROLL_MAX_PRIMITIVES
+
+    rng = np.random.default_rng(9)
+    params = lidar.LidarParams(max_range=15.0, mount_height=0.3)
+    cast = jax.jit(lambda w, o, h, att: lidar.scan(w, o, h, params, 48, att))
+    for circles, max_c, max_s in ((3, 3, 16), (8, 8, 32)):
+        world = _heighted_world(rng, circles, np.float32, max_c, max_s)
+        assert (world.max_circles + world.max_segments > UNROLL_MAX_PRIMITIVES) == (max_s == 32)
+        for _ in range(6):
+            origin, heading = rng.uniform(-4, 4, 2), float(rng.uniform(-3, 3))
+            pitch, roll = np.radians(rng.uniform(-4, 4, 2))
+            _compare_3d(world, origin, heading, params, pitch, roll, 48, atol=1e-3,
+                        cast=lambda: cast(world, np.float32(origin), np.float32(heading),
+                                          (np.float32(pitch), np.float32(roll))))
