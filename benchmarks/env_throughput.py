@@ -1,7 +1,8 @@
 """Environment throughput in control steps per second (0.1 s of simulated time each).
 
     python benchmarks/env_throughput.py [--vehicles agv wamv] [--envs 1 256 1024 4096 16384]
-        [--reset-fraction 0.0625] [--scan-history H] [--encounter-prob P] [--drifting-prob P] [--json OUT]
+        [--reset-fraction 0.0625] [--scan-history H] [--encounter-prob P] [--drifting-prob P]
+        [--sensor-model] [--json OUT]
 
 Full stack per control step: 24-beam LiDAR against the padded world (16 circle + 40
 segment slots = 56 primitives including the 4 walls), dynamics, ILOS + PID, Algorithm 1,
@@ -11,7 +12,11 @@ separately (the first call). Memory per env: the state's buffers, and the peak o
 compiled program (XLA's memory analysis: arguments + outputs + temporaries - aliased)
 divided by the env count. ``--scan-history``, ``--encounter-prob`` and ``--drifting-prob``
 set the observation's history and the moving obstacles as the training config's fields
-of those names do (``dqn.with_moving_obstacles``).
+of those names do (``dqn.with_moving_obstacles``). ``--sensor-model`` runs the boat's full
+sensor model (``NavEnv(sensor_model=True)``, ``FULL_SENSORS``): the wave-pitched scan at
+the preset's mount height in a random sea up to 4 / 2 degrees of pitch / roll, half the
+circles 0.35 m buoys, water rejection from an IMU with 0.1 degree noise, LiDAR noise
+0.03 m and 2 % dropout, GPS sigma 1.5 m and compass sigma 2 degrees.
 """
 
 import argparse
@@ -23,16 +28,24 @@ import time
 
 import jax
 
+FULL_SENSORS = dict(gps_noise_std=1.5, compass_noise_std=math.radians(2.0), imu_noise_std=math.radians(0.1),
+                    max_pitch_amplitude=math.radians(4.0), max_roll_amplitude=math.radians(2.0),
+                    low_obstacle_prob=0.5)
+
 from jaxnav.config import preset
 from jaxnav.dqn import with_moving_obstacles
 from jaxnav.vec import VecEnv
 
 
 def bench(vehicle, num_envs, decisions=20, repeats=3, reset_fraction=1.0, scan_history=0, encounter_prob=0.0,
-          drifting_prob=None):
-    env = VecEnv.make(vehicle, scan_history=scan_history)
+          drifting_prob=None, sensor_model=False):
+    env = VecEnv.make(vehicle, scan_history=scan_history, sensor_model=sensor_model)
     params = with_moving_obstacles(env.default_params, preset("fast", encounter_prob=encounter_prob,
                                                                drifting_prob=drifting_prob))
+    if sensor_model:
+        noisy = params.vehicle.lidar._replace(noise_std=0.03, dropout_prob=0.02, dropout_nan=1.0)
+        params = params.replace(vehicle=params.vehicle._replace(lidar=noisy),
+                                **{k: jax.numpy.float32(v) for k, v in FULL_SENSORS.items()})
     num_resets = max(1, math.ceil(reset_fraction * num_envs))
 
     def run(keys, state):
@@ -61,7 +74,8 @@ def bench(vehicle, num_envs, decisions=20, repeats=3, reset_fraction=1.0, scan_h
         best = min(best, time.perf_counter() - t0)
     control_steps = num_envs * decisions * env.agent_period_steps
     state_bytes = sum(x.nbytes for x in jax.tree.leaves(state))
-    return {"vehicle": vehicle, "num_envs": num_envs, "scan_history": scan_history, "encounter_prob": encounter_prob,
+    return {"vehicle": vehicle, "num_envs": num_envs, "sensor_model": sensor_model, "scan_history": scan_history,
+            "encounter_prob": encounter_prob,
             "drifting_prob": drifting_prob, "resets_per_decision": num_resets, "control_steps_per_s": control_steps / best,
             "decisions_per_s": num_envs * decisions / best, "compile_plus_first_run_s": compile_s,
             "run_s": best, "state_bytes_per_env": state_bytes / num_envs,
@@ -80,13 +94,15 @@ def main():
     parser.add_argument("--scan-history", type=int, default=0)
     parser.add_argument("--encounter-prob", type=float, default=0.0)
     parser.add_argument("--drifting-prob", type=float, default=None)
+    parser.add_argument("--sensor-model", action="store_true")
     parser.add_argument("--json")
     args = parser.parse_args()
     rows = []
     for v in args.vehicles:
         for n in args.envs:
             r = bench(v, n, args.decisions, reset_fraction=args.reset_fraction, scan_history=args.scan_history,
-                      encounter_prob=args.encounter_prob, drifting_prob=args.drifting_prob)
+                      encounter_prob=args.encounter_prob, drifting_prob=args.drifting_prob,
+                      sensor_model=args.sensor_model)
             rows.append(r)
             print(f"{v:5s} envs={n:6d} {r['control_steps_per_s']:12,.0f} control-steps/s  "
                   f"compile+first={r['compile_plus_first_run_s']:.1f}s  state={r['state_bytes_per_env']:.0f} B/env  "

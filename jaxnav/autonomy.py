@@ -46,6 +46,7 @@ import numpy as np
 from . import ACTION_OFFSETS_DEG
 from ._xp import clip as _clip, namespace, norm2, prepend, scalar_namespace, smallest, wrap_angle
 from .geo import action_bearing, destination_point
+from .lidar import beam_angles, beam_depression, water_range
 from .ilos import ILOS, GuidanceState, Path, guidance_step, los_heading
 from .ilos import initial_state as guidance_init
 from .pid import FrontseatState, frontseat_init, frontseat_step
@@ -93,6 +94,11 @@ class AutonomyParams(NamedTuple):
     # an obstacle being passed leaves the scan while abeam, and the mission leg's LOS then
     # turns the vehicle back across it.
     release_ticks: float = 0.0
+    # Water rejection (the wave-pitched LiDAR): with the IMU's pitch and roll, a return
+    # within ``water_tolerance`` of the water's predicted range for its beam reads as no
+    # echo; 0 turns it off. attitude_std: the IMU's 1-sigma error (rad) the tolerance allows for.
+    water_rejection: float = 1.0
+    attitude_std: float = math.radians(0.1)
 
 
 class AutonomyState(NamedTuple):
@@ -171,6 +177,78 @@ class ScanDiagnostics(NamedTuple):
     invalid: object  # () int: negative or zero returns treated as no return
     no_return: object  # () int: NaN / inf returns (no echo)
     out_of_fov: object  # () int: beams outside the agent's field of view (ignored)
+
+
+# Sigmas of the water-rejection window, and its floor (m: the surface is not a plane).
+WATER_WINDOW_SIGMAS = 3.0
+WATER_WINDOW_FLOOR_M = 0.05
+
+
+def water_tolerance(predicted, mount_height, range_std, attitude_std, xp=None):
+    """Half-width (m) of the window around a predicted water echo ``predicted`` (m) that
+    reads as water: 3 sigma of the prediction's error, sqrt(range_std^2 + (r^2 / h
+    attitude_std)^2) (d(h / tan e) / de = -h / sin^2 e ~ -r^2 / h), plus a 5 cm floor."""
+    xp = xp or namespace(predicted)
+    spread = predicted * predicted / mount_height * attitude_std
+    return WATER_WINDOW_SIGMAS * xp.sqrt(range_std * range_std + spread * spread) + WATER_WINDOW_FLOOR_M
+
+
+def water_returns(ranges, offsets, pitch, roll, lidar, autonomy: AutonomyParams, xp=None):
+    """Which returns are the water's echo (bool, shape of ``ranges``), for beams at
+    ``offsets`` rad from the bow with the IMU's hull ``pitch`` and ``roll`` (rad, REP-103;
+    the mount's ``lidar.tilt`` is added). A return nearer than the water's window stays;
+    no-echo readings (NaN, inf, >= max range) are never water. Off where
+    ``autonomy.water_rejection`` is 0 or the plane's height is infinite (the ground robot)."""
+    xp = xp or namespace(ranges, offsets, pitch, roll)
+    predicted = water_range(lidar.mount_height, beam_depression(offsets, pitch + lidar.tilt, roll, xp), xp)
+    finite = xp.isfinite(predicted)
+    window = water_tolerance(xp.where(finite, predicted, 0.0), lidar.mount_height, lidar.noise_std,
+                             autonomy.attitude_std, xp)
+    echo = xp.isfinite(ranges) & (ranges < lidar.max_range)
+    return (autonomy.water_rejection > 0.5) & finite & echo & (xp.abs(ranges - predicted) <= window)
+
+
+class ScanMemory(NamedTuple):
+    """The returns of the last K agent ticks, as points in an odometry frame, newest first
+    (the scan memory: where the wave-pitched scan is blind a moment, a buoy seen a tick
+    ago is still there). points: (K, B, 2) metres; valid: (K, B) bool (a return)."""
+
+    points: object
+    valid: object
+
+
+def empty_memory(ticks: int, num_beams: int, xp=None, dtype=np.float32) -> ScanMemory:
+    xp = xp or np
+    return ScanMemory(points=xp.zeros((ticks, num_beams, 2), dtype), valid=xp.zeros((ticks, num_beams), bool))
+
+
+def remember(memory: ScanMemory, ranges, position, heading, fov, max_range, xp=None) -> ScanMemory:
+    """After an agent tick: the tick's returns (B,) metres (the scan after water rejection,
+    before any memory) from ``position`` (2,) and ``heading`` rad in the odometry frame
+    become the newest row; the oldest row drops out."""
+    xp = xp or namespace(ranges, position, heading)
+    bearing = heading + beam_angles(ranges.shape[-1], fov, xp)
+    points = xp.stack([position[0] + ranges * xp.cos(bearing), position[1] + ranges * xp.sin(bearing)], axis=-1)
+    valid = ranges < max_range
+    return ScanMemory(points=xp.concatenate([points[None].astype(memory.points.dtype), memory.points])[:-1],
+                      valid=xp.concatenate([valid[None], memory.valid])[:-1])
+
+
+def recall(memory: ScanMemory, ranges, position, heading, fov, max_range, xp=None):
+    """The scan (B,) with the remembered returns folded in: each sector the nearer of its
+    own range and the remembered points that now lie in it (seen from ``position``,
+    ``heading``: the motion since they were seen is compensated)."""
+    xp = xp or namespace(ranges, position, heading)
+    num_beams = ranges.shape[-1]
+    rel = memory.points.reshape(-1, 2) - position
+    distance = xp.sqrt(rel[:, 0] ** 2 + rel[:, 1] ** 2)
+    bearing = wrap_angle(xp.arctan2(rel[:, 1], rel[:, 0]) - heading, xp)
+    sector = xp.floor((bearing + fov / 2) / (fov / num_beams)).astype(np.int32)
+    inside = memory.valid.reshape(-1) & (sector >= 0) & (sector < num_beams)
+    # One-hot over sectors: K B x B values, fewer than the scan's own ray casts.
+    hits = inside[:, None] & (sector[:, None] == xp.arange(num_beams)[None, :])
+    remembered = xp.min(xp.where(hits, distance[:, None], max_range), axis=0)
+    return xp.minimum(ranges, remembered.astype(ranges.dtype))
 
 
 def scan_sectors(num_raw: int, angle_min, angle_increment, num_beams: int, fov, xp=None):

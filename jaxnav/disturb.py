@@ -78,7 +78,8 @@ def perturb_layout(key, d: DisturbanceParams, world: World, env: Environment, po
     Circles and segment obstacles (all edges of a box or polygon by one offset) move by
     ``obstacle_jitter`` within a disc; moving ones (non-zero velocity) get a velocity
     jitter within ``obstacle_speed_jitter``; walls never move. The start moves within a
-    disc, its heading uniformly within +-``start_heading_jitter``.
+    disc, its heading uniformly within +-``start_heading_jitter``; the waves' pitch and roll
+    phases are drawn uniformly.
     """
     keys = jax.random.split(key, 8)
     num_c, num_s = world.circle_radius.shape[-1], world.seg_valid.shape[-1]
@@ -96,8 +97,13 @@ def perturb_layout(key, d: DisturbanceParams, world: World, env: Environment, po
         circle_velocity=world.circle_velocity + jnp.where(circle_moving, circle_dv, 0.0),
         seg_start=world.seg_start + seg_offset, seg_end=world.seg_end + seg_offset,
         seg_velocity=world.seg_velocity + jnp.where(seg_moving, group_dv[group], 0.0))
-    env = Environment(wind=env.wind + uniform_disc(keys[4], d.wind_jitter),
-                      current=env.current + uniform_disc(keys[5], d.current_jitter))
+    # The sea state's phases are the episode's own (DESIGN.md); calm water ignores them.
+    # (Folded in, not a ninth split: the earlier draws stay those of published results.)
+    phases = jax.random.uniform(jax.random.fold_in(key, 8), (2,), minval=-math.pi, maxval=math.pi)
+    env = env._replace(wind=env.wind + uniform_disc(keys[4], d.wind_jitter),
+                       current=env.current + uniform_disc(keys[5], d.current_jitter),
+                       waves=env.waves._replace(pitch_phase=phases[0].astype(env.waves.period.dtype),
+                                                roll_phase=phases[1].astype(env.waves.period.dtype)))
     position = position + uniform_disc(keys[6], d.start_jitter)
     heading = wrap_angle(heading + jax.random.uniform(keys[7], (), minval=-1.0, maxval=1.0) * d.start_heading_jitter,
                          jnp)

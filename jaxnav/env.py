@@ -34,7 +34,8 @@ from . import AGENT_BEAMS, CONTROL_DT_S
 from . import generator as G
 from . import lidar
 from ._xp import norm2, wrap_angle
-from .autonomy import build_observation, initial_history, objective_waypoint, observation_size, push_history
+from .autonomy import (ScanMemory, build_observation, empty_memory, initial_history, objective_waypoint,
+                       observation_size, push_history, recall, remember, water_returns)
 from .ilos import ILOS, Path, pad_path
 from .presets import VehicleParams, VehiclePreset, domain_of, get_preset
 from .scenarios import Scenario, builtin_names, load_scenario, size_bucket
@@ -60,6 +61,19 @@ class EnvParams:
     max_current: float = 0.0  # m/s
     ask_always: float = 1.0  # 1: the agent commands at every decision; 0: only when the gate is open
     generator_prob: float = 0.75  # share of resets drawing a procedural layout (else a built-in)
+    # The sensor model (``NavEnv(sensor_model=True)``): white noise on each GPS fix (m per
+    # axis), compass reading (rad) and the IMU's pitch and roll (rad), one draw per decision.
+    gps_noise_std: float = 0.0
+    compass_noise_std: float = 0.0
+    imu_noise_std: float = 0.0
+    # The sensor model's random sea state per fresh layout: pitch and roll amplitudes
+    # uniform up to these (rad) at ``wave_period`` s, phases uniform; a share
+    # ``low_obstacle_prob`` of the circles are buoys ``low_obstacle_height`` m high.
+    max_pitch_amplitude: float = 0.0
+    max_roll_amplitude: float = 0.0
+    wave_period: float = 2.5
+    low_obstacle_prob: float = 0.0
+    low_obstacle_height: float = 0.35
     max_control_steps: int = 6000
     dt: float = CONTROL_DT_S
 
@@ -84,6 +98,8 @@ class EnvState:
     env: Environment  # wind (2,), current (2,)
     ranges: jax.Array  # (B,) scan at the current pose (what the agent observes)
     history: jax.Array | None  # (H, B) the scans of the H previous decisions, newest first; None for H = 0
+    nav_error: jax.Array | None  # (3,) GPS x, y (m) and compass (rad) errors of this decision; None without the sensor model
+    memory: ScanMemory | None  # the returns of the last ``scan_memory`` decisions; None without
     goal_distance: jax.Array  # () D_g, m
     time: jax.Array  # () int32 control steps
     metrics: EpisodeMetrics
@@ -140,15 +156,26 @@ class NavEnv:
     num_legs, slots_per_leg: procedural layout size; builtins: names of built-in
     scenarios mixed into resets (default: every built-in of the vehicle's domain);
     max_circles, max_segments, max_waypoints: padded sizes (raised to fit the layouts);
-    scan_history: previous decisions' scans in the observation (0: Eq. 6 as printed).
+    scan_history: previous decisions' scans in the observation (0: Eq. 6 as printed);
+    sensor_model: the boat's sensors (DESIGN.md): the wave-pitched LiDAR at the preset's
+    mount height over obstacles of finite height, water rejection from a noisy IMU, and
+    GPS and compass noise in the pose the autonomy stack sees (``EnvParams``' sigmas,
+    ``Environment.waves``); False: a level, ideal plane and the true pose (the paper's sim);
+    scan_memory: decisions whose returns the scan keeps (``autonomy.recall``), motion-
+    compensated by odometry (the true displacement, the compass heading); 0: none.
     """
 
     def __init__(self, vehicle: str = "agv", num_beams: int = AGENT_BEAMS, agent_period_steps: int = 5,
                  num_legs: int = 4, slots_per_leg: int = 2, law: str = ILOS, builtins=None, max_circles: int = 16,
-                 max_segments: int = 40, max_waypoints: int = 10, scan_history: int = 0):
+                 max_segments: int = 40, max_waypoints: int = 10, scan_history: int = 0, sensor_model: bool = False,
+                 scan_memory: int = 0):
         if int(scan_history) < 0:
             raise ValueError(f"scan_history must be >= 0, got {scan_history}")
         self.scan_history = int(scan_history)
+        self.sensor_model = bool(sensor_model)
+        if int(scan_memory) < 0:
+            raise ValueError(f"scan_memory must be >= 0, got {scan_memory}")
+        self.scan_memory = int(scan_memory)
         self.preset: VehiclePreset = get_preset(vehicle)
         self.kind = self.preset.kind
         self.num_beams = int(num_beams)
@@ -231,7 +258,8 @@ class NavEnv:
                          self.max_segments)
         closed = jnp.concatenate([lay.waypoints, lay.waypoints[:1]])
         gen = (lay.world, pad_path(closed, self.max_waypoints, jnp),
-               Environment(wind=jnp.zeros(2), current=jnp.zeros(2)), lay.start_position, lay.start_heading)
+               Environment(wind=jnp.zeros(2), current=jnp.zeros(2), waves=lidar.calm(jnp)), lay.start_position,
+               lay.start_heading)
         if self._builtin_bank is not None:
             index = jax.random.randint(k_which, (), 0, len(self.builtin_scenarios))
             fixed = jax.tree.map(lambda x: x[index], self._builtin_bank)
@@ -241,7 +269,22 @@ class NavEnv:
         # Random wind and current on top of the scenario's own.
         wind = env.wind + _random_vector(k_wind, k_wdir, params.max_wind)
         current = env.current + _random_vector(k_cur, k_cdir, params.max_current)
-        return world, path, Environment(wind=wind, current=current), pos, heading
+        env = env._replace(wind=wind, current=current)
+        if self.sensor_model:
+            world, env = self._random_sea(jax.random.fold_in(key, 1), params, world, env)
+        return world, path, env, pos, heading
+
+    def _random_sea(self, key, params: EnvParams, world: World, env: Environment):
+        """A fresh layout's sea state (on top of a built-in's own) and low buoys."""
+        k_amp, k_phase, k_low = jax.random.split(key, 3)
+        amplitude = jax.random.uniform(k_amp, (2,)) * jnp.stack([params.max_pitch_amplitude, params.max_roll_amplitude])
+        phase = jax.random.uniform(k_phase, (2,), minval=-math.pi, maxval=math.pi)
+        calm_sea = env.waves.pitch_amplitude + env.waves.roll_amplitude == 0
+        waves = jax.tree.map(lambda drawn, own: jnp.where(calm_sea, drawn, own).astype(own.dtype), lidar.Waves(
+            amplitude[0], amplitude[1], params.wave_period, phase[0], phase[1]), env.waves)
+        low = jax.random.uniform(k_low, world.circle_height.shape) < params.low_obstacle_prob
+        heights = jnp.where(low, params.low_obstacle_height, world.circle_height).astype(world.circle_height.dtype)
+        return world._replace(circle_height=heights), env._replace(waves=waves)
 
     # ---------------------------------------------------------------- reset
 
@@ -255,31 +298,78 @@ class NavEnv:
     def reset_to(self, key, params: EnvParams, world: World, path: Path, env: Environment, position, heading):
         """Reset onto a given layout (evaluation on a scenario: ``scenario_arrays``)."""
         sim = initial_sim_state(world, position, heading, jnp)
-        ranges = self.scan(key, sim, params)
+        k_scan, k_nav = jax.random.split(key)
+        ranges = self.scan(k_scan if self.sensor_model else key, sim, params, env, jnp.int32(0))
         goal = objective_waypoint(path, sim.autonomy.guidance, jnp)
+        nav_error = self.draw_nav_error(k_nav, params)
+        memory = None
+        if self.scan_memory:
+            memory = empty_memory(self.scan_memory, self.num_beams, jnp, ranges.dtype)
+            memory = self._remember(memory, ranges, sim, nav_error, params)
         state = EnvState(sim=sim, path=path, env=env, ranges=ranges,
                          history=initial_history(ranges, self.scan_history, jnp) if self.scan_history else None,
+                         nav_error=nav_error, memory=memory,
                          goal_distance=norm2(goal - sim.vehicle.pose[:2], jnp), time=jnp.int32(0),
                          metrics=_zero_metrics())
         return self.observe(state, params), state
 
     # ---------------------------------------------------------------- sensing
 
-    def scan(self, key, sim: SimState, params: EnvParams):
-        """The agent-resolution scan (B,) m at the vehicle's pose, with the LiDAR's noise."""
+    def scan(self, key, sim: SimState, params: EnvParams, env: Environment, time):
+        """The agent-resolution scan (B,) m at the vehicle's pose, with the LiDAR's noise;
+        with the sensor model, wave-pitched at ``time`` (control steps) and cleared of the
+        returns the water rejection reads as the water's."""
         lidar_params = params.vehicle.lidar
-        clean = lidar.scan(sim.world, sim.vehicle.pose[:2], sim.vehicle.pose[2], lidar_params, self.num_beams)
+        attitude = None
+        if self.sensor_model:
+            key, k_imu = jax.random.split(key)
+            attitude = lidar.attitude(env.waves, lidar_params.tilt, time * params.dt, jnp)
+        clean = lidar.scan(sim.world, sim.vehicle.pose[:2], sim.vehicle.pose[2], lidar_params, self.num_beams,
+                           attitude)
         # Noise off (the default): no random draws (threefry for every beam was ~9 % of a
         # decision). Bit-identical either way: zero noise adds exactly 0.
         sensor_effects = (lidar_params.noise_std > 0) | (lidar_params.dropout_prob > 0)
         noisy = jax.lax.cond(sensor_effects, lambda: lidar.apply_sensor_effects(key, clean, lidar_params),
                              lambda: clean)
+        if self.sensor_model:
+            # The IMU reads the hull's attitude (the mount's tilt is the autonomy's to add).
+            imu = params.imu_noise_std * jax.random.normal(k_imu, (2,), noisy.dtype)
+            offsets = lidar.beam_angles(self.num_beams, lidar_params.fov, jnp)
+            water = water_returns(noisy, offsets, attitude[0] - lidar_params.tilt + imu[0], attitude[1] + imu[1],
+                                  lidar_params, params.vehicle.autonomy, jnp)
+            noisy = jnp.where(water, jnp.nan, noisy)
         # The agent sees NaN (no echo) as max range, exactly as the onboard resampler does.
         return jnp.where(jnp.isnan(noisy), lidar_params.max_range, noisy)
 
+    def _odometry(self, sim: SimState, nav_error):
+        """The pose the scan memory is kept in: the true position (odometry's displacement)
+        and the compass heading."""
+        heading = sim.vehicle.pose[2] if nav_error is None else sim.vehicle.pose[2] + nav_error[2]
+        return sim.vehicle.pose[:2], heading
+
+    def _remember(self, memory, ranges, sim, nav_error, params: EnvParams):
+        position, heading = self._odometry(sim, nav_error)
+        lidar_params = params.vehicle.lidar
+        return remember(memory, ranges, position, heading, lidar_params.fov, lidar_params.max_range, jnp)
+
+    def draw_nav_error(self, key, params: EnvParams):
+        """One decision's GPS (x, y m) and compass (rad) errors (3,); None without the sensor model."""
+        if not self.sensor_model:
+            return None
+        sigma = jnp.stack([params.gps_noise_std, params.gps_noise_std, params.compass_noise_std])
+        return sigma * jax.random.normal(key, (3,), jnp.float32)
+
+    def estimated_pose(self, state: EnvState):
+        """The pose (x, y m, yaw rad) the autonomy stack sees: the true one, or with the
+        sensor model the GPS fix and compass reading of this decision."""
+        pose = state.sim.vehicle.pose
+        if state.nav_error is None:
+            return pose
+        return jnp.concatenate([pose[:2] + state.nav_error[:2], wrap_angle(pose[2:] + state.nav_error[2:], jnp)])
+
     def observe(self, state: EnvState, params: EnvParams):
         """Eq. 6 and the scan history: (4 + B (1 + H),) float32 in [0, 1]."""
-        pose = state.sim.vehicle.pose
+        pose = self.estimated_pose(state)
         goal = objective_waypoint(state.path, state.sim.autonomy.guidance, jnp)
         return build_observation(params.vehicle.autonomy, state.ranges, pose[:2], pose[2], goal,
                                  jnp, history=state.history).astype(jnp.float32)
@@ -312,7 +402,7 @@ class NavEnv:
         def substep(carry, i):
             sim, world, stopped, m, excursion = carry
             new_sim, info = sim_step(self.kind, vehicle, sim, state.path, state.env, action, i == 0, params.dt,
-                                     self.num_beams, self.law, ranges=state.ranges)
+                                     self.num_beams, self.law, ranges=state.ranges, nav_error=state.nav_error)
             live = ~stopped
             new_sim = jax.tree.map(lambda a, b: jnp.where(live, b, a), sim, new_sim)
             if near:
@@ -334,7 +424,19 @@ class NavEnv:
         """``step_env`` with an optional ``near_world`` (see ``control_steps``)
         -> ((obs, state, reward, terminated, truncated, info), excursion m)."""
         sim, metrics, consulted, excursion = self.control_steps(state, action, params, near_world)
-        ranges = self.scan(key, sim, params)
+        time = state.time + (metrics.length - state.metrics.length)
+        nav_error = None
+        if self.sensor_model:
+            key, k_nav = jax.random.split(key)
+            nav_error = self.draw_nav_error(k_nav, params)
+        ranges = self.scan(key, sim, params, state.env, time)
+        memory = state.memory
+        if memory is not None:
+            position, heading = self._odometry(sim, nav_error)
+            seen = ranges
+            ranges = recall(memory, seen, position, heading, params.vehicle.lidar.fov,
+                            params.vehicle.lidar.max_range, jnp)
+            memory = self._remember(memory, seen, sim, nav_error, params)
         start_guidance, guidance = state.sim.autonomy.guidance, sim.autonomy.guidance
         reached = (guidance.leg - start_guidance.leg) + (guidance.done & ~start_guidance.done).astype(jnp.int32)
         collided, completed = metrics.collided, guidance.done
@@ -344,14 +446,13 @@ class NavEnv:
         goal_distance = jnp.where(guidance.leg != start_guidance.leg, norm2(goal - pose[:2], jnp),
                                   state.goal_distance)
         reward = decision_reward(params, pose[:2], pose[2], goal, goal_distance, reached, collided)
-        time = state.time + (metrics.length - state.metrics.length)
         terminated = collided | completed
         truncated = (time >= params.max_control_steps) & ~terminated
         metrics = metrics._replace(ret=metrics.ret + reward, waypoints=metrics.waypoints + reached,
                                    completed=completed)
         history = None if state.history is None else push_history(state.history, state.ranges, jnp)
         new_state = EnvState(sim=sim, path=state.path, env=state.env, ranges=ranges, history=history,
-                             goal_distance=goal_distance, time=time, metrics=metrics)
+                             nav_error=nav_error, memory=memory, goal_distance=goal_distance, time=time, metrics=metrics)
         # agent_active: the action took effect (the agent was consulted at this decision's
         # tick), not merely that its waypoint was still held after the gate closed.
         info = {"agent_active": jnp.any(consulted), "waypoints_reached": reached, "collided": collided}

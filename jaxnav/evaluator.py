@@ -18,6 +18,7 @@ off. The agent is consulted as on the vehicle: only while the gate is open (Algo
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 
@@ -171,31 +172,46 @@ class Evaluator:
         self._sized = {}
         self.env, self._run = self._for_sizes(BASE_SIZES)
 
-    def _for_sizes(self, sizes, weights=None):
+    def _for_sizes(self, sizes, weights=None, sensor_model=False):
         """-> (env, run) padded to ``sizes`` (circles, segments, waypoints), observing as
-        ``weights`` read (the scan history their input width implies), built once."""
+        ``weights`` read (the scan history their input width implies), with or without the
+        boat's sensor model, built once."""
         history = 0 if weights is None else history_for_width(input_width(weights), self.num_beams)
-        if (sizes, history) not in self._sized:
+        key = (sizes, history, bool(sensor_model))
+        if key not in self._sized:
             circles, segments, waypoints = sizes
             env = NavEnv(self.vehicle, num_beams=self.num_beams, agent_period_steps=self.agent_period_steps,
                          builtins=[], max_circles=circles, max_segments=segments, max_waypoints=waypoints,
-                         scan_history=history)
-            self._sized[sizes, history] = (env, make_evaluator(
+                         scan_history=history, sensor_model=sensor_model)
+            self._sized[key] = (env, make_evaluator(
                 VecEnv(env, broadphase_min_envs=BROADPHASE_MIN_EPISODES), self.episodes))
-        return self._sized[sizes, history]
+        return self._sized[key]
 
     def sizes_for(self, scenario, at_least=BASE_SIZES) -> tuple:
         """The padded sizes ``rollout`` uses for ``scenario``: its bucket, raised to ``at_least``."""
         return tuple(max(a, b) for a, b in zip(size_bucket(scenario), at_least))
 
-    def _params(self, env, weights, max_steps: int, lidar_noise=(0.0, 0.0), **overrides):
-        """-> (EnvParams for episodes of ``max_steps`` control steps, their decision count)."""
+    def _params(self, env, weights, max_steps: int, lidar_noise=(0.0, 0.0), sensors=None, **overrides):
+        """-> (EnvParams for episodes of ``max_steps`` control steps, their decision count).
+        sensors: a scenario's ``Sensors`` for the sensor model's numbers (mount, GPS,
+        compass, IMU, water rejection); None keeps the preset's and no pose noise."""
         vehicle = env.preset.params
         autonomy = vehicle.autonomy
         if weights is None:
             # No agent: the gate can never open.
             autonomy = autonomy._replace(safety_threshold=-1.0)
         lidar_params = vehicle.lidar._replace(noise_std=float(lidar_noise[0]), dropout_prob=float(lidar_noise[1]))
+        if sensors is not None:
+            if sensors.lidar_height_m is not None:
+                lidar_params = lidar_params._replace(mount_height=float(sensors.lidar_height_m))
+            lidar_params = lidar_params._replace(tilt=math.radians(sensors.lidar_tilt_deg))
+            # The rejection window allows for the IMU the scenario gives (at least the preset's).
+            autonomy = autonomy._replace(
+                water_rejection=float(sensors.water_rejection),
+                attitude_std=max(float(autonomy.attitude_std), math.radians(sensors.imu_noise_std_deg)))
+            overrides = dict(overrides, gps_noise_std=float(sensors.gps_noise_std_m),
+                             compass_noise_std=math.radians(sensors.compass_noise_std_deg),
+                             imu_noise_std=math.radians(sensors.imu_noise_std_deg))
         params = env.make_params(ask_always=float(self.agent_always and weights is not None),
                                     max_control_steps=max_steps,
                                     vehicle=vehicle._replace(autonomy=autonomy, lidar=lidar_params), **overrides)
@@ -212,10 +228,17 @@ class Evaluator:
         sizes: the smallest padding to use (a suite pads every scenario alike, so that
         one compiled program serves them all).
         """
-        env, run = self._for_sizes(self.sizes_for(scenario, sizes), weights)
         sensors = scenario.sensors
+        sensor_model = uses_sensor_model(scenario)
+        env, run = self._for_sizes(self.sizes_for(scenario, sizes), weights, sensor_model)
         noise = (0.0, 0.0) if nominal else (sensors.lidar_noise_std_m, sensors.lidar_dropout)
-        params, decisions = self._params(env, weights, int(math.ceil(scenario.time_limit_s / CONTROL_DT_S)), noise)
+        # Nominal: the mount, sea state and rejection as written, every noise off.
+        model = None
+        if sensor_model:
+            model = sensors if not nominal else dataclasses.replace(
+                sensors, gps_noise_std_m=0.0, compass_noise_std_deg=0.0, imu_noise_std_deg=0.0)
+        params, decisions = self._params(env, weights, int(math.ceil(scenario.time_limit_s / CONTROL_DT_S)), noise,
+                                         model)
         try:
             layout = env.scenario_arrays(scenario)
         except ValueError as err:
@@ -269,6 +292,12 @@ class Evaluator:
         metrics = self.rollout_procedural(weights, seed, max_control_steps, max_wind=0.0, max_current=0.0, **extra)
         result = summarize(metrics, CONTROL_DT_S)
         return {"success": result["success"], "mean_xte_m": result["mean_xte_m"]}
+
+
+def uses_sensor_model(scenario) -> bool:
+    """The scenario asks for the boat's sensors (waves, a mount, GPS or compass noise) or
+    has an obstacle of finite height (only the wave-pitched scan can pass over it)."""
+    return scenario.sensors.sea_state or any(o.height_m is not None for o in scenario.obstacles)
 
 
 def _device_weights(weights):

@@ -7,6 +7,9 @@
 - ``plot_scenarios``: trajectories (Figs. 5, 7-10): mission waypoints as green squares,
   obstacles in red (true shapes), the agent's temporary-waypoint segments in red, the
   vehicle track in blue, moving obstacles' tracks dotted.
+- ``plot_wave_scan``: one wave-pitched scan per attitude (the boat's LiDAR): buoys, the
+  returns that are obstacles, the water's echoes the rejection drops, the beams that
+  pass over a buoy, against the level plane's scan.
 """
 
 from __future__ import annotations
@@ -197,3 +200,73 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def plot_wave_scan(path: str, vehicle: str = "bream", attitudes_deg=((2.0, 1.5), (-2.0, -1.5)), buoys=None,
+                   buoy_height_m: float = 0.35, beams: int = 240) -> str:
+    """For each (pitch, roll) in ``attitudes_deg`` (REP-103: bow down, starboard down +),
+    a top view of the scan and its ranges against beam angle -> ``path`` (PNG).
+
+    buoys: (x, y, radius) metres ahead of the vehicle (at the origin, heading +x); the
+    LiDAR is the preset's (mount height, range, field of view), cast at ``beams`` beams.
+    """
+    from . import lidar
+    from .autonomy import water_returns
+    from .world import pack_world
+
+    plt = _pyplot()
+    params = get_preset(vehicle).params
+    lidar_params, autonomy = params.lidar, params.autonomy
+    buoys = buoys if buoys is not None else [(5.0, 1.8, 0.255), (8.0, -2.5, 0.255), (11.0, 0.6, 0.255),
+                                            (3.0, -0.8, 0.255), (13.0, -4.5, 0.255)]
+    world = pack_world([(x, y, r, 0.0, 0.0) for x, y, r in buoys], [], len(buoys), 1, np.float64,
+                       [buoy_height_m] * len(buoys))
+    offsets = lidar.beam_angles(beams, lidar_params.fov)
+    level = lidar.scan(world, np.zeros(2), 0.0, lidar_params._replace(mount_height=math.inf), beams)
+    fig, axes = plt.subplots(len(attitudes_deg), 2, figsize=(11, 4.2 * len(attitudes_deg)), squeeze=False)
+    for row, (pitch_deg, roll_deg) in enumerate(attitudes_deg):
+        pitch, roll = math.radians(pitch_deg), math.radians(roll_deg)
+        ranges = lidar.scan(world, np.zeros(2), 0.0, lidar_params, beams, (pitch, roll))
+        water = water_returns(ranges, offsets, pitch, roll, lidar_params, autonomy, np)
+        predicted = lidar.water_range(lidar_params.mount_height, lidar.beam_depression(offsets, pitch, roll))
+        echo = ranges < lidar_params.max_range
+        obstacle = echo & ~water
+        passed_over = (level < lidar_params.max_range) & ~(np.abs(ranges - level) < 1e-6)
+        passed_over &= ~(ranges < level)
+        top, side = axes[row]
+        for x, y, r in buoys:
+            top.add_patch(plt.Circle((x, y), r, color="tab:red", alpha=0.6))
+        xy = lambda rr, mask: (rr[mask] * np.cos(offsets[mask]), rr[mask] * np.sin(offsets[mask]))
+        for mask, colour in ((passed_over, "tab:orange"),):
+            for a, rr in zip(offsets[mask], level[mask]):
+                top.plot([0, rr * math.cos(a)], [0, rr * math.sin(a)], color=colour, lw=0.4, alpha=0.6)
+        top.scatter(*xy(ranges, obstacle), s=6, color="black", label="obstacle return", zorder=3)
+        top.scatter(*xy(ranges, water), s=8, color="tab:blue", marker="x", label="water echo, rejected", zorder=3)
+        top.plot([], [], color="tab:orange", lw=1, label="beam passes over a buoy")
+        edge = lidar_params.max_range
+        top.plot([0, edge * math.cos(offsets[0])], [0, edge * math.sin(offsets[0])], "k:", lw=0.6)
+        top.plot([0, edge * math.cos(offsets[-1])], [0, edge * math.sin(offsets[-1])], "k:", lw=0.6)
+        top.set_aspect("equal")
+        top.set_xlim(-0.5, edge + 0.5)
+        top.set_title(f"{vehicle}: LiDAR {lidar_params.mount_height:.2f} m up, buoys {buoy_height_m:.2f} m, "
+                      f"pitch {pitch_deg:+.1f} / roll {roll_deg:+.1f} deg", fontsize=9)
+        top.set_xlabel("ahead (m)")
+        top.set_ylabel("left (m)")
+        top.legend(fontsize=7, loc="lower left")
+        degrees = np.degrees(offsets)
+        side.plot(degrees, level, color="0.6", lw=1, label="level plane (the paper's sim)")
+        side.plot(degrees, np.where(np.isfinite(predicted), np.minimum(predicted, edge), np.nan), "--",
+                  color="tab:blue", lw=0.8, label="predicted water echo (IMU)")
+        side.scatter(degrees[obstacle], ranges[obstacle], s=6, color="black", label="obstacle return")
+        side.scatter(degrees[water], ranges[water], s=8, color="tab:blue", marker="x", label="rejected")
+        side.set_xlabel("beam angle (deg, + left)")
+        side.set_ylabel("range (m)")
+        side.set_ylim(0, edge + 0.5)
+        side.invert_xaxis()
+        side.legend(fontsize=7)
+        side.set_title(f"{int(water.sum())} water echoes rejected, {int(obstacle.sum())} obstacle returns, "
+                       f"{int(passed_over.sum())} beams over a buoy", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -95,7 +95,11 @@ AGV = VehiclePreset(name="agv", kind=V.DIFF_DRIVE, params=VehicleParams(
 _W = V.WAMV
 WAMV = VehiclePreset(name="wamv", kind=V.VESSEL, params=VehicleParams(
     dynamics=_W,
-    lidar=LidarParams(max_range=15.0),
+    # LiDAR heights (the wave-pitched scan; the ground robot keeps the level, ideal plane):
+    # BREAM 0.3 m as in the paper; the WAM-V's 2-D LiDAR on its payload tray 1.0 m up
+    # (VRX's WAM-V carries its sensors on a tray about a metre above the water); the
+    # Otter's on its 0.5 m mast.
+    lidar=LidarParams(max_range=15.0, mount_height=1.0),
     # Tuned with Fossen's ILOS on the 5 m/s wind run: exploratory vmapped sweeps (kp 300..2500,
     # kd 50..600, kappa 0.05..0.5, Delta 2.5..7, switch radius 1..6, turn slowdown 3..10), then
     # the 972-loop grid that `benchmarks/path_following.py --sweep ilos` reruns. A short
@@ -128,7 +132,7 @@ _SMALL_VESSEL_AUTONOMY = AutonomyParams(safety_threshold=7.0, waypoint_distance=
 
 _O = V.OTTER
 OTTER = VehiclePreset(name="otter", kind=V.VESSEL, params=VehicleParams(
-    dynamics=_O, lidar=LidarParams(max_range=15.0), guidance=_SMALL_VESSEL_GUIDANCE,
+    dynamics=_O, lidar=LidarParams(max_range=15.0, mount_height=0.5), guidance=_SMALL_VESSEL_GUIDANCE,
     frontseat=_vessel_frontseat(_O, cruise=1.5, heading=_heading_gains(_O, 60.0, 2.0, 40.0, 10.0),
                                 heading_avoid=_heading_gains(_O, 100.0, 2.0, 50.0, 10.0), speed=_SMALL_VESSEL_SPEED),
     autonomy=_SMALL_VESSEL_AUTONOMY,
@@ -136,7 +140,7 @@ OTTER = VehiclePreset(name="otter", kind=V.VESSEL, params=VehicleParams(
 
 _B = V.BREAM
 BREAM = VehiclePreset(name="bream", kind=V.VESSEL, params=VehicleParams(
-    dynamics=_B, lidar=LidarParams(max_range=15.0), guidance=_SMALL_VESSEL_GUIDANCE,
+    dynamics=_B, lidar=LidarParams(max_range=15.0, mount_height=0.3), guidance=_SMALL_VESSEL_GUIDANCE,
     frontseat=_vessel_frontseat(_B, cruise=1.2, heading=_heading_gains(_B, 120.0, 4.0, 100.0, 20.0),
                                 heading_avoid=_heading_gains(_B, 200.0, 4.0, 120.0, 20.0), speed=_SMALL_VESSEL_SPEED),
     autonomy=_SMALL_VESSEL_AUTONOMY,

@@ -10,10 +10,10 @@ from typing import NamedTuple
 import numpy as np
 
 from . import AGENT_BEAMS, CONTROL_DT_S, lidar, vehicles
-from ._xp import materialize, namespace
+from ._xp import materialize, namespace, wrap_angle
 from .autonomy import (AutonomyState, autonomy_init, build_observation, control_step, initial_history,
                        objective_waypoint, push_history)
-from .ilos import ILOS, Path, pad_path
+from .ilos import ILOS, Path, active_leg, leg_geometry, pad_path
 from .presets import VehicleParams
 from .world import World, advance, footprint_clearance
 
@@ -25,10 +25,12 @@ class SimState(NamedTuple):
 
 
 class Environment(NamedTuple):
-    """What the world does to the vehicle: wind and current (2,) m/s ENU."""
+    """What the world does to the vehicle: wind and current (2,) m/s ENU, and the waves
+    that pitch and roll its hull (``lidar.Waves``; read only by the wave-pitched scan)."""
 
     wind: object
     current: object
+    waves: lidar.Waves = lidar.calm()
 
 
 def speed_over_ground(kind, state: vehicles.VehicleState, current, xp):
@@ -40,12 +42,14 @@ def speed_over_ground(kind, state: vehicles.VehicleState, current, xp):
 
 
 def sim_step(kind: str, params: VehicleParams, state: SimState, path: Path, env: Environment, action, tick, dt,
-             num_beams: int = AGENT_BEAMS, law: str = ILOS, ranges=None):
+             num_beams: int = AGENT_BEAMS, law: str = ILOS, ranges=None, nav_error=None):
     """Advance one control step of vehicle ``kind`` (static: ``vehicles.DIFF_DRIVE`` has a
     disc footprint, ``vehicles.VESSEL`` a hull capsule) with the numbers ``params`` (one
     pytree, which may be vmapped and randomised).
 
     ``ranges`` (B,) may be given (a noisy scan); otherwise a noise-free scan is cast.
+    ``nav_error`` (3,): the GPS (x, y m) and compass (rad) errors of the pose the autonomy
+    stack sees; the LiDAR, dynamics, collisions and the reported XTE use the true pose.
     Returns (new state, info dict: ranges, desired_heading, xte, active, consulted, collided, clearance:
     metres from the footprint's spine, a point for a disc; collided when <= its radius).
     """
@@ -54,8 +58,15 @@ def sim_step(kind: str, params: VehicleParams, state: SimState, path: Path, env:
     if ranges is None:
         ranges = lidar.scan(state.world, pose[:2], pose[2], params.lidar, num_beams)
     speed = speed_over_ground(kind, state.vehicle, env.current, xp)
+    position, heading = pose[:2], pose[2]
+    if nav_error is not None:
+        position, heading = position + nav_error[:2], wrap_angle(heading + nav_error[2], xp)
     command, auto, (desired, xte, active) = control_step(
-        kind, params, state.autonomy, ranges, pose[:2], pose[2], speed, path, action, tick, dt, law)
+        kind, params, state.autonomy, ranges, position, heading, speed, path, action, tick, dt, law)
+    if nav_error is not None:
+        # The mission leg the (misled) guidance is on, measured from where the vehicle is.
+        start, end = active_leg(path, auto.guidance.leg, xp)
+        xte = xp.abs(leg_geometry(start, end, pose[:2], xp)[1])
     command, auto, desired = materialize((command, auto, desired), xp)
     vehicle = materialize(vehicles.step(kind, params.dynamics, state.vehicle, command, env.wind, env.current, dt), xp)
     world = advance(state.world, dt)
@@ -84,10 +95,21 @@ def scenario_inputs(scenario, max_circles: int = 16, max_segments: int = 64, max
         path = pad_path(points, max_waypoints or len(points), np)
     except ValueError as err:
         raise ValueError(f"scenario {scenario.name!r}: {err}") from None
-    env = Environment(wind=np.asarray(scenario.wind, np.float32), current=np.asarray(scenario.current, np.float32))
+    env = Environment(wind=np.asarray(scenario.wind, np.float32), current=np.asarray(scenario.current, np.float32),
+                      waves=scenario_waves(scenario))
     world = scenario.world(max_circles, max_segments)
     return world, path, env, np.asarray(scenario.start_position, np.float32), np.float32(
         math.radians(scenario.start_heading_deg))
+
+
+def scenario_waves(scenario) -> lidar.Waves:
+    """The scenario's sea state (``sensors.waves``) as float32 leaves, phases 0 (an
+    evaluation episode draws its own: ``disturb``); calm without one."""
+    if not scenario.sensors.waves:
+        return lidar.calm()
+    pitch, roll, period = scenario.sensors.waves
+    f = np.float32
+    return lidar.Waves(f(math.radians(pitch)), f(math.radians(roll)), f(period), f(0.0), f(0.0))
 
 
 def rollout(kind: str, params: VehicleParams, state: SimState, path: Path, env: Environment, steps: int,

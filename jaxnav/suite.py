@@ -17,7 +17,13 @@ with Wilson 95 % intervals, the timeout rate and the mean |XTE|:
   at most two LiDAR ranges of travel; ``generator``); on the water,
   wind up to 10 m/s plus current up to 0.5 m/s;
 - scenario conditions: a long mission (a built-in looped three times) and each built-in
-  mission, randomised with the domain's default disturbances (``disturb``).
+  mission, randomised with the domain's default disturbances (``disturb``);
+- on the water, the boat's sensors (the sensor-model issue's targets, ``SEA_STATE``):
+  BREAM on asv_lake with 0.35 m buoys, its LiDAR 0.3 m up, pitch 2 / roll 1.5 degrees at
+  2.5 s, GPS sigma 1 m and compass sigma 2 degrees; the same with the water rejection off
+  and with the GPS and compass noise off; the same sea on asv_lake_clear (how often the
+  agent takes command with nothing to avoid); the WAM-V on asv_course in 5 m/s wind and
+  0.25 m/s current with GPS sigma 1.5 m and compass sigma 2 degrees, and without the noise.
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ from . import CONTROL_DT_S, DEFAULT_VEHICLE
 from . import generator as G
 from .evaluator import shared_evaluator, summarize
 from .presets import domain_of, get_preset
-from .scenarios import builtin_names, load_scenario
+from .scenarios import Sensors, builtin_names, load_scenario
 
 SUITES = ("robustness",)
 # A built-in that the long-mission condition loops three times, per domain.
@@ -40,6 +46,37 @@ LONG_LAPS = 3
 PROCEDURAL_CONTROL_STEPS = 6000
 # Every scenario of the suite is padded alike (the long mission's 13 waypoints).
 SUITE_SIZES = (16, 40, 20)
+# The sensor-model issue's sea states (DESIGN.md's "sensors" block).
+BREAM_SEA = Sensors(lidar_height_m=0.3, gps_noise_std_m=1.0, compass_noise_std_deg=2.0, waves=(2.0, 1.5, 2.5))
+BREAM_BUOY_HEIGHT_M = 0.35
+WAMV_SENSORS = Sensors(gps_noise_std_m=1.5, compass_noise_std_deg=2.0)
+
+
+def sea_state_conditions() -> list:
+    """The boat's-sensors conditions (asv domain), with and without each part."""
+    lake = load_scenario("builtin:asv_lake")
+    lake = dataclasses.replace(lake, obstacles=tuple(dataclasses.replace(o, height_m=BREAM_BUOY_HEIGHT_M)
+                                                     for o in lake.obstacles))
+    clear = load_scenario("builtin:asv_lake_clear")
+    course = dataclasses.replace(load_scenario("builtin:asv_course"), current=(0.25, 0.0))
+    quiet = dict(gps_noise_std_m=0.0, compass_noise_std_deg=0.0)
+    sea = "pitch 2 / roll 1.5 deg at 2.5 s"
+
+    def row(name, scenario, sensors, description):
+        scenario = dataclasses.replace(scenario, name=name, sensors=sensors)
+        return Condition(name, "asv", scenario.vehicle, "scenario", description, scenario=scenario)
+
+    return [
+        row("sea_bream_lake", lake, BREAM_SEA, f"0.35 m buoys, LiDAR 0.3 m, {sea}, GPS 1 m, compass 2 deg"),
+        row("sea_bream_lake_no_rejection", lake, dataclasses.replace(BREAM_SEA, water_rejection=False),
+            "the same, water rejection off"),
+        row("sea_bream_lake_no_pose_noise", lake, dataclasses.replace(BREAM_SEA, **quiet),
+            "the same, GPS and compass exact"),
+        row("sea_bream_clear", clear, BREAM_SEA, f"no obstacles, {sea}, GPS 1 m, compass 2 deg"),
+        row("sea_wamv_course", course, WAMV_SENSORS, "5 m/s wind, 0.25 m/s current, GPS 1.5 m, compass 2 deg"),
+        row("sea_wamv_course_no_pose_noise", course, Sensors(lidar_height_m=1.0),
+            "the same wind and current, GPS and compass exact"),
+    ]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -106,6 +143,8 @@ def conditions(domain: str) -> list:
         scenario = load_scenario("builtin:" + name)
         rows.append(Condition(name, domain, scenario.vehicle, "scenario", "built-in, randomised",
                               scenario=scenario))
+    if domain == "asv":
+        rows += sea_state_conditions()
     return rows
 
 

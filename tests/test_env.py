@@ -261,3 +261,60 @@ def test_the_goal_reward_replaces_the_shaping_term_when_asked():
     for reached, collided in ((0, False), (1, True)):
         assert float(decision_reward(replacing, *args, jnp.int32(reached), jnp.bool_(collided))) == \
             float(decision_reward(PARAMS, *args, jnp.int32(reached), jnp.bool_(collided)))
+
+
+def _lake(name="builtin:asv_lake"):
+    return load_scenario(name)
+
+
+def test_the_sensor_model_with_ideal_sensors_is_the_paper_sim_bit_for_bit():
+    """Calm water, tall buoys and no pose noise: the sensor-model env drives the very
+    same episode as the paper's level-plane env (an obstacle-reading policy, so any
+    difference in a scan would change the path)."""
+    scenario = _lake()
+    policy = lambda obs: jnp.where(obs[3] < 0.5, jnp.where(obs[2] < 0.5, 1, 3), 2).astype(jnp.int32)
+    finals = []
+    for model in (False, True):
+        env = NavEnv("bream", builtins=[], sensor_model=model)
+        state, rewards, _ = _scenario_episode(env, env.default_params.replace(ask_always=jnp.float32(0.0)),
+                                              scenario, policy, 80)
+        finals.append((state.sim.vehicle.pose, state.metrics, rewards))
+    chex.assert_trees_all_equal(finals[0], finals[1])
+    assert int(finals[0][1].active_steps) > 0  # the agent did command
+
+
+def test_gps_and_compass_noise_reach_the_autonomy_not_the_lidar():
+    env = NavEnv("bream", builtins=[], sensor_model=True)
+    params = env.default_params.replace(gps_noise_std=jnp.float32(1.0), compass_noise_std=jnp.float32(0.035))
+    quiet = env.default_params
+    arrays = env.scenario_arrays(_lake())
+    reset = jax.jit(jax.vmap(env.reset_to, (0, None) + (None,) * 5))
+    keys = jax.random.split(jax.random.key(3), 4000)
+    obs, state = reset(keys, params, *arrays)
+    obs_quiet, state_quiet = reset(keys, quiet, *arrays)
+    np.testing.assert_allclose(np.std(np.asarray(state.nav_error), axis=0), [1.0, 1.0, 0.035], rtol=0.05)
+    assert np.all(np.asarray(state_quiet.nav_error) == 0.0)
+    # The LiDAR reads from the true pose; the goal's bearing and distance from the estimate.
+    np.testing.assert_array_equal(state.ranges, state_quiet.ranges)
+    assert np.all(obs[:, 4:] == obs_quiet[:, 4:]) and np.mean(np.abs(obs[:, :2] - obs_quiet[:, :2]) > 0) > 0.99
+
+
+def test_the_water_echo_is_rejected_with_the_imu_attitude():
+    """Bow down 3 degrees over open water: the wave-pitched scan meets the water 5.7 m
+    ahead; the rejection (on by default) clears it, with or without IMU noise; off, the
+    agent sees the water as an obstacle."""
+    from jaxnav import lidar
+
+    env = NavEnv("bream", builtins=[], sensor_model=True)
+    world, path, environment, position, heading = env.scenario_arrays(_lake("builtin:asv_lake_clear"))
+    waves = lidar.Waves(*(jnp.float32(v) for v in (0.0524, 0.0, 3.0, np.pi / 2, 0.0)))
+    layout = (world, path, environment._replace(waves=waves), position, heading)
+    base = env.default_params
+    on = jax.jit(env.reset_to)(jax.random.key(0), base, *layout)[1].ranges
+    noisy_imu = base.replace(imu_noise_std=jnp.float32(0.002))
+    on_noisy = jax.jit(env.reset_to)(jax.random.key(0), noisy_imu, *layout)[1].ranges
+    vehicle = base.vehicle._replace(autonomy=base.vehicle.autonomy._replace(water_rejection=0.0))
+    off = jax.jit(env.reset_to)(jax.random.key(0), base.replace(vehicle=vehicle), *layout)[1].ranges
+    np.testing.assert_array_equal(on, 15.0)
+    np.testing.assert_array_equal(on_noisy, 15.0)
+    np.testing.assert_allclose(np.min(off), 0.3 / np.tan(0.0524), rtol=1e-3)

@@ -44,7 +44,7 @@ MALFORMED = [
     ({"sensors": {"waves": {"pitch_amplitude_deg": 4, "roll_amplitude_deg": 2, "period_s": -3}}},
      "sensors.waves.period_s: must be > 0"),
     ({"sensors": {"lidar_dropout": 2}}, "sensors.lidar_dropout: must be in [0, 1]"),
-    ({"sensors": {"gps_noise_std_m": 1.0}}, "sensors.gps_noise_std_m: not supported yet"),
+    ({"sensors": {"gps_noise_std_m": -1.0}}, "sensors.gps_noise_std_m: must be >= 0"),
     ({"sensors": {"lidar_noise_std_m": -1}}, "sensors.lidar_noise_std_m: must be >= 0"),
     ({"disturbances": {"start_jitter_m": "far"}}, "disturbances.start_jitter_m: expected a number"),
     ({"disturbances": {"gust": 1}}, "disturbances: unknown key 'gust'"),

@@ -84,12 +84,54 @@ def test_onboard_defined_behaviour_on_bad_sensor_data(policy_file):
     assert out["mode"] == "mission" and all(np.isfinite(out["command"]))
 
 
+def test_onboard_rejects_the_water_echo_with_the_imu_attitude():
+    """BREAM, LiDAR 0.3 m up, bow down 2 degrees and rolled 1 degree: a raw 181-beam scan
+    of open water (cast by the wave-pitched LiDAR) reads as clear once the IMU's attitude
+    is given; a buoy nearer than the water stays; without an attitude the water is an
+    obstacle and the diagnostics say the rejection could not run."""
+    from jaxnav import lidar
+    from jaxnav.onboard import Autonomy
+    from jaxnav.world import pack_world
+
+    params = lidar.LidarParams(max_range=15.0, fov=math.pi, mount_height=0.3)
+    pitch, roll = math.radians(2.0), math.radians(1.0)
+    angle_min, inc = -math.pi / 2, math.pi / 180
+
+    def raw_scan(world):
+        # 181 beams over 180 degrees (beam_angles' sector centres of 181 sectors).
+        return lidar.scan(world, np.zeros(2), 0.0, params, 181, (pitch, roll))
+
+    open_water = raw_scan(pack_world([], [], 1, 1, np.float64))
+    buoy = raw_scan(pack_world([(4.0, 0.0, 0.25, 0, 0)], [], 1, 1, np.float64, [0.35]))
+    assert np.sum(open_water < 15.0) > 100 and buoy.min() < 4.0
+    angles = lidar.beam_angles(181, math.pi)
+    for scan, nearest in ((open_water, 15.0), (buoy, buoy.min())):
+        auto = Autonomy(None, "bream", [(0.0, 0.0), (50.0, 0.0)], frame="enu")
+        out = auto.step(0.0, 0.0, 0.0, 90.0, 1.0, scan, angles[0], angles[1] - angles[0],
+                        pitch_deg=2.0, roll_deg=1.0)
+        d = out["diagnostics"]
+        assert d["water_rejected"] == int(np.sum((scan == open_water) & (open_water < 15.0)))
+        assert not d["no_attitude"]
+        np.testing.assert_allclose(auto.last_scan.min(), nearest, atol=1e-9)
+    auto = Autonomy(None, "bream", [(0.0, 0.0), (50.0, 0.0)], frame="enu", lidar_height_m=0.3)
+    out = auto.step(0.0, 0.0, 0.0, 90.0, 1.0, open_water, angles[0], angles[1] - angles[0])
+    assert out["diagnostics"]["no_attitude"] and out["diagnostics"]["water_rejected"] == 0
+    assert auto.last_scan.min() < 10.0
+    # The ground robot's plane is level and ideal: nothing to reject, nothing missing.
+    agv = Autonomy(None, "agv", [(0.0, 0.0), (5.0, 0.0)], frame="enu")
+    out = agv.step(0.0, 0.0, 0.0, 90.0, 0.0, np.full(24, 3.0), -math.radians(57.5), math.radians(5.0))
+    assert not out["diagnostics"]["no_attitude"] and out["diagnostics"]["water_rejected"] == 0
+    with pytest.raises(ValueError, match="lidar_height_m must be a finite number > 0"):
+        Autonomy(None, "bream", [(0.0, 0.0), (5.0, 0.0)], frame="enu", lidar_height_m=-1.0)
+
+
 def test_onboard_cli(policy_file, tmp_path):
     log = tmp_path / "log.jsonl"
-    records = [{"vehicle": "wamv", "mission": [[40.43, -86.86], [40.4305, -86.86]]}]
+    records = [{"vehicle": "wamv", "mission": [[40.43, -86.86], [40.4305, -86.86]], "lidar_height_m": 0.8}]
     for k in range(5):
         records.append({"t": k * 0.1, "lat": 40.43, "lon": -86.86, "heading_deg": 0.0, "speed": 1.0,
-                        "ranges": [15.0] * 90, "angle_min": -math.pi / 2, "angle_increment": math.pi / 90})
+                        "ranges": [15.0] * 90, "angle_min": -math.pi / 2, "angle_increment": math.pi / 90,
+                        **({"pitch_deg": 1.0, "roll_deg": -0.5} if k % 2 else {})})
     log.write_text("\n".join(json.dumps(r) for r in records))
     run = lambda *a: subprocess.run([sys.executable, "-m", "jaxnav.onboard", *a], capture_output=True, text=True,
                                     cwd=ROOT)
@@ -97,6 +139,7 @@ def test_onboard_cli(policy_file, tmp_path):
     assert out.returncode == 0, out.stderr
     lines = [json.loads(x) for x in out.stdout.splitlines()]
     assert len(lines) == 5 and all(x["mode"] == "mission" for x in lines)
+    assert [x["diagnostics"]["no_attitude"] for x in lines] == [True, False, True, False, True]
     out = run("--policy", str(tmp_path / "missing.npz"), "--selftest")
     assert out.returncode == 2 and "no such policy file" in out.stderr and "Traceback" not in out.stderr
     malformed = os.path.join(ROOT, "tests", "data", "malformed_sensors.json")

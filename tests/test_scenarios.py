@@ -8,6 +8,7 @@ import pytest
 
 from jaxnav import geo
 from jaxnav.scenarios import BUILTINS, ScenarioError, builtin_names, load_scenario, parse_scenario
+from jaxnav.world import TALL
 
 BASE = {"waypoints": [[0, 0], [10, 0], [10, 10]]}
 
@@ -59,12 +60,13 @@ def with_(**kw):
      "sensors.waves.pitch_amplitude_deg: must be >= 0"),
     (with_(sensors={"waves": {"pitch_amplitude_deg": 4, "period_s": 3}}),
      "sensors.waves: missing required key 'roll_amplitude_deg'"),
-    (with_(sensors={"waves": {"pitch_amplitude_deg": 4, "roll_amplitude_deg": 2, "period_s": 3}}),
-     "sensors.waves: not supported yet"),
-    (with_(sensors={"lidar_height_m": 0.3}), "sensors.lidar_height_m: not supported yet"),
-    (with_(sensors={"lidar_tilt_deg": 1.0}), "sensors.lidar_tilt_deg: not supported yet"),
-    (with_(sensors={"gps_noise_std_m": 1.0}), "sensors.gps_noise_std_m: not supported yet"),
-    (with_(sensors={"compass_noise_std_deg": 2.0}), "sensors.compass_noise_std_deg: not supported yet"),
+    (with_(sensors={"waves": {"pitch_amplitude_deg": 50, "roll_amplitude_deg": 2, "period_s": 3}}),
+     "sensors.waves: amplitudes must be < 45 degrees"),
+    (with_(sensors={"lidar_height_m": 0.0}), "sensors.lidar_height_m: must be > 0"),
+    (with_(sensors={"lidar_tilt_deg": 60.0}), "sensors.lidar_tilt_deg: must be within"),
+    (with_(sensors={"gps_noise_std_m": -1.0}), "sensors.gps_noise_std_m: must be >= 0"),
+    (with_(sensors={"compass_noise_std_deg": float("nan")}), "sensors.compass_noise_std_deg: must be finite"),
+    (with_(sensors={"water_rejection": 1}), "sensors.water_rejection: expected true or false"),
     (with_(disturbances="lots"), "disturbances: expected an object"),
     (with_(disturbances={"start_jitter": 1.0}), "disturbances: unknown key 'start_jitter'"),
     (with_(disturbances={"wind_jitter": -1.0}), "disturbances.wind_jitter: must be >= 0"),
@@ -121,6 +123,19 @@ def test_full_file_roundtrip(tmp_path):
         sc.world(1, 16)
 
 
+def test_sea_state_block_parses_and_round_trips():
+    block = {"lidar_height_m": 0.3, "lidar_tilt_deg": -1.0, "gps_noise_std_m": 1.0, "compass_noise_std_deg": 2.0,
+             "imu_noise_std_deg": 0.2, "water_rejection": False,
+             "waves": {"pitch_amplitude_deg": 2.0, "roll_amplitude_deg": 1.5, "period_s": 2.5}}
+    sc = parse_scenario(with_(sensors=block))
+    s = sc.sensors
+    assert (s.lidar_height_m, s.lidar_tilt_deg, s.gps_noise_std_m, s.compass_noise_std_deg) == (0.3, -1.0, 1.0, 2.0)
+    assert s.waves == (2.0, 1.5, 2.5) and not s.water_rejection and s.sea_state
+    assert sc.to_dict()["sensors"] == block
+    assert parse_scenario(sc.to_dict()).sensors == s
+    assert not parse_scenario(with_(sensors={"lidar_noise_std_m": 0.03})).sensors.sea_state
+
+
 def test_sensor_and_disturbance_blocks_and_moving_shapes():
     raw = with_(sensors={"lidar_noise_std_m": 0.03, "lidar_dropout": 0.02},
                 disturbances={"start_jitter_m": 1.0, "wind_jitter": 0.5},
@@ -136,6 +151,9 @@ def test_sensor_and_disturbance_blocks_and_moving_shapes():
     assert sc.obstacles[0].height_m == 0.4 and sc.obstacles[1].height_m is None
     assert parse_scenario(BASE).disturbances is None  # the evaluator's domain default applies
     world = sc.world(4, 16)
+    # Heights reach the world: the box's 4 edges are 0.4 m, the rest tall.
+    np.testing.assert_allclose(world.seg_height[:4], 0.4)
+    assert (world.seg_height[4:] == TALL).all() and (world.circle_height == TALL).all()
     # The box's 4 edges and the triangle's 3 drift with their obstacle; the walls stand.
     np.testing.assert_allclose(world.seg_velocity[:4], [[0.0, -0.2]] * 4)
     np.testing.assert_allclose(world.seg_velocity[4:7], [[0.1, 0.0]] * 3)

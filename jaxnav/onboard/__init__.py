@@ -21,6 +21,11 @@ Defined behaviour on bad sensor data (every case is counted in ``out["diagnostic
   dead-reckoned from the last one; ``max_fix_rejects`` rejections in a row accept the
   new fix (the vehicle really is there). Non-finite fixes are always rejected.
 - heading outside [0, 360): wrapped; a non-finite heading reuses the last one.
+- water rejection (a LiDAR at a finite ``lidar_height_m``): with the IMU's ``pitch_deg``
+  and ``roll_deg`` (REP-103: bow down, starboard down positive) a raw return within the
+  window of the water's predicted echo for its beam reads as no return (counted in
+  ``water_rejected``); a return nearer than the water stays. Without a finite pitch and
+  roll the scan is used as it comes and ``no_attitude`` says so.
 """
 
 from __future__ import annotations
@@ -35,7 +40,7 @@ from .. import _scalar as sx
 from .. import geo
 from .._scalar import Vec2
 from ..autonomy import (autonomy_init, build_observation, control_step, gate_open, initial_history, objective_waypoint,
-                        push_history, resample_scan, scan_sectors, sector_plan)
+                        push_history, resample_scan, scan_sectors, sector_plan, water_returns)
 from ..ilos import ILOS, Path
 from ..policy_file import check_observation, load_policy
 from ..presets import get_preset
@@ -73,6 +78,8 @@ class Diagnostics(NamedTuple):
     dead_reckoned: bool = False
     heading_wrapped: bool = False
     heading_invalid: bool = False
+    water_rejected: int = 0
+    no_attitude: bool = False
 
 
 _CLEAN = Diagnostics()._asdict()
@@ -91,7 +98,9 @@ class Autonomy:
 
     vehicle: preset name (its LiDAR range, safety threshold, D, gains, cruise speed);
     mission: [(lat, lon), ...] degrees, or ENU metres with ``frame="enu"``;
-    origin: ENU origin (lat, lon) (default: the first mission waypoint).
+    origin: ENU origin (lat, lon) (default: the first mission waypoint);
+    lidar_height_m: the scan plane above the water (default: the preset's; the ground
+    robot's is infinite: a level plane, no water rejection).
 
     The scalar part of the stack (geodesy, Algorithm 1, guidance, PID) runs the
     simulator's functions over the ``_scalar`` namespace (Python floats, ``Vec2``
@@ -101,7 +110,7 @@ class Autonomy:
     def __init__(self, agent: Agent | None, vehicle: str, mission, loop: bool = False, laps: int = 1,
                  frame: str = "geodetic", origin=None, agent_period_s: float | None = None, law: str = ILOS,
                  max_scan_age_s: float = 1.0, max_fix_speed_mps: float = 15.0, max_fix_rejects: int = 5,
-                 dt: float = CONTROL_DT_S):
+                 dt: float = CONTROL_DT_S, lidar_height_m: float | None = None):
         self.preset = get_preset(vehicle)
         self.agent = agent
         self.max_scan_age = float(max_scan_age_s)
@@ -126,6 +135,12 @@ class Autonomy:
         vehicle = self.preset.params
         self.params = vehicle if agent is not None else vehicle._replace(
             autonomy=vehicle.autonomy._replace(safety_threshold=-1.0))
+        if lidar_height_m is not None:
+            if not (_finite(lidar_height_m) and float(lidar_height_m) > 0.0):
+                raise ValueError(f"lidar_height_m must be a finite number > 0, got {lidar_height_m!r}")
+            self.params = self.params._replace(lidar=self.params.lidar._replace(mount_height=float(lidar_height_m)))
+        self.water_check = math.isfinite(self.params.lidar.mount_height)
+        self.raw_angles = None
         points = np.asarray(mission, np.float64)
         if points.ndim != 2 or points.shape[1] != 2 or len(points) < 2 or not np.all(np.isfinite(points)):
             raise ValueError("mission must be at least two finite (lat, lon) or (x, y) points")
@@ -185,7 +200,20 @@ class Autonomy:
         self.rejects = 0
         self.position, self.last_fix_time = fix, t
 
-    def _scan(self, t, ranges, angle_min, angle_increment, scan_time, diag):
+    def _reject_water(self, ranges, pitch_deg, roll_deg, diag):
+        """The raw scan with the water's echoes as no return (inf), from the IMU's attitude."""
+        if not self.water_check:
+            return ranges
+        if not (_finite(pitch_deg) and _finite(roll_deg)):
+            diag["no_attitude"] = True
+            return ranges
+        water = water_returns(ranges, self.raw_angles, math.radians(pitch_deg), math.radians(roll_deg),
+                              self.params.lidar, self.params.autonomy, np)
+        rejected = int(np.count_nonzero(water))
+        diag["water_rejected"] = rejected
+        return np.where(water, np.inf, ranges) if rejected else ranges
+
+    def _scan(self, t, ranges, angle_min, angle_increment, scan_time, diag, pitch_deg=None, roll_deg=None):
         p = self.params
         ranges = np.asarray(ranges, np.float64) if ranges is not None else np.zeros(0)
         ok = ranges.ndim == 1 and ranges.size > 0 and _finite(angle_min) and _finite(angle_increment)
@@ -200,6 +228,8 @@ class Autonomy:
                 self.scan_geometry = geometry
                 self.sector = sector_plan(scan_sectors(ranges.size, geometry[1], geometry[2], self.num_beams,
                                                        p.autonomy.fov, np), self.num_beams)
+                self.raw_angles = geometry[1] + geometry[2] * np.arange(ranges.size)
+            ranges = self._reject_water(ranges, pitch_deg, roll_deg, diag)
             sectors, d = resample_scan(ranges, angle_min, angle_increment, self.num_beams, p.autonomy.fov,
                                        p.lidar.max_range, sector=self.sector)
             self.last_scan, self.last_scan_time = sectors, stamp
@@ -214,10 +244,11 @@ class Autonomy:
     # ------------------------------------------------------------------ one call
 
     def step(self, t, lat_or_x, lon_or_y, compass_deg, speed, ranges, angle_min, angle_increment,
-             scan_time=None) -> dict:
+             scan_time=None, pitch_deg=None, roll_deg=None) -> dict:
         """t: seconds; fix in the mission frame; compass_deg clockwise from north; speed m/s
         along the heading; ranges (N,) metres with beam i at angle_min + i * angle_increment
-        (rad, CCW from the bow). Returns mode, command, desired heading/speed, temporary
+        (rad, CCW from the bow); pitch_deg, roll_deg: the IMU's hull attitude (REP-103),
+        for the water rejection (None: not known). Returns mode, command, desired heading/speed, temporary
         waypoint, action and diagnostics."""
         diag = dict(_CLEAN)
         t = float(t)
@@ -235,7 +266,7 @@ class Autonomy:
         position = self.position
         if self.state is None:
             self.state = autonomy_init(position, yaw, sx)
-        sectors = self._scan(t, ranges, angle_min, angle_increment, scan_time, diag)
+        sectors = self._scan(t, ranges, angle_min, angle_increment, scan_time, diag, pitch_deg, roll_deg)
         if sectors is None:
             # No trustworthy picture of the surroundings: stop, hold the state.
             return {"mode": "stale_scan", "command": [0.0, 0.0], "desired_heading_deg": None, "action": None,

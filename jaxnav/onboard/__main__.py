@@ -4,10 +4,12 @@
     python -m jaxnav.onboard --policy P.npz|none --selftest [--scenario builtin:NAME] [--vehicle NAME]
 
 Replay log format (JSON lines). Line 1, the header:
-    {"vehicle": "wamv", "mission": [[lat, lon], ...], "loop": false, "laps": 1}
+    {"vehicle": "wamv", "mission": [[lat, lon], ...], "loop": false, "laps": 1,
+     "lidar_height_m": m (optional, default the preset's)}
 then one line per control step (10 Hz):
     {"t": s, "lat": deg, "lon": deg, "heading_deg": compass deg, "speed": m/s,
-     "ranges": [m, ...], "angle_min": rad, "angle_increment": rad, "scan_time": s (optional)}
+     "ranges": [m, ...], "angle_min": rad, "angle_increment": rad, "scan_time": s (optional),
+     "pitch_deg": deg, "roll_deg": deg (optional: the IMU, bow down / starboard down +)}
 Prints one JSON line of commands per input line.
 
 ``--selftest`` flies the mission of a scenario (default builtin:asv_course_clear for
@@ -130,14 +132,15 @@ def replay(agent, path: str):
     try:
         header = json.loads(lines[0])
         auto = Autonomy(agent, header.get("vehicle", "wamv"), header["mission"], loop=header.get("loop", False),
-                        laps=header.get("laps", 1))
+                        laps=header.get("laps", 1), lidar_height_m=header.get("lidar_height_m"))
     except (json.JSONDecodeError, KeyError, TypeError) as err:
         raise ValueError(f"{path}:1: bad header ({err}); expected {{\"vehicle\", \"mission\": [[lat, lon], ...]}}")
     for number, line in enumerate(lines[1:], start=2):
         try:
             r = json.loads(line)
             out = auto.step(r["t"], r["lat"], r["lon"], r["heading_deg"], r.get("speed", 0.0), r.get("ranges"),
-                            r.get("angle_min", 0.0), r.get("angle_increment", 0.0), r.get("scan_time"))
+                            r.get("angle_min", 0.0), r.get("angle_increment", 0.0), r.get("scan_time"),
+                            r.get("pitch_deg"), r.get("roll_deg"))
         except (json.JSONDecodeError, KeyError, TypeError) as err:
             out = {"mode": "bad_record", "error": f"line {number}: {type(err).__name__}: {err}"}
         print(json.dumps(dict(out, t=r.get("t") if isinstance(r, dict) else None)), flush=True)
