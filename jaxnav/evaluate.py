@@ -63,6 +63,9 @@ def _parser():
                         help=f"randomised episodes per scenario (default {DEFAULT_EPISODES}) or per suite "
                              f"condition (default {DEFAULT_SUITE_EPISODES})")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--scan-memory", type=int, default=0, metavar="K",
+                        help="the scan keeps the returns of the K previous agent ticks, moved by odometry "
+                             "(as onboard.Autonomy(scan_memory=K)); default 0")
     parser.add_argument("--nominal", action="store_true",
                         help="no random draws: every episode the scenario as written, noise-free")
     parser.add_argument("--json", default=None, help="also write the results as JSON to this file")
@@ -78,6 +81,8 @@ def _parser():
 def _check(args):
     if args.vehicle is not None and args.vehicle not in VEHICLES:
         raise EvalError(f"unknown vehicle {args.vehicle!r}; choose one of {', '.join(VEHICLES)}")
+    if args.scan_memory < 0:
+        raise EvalError(f"--scan-memory must be >= 0, got {args.scan_memory}")
     if args.episodes is not None and args.episodes < 1:
         raise EvalError(f"--episodes must be at least 1, got {args.episodes}")
     if args.vehicle and args.domain and (args.vehicle == "agv") != (args.domain == "agv"):
@@ -115,7 +120,7 @@ def _run_scenarios(args, weights) -> None:
     for scenario in scenarios:
         vehicle = args.vehicle or (scenario.vehicle if args.domain in (None, scenario.domain)
                                    else DEFAULT_VEHICLE[domain])
-        evaluator = shared_evaluator(vehicle, episodes)
+        evaluator = shared_evaluator(vehicle, episodes, scan_memory=args.scan_memory)
         metrics = evaluator.rollout(weights, scenario, args.seed, nominal=args.nominal)
         result = evaluator.result(scenario, metrics, args.seed, args.nominal)
         print(json.dumps(result), flush=True)
@@ -146,7 +151,8 @@ def _run_suite(args, weights, manifest) -> None:
         suite.select(policy_domain, only)
     except ValueError as err:
         raise EvalError(str(err)) from None
-    rows = suite.run_suite(weights, policy_domain, episodes, args.seed, progress=progress, only=only)
+    rows = suite.run_suite(weights, policy_domain, episodes, args.seed, progress=progress, only=only,
+                           scan_memory=args.scan_memory)
     table = suite.markdown(rows)
     print(table, flush=True)
     meta = {"suite": args.suite, "policy": args.policy, "policy_domain": policy_domain, "episodes": episodes,

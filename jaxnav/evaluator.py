@@ -162,9 +162,11 @@ class Evaluator:
     (``size_bucket``); reuse it across scenarios and policies."""
 
     def __init__(self, vehicle: str, episodes: int = 4, num_beams: int = AGENT_BEAMS, agent_period_steps: int = 5,
-                 agent_always: bool = False):
+                 agent_always: bool = False, scan_memory: int = 0):
         """agent_always: the agent commands at every decision (as in training with
-        ``ask_always``) instead of only while the gate is open."""
+        ``ask_always``) instead of only while the gate is open; scan_memory: agent ticks
+        of returns the scan keeps (``NavEnv(scan_memory=K)``)."""
+        self.scan_memory = int(scan_memory)
         self.vehicle = vehicle
         self.agent_always = bool(agent_always)
         self.episodes = int(episodes)
@@ -182,7 +184,7 @@ class Evaluator:
             circles, segments, waypoints = sizes
             env = NavEnv(self.vehicle, num_beams=self.num_beams, agent_period_steps=self.agent_period_steps,
                          builtins=[], max_circles=circles, max_segments=segments, max_waypoints=waypoints,
-                         scan_history=history, sensor_model=sensor_model)
+                         scan_history=history, sensor_model=sensor_model, scan_memory=self.scan_memory)
             self._sized[key] = (env, make_evaluator(
                 VecEnv(env, broadphase_min_envs=BROADPHASE_MIN_EPISODES), self.episodes))
         return self._sized[key]
@@ -307,10 +309,10 @@ def _device_weights(weights):
 
 @functools.cache
 def shared_evaluator(vehicle: str, episodes: int, num_beams: int = AGENT_BEAMS, agent_period_steps: int = 5,
-                     agent_always: bool = False) -> Evaluator:
+                     agent_always: bool = False, scan_memory: int = 0) -> Evaluator:
     """One ``Evaluator`` per configuration in this process, so that every caller (CLI,
     suite, trainer, tests) reuses its compiled programs."""
-    return Evaluator(vehicle, episodes, num_beams, agent_period_steps, agent_always)
+    return Evaluator(vehicle, episodes, num_beams, agent_period_steps, agent_always, scan_memory)
 
 
 # Key streams of the evaluation's disturbance and procedural-layout draws, apart from the

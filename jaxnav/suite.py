@@ -21,8 +21,8 @@ with Wilson 95 % intervals, the timeout rate and the mean |XTE|:
 - on the water, the boat's sensors (the sensor-model issue's targets, ``SEA_STATE``):
   BREAM on asv_lake with 0.35 m buoys, its LiDAR 0.3 m up, pitch 2 / roll 1.5 degrees at
   2.5 s, GPS sigma 1 m and compass sigma 2 degrees; the same with the water rejection off
-  and with the GPS and compass noise off; the same sea on asv_lake_clear (how often the
-  agent takes command with nothing to avoid); the WAM-V on asv_course in 5 m/s wind and
+  and with the GPS and compass noise off; the same sea on asv_lake_clear, with and
+  without the rejection (how often the agent takes command with nothing to avoid); the WAM-V on asv_course in 5 m/s wind and
   0.25 m/s current with GPS sigma 1.5 m and compass sigma 2 degrees, and without the noise.
 """
 
@@ -73,6 +73,8 @@ def sea_state_conditions() -> list:
         row("sea_bream_lake_no_pose_noise", lake, dataclasses.replace(BREAM_SEA, **quiet),
             "the same, GPS and compass exact"),
         row("sea_bream_clear", clear, BREAM_SEA, f"no obstacles, {sea}, GPS 1 m, compass 2 deg"),
+        row("sea_bream_clear_no_rejection", clear, dataclasses.replace(BREAM_SEA, water_rejection=False),
+            "the same, water rejection off"),
         row("sea_wamv_course", course, WAMV_SENSORS, "5 m/s wind, 0.25 m/s current, GPS 1.5 m, compass 2 deg"),
         row("sea_wamv_course_no_pose_noise", course, Sensors(lidar_height_m=1.0),
             "the same wind and current, GPS and compass exact"),
@@ -162,16 +164,18 @@ def select(policy_domain: str, only=None) -> list:
     return [c for c in rows if c.name in only or f"{c.domain}:{c.name}" in only]
 
 
-def run_suite(weights, policy_domain: str, episodes: int = 500, seed: int = 0, progress=None, only=None) -> list:
+def run_suite(weights, policy_domain: str, episodes: int = 500, seed: int = 0, progress=None, only=None,
+              scan_memory: int = 0) -> list:
     """The conditions of both domains (the policy's first; ``only``: see ``select``) ->
     rows: the condition's name, domain, vehicle, ``cross_domain``, description,
     ``evaluator.summarize``'s keys and the wall time.
 
-    progress: optional callable(row) after each condition."""
+    progress: optional callable(row) after each condition; scan_memory: agent ticks of
+    returns the scan keeps (``NavEnv(scan_memory=K)``)."""
     rows = []
     for cond in select(policy_domain, only):
         start = time.perf_counter()
-        evaluator = shared_evaluator(cond.vehicle, episodes)
+        evaluator = shared_evaluator(cond.vehicle, episodes, scan_memory=scan_memory)
         if cond.kind == "procedural":
             metrics = evaluator.rollout_procedural(weights, seed, PROCEDURAL_CONTROL_STEPS, cond.lidar_noise,
                                                    sizes=SUITE_SIZES, **cond.overrides)

@@ -149,3 +149,40 @@ def test_release_ticks_hold_the_last_waypoint_without_consulting_the_agent(relea
     _, s, (_, _, active) = step(s, near, 4)
     assert active and s.closed_ticks == 0
     np.testing.assert_allclose(s.temp_waypoint, [2 * math.cos(math.radians(-80)), 2 * math.sin(math.radians(-80))])
+
+
+def test_scan_memory_moves_remembered_returns_with_the_vehicle():
+    """A return remembered from one pose lands, seen from the next, in the sector and at
+    the range plain geometry gives (a loop over points); NumPy and JAX agree; the memory
+    never hides a nearer return of the present scan and forgets after K ticks."""
+    import jax.numpy as jnp
+
+    fov, max_range, beams = math.radians(120.0), 15.0, 24
+    angles = autonomy.beam_angles(beams, fov)
+    first = np.full(beams, max_range)
+    first[[5, 12, 20]] = [6.0, 9.0, 4.0]
+    memory = autonomy.remember(autonomy.empty_memory(2, beams, np, np.float64), first, np.array([1.0, 2.0]), 0.3,
+                               fov, max_range)
+    position, heading = np.array([2.0, 2.5]), 0.45
+    now = np.full(beams, max_range)
+    now[0] = 2.0
+    merged = autonomy.recall(memory, now, position, heading, fov, max_range)
+    expected = now.copy()
+    for i in (5, 12, 20):
+        point = np.array([1.0, 2.0]) + first[i] * np.array([math.cos(0.3 + angles[i]), math.sin(0.3 + angles[i])])
+        rel = point - position
+        bearing = math.atan2(rel[1], rel[0]) - heading
+        sector = math.floor((bearing + fov / 2) / (fov / beams))
+        if 0 <= sector < beams:
+            expected[sector] = min(expected[sector], math.hypot(*rel))
+    np.testing.assert_allclose(merged, expected, atol=1e-12)
+    assert np.sum(merged < max_range) == 4
+    jax_memory = autonomy.ScanMemory(jnp.asarray(memory.points, jnp.float32), jnp.asarray(memory.valid))
+    got = autonomy.recall(jax_memory, jnp.asarray(now, jnp.float32), jnp.asarray(position, jnp.float32),
+                          jnp.float32(heading), fov, max_range)
+    np.testing.assert_allclose(np.asarray(got), expected, atol=1e-4)
+    # Two more ticks of clear scans: the returns are forgotten.
+    clear = np.full(beams, max_range)
+    for _ in range(2):
+        memory = autonomy.remember(memory, clear, position, heading, fov, max_range)
+    np.testing.assert_array_equal(autonomy.recall(memory, clear, position, heading, fov, max_range), clear)

@@ -125,6 +125,24 @@ def test_onboard_rejects_the_water_echo_with_the_imu_attitude():
         Autonomy(None, "bream", [(0.0, 0.0), (5.0, 0.0)], frame="enu", lidar_height_m=-1.0)
 
 
+def test_onboard_scan_memory_keeps_a_buoy_the_scan_lost(policy_file):
+    """A buoy 5 m ahead (inside BREAM's 7 m gate) in one scan and gone from the next (the
+    bow pitched up): with a memory of 2 ticks the agent is still consulted; without, the
+    vehicle is back on its mission."""
+    from jaxnav.onboard import Agent, Autonomy
+
+    inc = math.radians(5.0)
+    seen, lost = np.full(24, 15.0), np.full(24, 15.0)
+    seen[11:13] = 5.0
+    modes = {}
+    for memory in (0, 2):
+        auto = Autonomy(Agent(policy_file[0]), "bream", [(0.0, 0.0), (50.0, 0.0)], frame="enu", scan_memory=memory)
+        first = auto.step(0.0, 0.0, 0.0, 90.0, 1.0, seen, -math.radians(57.5), inc)
+        second = auto.step(0.5, 0.5, 0.0, 90.0, 1.0, lost, -math.radians(57.5), inc)
+        modes[memory] = (first["mode"], second["mode"])
+    assert modes == {0: ("avoid", "mission"), 2: ("avoid", "avoid")}
+
+
 def test_onboard_cli(policy_file, tmp_path):
     log = tmp_path / "log.jsonl"
     records = [{"vehicle": "wamv", "mission": [[40.43, -86.86], [40.4305, -86.86]], "lidar_height_m": 0.8}]

@@ -8,13 +8,16 @@ from jaxnav import suite
 
 def test_conditions_per_domain_and_the_policy_domain_first():
     agv, asv = suite.conditions("agv"), suite.conditions("asv")
-    assert len(agv) == 13 and len(asv) == 16
+    assert len(agv) == 13 and len(asv) == 23
     assert {"static", "drifting", "crossing", "head_on", "overtaking"} <= {c.name for c in agv}
     assert "wind_current" in {c.name for c in asv} and "wind_current" not in {c.name for c in agv}
     rows = suite.select("asv")
-    assert [c.domain for c in rows] == ["asv"] * 16 + ["agv"] * 13
+    assert [c.domain for c in rows] == ["asv"] * 23 + ["agv"] * 13
     picked = suite.select("agv", ["agv:crossing", "wind_current"])
     assert [(c.domain, c.name) for c in picked] == [("agv", "crossing"), ("asv", "wind_current")]
+    sea = {c.name: c.scenario for c in asv if c.name.startswith("sea_")}
+    assert all(s.sensors.sea_state for s in sea.values()) and not sea["sea_bream_lake_no_rejection"].sensors.water_rejection
+    assert {o.height_m for o in sea["sea_bream_lake"].obstacles} == {suite.BREAM_BUOY_HEIGHT_M}
     with pytest.raises(ValueError, match="unknown suite condition 'gale'"):
         suite.select("agv", ["gale"])
 

@@ -26,6 +26,10 @@ Defined behaviour on bad sensor data (every case is counted in ``out["diagnostic
   window of the water's predicted echo for its beam reads as no return (counted in
   ``water_rejected``); a return nearer than the water stays. Without a finite pitch and
   roll the scan is used as it comes and ``no_attitude`` says so.
+
+With ``scan_memory=K`` the scan the agent and the gate read at a tick also holds the
+returns of the K previous ticks, moved by dead reckoning (speed along the compass
+heading) into the present (``autonomy.recall``, as the simulator's ``NavEnv(scan_memory=K)``).
 """
 
 from __future__ import annotations
@@ -39,8 +43,9 @@ from .. import AGENT_BEAMS, CONTROL_DT_S
 from .. import _scalar as sx
 from .. import geo
 from .._scalar import Vec2
-from ..autonomy import (autonomy_init, build_observation, control_step, gate_open, initial_history, objective_waypoint,
-                        push_history, resample_scan, scan_sectors, sector_plan, water_returns)
+from ..autonomy import (autonomy_init, build_observation, control_step, empty_memory, gate_open, initial_history,
+                        objective_waypoint, push_history, recall, remember, resample_scan, scan_sectors, sector_plan,
+                        water_returns)
 from ..ilos import ILOS, Path
 from ..policy_file import check_observation, load_policy
 from ..presets import get_preset
@@ -110,7 +115,7 @@ class Autonomy:
     def __init__(self, agent: Agent | None, vehicle: str, mission, loop: bool = False, laps: int = 1,
                  frame: str = "geodetic", origin=None, agent_period_s: float | None = None, law: str = ILOS,
                  max_scan_age_s: float = 1.0, max_fix_speed_mps: float = 15.0, max_fix_rejects: int = 5,
-                 dt: float = CONTROL_DT_S, lidar_height_m: float | None = None):
+                 dt: float = CONTROL_DT_S, lidar_height_m: float | None = None, scan_memory: int = 0):
         self.preset = get_preset(vehicle)
         self.agent = agent
         self.max_scan_age = float(max_scan_age_s)
@@ -141,6 +146,10 @@ class Autonomy:
             self.params = self.params._replace(lidar=self.params.lidar._replace(mount_height=float(lidar_height_m)))
         self.water_check = math.isfinite(self.params.lidar.mount_height)
         self.raw_angles = None
+        if int(scan_memory) < 0:
+            raise ValueError(f"scan_memory must be >= 0, got {scan_memory}")
+        self.memory = empty_memory(int(scan_memory), AGENT_BEAMS, np, np.float64) if scan_memory else None
+        self.odometry = np.zeros(2)
         points = np.asarray(mission, np.float64)
         if points.ndim != 2 or points.shape[1] != 2 or len(points) < 2 or not np.all(np.isfinite(points)):
             raise ValueError("mission must be at least two finite (lat, lon) or (x, y) points")
@@ -261,6 +270,8 @@ class Autonomy:
                 diag["heading_wrapped"] = True
             yaw = geo.compass_to_yaw(compass_deg % 360.0, xp=sx)
         speed = float(speed) if _finite(speed) else 0.0
+        # Dead reckoning, the scan memory's frame: exact over a few ticks, free of GPS noise.
+        self.odometry = self.odometry + speed * self.dt * np.array([math.cos(yaw), math.sin(yaw)])
         self._position(t, lat_or_x, lon_or_y, speed, diag)
         self.heading = yaw
         position = self.position
@@ -275,6 +286,11 @@ class Autonomy:
         if tick:
             self.last_tick = t
         q = None
+        if tick and self.memory is not None:
+            lp = self.params.lidar
+            seen = sectors
+            sectors = recall(self.memory, seen, self.odometry, yaw, self.params.autonomy.fov, lp.max_range, np)
+            self.memory = remember(self.memory, seen, self.odometry, yaw, self.params.autonomy.fov, lp.max_range, np)
         if tick and self.history is None:
             self.history = initial_history(sectors, self.scan_history, np)
         if tick and self.agent is not None and gate_open(self.params.autonomy, sectors, np):
