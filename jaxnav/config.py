@@ -96,6 +96,16 @@ class TrainConfig:
     encounter_prob: float = _field(0.0, "share of procedural obstacles timed to cross, meet head-on or be overtaken on their leg (a third each)")
     obstacle_speed_fraction: float = _field(0.4, "speed of moving obstacles as a share of the vehicle's cruise speed")
     generator_prob: float = _field(0.75, "share of resets drawing a procedural layout instead of a fixed one")
+    # The boat's sensors (NavEnv(sensor_model=True)) and what they look like to the agent.
+    sensor_model: bool = _field(False, "train with the boat's sensors: pitched LiDAR (vessels), water rejection, the noise fields below")
+    gps_noise: float = _field(0.0, "sensor_model: GPS sigma per axis per decision, share of the LiDAR range (1 m of 15 m: 0.067)")
+    compass_noise_deg: float = _field(0.0, "sensor_model: compass sigma per decision, degrees")
+    obstacle_flicker: float = _field(0.0, "sensor_model: probability an obstacle is missing from a decision's scan")
+    short_sight_prob: float = _field(0.0, "sensor_model: probability a decision's scan reaches only U(0.2, 1) of the range")
+    spurious_echo_prob: float = _field(0.0, "sensor_model: per-beam probability of a spurious echo at U(0.3, 1) of the range")
+    max_pitch_deg: float = _field(0.0, "sensor_model, vessels: random sea, pitch amplitude up to this (2.5 s period)")
+    max_roll_deg: float = _field(0.0, "sensor_model, vessels: random sea, roll amplitude up to this")
+    low_obstacle_prob: float = _field(0.0, "sensor_model: share of procedural circles 0.35 m high (a pitched scan may pass over)")
     # A reset costs about a decision; 1/16 still exceeds the envs that finish per decision.
     reset_fraction: float = _field(0.0625, "fresh layouts drawn per decision as a share of num_envs (optimistic resets)")
     # loop
@@ -130,7 +140,7 @@ class TrainConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 problems.append(f"{name} must be a non-negative integer, got {value!r}")
-        for name in ("dueling", "double", "ask_always", "goal_replaces_shaping"):
+        for name in ("dueling", "double", "ask_always", "goal_replaces_shaping", "sensor_model"):
             if not isinstance(getattr(self, name), bool):
                 problems.append(f"{name} must be true or false, got {getattr(self, name)!r}")
         if not isinstance(self.init_policy, str):
@@ -142,7 +152,14 @@ class TrainConfig:
         for name, allowed in checks:
             if getattr(self, name) not in allowed:
                 problems.append(f"{name} {getattr(self, name)!r} is not one of {allowed}")
-        ranges = [("dropout", 0.0, 0.95), ("generator_prob", 0.0, 1.0), 
+        sensor_fields = [("gps_noise", 0.0, 1.0), ("compass_noise_deg", 0.0, 45.0), ("obstacle_flicker", 0.0, 1.0),
+                         ("short_sight_prob", 0.0, 1.0), ("spurious_echo_prob", 0.0, 1.0),
+                         ("max_pitch_deg", 0.0, 30.0), ("max_roll_deg", 0.0, 30.0), ("low_obstacle_prob", 0.0, 1.0)]
+        asked = [name for name, _, _ in sensor_fields
+                 if isinstance(getattr(self, name), (int, float)) and getattr(self, name) != 0]
+        if asked and self.sensor_model is not True:
+            problems.append(f"{', '.join(asked)} need sensor_model true")
+        ranges = sensor_fields + [("dropout", 0.0, 0.95), ("generator_prob", 0.0, 1.0),
                   ("encounter_prob", 0.0, 1.0), ("obstacle_speed_fraction", 0.0, 0.9), ("reset_fraction", 1e-9, 1.0),
                   ("gamma", 0.0, 1.0), ("tau", 1e-6, 1.0), ("epsilon_start", 0.0, 1.0),
                   ("epsilon_end", 0.0, 1.0), ("epsilon_fraction", 1e-9, 1.0), ("epsilon_decay", 0.0, 1.0),

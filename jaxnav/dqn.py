@@ -239,6 +239,22 @@ def with_moving_obstacles(params, config: TrainConfig):
     return params.replace(generator=params.generator._replace(**changes)) if changes else params
 
 
+def with_sensor_model(params, config: TrainConfig):
+    """The env's params with the config's sensor randomisation (``sensor_model`` fields);
+    the GPS sigma scales with each vehicle's LiDAR range (the agent sees ranges and
+    distances in those units)."""
+    if not config.sensor_model:
+        return params
+    f = lambda v: jnp.asarray(v, jnp.float32)
+    return params.replace(
+        gps_noise_std=f(config.gps_noise * params.vehicle.lidar.max_range),
+        compass_noise_std=f(math.radians(config.compass_noise_deg)),
+        obstacle_flicker=f(config.obstacle_flicker), short_sight_prob=f(config.short_sight_prob),
+        spurious_echo_prob=f(config.spurious_echo_prob),
+        max_pitch_amplitude=f(math.radians(config.max_pitch_deg)),
+        max_roll_amplitude=f(math.radians(config.max_roll_deg)), low_obstacle_prob=f(config.low_obstacle_prob))
+
+
 class Trainer:
     """Builds the env, network, optimiser, buffer and the jitted chunk of one config."""
 
@@ -246,18 +262,19 @@ class Trainer:
         self.config = config.validate()
         if len(config.vehicles) > 1:
             self.env = MixedEnv(config.vehicles, agent_period_steps=config.agent_period_steps,
-                                scan_history=config.scan_history)
+                                scan_history=config.scan_history, sensor_model=config.sensor_model)
         else:
             self.env = VecEnv.make(config.vehicle, agent_period_steps=config.agent_period_steps,
-                                   builtins=list(config.scenarios) or None, scan_history=config.scan_history)
+                                   builtins=list(config.scenarios) or None, scan_history=config.scan_history,
+                                   sensor_model=config.sensor_model)
         params = self.env.make_params(ask_always=1.0 if config.ask_always else 0.0,
                                       max_control_steps=config.max_control_steps,
                                       generator_prob=float(config.generator_prob),
                                       goal_replaces_shaping=1.0 if config.goal_replaces_shaping else 0.0)
         if isinstance(self.env, MixedEnv):
-            self.env_params = tuple(with_moving_obstacles(p, config) for p in params)
+            self.env_params = tuple(with_sensor_model(with_moving_obstacles(p, config), config) for p in params)
         else:
-            self.env_params = with_moving_obstacles(params, config)
+            self.env_params = with_sensor_model(with_moving_obstacles(params, config), config)
         self.network = make_network(config)
         self.optimizer = make_optimizer(config)
         self.obs_size = self.env.observation_size

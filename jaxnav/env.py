@@ -74,6 +74,13 @@ class EnvParams:
     wave_period: float = 2.5
     low_obstacle_prob: float = 0.0
     low_obstacle_height: float = 0.35
+    # What a boat's scan looks like after water rejection, for training on any vehicle:
+    # each obstacle hidden from a decision's scan with ``obstacle_flicker``; with
+    # ``short_sight_prob`` a decision sees only out to U(0.2, 1) of the range; each beam a
+    # spurious echo at U(0.3, 1) of the range with ``spurious_echo_prob``.
+    obstacle_flicker: float = 0.0
+    short_sight_prob: float = 0.0
+    spurious_echo_prob: float = 0.0
     max_control_steps: int = 6000
     dt: float = CONTROL_DT_S
 
@@ -320,12 +327,15 @@ class NavEnv:
         with the sensor model, wave-pitched at ``time`` (control steps) and cleared of the
         returns the water rejection reads as the water's."""
         lidar_params = params.vehicle.lidar
-        attitude = None
+        attitude, world = None, sim.world
         if self.sensor_model:
-            key, k_imu = jax.random.split(key)
+            key, k_imu, k_hide, k_blind = jax.random.split(key, 4)
             attitude = lidar.attitude(env.waves, lidar_params.tilt, time * params.dt, jnp)
-        clean = lidar.scan(sim.world, sim.vehicle.pose[:2], sim.vehicle.pose[2], lidar_params, self.num_beams,
+            world = _flicker(k_hide, world, params.obstacle_flicker)
+        clean = lidar.scan(world, sim.vehicle.pose[:2], sim.vehicle.pose[2], lidar_params, self.num_beams,
                            attitude)
+        if self.sensor_model:
+            clean = _blind_and_spurious(k_blind, clean, params, lidar_params.max_range)
         # Noise off (the default): no random draws (threefry for every beam was ~9 % of a
         # decision). Bit-identical either way: zero noise adds exactly 0.
         sensor_effects = (lidar_params.noise_std > 0) | (lidar_params.dropout_prob > 0)
@@ -514,6 +524,25 @@ class Box(NamedTuple):
 
     def contains(self, x):
         return jnp.all(jnp.logical_and(x >= self.low, x <= self.high))
+
+
+def _flicker(key, world: World, probability):
+    """``world`` with each obstacle hidden from this scan with ``probability``."""
+    k_c, k_s = jax.random.split(key)
+    return world._replace(
+        circle_valid=world.circle_valid & (jax.random.uniform(k_c, world.circle_valid.shape) >= probability),
+        seg_valid=world.seg_valid & (jax.random.uniform(k_s, world.seg_valid.shape) >= probability))
+
+
+def _blind_and_spurious(key, ranges, params: EnvParams, max_range):
+    """A scan cut short (``short_sight_prob``) and with spurious echoes (``spurious_echo_prob``)."""
+    k_short, k_sight, k_spur, k_where = jax.random.split(key, 4)
+    sight = jax.random.uniform(k_sight, (), minval=0.2, maxval=1.0) * max_range
+    short = jax.random.uniform(k_short, ()) < params.short_sight_prob
+    ranges = jnp.where(short & (ranges > sight), max_range, ranges)
+    spurious = jax.random.uniform(k_spur, ranges.shape) < params.spurious_echo_prob
+    echo = jax.random.uniform(k_where, ranges.shape, minval=0.3, maxval=1.0) * max_range
+    return jnp.where(spurious, jnp.minimum(ranges, echo), ranges).astype(ranges.dtype)
 
 
 def _random_vector(k_mag, k_dir, max_norm):

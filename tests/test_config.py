@@ -25,7 +25,10 @@ def test_config_is_frozen_validated_and_never_mutated():
                                                                                         "learning_rate"),
                        ({"scan_history": -1}, "scan_history"), ({"drifting_prob": 1.5}, "drifting_prob"),
                        ({"encounter_prob": -0.1}, "encounter_prob"), ({"obstacle_speed_fraction": 2.0},
-                                                                      "obstacle_speed_fraction")]:
+                                                                      "obstacle_speed_fraction"),
+                       ({"obstacle_flicker": 0.2}, "obstacle_flicker need sensor_model true"),
+                       ({"sensor_model": True, "spurious_echo_prob": 1.5}, "spurious_echo_prob"),
+                       ({"sensor_model": 1}, "sensor_model must be true or false")]:
         with pytest.raises(ValueError, match=field):
             preset("fast", **bad)
     assert TrainConfig.from_json(config.to_json()) == config

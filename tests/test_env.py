@@ -318,3 +318,22 @@ def test_the_water_echo_is_rejected_with_the_imu_attitude():
     np.testing.assert_array_equal(on, 15.0)
     np.testing.assert_array_equal(on_noisy, 15.0)
     np.testing.assert_allclose(np.min(off), 0.3 / np.tan(0.0524), rtol=1e-3)
+
+
+def test_the_randomised_scan_flickers_cuts_short_and_echoes():
+    """The training randomisation of the boat's scan (any vehicle): every obstacle hidden
+    at flicker 1, the scan cut at a random range at short sight 1,
+    a spurious echo on every beam at 1; all off, the scan is the env's own."""
+    env = NavEnv("agv", builtins=[], sensor_model=True)
+    scenario = load_scenario({"waypoints": [[0, 0], [10, 0]], "bounds": [-2, -2, 12, 2],
+                              "obstacles": [{"type": "circle", "center": [2.0, 0.3], "radius": 0.3}]})
+    arrays = env.scenario_arrays(scenario)
+    reset = jax.jit(lambda p: env.reset_to(jax.random.key(1), p, *arrays)[1].ranges)
+    base = env.default_params
+    clear = np.asarray(reset(base))
+    assert clear.min() < 3.0
+    np.testing.assert_array_equal(reset(base.replace(obstacle_flicker=jnp.float32(1.0))), 3.0)
+    short = np.asarray(reset(base.replace(short_sight_prob=jnp.float32(1.0))))
+    assert np.all((short == clear) | (short == 3.0)) and np.all(short[short < 3.0] <= 3.0)
+    echoes = np.asarray(reset(base.replace(spurious_echo_prob=jnp.float32(1.0))))
+    assert np.all(echoes <= clear) and np.all(echoes < 3.0)
