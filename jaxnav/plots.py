@@ -2,6 +2,7 @@
 
     python -m jaxnav.plots RUN                 # re-plot RUN/training_curves.png from its metrics.jsonl
     python -m jaxnav.plots RUN_A RUN_B ... --out compare.png [--key success_rate]
+    python -m jaxnav.plots --wave-scan OUT.png [--vehicle bream]   # the boat's pitched scan
 
 - ``plot_training_curves``: average max-Q and mean episode return vs training (Fig. 6).
 - ``plot_scenarios``: trajectories (Figs. 5, 7-10): mission waypoints as green squares,
@@ -24,12 +25,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import AGENT_BEAMS, CONTROL_DT_S
-from .autonomy import history_for_width
+from . import AGENT_BEAMS, CONTROL_DT_S, lidar
+from .autonomy import history_for_width, water_returns
 from .presets import get_preset
 from .qnet import input_width, q_values
 from .scenarios import size_bucket
 from .sim import initial_sim_state, rollout, scenario_inputs
+from .world import pack_world
 
 
 def _pyplot():
@@ -169,39 +171,6 @@ def plot_scenarios(weights, scenarios, path: str, vehicle: str | None = None) ->
     return path
 
 
-def _metrics(run: str) -> list:
-    path = os.path.join(run, "metrics.jsonl")
-    if not os.path.isfile(path):
-        raise FileNotFoundError(f"{run}: no metrics.jsonl (not a run folder)")
-    with open(path) as f:
-        return [json.loads(line) for line in f if line.strip()]
-
-
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m jaxnav.plots", description="Re-plot one run's training "
-                                     "curves, or compare several runs, from their metrics.jsonl.")
-    parser.add_argument("runs", nargs="+", help="run folders written by python -m jaxnav.train")
-    parser.add_argument("--out", default=None, help="PNG (default: RUN/training_curves.png for one run)")
-    parser.add_argument("--key", default="success_rate", help="metrics.jsonl key compared across runs")
-    args = parser.parse_args(argv)
-    try:
-        if len(args.runs) == 1 and args.out is None:
-            path = plot_training_curves(_metrics(args.runs[0]), os.path.join(args.runs[0], "training_curves.png"))
-        else:
-            for run in args.runs:
-                _metrics(run)
-            path = compare_runs(args.runs, args.out or "compare.png", args.key)
-    except (FileNotFoundError, json.JSONDecodeError, ImportError) as err:
-        print(f"jaxnav.plots: error: {err}", file=sys.stderr)
-        return 2
-    print(json.dumps({"plot": path}))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
-
-
 def plot_wave_scan(path: str, vehicle: str = "bream", attitudes_deg=((2.0, 1.5), (-2.0, -1.5)), buoys=None,
                    buoy_height_m: float = 0.35, beams: int = 240) -> str:
     """For each (pitch, roll) in ``attitudes_deg`` (REP-103: bow down, starboard down +),
@@ -210,10 +179,6 @@ def plot_wave_scan(path: str, vehicle: str = "bream", attitudes_deg=((2.0, 1.5),
     buoys: (x, y, radius) metres ahead of the vehicle (at the origin, heading +x); the
     LiDAR is the preset's (mount height, range, field of view), cast at ``beams`` beams.
     """
-    from . import lidar
-    from .autonomy import water_returns
-    from .world import pack_world
-
     plt = _pyplot()
     params = get_preset(vehicle).params
     lidar_params, autonomy = params.lidar, params.autonomy
@@ -270,3 +235,47 @@ def plot_wave_scan(path: str, vehicle: str = "bream", attitudes_deg=((2.0, 1.5),
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def _metrics(run: str) -> list:
+    path = os.path.join(run, "metrics.jsonl")
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"{run}: no metrics.jsonl (not a run folder)")
+    with open(path) as f:
+        return [json.loads(line) for line in f if line.strip()]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m jaxnav.plots", description="Re-plot one run's training "
+                                     "curves, or compare several runs, from their metrics.jsonl.")
+    parser.add_argument("runs", nargs="*", help="run folders written by python -m jaxnav.train")
+    parser.add_argument("--wave-scan", default=None, metavar="OUT.png",
+                        help="draw the wave-pitched scan of --vehicle bow down and bow up instead")
+    parser.add_argument("--vehicle", default="bream", help="--wave-scan: vessel preset (wamv, otter, bream)")
+    parser.add_argument("--out", default=None, help="PNG (default: RUN/training_curves.png for one run)")
+    parser.add_argument("--key", default="success_rate", help="metrics.jsonl key compared across runs")
+    args = parser.parse_args(argv)
+    if args.wave_scan is None and not args.runs:
+        parser.error("give run folders, or --wave-scan OUT.png")
+    try:
+        if args.wave_scan is not None:
+            if args.vehicle not in ("wamv", "otter", "bream"):
+                raise ValueError(f"--vehicle {args.vehicle!r}: the wave-pitched scan needs a vessel (wamv, otter, "
+                                 "bream)")
+            path = plot_wave_scan(args.wave_scan, args.vehicle)
+        elif len(args.runs) == 1 and args.out is None:
+            path = plot_training_curves(_metrics(args.runs[0]), os.path.join(args.runs[0], "training_curves.png"))
+        else:
+            for run in args.runs:
+                _metrics(run)
+            path = compare_runs(args.runs, args.out or "compare.png", args.key)
+    except (FileNotFoundError, json.JSONDecodeError, ImportError, ValueError) as err:
+        print(f"jaxnav.plots: error: {err}", file=sys.stderr)
+        return 2
+    print(json.dumps({"plot": path}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+

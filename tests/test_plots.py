@@ -43,3 +43,11 @@ def test_plots_cli_refuses_a_folder_that_is_not_a_run(tmp_path, capsys):
     assert plots.main([str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()
     assert "no metrics.jsonl" in err and len(err.splitlines()) == 1
+
+
+def test_the_wave_scan_figure_and_its_cli(tmp_path):
+    from jaxnav.plots import main
+
+    out = tmp_path / "scan.png"
+    assert main(["--wave-scan", str(out)]) == 0 and out.stat().st_size > 10_000
+    assert main(["--wave-scan", str(out), "--vehicle", "agv"]) == 2
