@@ -171,6 +171,27 @@ def test_moving_obstacles_in_training_follow_the_config_per_vehicle():
         assert gen.min_radius == params.generator.min_radius  # the rest of the layout is the vehicle's
 
 
+def test_the_sensor_randomisation_follows_the_config_per_vehicle():
+    import math
+
+    from jaxnav.config import preset
+    from jaxnav.dqn import with_sensor_model
+    from jaxnav.env import NavEnv
+
+    config = preset("fast", sensor_model=True, gps_noise=0.067, compass_noise_deg=2.0, obstacle_flicker=0.3,
+                    short_sight_prob=0.2, spurious_echo_prob=0.005, max_pitch_deg=3.0, max_roll_deg=1.5,
+                    low_obstacle_prob=0.4)
+    for vehicle, max_range in (("agv", 3.0), ("bream", 15.0)):
+        params = NavEnv(vehicle, builtins=[]).default_params
+        assert with_sensor_model(params, preset("fast")) is params
+        p = with_sensor_model(params, config)
+        np.testing.assert_allclose(
+            [p.gps_noise_std, p.compass_noise_std, p.obstacle_flicker, p.short_sight_prob, p.spurious_echo_prob,
+             p.max_pitch_amplitude, p.max_roll_amplitude, p.low_obstacle_prob],
+            [0.067 * max_range, math.radians(2.0), 0.3, 0.2, 0.005, math.radians(3.0), math.radians(1.5), 0.4],
+            rtol=1e-6)
+
+
 def test_a_policy_file_starts_the_networks_and_a_shorter_history_is_zero_padded(tmp_path):
     from jaxnav.dqn import initial_params
     from jaxnav.policy_file import PolicyError

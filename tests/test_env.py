@@ -337,3 +337,17 @@ def test_the_randomised_scan_flickers_cuts_short_and_echoes():
     assert np.all((short == clear) | (short == 3.0)) and np.all(short[short < 3.0] <= 3.0)
     echoes = np.asarray(reset(base.replace(spurious_echo_prob=jnp.float32(1.0))))
     assert np.all(echoes <= clear) and np.all(echoes < 3.0)
+
+
+def test_fresh_layouts_draw_a_sea_state_and_low_buoys():
+    env = NavEnv("bream", builtins=[], sensor_model=True)
+    params = env.default_params.replace(max_pitch_amplitude=jnp.float32(0.05), max_roll_amplitude=jnp.float32(0.02),
+                                        low_obstacle_prob=jnp.float32(1.0))
+    _, state = jax.jit(jax.vmap(env.reset, (0, None)))(jax.random.split(jax.random.key(4), 512), params)
+    waves = state.env.waves
+    assert 0.0 <= float(waves.pitch_amplitude.min()) and float(waves.pitch_amplitude.max()) <= 0.05
+    assert abs(float(waves.pitch_amplitude.mean()) - 0.025) < 0.003 and float(waves.roll_amplitude.max()) <= 0.02
+    assert float(jnp.std(waves.pitch_phase)) > 1.5  # uniform over the circle: 1.81
+    np.testing.assert_allclose(state.sim.world.circle_height, 0.35)
+    _, calm = jax.jit(jax.vmap(env.reset, (0, None)))(jax.random.split(jax.random.key(4), 8), env.default_params)
+    assert float(jnp.abs(calm.env.waves.pitch_amplitude).max()) == 0.0 and float(calm.sim.world.circle_height.min()) > 1e5
