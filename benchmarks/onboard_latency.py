@@ -10,6 +10,11 @@ the figure is the median over repeats of each repeat's median (this VM's timings
 by a few percent from run to run).
 
     python benchmarks/onboard_latency.py --policy runs/NAME/policy.npz [--calls 5000] [--json OUT]
+        [--imu] [--scan-memory K]
+
+``--imu`` feeds the IMU's pitch and roll (1 and -0.5 degrees) so that every call runs the
+water rejection over the 360 raw beams; ``--scan-memory K`` folds in the returns of the K
+previous ticks (``Autonomy(scan_memory=K)``).
 """
 
 import argparse
@@ -34,15 +39,17 @@ from jaxnav.onboard import Agent, Autonomy  # noqa: E402
 JETSON_NANO_FACTOR = (4.0, 6.0)
 
 
-def time_calls(agent, scans, warmup=100):
+def time_calls(agent, scans, warmup=100, imu=False, scan_memory=0):
     # Every call is an agent tick: the clock advances one agent period per call (the
     # policy's own, which a scan-history policy requires), the fix a little.
-    auto = Autonomy(agent, "wamv", [(40.43, -86.86), (40.431, -86.86)], max_scan_age_s=math.inf)
+    auto = Autonomy(agent, "wamv", [(40.43, -86.86), (40.431, -86.86)], max_scan_age_s=math.inf,
+                    scan_memory=scan_memory)
     period = auto.agent_period_s
+    attitude = (1.0, -0.5) if imu else (None, None)
     times = []
     for k, scan in enumerate(scans):
         t0 = time.perf_counter()
-        auto.step(k * period, 40.43 + 1e-7 * k, -86.86, 0.0, 1.0, scan, -math.pi, math.pi / 180)
+        auto.step(k * period, 40.43 + 1e-7 * k, -86.86, 0.0, 1.0, scan, -math.pi, math.pi / 180, None, *attitude)
         times.append(time.perf_counter() - t0)
     return np.asarray(times[warmup:]) * 1e6
 
@@ -53,6 +60,8 @@ def main():
     parser.add_argument("--calls", type=int, default=5000)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--json", default=None)
+    parser.add_argument("--imu", action="store_true", help="feed pitch and roll: the water rejection runs")
+    parser.add_argument("--scan-memory", type=int, default=0)
     args = parser.parse_args()
     if args.calls <= 100 or args.repeats < 1:
         parser.error("--calls must be over 100 (the first 100 are warm-up) and --repeats at least 1")
@@ -67,9 +76,9 @@ def main():
     water[rng.uniform(size=water.shape) < 0.8] = np.inf
     result = {"benchmark": "onboard_latency", "machine": f"{platform.machine()} {os.cpu_count()} CPU",
               "python": platform.python_version(), "numpy": np.__version__, "calls": args.calls - 100,
-              "repeats": args.repeats}
+              "repeats": args.repeats, "imu": args.imu, "scan_memory": args.scan_memory}
     for name, scans in (("land", land), ("water", water)):
-        runs = [time_calls(agent, scans) for _ in range(args.repeats)]
+        runs = [time_calls(agent, scans, imu=args.imu, scan_memory=args.scan_memory) for _ in range(args.repeats)]
         p50 = [float(np.percentile(us, 50)) for us in runs]
         p99 = [float(np.percentile(us, 99)) for us in runs]
         result[name] = {"p50_us": float(np.median(p50)), "p99_us": float(np.median(p99)),

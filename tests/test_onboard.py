@@ -35,11 +35,14 @@ def policy_file(tmp_path_factory):
 def test_onboard_runs_with_jax_blocked(policy_file):
     path, _, _ = policy_file
     code = BLOCK + ("import json\nfrom jaxnav.onboard.__main__ import selftest\nfrom jaxnav.onboard import Agent\n"
+                    f"print(json.dumps(selftest(Agent({path!r}), 'tests/data/sea_lake.json', 'bream')))\n"
                     f"print(json.dumps(selftest(Agent({path!r}), 'builtin:agv_square_clear', 'agv')))\n"
                     "import sys\nassert not any(m.split('.')[0] in ('jax', 'flax') for m in sys.modules)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 0, out.stderr[-2000:]
-    result = json.loads(out.stdout.strip().splitlines()[-1])
+    sea, result = (json.loads(line) for line in out.stdout.strip().splitlines()[-2:])
+    # The wave-pitched scan and the water rejection ran on the vehicle's side, NumPy only.
+    assert sea["completed"] and not sea["collided"] and sea["vehicle"] == "bream"
     assert result["completed"] and not result["collided"]
     # The drifting-obstacle check ran too (this random policy may or may not avoid it).
     assert result["drifting"]["steps"] > 0 and isinstance(result["drifting"]["collided"], bool)

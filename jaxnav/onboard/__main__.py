@@ -14,7 +14,8 @@ Prints one JSON line of commands per input line.
 
 ``--selftest`` flies the mission of a scenario (default builtin:asv_course_clear for
 vessels, builtin:agv_square_clear for the ground robot) in a NumPy simulation of the
-vehicle and LiDAR, feeding the runtime geodetic fixes and compass headings, and prints
+vehicle and LiDAR (wave-pitched, with the IMU's attitude, when the scenario has a sea
+state: ``sensors.waves`` and ``lidar_height_m``), feeding the runtime geodetic fixes and compass headings, and prints
 a summary (completed, collided, steps); then, under ``drifting``, the same mission with
 one obstacle crossing its first leg at 40 % of the vehicle's cruise speed, timed to
 meet it (a moving obstacle, what the scan history is for).
@@ -38,10 +39,12 @@ from ..scenarios import Obstacle, ScenarioError, load_scenario, size_bucket
 from ..world import advance, footprint_clearance
 
 
-def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool = True) -> dict:
+def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool = True, waves=None) -> dict:
     """Closed loop in NumPy (float64): simulated vehicle + noise-free LiDAR -> ``auto`` ->
     commands -> vehicle dynamics, on ``scenario`` for ``steps`` control steps (default its
     time limit). Feeds ``auto`` geodetic fixes (origin: ``auto.origin``) or ENU metres.
+    waves: a ``lidar.Waves`` sea: the scan is wave-pitched (the preset's mount height and
+    the obstacles' heights) and ``auto`` gets the true pitch and roll as its IMU's.
 
     Returns completed, collided, steps and ``poses`` (T, 3): the vehicle pose (x, y m, yaw
     rad ENU) after each control step that was taken, and ``active`` (T,) bool.
@@ -60,14 +63,18 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
     for k in range(steps):
         t = k * auto.dt
         pose = state.pose
-        ranges = lidar.scan(world, pose[:2], pose[2], params.lidar, AGENT_BEAMS)
+        attitude = None if waves is None else lidar.attitude(waves, params.lidar.tilt, t, np)
+        ranges = lidar.scan(world, pose[:2], pose[2], params.lidar, AGENT_BEAMS, attitude)
+        imu = (None, None) if attitude is None else (math.degrees(attitude[0] - params.lidar.tilt),
+                                                      math.degrees(attitude[1]))
         fix = geo.enu_to_geodetic(pose[0], pose[1], *auto.origin) if geodetic else (pose[0], pose[1])
         if kind == vehicles.DIFF_DRIVE:
             speed = state.velocity[0]
         else:
             g = vehicles.ground_velocity(state, current, np)
             speed = math.cos(pose[2]) * g[0] + math.sin(pose[2]) * g[1]
-        out = auto.step(t, fix[0], fix[1], geo.yaw_to_compass(pose[2]), speed, ranges, angle_min, step_angle)
+        out = auto.step(t, fix[0], fix[1], geo.yaw_to_compass(pose[2]), speed, ranges, angle_min, step_angle, None,
+                        *imu)
         if out["mission_done"]:
             break
         state = vehicles.step(kind, params.dynamics, state, np.asarray(out["command"]), wind, current, auto.dt)
@@ -89,9 +96,14 @@ def selftest(agent, scenario_spec: str | None, vehicle: str | None) -> dict:
     origin = scenario.origin or (40.43, -86.86)
     points = scenario.mission_waypoints()
     lat, lon = geo.enu_to_geodetic(points[:, 0], points[:, 1], *origin)
+    sensors = scenario.sensors
+    # A scenario's sea state: a wave-pitched scan, the true attitude as the IMU's.
+    waves = None if not sensors.waves else lidar.Waves(math.radians(sensors.waves[0]), math.radians(sensors.waves[1]),
+                                                       sensors.waves[2], 0.0, 0.0)
+
     def fly(mission):
-        auto = Autonomy(agent, vehicle, np.stack([lat, lon], 1), origin=origin)
-        result = simulate(auto, mission)
+        auto = Autonomy(agent, vehicle, np.stack([lat, lon], 1), origin=origin, lidar_height_m=sensors.lidar_height_m)
+        result = simulate(auto, mission, waves=waves)
         return {"completed": result["completed"], "collided": result["collided"], "steps": result["steps"],
                 "sim_time_s": round(result["steps"] * auto.dt, 1)}
 
