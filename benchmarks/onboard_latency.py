@@ -39,7 +39,7 @@ from jaxnav.onboard import Agent, Autonomy  # noqa: E402
 JETSON_NANO_FACTOR = (4.0, 6.0)
 
 
-def time_calls(agent, scans, warmup=100, imu=False, scan_memory=0):
+def time_calls(agent, scans, warmup=100, imu=False, scan_memory=None):
     # Every call is an agent tick: the clock advances one agent period per call (the
     # policy's own, which a scan-history policy requires), the fix a little.
     auto = Autonomy(agent, "wamv", [(40.43, -86.86), (40.431, -86.86)], max_scan_age_s=math.inf,
@@ -61,7 +61,7 @@ def main():
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--json", default=None)
     parser.add_argument("--imu", action="store_true", help="feed pitch and roll: the water rejection runs")
-    parser.add_argument("--scan-memory", type=int, default=0)
+    parser.add_argument("--scan-memory", type=int, default=None, help="default: the WAM-V preset's (2)")
     args = parser.parse_args()
     if args.calls <= 100 or args.repeats < 1:
         parser.error("--calls must be over 100 (the first 100 are warm-up) and --repeats at least 1")

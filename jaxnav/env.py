@@ -169,21 +169,23 @@ class NavEnv:
     GPS and compass noise in the pose the autonomy stack sees (``EnvParams``' sigmas,
     ``Environment.waves``); False: a level, ideal plane and the true pose (the paper's sim);
     scan_memory: decisions whose returns the scan keeps (``autonomy.recall``), motion-
-    compensated by odometry (the true displacement, the compass heading); 0: none.
+    compensated by odometry (the true displacement, the compass heading); 0: none; None:
+    the vehicle preset's (2 for the vessels, 0 for the ground robot).
     """
 
     def __init__(self, vehicle: str = "agv", num_beams: int = AGENT_BEAMS, agent_period_steps: int = 5,
                  num_legs: int = 4, slots_per_leg: int = 2, law: str = ILOS, builtins=None, max_circles: int = 16,
                  max_segments: int = 40, max_waypoints: int = 10, scan_history: int = 0, sensor_model: bool = False,
-                 scan_memory: int = 0):
+                 scan_memory: int | None = None):
         if int(scan_history) < 0:
             raise ValueError(f"scan_history must be >= 0, got {scan_history}")
         self.scan_history = int(scan_history)
         self.sensor_model = bool(sensor_model)
+        self.preset: VehiclePreset = get_preset(vehicle)
+        scan_memory = self.preset.scan_memory if scan_memory is None else scan_memory
         if int(scan_memory) < 0:
             raise ValueError(f"scan_memory must be >= 0, got {scan_memory}")
         self.scan_memory = int(scan_memory)
-        self.preset: VehiclePreset = get_preset(vehicle)
         self.kind = self.preset.kind
         self.num_beams = int(num_beams)
         self.agent_period_steps = int(agent_period_steps)

@@ -63,9 +63,10 @@ def _parser():
                         help=f"randomised episodes per scenario (default {DEFAULT_EPISODES}) or per suite "
                              f"condition (default {DEFAULT_SUITE_EPISODES})")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--scan-memory", type=int, default=0, metavar="K",
+    parser.add_argument("--scan-memory", type=int, default=None, metavar="K",
                         help="the scan keeps the returns of the K previous agent ticks, moved by odometry "
-                             "(as onboard.Autonomy(scan_memory=K)); default 0")
+                             "(as onboard.Autonomy(scan_memory=K)); default: the vehicle preset's (vessels 2, "
+                             "ground robot 0)")
     parser.add_argument("--nominal", action="store_true",
                         help="no random draws: every episode the scenario as written, noise-free")
     parser.add_argument("--json", default=None, help="also write the results as JSON to this file")
@@ -81,7 +82,7 @@ def _parser():
 def _check(args):
     if args.vehicle is not None and args.vehicle not in VEHICLES:
         raise EvalError(f"unknown vehicle {args.vehicle!r}; choose one of {', '.join(VEHICLES)}")
-    if args.scan_memory < 0:
+    if args.scan_memory is not None and args.scan_memory < 0:
         raise EvalError(f"--scan-memory must be >= 0, got {args.scan_memory}")
     if args.episodes is not None and args.episodes < 1:
         raise EvalError(f"--episodes must be at least 1, got {args.episodes}")

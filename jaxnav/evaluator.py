@@ -162,11 +162,11 @@ class Evaluator:
     (``size_bucket``); reuse it across scenarios and policies."""
 
     def __init__(self, vehicle: str, episodes: int = 4, num_beams: int = AGENT_BEAMS, agent_period_steps: int = 5,
-                 agent_always: bool = False, scan_memory: int = 0):
+                 agent_always: bool = False, scan_memory: int | None = None):
         """agent_always: the agent commands at every decision (as in training with
         ``ask_always``) instead of only while the gate is open; scan_memory: agent ticks
-        of returns the scan keeps (``NavEnv(scan_memory=K)``)."""
-        self.scan_memory = int(scan_memory)
+        of returns the scan keeps (``NavEnv(scan_memory=K)``; None: the preset's)."""
+        self.scan_memory = None if scan_memory is None else int(scan_memory)
         self.vehicle = vehicle
         self.agent_always = bool(agent_always)
         self.episodes = int(episodes)
@@ -309,7 +309,7 @@ def _device_weights(weights):
 
 @functools.cache
 def shared_evaluator(vehicle: str, episodes: int, num_beams: int = AGENT_BEAMS, agent_period_steps: int = 5,
-                     agent_always: bool = False, scan_memory: int = 0) -> Evaluator:
+                     agent_always: bool = False, scan_memory: int | None = None) -> Evaluator:
     """One ``Evaluator`` per configuration in this process, so that every caller (CLI,
     suite, trainer, tests) reuses its compiled programs."""
     return Evaluator(vehicle, episodes, num_beams, agent_period_steps, agent_always, scan_memory)

@@ -35,6 +35,11 @@ class VehiclePreset:
     name: str
     kind: str  # vehicles.DIFF_DRIVE | vehicles.VESSEL (static)
     params: VehicleParams
+    # Agent ticks of returns the scan keeps (``autonomy.recall``; static: a shape). The
+    # vessels keep 2: a wave-pitched scan loses a low buoy for a tick or two (0.35 m
+    # buoys, a 0.3 m LiDAR, 2 degrees of pitch: 9 of 1,000 missions collided without it,
+    # 0 with it; benchmarks/results/sensors).
+    scan_memory: int = 0
 
     @property
     def capsule(self) -> bool:
@@ -93,7 +98,7 @@ AGV = VehiclePreset(name="agv", kind=V.DIFF_DRIVE, params=VehicleParams(
 ))
 
 _W = V.WAMV
-WAMV = VehiclePreset(name="wamv", kind=V.VESSEL, params=VehicleParams(
+WAMV = VehiclePreset(name="wamv", kind=V.VESSEL, scan_memory=2, params=VehicleParams(
     dynamics=_W,
     # LiDAR heights (the wave-pitched scan; the ground robot keeps the level, ideal plane):
     # BREAM 0.3 m as in the paper; the WAM-V's 2-D LiDAR on its payload tray 1.0 m up
@@ -131,7 +136,7 @@ _SMALL_VESSEL_AUTONOMY = AutonomyParams(safety_threshold=7.0, waypoint_distance=
                                         temp_lookahead=2.5)
 
 _O = V.OTTER
-OTTER = VehiclePreset(name="otter", kind=V.VESSEL, params=VehicleParams(
+OTTER = VehiclePreset(name="otter", kind=V.VESSEL, scan_memory=2, params=VehicleParams(
     dynamics=_O, lidar=LidarParams(max_range=15.0, mount_height=0.5), guidance=_SMALL_VESSEL_GUIDANCE,
     frontseat=_vessel_frontseat(_O, cruise=1.5, heading=_heading_gains(_O, 60.0, 2.0, 40.0, 10.0),
                                 heading_avoid=_heading_gains(_O, 100.0, 2.0, 50.0, 10.0), speed=_SMALL_VESSEL_SPEED),
@@ -139,7 +144,7 @@ OTTER = VehiclePreset(name="otter", kind=V.VESSEL, params=VehicleParams(
 ))
 
 _B = V.BREAM
-BREAM = VehiclePreset(name="bream", kind=V.VESSEL, params=VehicleParams(
+BREAM = VehiclePreset(name="bream", kind=V.VESSEL, scan_memory=2, params=VehicleParams(
     dynamics=_B, lidar=LidarParams(max_range=15.0, mount_height=0.3), guidance=_SMALL_VESSEL_GUIDANCE,
     frontseat=_vessel_frontseat(_B, cruise=1.2, heading=_heading_gains(_B, 120.0, 4.0, 100.0, 20.0),
                                 heading_avoid=_heading_gains(_B, 200.0, 4.0, 120.0, 20.0), speed=_SMALL_VESSEL_SPEED),

@@ -165,13 +165,13 @@ def select(policy_domain: str, only=None) -> list:
 
 
 def run_suite(weights, policy_domain: str, episodes: int = 500, seed: int = 0, progress=None, only=None,
-              scan_memory: int = 0) -> list:
+              scan_memory: int | None = None) -> list:
     """The conditions of both domains (the policy's first; ``only``: see ``select``) ->
     rows: the condition's name, domain, vehicle, ``cross_domain``, description,
     ``evaluator.summarize``'s keys and the wall time.
 
     progress: optional callable(row) after each condition; scan_memory: agent ticks of
-    returns the scan keeps (``NavEnv(scan_memory=K)``)."""
+    returns the scan keeps (``NavEnv(scan_memory=K)``; None: each vehicle preset's)."""
     rows = []
     for cond in select(policy_domain, only):
         start = time.perf_counter()

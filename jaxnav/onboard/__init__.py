@@ -27,7 +27,8 @@ Defined behaviour on bad sensor data (every case is counted in ``out["diagnostic
   ``water_rejected``); a return nearer than the water stays. Without a finite pitch and
   roll the scan is used as it comes and ``no_attitude`` says so.
 
-With ``scan_memory=K`` the scan the agent and the gate read at a tick also holds the
+With ``scan_memory=K`` (default: the preset's, 2 for the vessels, 0 for the ground robot)
+the scan the agent and the gate read at a tick also holds the
 returns of the K previous ticks, moved by dead reckoning (speed along the compass
 heading) into the present (``autonomy.recall``, as the simulator's ``NavEnv(scan_memory=K)``).
 """
@@ -115,7 +116,7 @@ class Autonomy:
     def __init__(self, agent: Agent | None, vehicle: str, mission, loop: bool = False, laps: int = 1,
                  frame: str = "geodetic", origin=None, agent_period_s: float | None = None, law: str = ILOS,
                  max_scan_age_s: float = 1.0, max_fix_speed_mps: float = 15.0, max_fix_rejects: int = 5,
-                 dt: float = CONTROL_DT_S, lidar_height_m: float | None = None, scan_memory: int = 0):
+                 dt: float = CONTROL_DT_S, lidar_height_m: float | None = None, scan_memory: int | None = None):
         self.preset = get_preset(vehicle)
         self.agent = agent
         self.max_scan_age = float(max_scan_age_s)
@@ -146,6 +147,7 @@ class Autonomy:
             self.params = self.params._replace(lidar=self.params.lidar._replace(mount_height=float(lidar_height_m)))
         self.water_check = math.isfinite(self.params.lidar.mount_height)
         self.raw_angles = None
+        scan_memory = self.preset.scan_memory if scan_memory is None else scan_memory
         if int(scan_memory) < 0:
             raise ValueError(f"scan_memory must be >= 0, got {scan_memory}")
         self.memory = empty_memory(int(scan_memory), AGENT_BEAMS, np, np.float64) if scan_memory else None
