@@ -2,7 +2,7 @@
 
     python benchmarks/env_throughput.py [--vehicles agv wamv] [--envs 1 256 1024 4096 16384]
         [--reset-fraction 0.0625] [--scan-history H] [--encounter-prob P] [--drifting-prob P]
-        [--sensor-model] [--json OUT]
+        [--sensor-model] [--scan-memory K] [--json OUT]
 
 Full stack per control step: 24-beam LiDAR against the padded world (16 circle + 40
 segment slots = 56 primitives including the 4 walls), dynamics, ILOS + PID, Algorithm 1,
@@ -16,7 +16,8 @@ of those names do (``dqn.with_moving_obstacles``). ``--sensor-model`` runs the b
 sensor model (``NavEnv(sensor_model=True)``, ``FULL_SENSORS``): the wave-pitched scan at
 the preset's mount height in a random sea up to 4 / 2 degrees of pitch / roll, half the
 circles 0.35 m buoys, water rejection from an IMU with 0.1 degree noise, LiDAR noise
-0.03 m and 2 % dropout, GPS sigma 1.5 m and compass sigma 2 degrees.
+0.03 m and 2 % dropout, GPS sigma 1.5 m and compass sigma 2 degrees. ``--scan-memory K``
+sets the scan memory (default: the preset's, 2 for the vessels, 0 for the ground robot).
 """
 
 import argparse
@@ -38,8 +39,8 @@ from jaxnav.vec import VecEnv
 
 
 def bench(vehicle, num_envs, decisions=20, repeats=3, reset_fraction=1.0, scan_history=0, encounter_prob=0.0,
-          drifting_prob=None, sensor_model=False):
-    env = VecEnv.make(vehicle, scan_history=scan_history, sensor_model=sensor_model)
+          drifting_prob=None, sensor_model=False, scan_memory=None):
+    env = VecEnv.make(vehicle, scan_history=scan_history, sensor_model=sensor_model, scan_memory=scan_memory)
     params = with_moving_obstacles(env.default_params, preset("fast", encounter_prob=encounter_prob,
                                                                drifting_prob=drifting_prob))
     if sensor_model:
@@ -74,7 +75,8 @@ def bench(vehicle, num_envs, decisions=20, repeats=3, reset_fraction=1.0, scan_h
         best = min(best, time.perf_counter() - t0)
     control_steps = num_envs * decisions * env.agent_period_steps
     state_bytes = sum(x.nbytes for x in jax.tree.leaves(state))
-    return {"vehicle": vehicle, "num_envs": num_envs, "sensor_model": sensor_model, "scan_history": scan_history,
+    return {"vehicle": vehicle, "num_envs": num_envs, "sensor_model": sensor_model,
+            "scan_memory": env.env.scan_memory, "scan_history": scan_history,
             "encounter_prob": encounter_prob,
             "drifting_prob": drifting_prob, "resets_per_decision": num_resets, "control_steps_per_s": control_steps / best,
             "decisions_per_s": num_envs * decisions / best, "compile_plus_first_run_s": compile_s,
@@ -95,6 +97,7 @@ def main():
     parser.add_argument("--encounter-prob", type=float, default=0.0)
     parser.add_argument("--drifting-prob", type=float, default=None)
     parser.add_argument("--sensor-model", action="store_true")
+    parser.add_argument("--scan-memory", type=int, default=None)
     parser.add_argument("--json")
     args = parser.parse_args()
     rows = []
@@ -102,7 +105,7 @@ def main():
         for n in args.envs:
             r = bench(v, n, args.decisions, reset_fraction=args.reset_fraction, scan_history=args.scan_history,
                       encounter_prob=args.encounter_prob, drifting_prob=args.drifting_prob,
-                      sensor_model=args.sensor_model)
+                      sensor_model=args.sensor_model, scan_memory=args.scan_memory)
             rows.append(r)
             print(f"{v:5s} envs={n:6d} {r['control_steps_per_s']:12,.0f} control-steps/s  "
                   f"compile+first={r['compile_plus_first_run_s']:.1f}s  state={r['state_bytes_per_env']:.0f} B/env  "

@@ -201,11 +201,13 @@ def water_returns(ranges, offsets, pitch, roll, lidar, autonomy: AutonomyParams,
     ``autonomy.water_rejection`` is 0 or the plane's height is infinite (the ground robot)."""
     xp = xp or namespace(ranges, offsets, pitch, roll)
     predicted = water_range(lidar.mount_height, beam_depression(offsets, pitch + lidar.tilt, roll, xp), xp)
-    finite = xp.isfinite(predicted)
-    window = water_tolerance(xp.where(finite, predicted, 0.0), lidar.mount_height, lidar.noise_std,
-                             autonomy.attitude_std, xp)
-    echo = xp.isfinite(ranges) & (ranges < lidar.max_range)
-    return (autonomy.water_rejection > 0.5) & finite & echo & (xp.abs(ranges - predicted) <= window)
+    # Beyond the range a water echo reads as none anyway; inf - inf is kept out of the sums.
+    near = predicted < lidar.max_range + WATER_WINDOW_FLOOR_M
+    predicted = xp.where(near, predicted, 0.0)
+    window = water_tolerance(predicted, lidar.mount_height, lidar.noise_std, autonomy.attitude_std, xp)
+    echo = ranges < lidar.max_range  # NaN and inf (no echo) are never water
+    gap = xp.abs(xp.where(echo, ranges, 0.0) - predicted)
+    return (autonomy.water_rejection > 0.5) & near & echo & (gap <= window)
 
 
 class ScanMemory(NamedTuple):
@@ -239,15 +241,20 @@ def recall(memory: ScanMemory, ranges, position, heading, fov, max_range, xp=Non
     own range and the remembered points that now lie in it (seen from ``position``,
     ``heading``: the motion since they were seen is compensated)."""
     xp = xp or namespace(ranges, position, heading)
+    hx = scalar_namespace(xp)
     num_beams = ranges.shape[-1]
-    rel = memory.points.reshape(-1, 2) - position
-    distance = xp.sqrt(rel[:, 0] ** 2 + rel[:, 1] ** 2)
-    bearing = wrap_angle(xp.arctan2(rel[:, 1], rel[:, 0]) - heading, xp)
-    sector = xp.floor((bearing + fov / 2) / (fov / num_beams)).astype(np.int32)
-    inside = memory.valid.reshape(-1) & (sector >= 0) & (sector < num_beams)
-    # One-hot over sectors: K B x B values, fewer than the scan's own ray casts.
-    hits = inside[:, None] & (sector[:, None] == xp.arange(num_beams)[None, :])
-    remembered = xp.min(xp.where(hits, distance[:, None], max_range), axis=0)
+    dx = memory.points[..., 0].reshape(-1) - position[0]
+    dy = memory.points[..., 1].reshape(-1) - position[1]
+    # In the body frame, so that the bearing needs no wrapping.
+    c, s = hx.cos(heading), hx.sin(heading)
+    ahead, left = c * dx + s * dy, c * dy - s * dx
+    sector = xp.floor((xp.arctan2(left, ahead) + fov / 2) * (num_beams / fov))
+    # One-hot over sectors (K B x B values, fewer than the scan's own ray casts); a point
+    # outside the field of view or not a return matches no sector. (One ``where`` and the
+    # ``min`` method: on the vehicle each NumPy call's dispatch costs more than its work.)
+    hits = (sector[:, None] == xp.arange(num_beams, dtype=sector.dtype)[None, :]) & memory.valid.reshape(-1, 1)
+    distance = xp.sqrt(ahead * ahead + left * left)
+    remembered = xp.where(hits, distance[:, None], max_range).min(axis=0)
     return xp.minimum(ranges, remembered.astype(ranges.dtype))
 
 

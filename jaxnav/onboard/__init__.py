@@ -151,7 +151,7 @@ class Autonomy:
         if int(scan_memory) < 0:
             raise ValueError(f"scan_memory must be >= 0, got {scan_memory}")
         self.memory = empty_memory(int(scan_memory), AGENT_BEAMS, np, np.float64) if scan_memory else None
-        self.odometry = np.zeros(2)
+        self.odometry = Vec2(0.0, 0.0)
         points = np.asarray(mission, np.float64)
         if points.ndim != 2 or points.shape[1] != 2 or len(points) < 2 or not np.all(np.isfinite(points)):
             raise ValueError("mission must be at least two finite (lat, lon) or (x, y) points")
@@ -273,7 +273,9 @@ class Autonomy:
             yaw = geo.compass_to_yaw(compass_deg % 360.0, xp=sx)
         speed = float(speed) if _finite(speed) else 0.0
         # Dead reckoning, the scan memory's frame: exact over a few ticks, free of GPS noise.
-        self.odometry = self.odometry + speed * self.dt * np.array([math.cos(yaw), math.sin(yaw)])
+        if self.memory is not None:
+            step = speed * self.dt
+            self.odometry = self.odometry + Vec2(step * math.cos(yaw), step * math.sin(yaw))
         self._position(t, lat_or_x, lon_or_y, speed, diag)
         self.heading = yaw
         position = self.position
