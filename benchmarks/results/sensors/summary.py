@@ -1,6 +1,12 @@
-"""Print the boat's-sensors table of the README from this folder's suite JSON files.
+"""Print the boat's-sensors tables of the README from this folder's suite JSON files.
 
-    python benchmarks/results/sensors/summary.py [--rows sea]   # sea: the sea_* conditions only
+    python benchmarks/results/sensors/summary.py [--rows sea|all] [--files A.json B.json ...]
+
+Rows are the first file's conditions (domain:condition); each cell: collisions of the
+episodes (Wilson 95 %) / mean XTE m / agent in command. The default compares the vessel
+suite without and with the scan memory; ``--rows all --files robust_agent.json
+default_agent_asv_suite_memory2.json default_agent_agv_suite_memory0.json`` sets the
+sensor-randomised agent beside the default one.
 """
 
 import argparse
@@ -12,7 +18,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 def _rows(name):
     path = os.path.join(HERE, name)
-    return {r["condition"]: r for r in json.load(open(path))["rows"]} if os.path.exists(path) else {}
+    rows = json.load(open(path))["rows"] if os.path.exists(path) else []
+    return {f"{r['domain']}:{r['condition']}": r for r in rows}
 
 
 def cell(r):
@@ -27,10 +34,11 @@ def main():
                                                         "default_agent_asv_suite_memory2.json"])
     args = parser.parse_args()
     tables = [(name, _rows(name)) for name in args.files]
-    names = [c for c in tables[0][1] if args.rows == "all" or c.startswith("sea_")]
+    names = [c for c in tables[0][1] if args.rows == "all" or c.split(":")[1].startswith("sea_")]
     print("| condition | " + " | ".join(n.removesuffix(".json") for n, _ in tables) + " |")
     print("|---|" + "---|" * len(tables))
     for c in names:
+        # A later file may hold the row under the other domain's files; look in all.
         print(f"| {c} | " + " | ".join(cell(t[c]) if c in t else "-" for _, t in tables) + " |")
 
 

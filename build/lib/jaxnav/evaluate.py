@@ -1,0 +1,187 @@
+"""``python -m jaxnav.evaluate``: run a policy (or none) on scenarios or the robustness suite.
+
+    python -m jaxnav.evaluate --policy P.npz|none --scenario FILE|DIR|builtin:NAME [...]
+        [--domain agv|asv] [--vehicle NAME] [--episodes N] [--seed S] [--nominal]
+        [--json OUT] [--per-episode OUT.jsonl] [--plot OUT.png]
+    python -m jaxnav.evaluate --policy P.npz --suite robustness [--episodes 500] [--seed S]
+        [--conditions NAME,...] [--json OUT] [--markdown OUT.md] [--plot OUT.png]
+
+Prints one JSON object per scenario (DESIGN.md's keys; ``jaxnav.evaluator`` defines
+them). The N episodes really differ: each draws the scenario's ``"disturbances"`` (or
+the domain's default jitter, ``jaxnav.disturb``) and ``"sensors"`` noise from its own
+key; ``--nominal`` switches every draw off and replays the scenario as written. The same
+seed gives the same results. ``--suite robustness`` runs ``jaxnav.suite``'s conditions
+for the policy's domain and the other one and prints a Markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+from . import AGENT_BEAMS, CONTROL_DT_S, DEFAULT_VEHICLE, DOMAINS, VEHICLES, compile_cache, suite
+from .evaluator import EvalError, episode_records, shared_evaluator
+from .plots import plot_scenarios
+from .policy_file import PolicyError, check_observation, load_policy
+from .scenarios import ScenarioError, builtin_names, load_scenario
+
+DEFAULT_EPISODES = 100
+DEFAULT_SUITE_EPISODES = 500
+
+
+def _scenarios(specs):
+    out = []
+    for spec in specs:
+        if not spec.startswith("builtin:") and os.path.isdir(spec):
+            files = sorted(os.path.join(spec, f) for f in os.listdir(spec) if f.endswith(".json"))
+            if not files:
+                raise EvalError(f"{spec}: folder holds no .json scenario files")
+            out.extend(load_scenario(f) for f in files)
+        else:
+            out.append(load_scenario(spec))
+    return out
+
+
+def _parser():
+    parser = argparse.ArgumentParser(prog="python -m jaxnav.evaluate", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--policy", required=True, help="exported policy .npz, a run folder (its policy.npz), or 'none' for no agent")
+    parser.add_argument("--scenario", action="append", default=None,
+                        help="scenario JSON file, folder of JSON files, or builtin:NAME (repeatable; "
+                             "default: every built-in of the domain)")
+    parser.add_argument("--suite", default=None, choices=suite.SUITES,
+                        help="run a named suite of conditions instead of scenarios")
+    parser.add_argument("--conditions", default=None, metavar="NAME[,NAME...]",
+                        help="suite: run only these conditions (NAME or DOMAIN:NAME)")
+    parser.add_argument("--domain", choices=DOMAINS, default=None,
+                        help="scenarios: the domain whose vehicle runs them (default: each scenario's own); "
+                             "suite: the policy's domain, listed first (default: the policy file's)")
+    parser.add_argument("--vehicle", default=None, help=f"vehicle preset: {', '.join(VEHICLES)}")
+    parser.add_argument("--episodes", type=int, default=None,
+                        help=f"randomised episodes per scenario (default {DEFAULT_EPISODES}) or per suite "
+                             f"condition (default {DEFAULT_SUITE_EPISODES})")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--scan-memory", type=int, default=None, metavar="K",
+                        help="the scan keeps the returns of the K previous agent ticks, moved by odometry "
+                             "(as onboard.Autonomy(scan_memory=K)); default: the vehicle preset's (vessels 2, "
+                             "ground robot 0)")
+    parser.add_argument("--nominal", action="store_true",
+                        help="no random draws: every episode the scenario as written, noise-free")
+    parser.add_argument("--json", default=None, help="also write the results as JSON to this file")
+    parser.add_argument("--per-episode", default=None, metavar="OUT.jsonl",
+                        help="write one JSON line per episode (scenario, seed, episode, outcome, XTE, time)")
+    parser.add_argument("--markdown", default=None, help="suite: also write its Markdown table here")
+    parser.add_argument("--plot", default=None,
+                        help="scenarios: trajectory plot PNG of each scenario's nominal run; suite: rates "
+                             "with 95 %% CI whiskers")
+    return parser
+
+
+def _check(args):
+    if args.vehicle is not None and args.vehicle not in VEHICLES:
+        raise EvalError(f"unknown vehicle {args.vehicle!r}; choose one of {', '.join(VEHICLES)}")
+    if args.scan_memory is not None and args.scan_memory < 0:
+        raise EvalError(f"--scan-memory must be >= 0, got {args.scan_memory}")
+    if args.episodes is not None and args.episodes < 1:
+        raise EvalError(f"--episodes must be at least 1, got {args.episodes}")
+    if args.vehicle and args.domain and (args.vehicle == "agv") != (args.domain == "agv"):
+        raise EvalError(f"vehicle {args.vehicle!r} is not a {args.domain} vehicle")
+    if args.suite:
+        clash = [flag for flag, value in (("--scenario", args.scenario), ("--vehicle", args.vehicle),
+                                          ("--nominal", args.nominal), ("--per-episode", args.per_episode))
+                 if value]
+        if clash:
+            raise EvalError(f"--suite runs its own randomised conditions; drop {', '.join(clash)}")
+        if args.policy == "none":
+            raise EvalError("--suite needs a policy file (its domain picks the conditions' order)")
+    elif args.markdown or args.conditions:
+        raise EvalError(f"{'--markdown' if args.markdown else '--conditions'} goes with --suite only")
+
+
+def _policy(path: str):
+    if path == "none":
+        return None, {}
+    if os.path.isdir(path):
+        # A run folder: its selected policy (what python -m jaxnav.train wrote as policy.npz).
+        folder, path = path, os.path.join(path, "policy.npz")
+        if not os.path.isfile(path):
+            raise EvalError(f"{folder}: a folder without policy.npz (not a finished run folder)")
+    weights, manifest = load_policy(path)
+    check_observation(manifest, AGENT_BEAMS, path)
+    return weights, manifest
+
+
+def _run_scenarios(args, weights) -> None:
+    domain = args.domain or ("agv" if args.vehicle in (None, "agv") else "asv")
+    scenarios = _scenarios(args.scenario or ["builtin:" + n for n in builtin_names(domain)])
+    episodes = args.episodes or DEFAULT_EPISODES
+    results, records = [], []
+    for scenario in scenarios:
+        vehicle = args.vehicle or (scenario.vehicle if args.domain in (None, scenario.domain)
+                                   else DEFAULT_VEHICLE[domain])
+        evaluator = shared_evaluator(vehicle, episodes, scan_memory=args.scan_memory)
+        metrics = evaluator.rollout(weights, scenario, args.seed, nominal=args.nominal)
+        result = evaluator.result(scenario, metrics, args.seed, args.nominal)
+        print(json.dumps(result), flush=True)
+        results.append(result)
+        records += episode_records(metrics, CONTROL_DT_S, scenario=scenario.name, vehicle=vehicle, seed=args.seed,
+                                   nominal=args.nominal)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(results, f, indent=2)
+    if args.per_episode:
+        with open(args.per_episode, "w") as f:
+            f.writelines(json.dumps(r) + "\n" for r in records)
+    if args.plot:
+        plot_scenarios(weights, scenarios, args.plot, vehicle=args.vehicle)
+
+
+def _run_suite(args, weights, manifest) -> None:
+    policy_domain = args.domain or manifest.get("trained_with", {}).get("domain") or "agv"
+    policy_domain = "agv" if policy_domain not in DOMAINS else policy_domain
+    episodes = args.episodes or DEFAULT_SUITE_EPISODES
+    start = time.perf_counter()
+    progress = lambda row: print(json.dumps({k: row[k] for k in ("domain", "condition", "vehicle", "episodes",
+                                                                 "success", "collision_rate", "collision_ci95",
+                                                                 "timeout_rate", "mean_xte_m", "wall_s")}),
+                                 file=sys.stderr, flush=True)
+    only = [name.strip() for name in args.conditions.split(",") if name.strip()] if args.conditions else None
+    try:
+        suite.select(policy_domain, only)
+    except ValueError as err:
+        raise EvalError(str(err)) from None
+    rows = suite.run_suite(weights, policy_domain, episodes, args.seed, progress=progress, only=only,
+                           scan_memory=args.scan_memory)
+    table = suite.markdown(rows)
+    print(table, flush=True)
+    meta = {"suite": args.suite, "policy": args.policy, "policy_domain": policy_domain, "episodes": episodes,
+            "seed": args.seed, "wall_s": round(time.perf_counter() - start, 1)}
+    if args.json:
+        suite.write_json(rows, args.json, **meta)
+    if args.markdown:
+        with open(args.markdown, "w") as f:
+            f.write(table + "\n")
+    if args.plot:
+        suite.plot(rows, args.plot, title=f"{os.path.basename(args.policy)}: {episodes} episodes per condition")
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    compile_cache.enable()
+    try:
+        _check(args)
+        weights, manifest = _policy(args.policy)
+        if args.suite:
+            _run_suite(args, weights, manifest)
+        else:
+            _run_scenarios(args, weights)
+    except (EvalError, ScenarioError, PolicyError, OSError) as err:
+        print(f"jaxnav.evaluate: error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

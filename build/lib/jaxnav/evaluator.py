@@ -1,0 +1,339 @@
+"""Batched evaluation under jit: rollouts of a policy (or none) on scenarios and
+procedural layouts, randomised or nominal, summarised as rates with intervals.
+
+Over N episodes: ``success`` and ``mission_completed`` are the share of episodes that
+completed the mission (success: without a collision); ``collisions`` the number of
+episodes that collided, ``collision_rate`` their share, ``timeout_rate`` the share that
+did neither within the time limit; ``success_ci95`` and ``collision_ci95`` Wilson 95 %
+intervals; ``waypoints_reached``, ``sim_time_s``, ``distance_m`` are means per episode;
+``mean_xte_m`` = sum of |y_e| over all control steps / number of steps,
+``mean_xte_active_m`` the same over agent-in-command steps (0 when never active),
+``max_xte_m`` the largest |y_e|; ``active_fraction`` = agent-in-command steps / steps.
+
+Episodes differ: each draws its scenario's disturbances (start, obstacles, wind,
+current; ``disturb``) and sensor noise from its own key; ``nominal`` switches every draw
+off. The agent is consulted as on the vehicle: only while the gate is open (Algorithm
+1), greedy (no exploration), dropout off. ``weights=None`` follows the mission with no agent.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import AGENT_BEAMS, CONTROL_DT_S
+from .autonomy import history_for_width
+from .disturb import disturbance_params, perturb_layout
+from .env import NavEnv
+from .vec import VecEnv
+from .qnet import input_width, q_values
+from .scenarios import BASE_SIZES, load_scenario, size_bucket
+
+
+class EvalError(ValueError):
+    """A scenario or command line the evaluator cannot run; the message names the problem."""
+
+
+# Two-sided 95 % normal quantile, for Wilson score intervals.
+Z95 = 1.959963984540054
+# The evaluator runs its batch through the broad phase only from this many episodes: at
+# 500 (robustness suite, 2-core CPU) it cut runtime by 0-10 % (AGV 1.05 -> 0.9 s, WAM-V
+# 9.0 -> 9.7 s per condition) and cost 11-20 s of compile per program.
+BROADPHASE_MIN_EPISODES = 4096
+
+
+def wilson_interval(successes: int, trials: int, z: float = Z95) -> list:
+    """Wilson score interval [low, high] of a binomial proportion (95 % by default);
+    [0, 1] with no trials."""
+    if trials <= 0:
+        return [0.0, 1.0]
+    p = successes / trials
+    denom = 1.0 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denom
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
+    # At 0 or n successes the bound is exactly 0 or 1 (the formula leaves rounding residue).
+    low = 0.0 if successes == 0 else max(0.0, centre - half)
+    high = 1.0 if successes == trials else min(1.0, centre + half)
+    return [low, high]
+
+
+def make_evaluator(vec: VecEnv, episodes: int):
+    """-> jitted ``run(weights|None, key, params, layout, max_decisions, batched) -> EpisodeMetrics``
+    batched over episodes.
+
+    weights: flat Q-network dict (jnp) or None (no agent); layout: ``env.scenario_arrays``
+    (one layout for every episode), the same with a leading episode axis (``batched``
+    True: one layout per episode) or None (each episode draws its own procedural layout).
+    The loop stops when every episode is done (while_loop), so short missions are cheap.
+    """
+    env = vec.env
+
+    def run(weights, key, params, layout, max_decisions, batched):
+        k_reset, k_loop = jax.random.split(key)
+        reset_keys = jax.random.split(k_reset, episodes)
+        if layout is None:
+            obs, state = jax.vmap(env.reset, (0, None))(reset_keys, params)
+        else:
+            axis = 0 if batched else None
+            reset = jax.vmap(env.reset_to, (0, None, axis, axis, axis, axis, axis))
+            obs, state = reset(reset_keys, params, *layout)
+        step = vec.batch_step_env  # vmapped step_env; broad phase from vec.broadphase_min_envs (bit-identical)
+
+        def act(o):
+            if weights is None:
+                return jnp.full(o.shape[:1], 2, jnp.int32)
+            return jnp.argmax(q_values(weights, o, jnp), axis=-1).astype(jnp.int32)
+
+        def cond(carry):
+            _, _, done, t, _ = carry
+            return (~jnp.all(done)) & (t < max_decisions)
+
+        def body(carry):
+            obs, state, done, t, key = carry
+            key, k = jax.random.split(key)
+            new_obs, new_state, _, terminated, truncated, _ = step(jax.random.split(k, episodes), state, act(obs),
+                                                                  params)
+            keep = lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b)
+            state = jax.tree.map(keep, state, new_state)
+            obs = keep(obs, new_obs)
+            return obs, state, done | terminated | truncated, t + 1, key
+
+        init = (obs, state, jnp.zeros(episodes, bool), jnp.int32(0), k_loop)
+        _, state, _, _, _ = jax.lax.while_loop(cond, body, init)
+        return state.metrics
+
+    return jax.jit(run, static_argnames="batched")
+
+
+def outcomes(metrics) -> np.ndarray:
+    """Per-episode outcome (N,) of str: 'collision', 'success' (mission completed without
+    one) or 'timeout' (neither, within the time limit)."""
+    collided = np.asarray(metrics.collided)
+    completed = np.asarray(metrics.completed)
+    return np.where(collided, "collision", np.where(completed, "success", "timeout"))
+
+
+def summarize(metrics, dt: float) -> dict:
+    m = {k: np.asarray(v) for k, v in metrics._asdict().items()}
+    episodes = int(m["length"].shape[0])
+    steps = max(int(m["length"].sum()), 1)
+    active = int(m["active_steps"].sum())
+    outcome = outcomes(metrics)
+    successes, collisions = int((outcome == "success").sum()), int(m["collided"].sum())
+    return {
+        "episodes": episodes,
+        "success": successes / episodes,
+        "success_ci95": wilson_interval(successes, episodes),
+        "collisions": collisions,
+        "collision_rate": collisions / episodes,
+        "collision_ci95": wilson_interval(collisions, episodes),
+        "timeout_rate": float((outcome == "timeout").mean()),
+        "waypoints_reached": float(m["waypoints"].mean()),
+        "mission_completed": float(m["completed"].mean()),
+        "mean_xte_m": float(m["xte_sum"].sum() / steps),
+        "mean_xte_active_m": float(m["xte_active_sum"].sum() / active) if active else 0.0,
+        "max_xte_m": float(m["xte_max"].max()),
+        "sim_time_s": float(m["length"].mean() * dt),
+        "distance_m": float(m["distance"].mean()),
+        "active_fraction": float(active / steps),
+        "mean_return": float(m["ret"].mean()),
+    }
+
+
+def episode_records(metrics, dt: float, **fields) -> list:
+    """One dict per episode: ``fields`` (scenario, seed...), episode index, outcome,
+    mean and max |XTE| (m), waypoints reached, simulated time (s), distance (m)."""
+    m = {k: np.asarray(v) for k, v in metrics._asdict().items()}
+    outcome = outcomes(metrics)
+    return [dict(fields, episode=i, outcome=str(outcome[i]),
+                 mean_xte_m=float(m["xte_sum"][i] / max(int(m["length"][i]), 1)),
+                 max_xte_m=float(m["xte_max"][i]), waypoints_reached=int(m["waypoints"][i]),
+                 time_s=float(m["length"][i] * dt), distance_m=float(m["distance"][i]))
+            for i in range(outcome.shape[0])]
+
+
+class Evaluator:
+    """Compiled evaluators of one vehicle and episode count, one per padded size
+    (``size_bucket``); reuse it across scenarios and policies."""
+
+    def __init__(self, vehicle: str, episodes: int = 4, num_beams: int = AGENT_BEAMS, agent_period_steps: int = 5,
+                 agent_always: bool = False, scan_memory: int | None = None):
+        """agent_always: the agent commands at every decision (as in training with
+        ``ask_always``) instead of only while the gate is open; scan_memory: agent ticks
+        of returns the scan keeps (``NavEnv(scan_memory=K)``; None: the preset's)."""
+        self.scan_memory = None if scan_memory is None else int(scan_memory)
+        self.vehicle = vehicle
+        self.agent_always = bool(agent_always)
+        self.episodes = int(episodes)
+        self.num_beams, self.agent_period_steps = int(num_beams), int(agent_period_steps)
+        self._sized = {}
+        self.env, self._run = self._for_sizes(BASE_SIZES)
+
+    def _for_sizes(self, sizes, weights=None, sensor_model=False):
+        """-> (env, run) padded to ``sizes`` (circles, segments, waypoints), observing as
+        ``weights`` read (the scan history their input width implies), with or without the
+        boat's sensor model, built once."""
+        history = 0 if weights is None else history_for_width(input_width(weights), self.num_beams)
+        key = (sizes, history, bool(sensor_model))
+        if key not in self._sized:
+            circles, segments, waypoints = sizes
+            env = NavEnv(self.vehicle, num_beams=self.num_beams, agent_period_steps=self.agent_period_steps,
+                         builtins=[], max_circles=circles, max_segments=segments, max_waypoints=waypoints,
+                         scan_history=history, sensor_model=sensor_model, scan_memory=self.scan_memory)
+            self._sized[key] = (env, make_evaluator(
+                VecEnv(env, broadphase_min_envs=BROADPHASE_MIN_EPISODES), self.episodes))
+        return self._sized[key]
+
+    def sizes_for(self, scenario, at_least=BASE_SIZES) -> tuple:
+        """The padded sizes ``rollout`` uses for ``scenario``: its bucket, raised to ``at_least``."""
+        return tuple(max(a, b) for a, b in zip(size_bucket(scenario), at_least))
+
+    def _params(self, env, weights, max_steps: int, lidar_noise=(0.0, 0.0), sensors=None, **overrides):
+        """-> (EnvParams for episodes of ``max_steps`` control steps, their decision count).
+        sensors: a scenario's ``Sensors`` for the sensor model's numbers (mount, GPS,
+        compass, IMU, water rejection); None keeps the preset's and no pose noise."""
+        vehicle = env.preset.params
+        autonomy = vehicle.autonomy
+        if weights is None:
+            # No agent: the gate can never open.
+            autonomy = autonomy._replace(safety_threshold=-1.0)
+        lidar_params = vehicle.lidar._replace(noise_std=float(lidar_noise[0]), dropout_prob=float(lidar_noise[1]))
+        if sensors is not None:
+            if sensors.lidar_height_m is not None:
+                lidar_params = lidar_params._replace(mount_height=float(sensors.lidar_height_m))
+            lidar_params = lidar_params._replace(tilt=math.radians(sensors.lidar_tilt_deg))
+            # The rejection window allows for the IMU the scenario gives (at least the preset's).
+            autonomy = autonomy._replace(
+                water_rejection=float(sensors.water_rejection),
+                attitude_std=max(float(autonomy.attitude_std), math.radians(sensors.imu_noise_std_deg)))
+            overrides = dict(overrides, gps_noise_std=float(sensors.gps_noise_std_m),
+                             compass_noise_std=math.radians(sensors.compass_noise_std_deg),
+                             imu_noise_std=math.radians(sensors.imu_noise_std_deg))
+        params = env.make_params(ask_always=float(self.agent_always and weights is not None),
+                                    max_control_steps=max_steps,
+                                    vehicle=vehicle._replace(autonomy=autonomy, lidar=lidar_params), **overrides)
+        return params, -(-max_steps // env.agent_period_steps)
+
+    def rollout(self, weights, scenario, seed: int = 0, nominal: bool = False, disturbances=None,
+                sizes=BASE_SIZES):
+        """Run ``episodes`` episodes of ``scenario`` -> host EpisodeMetrics (arrays (N,)).
+
+        Randomised (the default): episode i draws its start, obstacles, wind, current
+        (``disturbances``, else the scenario's block, else ``disturb.DEFAULT_DISTURBANCES``
+        of its domain) and the scenario's sensor noise from its own key. ``nominal``:
+        no random draw at all, every episode the scenario as written, noise-free.
+        sizes: the smallest padding to use (a suite pads every scenario alike, so that
+        one compiled program serves them all).
+        """
+        sensors = scenario.sensors
+        sensor_model = uses_sensor_model(scenario)
+        env, run = self._for_sizes(self.sizes_for(scenario, sizes), weights, sensor_model)
+        noise = (0.0, 0.0) if nominal else (sensors.lidar_noise_std_m, sensors.lidar_dropout)
+        # Nominal: the mount, sea state and rejection as written, every noise off.
+        model = None
+        if sensor_model:
+            model = sensors if not nominal else dataclasses.replace(
+                sensors, gps_noise_std_m=0.0, compass_noise_std_deg=0.0, imu_noise_std_deg=0.0)
+        params, decisions = self._params(env, weights, int(math.ceil(scenario.time_limit_s / CONTROL_DT_S)), noise,
+                                         model)
+        try:
+            layout = env.scenario_arrays(scenario)
+        except ValueError as err:
+            raise EvalError(f"scenario {scenario.name!r} does not fit the evaluator: {err}") from None
+        w = _device_weights(weights)
+        key = jax.random.key(seed)
+        if not nominal:
+            world, path, env_arrays, position, heading = layout
+            jitter = jax.tree.map(jnp.asarray, disturbance_params(scenario, env.max_segments, disturbances))
+            keys = jax.random.split(jax.random.fold_in(key, DISTURBANCE_STREAM), self.episodes)
+            world, env_arrays, position, heading = _perturb_batch()(keys, jitter, world, env_arrays, position, heading)
+            path = jax.tree.map(lambda x: jnp.broadcast_to(x, (self.episodes,) + x.shape), path)
+            layout = (world, path, env_arrays, position, heading)
+        return jax.device_get(run(w, key, params, layout, jnp.int32(decisions), batched=not nominal))
+
+    def evaluate(self, weights, scenario, seed: int = 0, nominal: bool = False, disturbances=None) -> dict:
+        """``rollout`` summarised: DESIGN.md's keys, rates with Wilson 95 % intervals."""
+        return self.result(scenario, self.rollout(weights, scenario, seed, nominal, disturbances), seed, nominal)
+
+    def result(self, scenario, metrics, seed: int, nominal: bool) -> dict:
+        """One scenario's result row: its name, the vehicle, seed, nominal and ``summarize``'s keys."""
+        return {"scenario": scenario.name, "vehicle": self.env.preset.name, "nominal": bool(nominal), "seed": seed,
+                **summarize(metrics, CONTROL_DT_S)}
+
+    def rollout_procedural(self, weights, seed: int = 0, max_control_steps: int = 3000, lidar_noise=(0.0, 0.0),
+                           sizes=None, **overrides):
+        """``episodes`` procedural layouts (``generator``), each drawn from its episode's key
+        -> host EpisodeMetrics. overrides: EnvParams fields (generator, max_wind, ...).
+
+        sizes None: layouts drawn inside the evaluator's program (model selection);
+        otherwise drawn apart, from their own key stream (``PROCEDURAL_STREAM``), and run
+        by the program padded to ``sizes`` that scenarios share.
+        """
+        env, run = self._for_sizes(BASE_SIZES if sizes is None else tuple(sizes), weights)
+        params, decisions = self._params(env, weights, int(max_control_steps), lidar_noise,
+                                         generator_prob=1.0, **overrides)
+        w = _device_weights(weights)
+        key = jax.random.key(seed)
+        layout = None
+        if sizes is not None:
+            keys = jax.random.split(jax.random.fold_in(key, PROCEDURAL_STREAM), self.episodes)
+            layout = _layout_batch(env)(keys, params)
+        return jax.device_get(run(w, key, params, layout, jnp.int32(decisions), batched=layout is not None))
+
+    def validate(self, weights, seed: int = 0, max_control_steps: int = 3000, generator=None) -> dict:
+        """Success rate and mean |XTE| (m, every control step) over ``episodes`` procedural
+        layouts (never the built-ins; ``generator``: training's GeneratorParams, default the
+        vehicle's): the trainer's model selection, kept apart from the built-in missions it
+        reports on."""
+        extra = {} if generator is None else {"generator": generator}
+        metrics = self.rollout_procedural(weights, seed, max_control_steps, max_wind=0.0, max_current=0.0, **extra)
+        result = summarize(metrics, CONTROL_DT_S)
+        return {"success": result["success"], "mean_xte_m": result["mean_xte_m"]}
+
+
+def uses_sensor_model(scenario) -> bool:
+    """The scenario asks for the boat's sensors (waves, a mount, GPS or compass noise) or
+    has an obstacle of finite height (only the wave-pitched scan can pass over it)."""
+    return scenario.sensors.sea_state or any(o.height_m is not None for o in scenario.obstacles)
+
+
+def _device_weights(weights):
+    """Flat Q-network weights as device arrays (None: no agent)."""
+    return None if weights is None else {k: jnp.asarray(v) for k, v in weights.items()}
+
+
+@functools.cache
+def shared_evaluator(vehicle: str, episodes: int, num_beams: int = AGENT_BEAMS, agent_period_steps: int = 5,
+                     agent_always: bool = False, scan_memory: int | None = None) -> Evaluator:
+    """One ``Evaluator`` per configuration in this process, so that every caller (CLI,
+    suite, trainer, tests) reuses its compiled programs."""
+    return Evaluator(vehicle, episodes, num_beams, agent_period_steps, agent_always, scan_memory)
+
+
+# Key streams of the evaluation's disturbance and procedural-layout draws, apart from the
+# episodes' own keys (which the nominal run and model selection use as before), and
+# from training (keys split from the seed's) and model selection (seed + 12345).
+DISTURBANCE_STREAM = 0xD157
+PROCEDURAL_STREAM = 0x5017E
+
+
+@functools.cache
+def _layout_batch(env):
+    """Jitted vmapped ``env.random_layout`` over episode keys, one per env."""
+    return jax.jit(jax.vmap(env.random_layout, (0, None)))
+
+
+@functools.cache
+def _perturb_batch():
+    """The jitted per-episode draw (vmapped ``disturb.perturb_layout``), compiled once."""
+    return jax.jit(jax.vmap(perturb_layout, (0, None, None, None, None, None)))
+
+
+def evaluate_builtins(weights, vehicle: str, names, episodes: int = 4, seed: int = 0, evaluator=None) -> list:
+    evaluator = evaluator or shared_evaluator(vehicle, episodes)
+    return [evaluator.evaluate(weights, load_scenario("builtin:" + n), seed) for n in names]

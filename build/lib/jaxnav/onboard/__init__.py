@@ -1,0 +1,319 @@
+"""NumPy-only runtime for the vehicle computer (Jetson): the paper's Figure 2 stack.
+
+Imports NumPy and the project's array-namespace modules only (never JAX, Flax, Optax,
+Brax, Chex or Orbax): the guidance, PID, Algorithm 1, observation and Q-network code
+are the very functions the simulator runs, here under NumPy (beams, network) and the
+scalar namespace ``jaxnav._scalar`` (one vehicle's state: Python floats, ``Vec2``).
+
+    agent = Agent("policy.npz")
+    auto = Autonomy(agent, vehicle="wamv", mission=[(lat, lon), ...], loop=True)
+    out = auto.step(t, lat, lon, compass_deg, speed_mps, ranges, angle_min, angle_increment, scan_time)
+    out["command"]  # (v, omega) for the ground robot, (T_left, T_right) N for a vessel
+
+Defined behaviour on bad sensor data (every case is counted in ``out["diagnostics"]``):
+- ranges NaN/inf: no return (max range); <= 0: invalid, treated as no return.
+- a scan of another length than the first one seen, an empty or non-1-D scan, or non-
+  finite scan metadata: rejected; the last good scan is used while it is younger than
+  ``max_scan_age_s``; after that the vehicle is commanded to stop (zero speed /
+  zero thrust) and ``mode`` is "stale_scan" until a good scan arrives.
+- a scan timestamp older than ``max_scan_age_s``: the same as a missing scan.
+- a GPS fix implying a speed above ``max_fix_speed_mps``: rejected and the position
+  dead-reckoned from the last one; ``max_fix_rejects`` rejections in a row accept the
+  new fix (the vehicle really is there). Non-finite fixes are always rejected.
+- heading outside [0, 360): wrapped; a non-finite heading reuses the last one.
+- water rejection (a LiDAR at a finite ``lidar_height_m``): with the IMU's ``pitch_deg``
+  and ``roll_deg`` (REP-103: bow down, starboard down positive) a raw return within the
+  window of the water's predicted echo for its beam reads as no return (counted in
+  ``water_rejected``); a return nearer than the water stays. Without a finite pitch and
+  roll the scan is used as it comes and ``no_attitude`` says so.
+
+With ``scan_memory=K`` (default: the preset's, 2 for the vessels, 0 for the ground robot)
+the scan the agent and the gate read at a tick also holds the
+returns of the K previous ticks, moved by dead reckoning (speed along the compass
+heading) into the present (``autonomy.recall``, as the simulator's ``NavEnv(scan_memory=K)``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .. import AGENT_BEAMS, CONTROL_DT_S
+from .. import _scalar as sx
+from .. import geo
+from .._scalar import Vec2
+from ..autonomy import (autonomy_init, build_observation, control_step, empty_memory, gate_open, initial_history,
+                        objective_waypoint, push_history, recall, remember, resample_scan, scan_sectors, sector_plan,
+                        water_returns)
+from ..ilos import ILOS, Path
+from ..policy_file import check_observation, load_policy
+from ..presets import get_preset
+from ..qnet import layers, q_values
+
+
+class Agent:
+    """The exported Q-network: observation (4 + B (1 + H),) -> (action, Q-values (5,));
+    H = ``scan_history``, the previous agent ticks' scans the policy reads."""
+
+    def __init__(self, path: str):
+        self.weights, self.manifest = load_policy(path)
+        self.path = path
+        self.num_beams = int(self.manifest["observation"]["num_beams"])
+        self.scan_history = int(self.manifest["observation"]["scan_history"])
+        self.layers = layers(self.weights)
+
+    def q(self, obs):
+        return q_values(self.weights, np.asarray(obs, np.float32), np, prepared=self.layers)
+
+    def act(self, obs):
+        q = self.q(obs)
+        return int(q.argmax()), q
+
+
+class Diagnostics(NamedTuple):
+    """What a call found wrong with its inputs (``out["diagnostics"]``, as a dict)."""
+
+    invalid_returns: int = 0
+    no_returns: int = 0
+    out_of_fov: int = 0
+    rejected_scans: int = 0
+    stale_scan: bool = False
+    rejected_fixes: int = 0
+    dead_reckoned: bool = False
+    heading_wrapped: bool = False
+    heading_invalid: bool = False
+    water_rejected: int = 0
+    no_attitude: bool = False
+
+
+_CLEAN = Diagnostics()._asdict()
+
+
+def _finite(value) -> bool:
+    """A real, finite number (None, strings and NaN/inf are not)."""
+    try:
+        return math.isfinite(value)
+    except TypeError:
+        return False
+
+
+class Autonomy:
+    """Stateful onboard stack (state held between calls).
+
+    vehicle: preset name (its LiDAR range, safety threshold, D, gains, cruise speed);
+    mission: [(lat, lon), ...] degrees, or ENU metres with ``frame="enu"``;
+    origin: ENU origin (lat, lon) (default: the first mission waypoint);
+    lidar_height_m: the scan plane above the water (default: the preset's; the ground
+    robot's is infinite: a level plane, no water rejection).
+
+    The scalar part of the stack (geodesy, Algorithm 1, guidance, PID) runs the
+    simulator's functions over the ``_scalar`` namespace (Python floats, ``Vec2``
+    positions); the beams (resampling, observation, Q-network) over NumPy.
+    """
+
+    def __init__(self, agent: Agent | None, vehicle: str, mission, loop: bool = False, laps: int = 1,
+                 frame: str = "geodetic", origin=None, agent_period_s: float | None = None, law: str = ILOS,
+                 max_scan_age_s: float = 1.0, max_fix_speed_mps: float = 15.0, max_fix_rejects: int = 5,
+                 dt: float = CONTROL_DT_S, lidar_height_m: float | None = None, scan_memory: int | None = None):
+        self.preset = get_preset(vehicle)
+        self.agent = agent
+        self.max_scan_age = float(max_scan_age_s)
+        self.max_fix_speed = float(max_fix_speed_mps)
+        self.max_fix_rejects = int(max_fix_rejects)
+        self.law = law
+        self.dt = float(dt)
+        if agent is not None:
+            check_observation(agent.manifest, AGENT_BEAMS, agent.path)
+            trained = agent.manifest["trained_with"]
+            period = agent_period_s if agent_period_s is not None else trained["agent_period_steps"] * self.dt
+            history_period = float(agent.manifest["observation"]["history_period_s"])
+            if agent.scan_history and abs(float(period) - history_period) > 1e-6:
+                # Its motion cue is the change between scans one agent period apart.
+                raise ValueError(f"{agent.path}: a policy with a scan history of {agent.scan_history} reads scans "
+                                 f"{history_period:g} s apart; agent_period_s {period:g} would change what it sees")
+        else:
+            period = agent_period_s if agent_period_s is not None else 0.5
+        self.agent_period_s = float(period)
+        self.num_beams = AGENT_BEAMS
+        # Without an agent the gate never opens: mission following only.
+        vehicle = self.preset.params
+        self.params = vehicle if agent is not None else vehicle._replace(
+            autonomy=vehicle.autonomy._replace(safety_threshold=-1.0))
+        if lidar_height_m is not None:
+            if not (_finite(lidar_height_m) and float(lidar_height_m) > 0.0):
+                raise ValueError(f"lidar_height_m must be a finite number > 0, got {lidar_height_m!r}")
+            self.params = self.params._replace(lidar=self.params.lidar._replace(mount_height=float(lidar_height_m)))
+        self.water_check = math.isfinite(self.params.lidar.mount_height)
+        self.raw_angles = None
+        scan_memory = self.preset.scan_memory if scan_memory is None else scan_memory
+        if int(scan_memory) < 0:
+            raise ValueError(f"scan_memory must be >= 0, got {scan_memory}")
+        self.memory = empty_memory(int(scan_memory), AGENT_BEAMS, np, np.float64) if scan_memory else None
+        self.odometry = Vec2(0.0, 0.0)
+        points = np.asarray(mission, np.float64)
+        if points.ndim != 2 or points.shape[1] != 2 or len(points) < 2 or not np.all(np.isfinite(points)):
+            raise ValueError("mission must be at least two finite (lat, lon) or (x, y) points")
+        self.frame = frame
+        if frame == "geodetic":
+            self.origin = tuple(map(float, points[0] if origin is None else origin))
+            east, north = geo.geodetic_to_enu(points[:, 0], points[:, 1], *self.origin)
+            points = np.stack([east, north], axis=1)
+        elif frame != "enu":
+            raise ValueError(f"frame must be 'geodetic' or 'enu', got {frame!r}")
+        legs = [points] * laps
+        if loop:
+            legs = [np.concatenate([points, points[:1]])] + [np.concatenate([points[1:], points[:1]])] * (laps - 1)
+        full = np.concatenate(legs)
+        self.path = Path(points=tuple(Vec2(float(x), float(y)) for x, y in full), count=len(full))
+        self.state = None
+        self.last_tick = -math.inf
+        self.last_scan = None
+        self.last_scan_time = -math.inf
+        self.scan_length = None
+        self.scan_geometry, self.sector = None, None
+        self.position = None
+        self.last_fix_time = None
+        self.heading = 0.0
+        self.rejects = 0
+        self.action = 2
+        # The agent-resolution scans of the previous agent ticks, newest first (the
+        # policy's motion cue), kept at every tick whether or not the agent is consulted,
+        # exactly as the simulator keeps them between decisions.
+        self.scan_history = agent.scan_history if agent is not None else 0
+        self.history = None
+
+    # ------------------------------------------------------------------ sensors
+
+    def _position(self, t, a, b, speed, diag):
+        finite = _finite(a) and _finite(b)
+        if self.frame == "geodetic":
+            fix = Vec2(*geo.geodetic_to_enu(float(a), float(b), *self.origin, xp=sx)) if finite else None
+        else:
+            fix = Vec2(float(a), float(b)) if finite else None
+        if fix is not None and not (math.isfinite(fix[0]) and math.isfinite(fix[1])):
+            fix = None
+        if self.position is None:
+            if fix is None:
+                raise ValueError("the first GPS fix must be finite")
+            self.position, self.last_fix_time = fix, t
+            return
+        elapsed = max(t - self.last_fix_time, self.dt)
+        jump = math.hypot(*(fix - self.position)) if fix is not None else math.inf
+        if jump > self.max_fix_speed * elapsed + 1.0 and (self.rejects < self.max_fix_rejects or fix is None):
+            self.rejects += 1
+            step = speed * elapsed
+            self.position = self.position + Vec2(step * math.cos(self.heading), step * math.sin(self.heading))
+            self.last_fix_time = t
+            diag["rejected_fixes"], diag["dead_reckoned"] = self.rejects, True
+            return
+        self.rejects = 0
+        self.position, self.last_fix_time = fix, t
+
+    def _reject_water(self, ranges, pitch_deg, roll_deg, diag):
+        """The raw scan with the water's echoes as no return (inf), from the IMU's attitude."""
+        if not self.water_check:
+            return ranges
+        if not (_finite(pitch_deg) and _finite(roll_deg)):
+            diag["no_attitude"] = True
+            return ranges
+        water = water_returns(ranges, self.raw_angles, math.radians(pitch_deg), math.radians(roll_deg),
+                              self.params.lidar, self.params.autonomy, np)
+        rejected = int(np.count_nonzero(water))
+        diag["water_rejected"] = rejected
+        return np.where(water, np.inf, ranges) if rejected else ranges
+
+    def _scan(self, t, ranges, angle_min, angle_increment, scan_time, diag, pitch_deg=None, roll_deg=None):
+        p = self.params
+        ranges = np.asarray(ranges, np.float64) if ranges is not None else np.zeros(0)
+        ok = ranges.ndim == 1 and ranges.size > 0 and _finite(angle_min) and _finite(angle_increment)
+        if ok and self.scan_length is None:
+            self.scan_length = ranges.size
+        ok = ok and ranges.size == self.scan_length
+        stamp = t if scan_time is None else (float(scan_time) if _finite(scan_time) else math.nan)
+        ok = ok and math.isfinite(stamp) and (t - stamp) <= self.max_scan_age
+        if ok:
+            geometry = (ranges.size, float(angle_min), float(angle_increment))
+            if geometry != self.scan_geometry:
+                self.scan_geometry = geometry
+                self.sector = sector_plan(scan_sectors(ranges.size, geometry[1], geometry[2], self.num_beams,
+                                                       p.autonomy.fov, np), self.num_beams)
+                self.raw_angles = geometry[1] + geometry[2] * np.arange(ranges.size)
+            ranges = self._reject_water(ranges, pitch_deg, roll_deg, diag)
+            sectors, d = resample_scan(ranges, angle_min, angle_increment, self.num_beams, p.autonomy.fov,
+                                       p.lidar.max_range, sector=self.sector)
+            self.last_scan, self.last_scan_time = sectors, stamp
+            diag["invalid_returns"], diag["no_returns"], diag["out_of_fov"] = d.invalid, d.no_return, d.out_of_fov
+        else:
+            diag["rejected_scans"] = 1
+        if self.last_scan is None or t - self.last_scan_time > self.max_scan_age:
+            diag["stale_scan"] = True
+            return None
+        return self.last_scan
+
+    # ------------------------------------------------------------------ one call
+
+    def step(self, t, lat_or_x, lon_or_y, compass_deg, speed, ranges, angle_min, angle_increment,
+             scan_time=None, pitch_deg=None, roll_deg=None) -> dict:
+        """t: seconds; fix in the mission frame; compass_deg clockwise from north; speed m/s
+        along the heading; ranges (N,) metres with beam i at angle_min + i * angle_increment
+        (rad, CCW from the bow); pitch_deg, roll_deg: the IMU's hull attitude (REP-103),
+        for the water rejection (None: not known). Returns mode, command, desired heading/speed, temporary
+        waypoint, action and diagnostics."""
+        diag = dict(_CLEAN)
+        t = float(t)
+        if not _finite(compass_deg):
+            diag["heading_invalid"] = True
+            yaw = self.heading
+        else:
+            compass_deg = float(compass_deg)
+            if not 0.0 <= compass_deg < 360.0:
+                diag["heading_wrapped"] = True
+            yaw = geo.compass_to_yaw(compass_deg % 360.0, xp=sx)
+        speed = float(speed) if _finite(speed) else 0.0
+        # Dead reckoning, the scan memory's frame: exact over a few ticks, free of GPS noise.
+        if self.memory is not None:
+            step = speed * self.dt
+            self.odometry = self.odometry + Vec2(step * math.cos(yaw), step * math.sin(yaw))
+        self._position(t, lat_or_x, lon_or_y, speed, diag)
+        self.heading = yaw
+        position = self.position
+        if self.state is None:
+            self.state = autonomy_init(position, yaw, sx)
+        sectors = self._scan(t, ranges, angle_min, angle_increment, scan_time, diag, pitch_deg, roll_deg)
+        if sectors is None:
+            # No trustworthy picture of the surroundings: stop, hold the state.
+            return {"mode": "stale_scan", "command": [0.0, 0.0], "desired_heading_deg": None, "action": None,
+                    "temp_waypoint": None, "mission_done": bool(self.state.guidance.done), "diagnostics": diag}
+        tick = (t - self.last_tick) >= self.agent_period_s - 1e-9
+        if tick:
+            self.last_tick = t
+        q = None
+        if tick and self.memory is not None:
+            lp = self.params.lidar
+            seen = sectors
+            sectors = recall(self.memory, seen, self.odometry, yaw, self.params.autonomy.fov, lp.max_range, np)
+            self.memory = remember(self.memory, seen, self.odometry, yaw, self.params.autonomy.fov, lp.max_range, np)
+        if tick and self.history is None:
+            self.history = initial_history(sectors, self.scan_history, np)
+        if tick and self.agent is not None and gate_open(self.params.autonomy, sectors, np):
+            goal = objective_waypoint(self.path, self.state.guidance, sx)
+            obs = build_observation(self.params.autonomy, sectors, position, yaw, goal, np,
+                                    history=self.history)
+            self.action, q = self.agent.act(obs)
+        if tick and self.scan_history:
+            self.history = push_history(self.history, sectors, np)
+        command, self.state, (desired, xte, active) = control_step(
+            self.preset.kind, self.params, self.state, sectors, position, yaw, speed, self.path,
+            self.action, tick, self.dt, self.law, xp=sx)
+        temp = None
+        if active:
+            tw = self.state.temp_waypoint
+            temp = list(geo.enu_to_geodetic(tw[0], tw[1], *self.origin, xp=sx)) if self.frame == "geodetic" \
+                else list(tw)
+        return {"mode": "avoid" if active else "mission", "command": list(command),
+                "desired_heading_deg": geo.yaw_to_compass(desired, xp=sx), "cruise_speed": float(
+                    self.params.frontseat.cruise_speed), "action": self.action if active else None,
+                "q_values": None if q is None else q.tolist(), "temp_waypoint": temp,
+                "xte_m": xte, "mission_done": bool(self.state.guidance.done), "diagnostics": diag}

@@ -1,0 +1,184 @@
+"""``python -m jaxnav.onboard``: check a policy on recorded or synthetic data (NumPy only).
+
+    python -m jaxnav.onboard --policy P.npz --replay LOG.jsonl
+    python -m jaxnav.onboard --policy P.npz|none --selftest [--scenario builtin:NAME] [--vehicle NAME]
+
+Replay log format (JSON lines). Line 1, the header:
+    {"vehicle": "wamv", "mission": [[lat, lon], ...], "loop": false, "laps": 1,
+     "lidar_height_m": m (optional, default the preset's)}
+then one line per control step (10 Hz):
+    {"t": s, "lat": deg, "lon": deg, "heading_deg": compass deg, "speed": m/s,
+     "ranges": [m, ...], "angle_min": rad, "angle_increment": rad, "scan_time": s (optional),
+     "pitch_deg": deg, "roll_deg": deg (optional: the IMU, bow down / starboard down +)}
+Prints one JSON line of commands per input line.
+
+``--selftest`` flies the mission of a scenario (default builtin:asv_course_clear for
+vessels, builtin:agv_square_clear for the ground robot) in a NumPy simulation of the
+vehicle and LiDAR (wave-pitched, with the IMU's attitude, when the scenario has a sea
+state: ``sensors.waves`` and ``lidar_height_m``), feeding the runtime geodetic fixes and compass headings, and prints
+a summary (completed, collided, steps); then, under ``drifting``, the same mission with
+one obstacle crossing its first leg at 40 % of the vehicle's cruise speed, timed to
+meet it (a moving obstacle, what the scan history is for).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+
+import numpy as np
+
+from . import Agent, Autonomy
+from .. import AGENT_BEAMS, geo, lidar, vehicles
+from ..policy_file import PolicyError
+from ..presets import get_preset
+from ..scenarios import Obstacle, ScenarioError, load_scenario, size_bucket
+from ..world import advance, footprint_clearance
+
+
+def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool = True, waves=None) -> dict:
+    """Closed loop in NumPy (float64): simulated vehicle + noise-free LiDAR -> ``auto`` ->
+    commands -> vehicle dynamics, on ``scenario`` for ``steps`` control steps (default its
+    time limit). Feeds ``auto`` geodetic fixes (origin: ``auto.origin``) or ENU metres.
+    waves: a ``lidar.Waves`` sea: the scan is wave-pitched (the preset's mount height and
+    the obstacles' heights) and ``auto`` gets the true pitch and roll as its IMU's.
+
+    Returns completed, collided, steps and ``poses`` (T, 3): the vehicle pose (x, y m, yaw
+    rad ENU) after each control step that was taken, and ``active`` (T,) bool.
+    """
+    kind, params = auto.preset.kind, auto.params
+    circles, segments, _ = size_bucket(scenario)
+    world = scenario.world(circles, segments)
+    state = vehicles.initial_state(np.asarray(scenario.start_position, np.float64),
+                                   np.float64(math.radians(scenario.start_heading_deg)), np)
+    # The simulated scan has the agent's own beams at the sector centres.
+    step_angle = params.lidar.fov / AGENT_BEAMS
+    angle_min = -params.lidar.fov / 2 + step_angle / 2
+    wind, current = np.asarray(scenario.wind, float), np.asarray(scenario.current, float)
+    steps = int(round(scenario.time_limit_s / auto.dt)) if steps is None else int(steps)
+    collided, out, poses, active = False, {}, [], []
+    for k in range(steps):
+        t = k * auto.dt
+        pose = state.pose
+        attitude = None if waves is None else lidar.attitude(waves, params.lidar.tilt, t, np)
+        ranges = lidar.scan(world, pose[:2], pose[2], params.lidar, AGENT_BEAMS, attitude)
+        imu = (None, None) if attitude is None else (math.degrees(attitude[0] - params.lidar.tilt),
+                                                      math.degrees(attitude[1]))
+        fix = geo.enu_to_geodetic(pose[0], pose[1], *auto.origin) if geodetic else (pose[0], pose[1])
+        if kind == vehicles.DIFF_DRIVE:
+            speed = state.velocity[0]
+        else:
+            g = vehicles.ground_velocity(state, current, np)
+            speed = math.cos(pose[2]) * g[0] + math.sin(pose[2]) * g[1]
+        out = auto.step(t, fix[0], fix[1], geo.yaw_to_compass(pose[2]), speed, ranges, angle_min, step_angle, None,
+                        *imu)
+        if out["mission_done"]:
+            break
+        state = vehicles.step(kind, params.dynamics, state, np.asarray(out["command"]), wind, current, auto.dt)
+        world = advance(world, auto.dt)
+        poses.append(np.array(state.pose, np.float64))
+        active.append(out["mode"] == "avoid")
+        if footprint_clearance(world, np.asarray(state.pose), params.dynamics.half_length, np) <= params.dynamics.radius:
+            collided = True
+            break
+    return {"completed": bool(out.get("mission_done")), "collided": collided, "steps": len(poses),
+            "poses": np.array(poses).reshape(-1, 3), "active": np.array(active, bool)}
+
+
+def selftest(agent, scenario_spec: str | None, vehicle: str | None) -> dict:
+    """Closed loop in NumPy: simulated vehicle + LiDAR -> Autonomy (geodetic) -> commands."""
+    default = "builtin:agv_square_clear" if vehicle in (None, "agv") else "builtin:asv_course_clear"
+    scenario = load_scenario(scenario_spec or default)
+    vehicle = vehicle or scenario.vehicle
+    origin = scenario.origin or (40.43, -86.86)
+    points = scenario.mission_waypoints()
+    lat, lon = geo.enu_to_geodetic(points[:, 0], points[:, 1], *origin)
+    sensors = scenario.sensors
+    # A scenario's sea state: a wave-pitched scan, the true attitude as the IMU's.
+    waves = None if not sensors.waves else lidar.Waves(math.radians(sensors.waves[0]), math.radians(sensors.waves[1]),
+                                                       sensors.waves[2], 0.0, 0.0)
+
+    def fly(mission):
+        auto = Autonomy(agent, vehicle, np.stack([lat, lon], 1), origin=origin, lidar_height_m=sensors.lidar_height_m)
+        result = simulate(auto, mission, waves=waves)
+        return {"completed": result["completed"], "collided": result["collided"], "steps": result["steps"],
+                "sim_time_s": round(result["steps"] * auto.dt, 1)}
+
+    return {"scenario": scenario.name, "vehicle": vehicle, **fly(scenario),
+            "drifting": fly(crossing_encounter(scenario, vehicle))}
+
+
+def crossing_encounter(scenario, vehicle: str):
+    """``scenario`` plus one circle that crosses its first leg from the left at 40 % of
+    ``vehicle``'s cruise speed, timed to be where the vehicle is (at its cruise speed
+    from the start) when it crosses."""
+    params = get_preset(vehicle).params
+    cruise = float(params.frontseat.cruise_speed)
+    start = np.asarray(scenario.start_position, float)
+    points = scenario.mission_waypoints()
+    end = points[1] if np.allclose(points[0], start) else points[0]
+    leg = end - start
+    length = float(np.linalg.norm(leg))
+    along = leg / length
+    normal = np.array([-along[1], along[0]])
+    # The meeting is at most four LiDAR ranges along the leg, so the obstacle starts at
+    # most 1.6 ranges out (in view before the meeting), at the vehicle's arrival time.
+    along_track = min(length / 2, 4 * float(params.lidar.max_range))
+    speed = 0.4 * cruise
+    travel = speed * along_track / cruise
+    centre = start + along * along_track + normal * travel
+    radius = 0.25 * float(params.autonomy.waypoint_distance)
+    obstacle = Obstacle(kind="circle", center=tuple(map(float, centre)), radius=radius,
+                        velocity=tuple(map(float, -normal * speed)))
+    return dataclasses.replace(scenario, name=scenario.name + "+crossing", obstacles=(*scenario.obstacles, obstacle))
+
+
+def replay(agent, path: str):
+    with open(path) as f:
+        lines = [line for line in f if line.strip()]
+    if not lines:
+        raise ValueError(f"{path}: empty log")
+    try:
+        header = json.loads(lines[0])
+        auto = Autonomy(agent, header.get("vehicle", "wamv"), header["mission"], loop=header.get("loop", False),
+                        laps=header.get("laps", 1), lidar_height_m=header.get("lidar_height_m"))
+    except (json.JSONDecodeError, KeyError, TypeError) as err:
+        raise ValueError(f"{path}:1: bad header ({err}); expected {{\"vehicle\", \"mission\": [[lat, lon], ...]}}")
+    for number, line in enumerate(lines[1:], start=2):
+        try:
+            r = json.loads(line)
+            out = auto.step(r["t"], r["lat"], r["lon"], r["heading_deg"], r.get("speed", 0.0), r.get("ranges"),
+                            r.get("angle_min", 0.0), r.get("angle_increment", 0.0), r.get("scan_time"),
+                            r.get("pitch_deg"), r.get("roll_deg"))
+        except (json.JSONDecodeError, KeyError, TypeError) as err:
+            out = {"mode": "bad_record", "error": f"line {number}: {type(err).__name__}: {err}"}
+        print(json.dumps(dict(out, t=r.get("t") if isinstance(r, dict) else None)), flush=True)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m jaxnav.onboard", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--policy", required=True, help="exported policy .npz, or 'none'")
+    parser.add_argument("--replay", default=None, help="JSON-lines sensor log (format in --help)")
+    parser.add_argument("--selftest", action="store_true")
+    parser.add_argument("--scenario", default=None)
+    parser.add_argument("--vehicle", default=None)
+    args = parser.parse_args(argv)
+    try:
+        agent = None if args.policy == "none" else Agent(args.policy)
+        if args.selftest:
+            print(json.dumps(selftest(agent, args.scenario, args.vehicle)))
+        elif args.replay:
+            replay(agent, args.replay)
+        else:
+            raise ValueError("give --replay LOG.jsonl or --selftest")
+    except (PolicyError, ScenarioError, ValueError, OSError) as err:
+        print(f"jaxnav.onboard: error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
