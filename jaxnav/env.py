@@ -102,7 +102,7 @@ class EpisodeMetrics(NamedTuple):
 class EnvState:
     sim: SimState  # vehicle, autonomy stack, world
     path: Path  # points (W, 2), count ()
-    env: Environment  # wind (2,), current (2,)
+    env: Environment  # wind (2,), current (2,), waves (the sea: amplitudes, period, phases)
     ranges: jax.Array  # (B,) scan at the current pose (what the agent observes)
     history: jax.Array | None  # (H, B) the scans of the H previous decisions, newest first; None for H = 0
     nav_error: jax.Array | None  # (3,) GPS x, y (m) and compass (rad) errors of this decision; None without the sensor model
