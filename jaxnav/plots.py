@@ -196,15 +196,14 @@ def plot_wave_scan(path: str, vehicle: str = "bream", attitudes_deg=((2.0, 1.5),
         predicted = lidar.water_range(lidar_params.mount_height, lidar.beam_depression(offsets, pitch, roll))
         echo = ranges < lidar_params.max_range
         obstacle = echo & ~water
-        passed_over = (level < lidar_params.max_range) & ~(np.abs(ranges - level) < 1e-6)
-        passed_over &= ~(ranges < level)
+        # Past where the level plane met a buoy: the beam went over it.
+        passed_over = (level < lidar_params.max_range) & (ranges > level + 1e-6)
         top, side = axes[row]
         for x, y, r in buoys:
             top.add_patch(plt.Circle((x, y), r, color="tab:red", alpha=0.6))
         xy = lambda rr, mask: (rr[mask] * np.cos(offsets[mask]), rr[mask] * np.sin(offsets[mask]))
-        for mask, colour in ((passed_over, "tab:orange"),):
-            for a, rr in zip(offsets[mask], level[mask]):
-                top.plot([0, rr * math.cos(a)], [0, rr * math.sin(a)], color=colour, lw=0.4, alpha=0.6)
+        for a, rr in zip(offsets[passed_over], level[passed_over]):
+            top.plot([0, rr * math.cos(a)], [0, rr * math.sin(a)], color="tab:orange", lw=0.4, alpha=0.6)
         top.scatter(*xy(ranges, obstacle), s=6, color="black", label="obstacle return", zorder=3)
         top.scatter(*xy(ranges, water), s=8, color="tab:blue", marker="x", label="water echo, rejected", zorder=3)
         top.plot([], [], color="tab:orange", lw=1, label="beam passes over a buoy")
