@@ -28,9 +28,9 @@ Defined behaviour on bad sensor data (every case is counted in ``out["diagnostic
   roll the scan is used as it comes and ``no_attitude`` says so.
 
 With ``scan_memory=K`` (default: the preset's, 2 for the vessels, 0 for the ground robot)
-the scan the agent and the gate read at a tick also holds the
-returns of the K previous ticks, moved by dead reckoning (speed along the compass
-heading) into the present (``autonomy.recall``, as the simulator's ``NavEnv(scan_memory=K)``).
+the scan the agent and the gate read at a tick also holds the returns of the K previous
+ticks, moved by dead reckoning (speed along the compass heading) into the present
+(``autonomy.recall``, as the simulator's ``NavEnv(scan_memory=K)``).
 """
 
 from __future__ import annotations
