@@ -96,6 +96,7 @@ class TrainConfig:
     encounter_prob: float = _field(0.0, "share of procedural obstacles timed to cross, meet head-on or be overtaken on their leg (a third each)")
     obstacle_speed_fraction: float = _field(0.4, "speed of moving obstacles as a share of the vehicle's cruise speed")
     generator_prob: float = _field(0.75, "share of resets drawing a procedural layout instead of a fixed one")
+    scan_memory: int | None = _field(None, "agent ticks of returns the scan keeps (null: the vehicle preset's, 2 vessels, 0 ground)")
     # The boat's sensors (NavEnv(sensor_model=True)) and what they look like to the agent.
     sensor_model: bool = _field(False, "train with the boat's sensors: pitched LiDAR (vessels), water rejection, the noise fields below")
     gps_noise: float = _field(0.0, "sensor_model: GPS sigma per axis per decision, share of the LiDAR range (1 m of 15 m: 0.067)")
@@ -168,6 +169,9 @@ class TrainConfig:
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not (lo <= value <= hi) or not math.isfinite(value):
                 problems.append(f"{name} must be in [{lo}, {hi}], got {value!r}")
+        if self.scan_memory is not None and (not isinstance(self.scan_memory, int) or isinstance(self.scan_memory, bool)
+                                             or self.scan_memory < 0):
+            problems.append(f"scan_memory must be null or a non-negative integer, got {self.scan_memory!r}")
         if self.drifting_prob is not None and (not isinstance(self.drifting_prob, (int, float))
                                                or not 0.0 <= self.drifting_prob <= 1.0):
             problems.append(f"drifting_prob must be null or in [0.0, 1.0], got {self.drifting_prob!r}")

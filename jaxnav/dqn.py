@@ -262,11 +262,12 @@ class Trainer:
         self.config = config.validate()
         if len(config.vehicles) > 1:
             self.env = MixedEnv(config.vehicles, agent_period_steps=config.agent_period_steps,
-                                scan_history=config.scan_history, sensor_model=config.sensor_model)
+                                scan_history=config.scan_history, sensor_model=config.sensor_model,
+                                scan_memory=config.scan_memory)
         else:
             self.env = VecEnv.make(config.vehicle, agent_period_steps=config.agent_period_steps,
                                    builtins=list(config.scenarios) or None, scan_history=config.scan_history,
-                                   sensor_model=config.sensor_model)
+                                   sensor_model=config.sensor_model, scan_memory=config.scan_memory)
         params = self.env.make_params(ask_always=1.0 if config.ask_always else 0.0,
                                       max_control_steps=config.max_control_steps,
                                       generator_prob=float(config.generator_prob),

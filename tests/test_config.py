@@ -28,7 +28,8 @@ def test_config_is_frozen_validated_and_never_mutated():
                                                                       "obstacle_speed_fraction"),
                        ({"obstacle_flicker": 0.2}, "obstacle_flicker need sensor_model true"),
                        ({"sensor_model": True, "spurious_echo_prob": 1.5}, "spurious_echo_prob"),
-                       ({"sensor_model": 1}, "sensor_model must be true or false")]:
+                       ({"sensor_model": 1}, "sensor_model must be true or false"),
+                       ({"scan_memory": -1}, "scan_memory must be null or a non-negative integer")]:
         with pytest.raises(ValueError, match=field):
             preset("fast", **bad)
     assert TrainConfig.from_json(config.to_json()) == config
