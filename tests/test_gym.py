@@ -26,10 +26,11 @@ def test_check_env_and_seeding():
             env.step(bad)
     image = env.render()
     assert image.dtype == np.uint8 and image.ndim == 3 and image.shape[2] == 3 and image.std() > 0
-    # Unseeded copies draw their seeds from entropy: they differ.
-    c, _ = jaxnav.gym.JaxNavGymEnv("agv").reset()
-    d, _ = jaxnav.gym.JaxNavGymEnv("agv").reset()
-    assert not np.array_equal(c, d)
+    # Unseeded copies draw their seeds from entropy: they differ. (Their generators, not
+    # their first observations: two draws of the same built-in start alike, ~2 % of runs.)
+    c, d = jaxnav.gym.JaxNavGymEnv("agv"), jaxnav.gym.JaxNavGymEnv("agv")
+    c.reset(), d.reset()
+    assert c.np_random.bit_generator.state != d.np_random.bit_generator.state
 
 
 def test_make_vec_steps_every_env_and_reports_final_observations():
