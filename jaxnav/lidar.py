@@ -152,6 +152,11 @@ def _visible_band(height, slope, top, xp):
     return xp.where(ideal, 0.0, lo), xp.where(ideal, xp.inf, hi)
 
 
+def _in_band(t, band, xp):
+    """``t`` where it lies within ``band`` = (lo, hi) (``_visible_band``), else inf (missed)."""
+    return xp.where((t >= band[0]) & (t <= band[1]), t, xp.inf)
+
+
 def _segment_t(dx, dy, wx, wy, ex, ey, valid, xp):
     """Ray parameter of the first point on a segment start + u (ex, ey), u in [0, 1]
     (inf: missed), with w = start - origin; terms broadcast as in ``_circle_t``."""
@@ -203,7 +208,7 @@ def cast_rays(world, origin, directions, max_range, vertical=None):
                              band_c)
         t_segment = _segment_t(dx, dy, wx[None], wy[None], ex[None], ey[None], world.seg_valid[None], xp)
         if band_s is not None:
-            t_segment = xp.where((t_segment >= band_s[0]) & (t_segment <= band_s[1]), t_segment, xp.inf)
+            t_segment = _in_band(t_segment, band_s, xp)
         nearest = xp.minimum(xp.min(t_circle, axis=1), xp.min(t_segment, axis=1))
     else:
         # Unrolled over primitives with a running minimum over (B,) beams: XLA fuses it
@@ -220,8 +225,7 @@ def cast_rays(world, origin, directions, max_range, vertical=None):
         for k in range(ex.shape[0]):
             t = _segment_t(dx, dy, wx[k], wy[k], ex[k], ey[k], world.seg_valid[k], xp)
             if vertical is not None:
-                lo, hi = band(world.seg_height[k])
-                t = xp.where((t >= lo) & (t <= hi), t, xp.inf)
+                t = _in_band(t, band(world.seg_height[k]), xp)
             near_segment = xp.minimum(near_segment, t)
         # Joined by a reduction, not an elementwise minimum: a reduction ends an XLA
         # fusion, so the scan is kept in memory; as an elementwise chain XLA fused the
