@@ -11,8 +11,12 @@ import os
 import shutil
 import tempfile
 
-_CACHE = tempfile.mkdtemp(prefix="jaxnav-test-xla-")
-os.environ["JAXNAV_COMPILATION_CACHE"] = _CACHE
+# pytest-xdist workers inherit the controller's environment: one cache for all of them.
+if "PYTEST_XDIST_WORKER" in os.environ and "JAXNAV_COMPILATION_CACHE" in os.environ:
+    _CACHE = os.environ["JAXNAV_COMPILATION_CACHE"]
+else:
+    _CACHE = tempfile.mkdtemp(prefix="jaxnav-test-xla-")
+    os.environ["JAXNAV_COMPILATION_CACHE"] = _CACHE
 
 from jaxnav import compile_cache  # noqa: E402  (after the variable it reads)
 
@@ -20,4 +24,5 @@ compile_cache.enable()
 
 
 def pytest_sessionfinish(session, exitstatus):
-    shutil.rmtree(_CACHE, ignore_errors=True)
+    if "PYTEST_XDIST_WORKER" not in os.environ:
+        shutil.rmtree(_CACHE, ignore_errors=True)
