@@ -111,7 +111,8 @@ def compare_runs(runs: list, path: str, key: str = "success_rate") -> str:
 
 def trajectory(weights, scenario, vehicle: str | None = None, seed: int = 0):
     """Closed-loop noise-free run of one scenario -> dict of NumPy traces (pose, active,
-    temp_waypoint, circles, valid) and the scenario arrays."""
+    temp_waypoint, circles, valid) and the scenario arrays; with the vehicle preset's scan
+    memory, as the evaluation runs it."""
     preset = get_preset(vehicle or scenario.vehicle)
     circles, segments, _ = size_bucket(scenario)
     world, path, env, position, heading = jax.tree.map(jnp.asarray, scenario_inputs(scenario, circles, segments))
@@ -123,7 +124,7 @@ def trajectory(weights, scenario, vehicle: str | None = None, seed: int = 0):
         policy = lambda obs: jnp.argmax(q_values(w, obs, jnp)).astype(jnp.int32)
         history = history_for_width(input_width(weights), AGENT_BEAMS)
     _, trace = jax.jit(lambda s: rollout(preset.kind, preset.params, s, path, env, steps, policy=policy,
-                                         scan_history=history))(state)
+                                         scan_history=history, scan_memory=preset.scan_memory))(state)
     return {k: np.asarray(v) for k, v in trace.items()}
 
 

@@ -11,8 +11,8 @@ import numpy as np
 
 from . import AGENT_BEAMS, CONTROL_DT_S, lidar, vehicles
 from ._xp import materialize, namespace, wrap_angle
-from .autonomy import (AutonomyState, autonomy_init, build_observation, control_step, initial_history,
-                       objective_waypoint, push_history)
+from .autonomy import (AutonomyState, autonomy_init, build_observation, control_step, empty_memory,
+                       initial_history, objective_waypoint, push_history, recall, remember)
 from .ilos import ILOS, Path, active_leg, leg_geometry, pad_path
 from .presets import VehicleParams
 from .world import World, advance, footprint_clearance
@@ -114,12 +114,15 @@ def scenario_waves(scenario) -> lidar.Waves:
 
 def rollout(kind: str, params: VehicleParams, state: SimState, path: Path, env: Environment, steps: int,
             dt: float = CONTROL_DT_S, agent_period_steps: int = 5, policy=None, law: str = ILOS,
-            num_beams: int = AGENT_BEAMS, scan_history: int = 0):
+            num_beams: int = AGENT_BEAMS, scan_history: int = 0, scan_memory: int = 0):
     """Closed loop for ``steps`` control steps under ``jax.lax.scan`` (trace with jit).
 
     policy: None (mission following only: the agent never answers, so the gate never
     arms) or a function obs (4 + B (1 + scan_history),) -> action () int, called at each
     agent tick (the history: the scans of the previous ticks, as ``env.NavEnv`` keeps it).
+    scan_memory: at each agent tick the agent and the gate read the scan with the returns
+    of the ``scan_memory`` previous ticks folded in (``autonomy.recall``), kept in the
+    true pose as ``env.NavEnv(scan_memory=K)`` keeps them (the vehicle: dead reckoning).
     Returns (final state, per-step trace dict of pose, xte, active, collided, done,
     temp_waypoint). Steps after the mission is done or after a collision are frozen.
     """
@@ -127,9 +130,15 @@ def rollout(kind: str, params: VehicleParams, state: SimState, path: Path, env: 
     import jax.numpy as jnp
 
     def body(carry, t):
-        s, finished, history = carry
+        s, finished, history, memory = carry
         ranges = lidar.scan(s.world, s.vehicle.pose[:2], s.vehicle.pose[2], params.lidar, num_beams)
         tick = (t % agent_period_steps) == 0
+        if scan_memory:
+            pose, fov, max_range = s.vehicle.pose, params.lidar.fov, params.lidar.max_range
+            seen = ranges
+            ranges = jnp.where(tick, recall(memory, seen, pose[:2], pose[2], fov, max_range, jnp), seen)
+            memory = jax.tree.map(lambda new, old: jnp.where(tick, new, old),
+                                  remember(memory, seen, pose[:2], pose[2], fov, max_range, jnp), memory)
         history = jnp.where(t == 0, initial_history(ranges, scan_history, jnp), history)
         if policy is None:
             action = jnp.int32(2)
@@ -145,8 +154,10 @@ def rollout(kind: str, params: VehicleParams, state: SimState, path: Path, env: 
         trace = {"pose": new.vehicle.pose, "xte": info["xte"], "active": info["active"] & ~finished,
                  "collided": info["collided"] & ~finished, "valid": ~finished, "leg": new.autonomy.guidance.leg,
                  "temp_waypoint": new.autonomy.temp_waypoint, "circles": new.world.circle_center}
-        return (new, finished | done_now, history), trace
+        return (new, finished | done_now, history, memory), trace
 
-    empty = jnp.zeros((scan_history, num_beams), state.world.circle_radius.dtype)
-    (final, _, _), trace = jax.lax.scan(body, (state, jnp.asarray(False), empty), jnp.arange(steps))
+    dtype = state.world.circle_radius.dtype
+    empty = jnp.zeros((scan_history, num_beams), dtype)
+    memory = empty_memory(scan_memory, num_beams, jnp, dtype) if scan_memory else None
+    (final, *_), trace = jax.lax.scan(body, (state, jnp.asarray(False), empty, memory), jnp.arange(steps))
     return final, trace

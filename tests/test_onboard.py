@@ -182,7 +182,7 @@ from jaxnav.presets import get_preset
 from jaxnav.scenarios import load_scenario
 from jaxnav.sim import initial_sim_state, rollout, scenario_inputs
 
-policy_path, name, steps, out = sys.argv[1:5]
+policy_path, name, steps, out, memory = sys.argv[1:6]
 weights, _ = policy_file.load_policy(policy_path)
 crossing = name.startswith("crossing:")
 scenario = load_scenario(name.removeprefix("crossing:"))
@@ -197,7 +197,7 @@ state = initial_sim_state(world, jnp.asarray(position, jnp.float64), jnp.float64
 w = {k: jnp.asarray(v) for k, v in weights.items()}
 policy = lambda obs: jnp.argmax(qnet.q_values(w, obs.astype(jnp.float32), jnp)).astype(jnp.int32)
 _, trace = jax.jit(lambda s: rollout(preset.kind, preset.params, s, path, env, int(steps), policy=policy,
-                                     scan_history=history))(state)
+                                     scan_history=history, scan_memory=int(memory)))(state)
 np.savez(out, pose=np.asarray(trace["pose"]), valid=np.asarray(trace["valid"]), active=np.asarray(trace["active"]))
 """
 
@@ -211,43 +211,63 @@ def history_policy_file(tmp_path_factory):
     return write_policy(tmp_path_factory.mktemp("history") / "h2.npz", weights, hidden=(32,), scan_history=2)
 
 
-@pytest.mark.parametrize("geodetic,history", [(False, False), (True, False), (False, True)],
-                         ids=["enu", "geodetic", "history-crossing"])
-def test_closed_loop_onboard_matches_the_jax_simulator_step_for_step(policy_file, history_policy_file, tmp_path,
-                                                                     geodetic, history):
+@pytest.fixture(scope="module")
+def memory_policy_file(tmp_path_factory):
+    """A random policy (28 inputs) whose drive past the crossing obstacle the scan memory changes."""
+    from tests.policies import random_weights
+
+    weights = random_weights(width=32, seed=4, scan_history=0)
+    return write_policy(tmp_path_factory.mktemp("memory") / "m.npz", weights, hidden=(32,))
+
+
+@pytest.mark.parametrize("geodetic,history,memory", [(False, False, 0), (True, False, 0), (False, True, 0),
+                                                     (False, False, 2)],
+                         ids=["enu", "geodetic", "history-crossing", "scan-memory"])
+def test_closed_loop_onboard_matches_the_jax_simulator_step_for_step(policy_file, history_policy_file,
+                                                                     memory_policy_file, tmp_path, geodetic, history,
+                                                                     memory):
     """The same mission driven through the NumPy ``Autonomy`` (fed fixes, compass and a
     raw scan, as on the vehicle) and through the JAX simulator (x64) stays within 1e-4 m;
-    with a scan history, the runtime keeps it itself, past an obstacle crossing the leg."""
+    with a scan history, the runtime keeps it itself, past an obstacle crossing the leg;
+    with a scan memory, the runtime's dead reckoning and the simulator's true pose place
+    the remembered returns alike."""
     from jaxnav import geo
     from jaxnav.onboard import Agent, Autonomy
     from jaxnav.onboard.__main__ import crossing_encounter, simulate
     from jaxnav.scenarios import load_scenario
 
-    path = history_policy_file if history else policy_file[0]
-    name, steps = ("crossing:builtin:agv_square_clear", 400) if history else ("builtin:agv_square", 900)
+    path = history_policy_file if history else memory_policy_file if memory else policy_file[0]
+    crossing = history or memory  # a moving obstacle: what the history reads, what the memory misplaces
+    name, steps = ("crossing:builtin:agv_square_clear", 400) if crossing else ("builtin:agv_square", 900)
     out = tmp_path / "jax.npz"
-    subprocess.run([sys.executable, "-c", PARITY_JAX, path, name, str(steps), str(out)], check=True, cwd=ROOT,
-                   capture_output=True)
+    subprocess.run([sys.executable, "-c", PARITY_JAX, path, name, str(steps), str(out), str(memory)], check=True,
+                   cwd=ROOT, capture_output=True)
     reference = np.load(out)
     scenario = load_scenario(name.removeprefix("crossing:"))
-    scenario = crossing_encounter(scenario, "agv") if history else scenario
+    scenario = crossing_encounter(scenario, "agv") if crossing else scenario
     points = scenario.mission_waypoints()
     origin = (40.43, -86.86)
     if geodetic:
         lat, lon = geo.enu_to_geodetic(points[:, 0], points[:, 1], *origin)
         auto = Autonomy(Agent(path), "agv", np.stack([lat, lon], 1), origin=origin)
     else:
-        auto = Autonomy(Agent(path), "agv", points, frame="enu", origin=origin)
+        auto = Autonomy(Agent(path), "agv", points, frame="enu", origin=origin, scan_memory=memory)
     onboard = simulate(auto, scenario, steps, geodetic=geodetic)
     # The JAX rollout still steps the vehicle on the step that ends the mission; compare
     # the steps both took.
     n = min(onboard["steps"], int(reference["valid"].sum()))
-    assert n >= (200 if history else 300), n
+    assert n >= (200 if crossing else 300), n
     assert onboard["active"][:n].sum() >= 10  # the agent really was in command for a while
     np.testing.assert_array_equal(onboard["active"][:n], reference["active"][:n])
     gap = np.max(np.linalg.norm(onboard["poses"][:n, :2] - reference["pose"][:n, :2], axis=1))
     print(f"parity: {n} steps, {int(onboard['active'][:n].sum())} agent steps, max gap {gap:.2e} m")
     assert gap <= 1e-4, gap
+    if memory:  # the memory changed the drive, so the parity covers it
+        plain = simulate(Autonomy(Agent(path), "agv", points, frame="enu", origin=origin, scan_memory=0), scenario,
+                         steps, geodetic=False)
+        m = min(n, plain["steps"])
+        assert m < n or not np.array_equal(plain["active"][:m], onboard["active"][:m]) or np.max(
+            np.abs(plain["poses"][:m] - onboard["poses"][:m])) > 1e-3
 
 
 def test_a_history_policy_refuses_another_agent_period(history_policy_file):
