@@ -27,6 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import AGENT_BEAMS, CONTROL_DT_S
+from . import generator as G
 from .autonomy import history_for_width
 from .disturb import disturbance_params, perturb_layout
 from .env import NavEnv
@@ -285,11 +286,24 @@ class Evaluator:
             layout = _layout_batch(env)(keys, params)
         return jax.device_get(run(w, key, params, layout, jnp.int32(decisions), batched=layout is not None))
 
-    def validate(self, weights, seed: int = 0, max_control_steps: int = 3000, generator=None) -> dict:
+    def validation_steps(self, generator=None) -> int:
+        """Control steps a validation episode may last: 3,000 (300 s), or twice the time the
+        generator's longest loop takes at the vehicle's cruise speed where that is longer.
+        A vessel's 45-80 m course is up to 453 m: 603 s for the WAM-V, 755 s for the BREAM
+        at 1.2 m/s. At 300 s a BREAM run validated 0.0 at every chunk, and model selection
+        kept its first, barely trained checkpoint."""
+        generator = self.env.default_params.generator if generator is None else generator
+        length = G.max_mission_length(generator, self.env.num_legs)
+        cruise = float(self.env.preset.params.frontseat.cruise_speed)
+        return max(3000, math.ceil(2.0 * length / cruise / CONTROL_DT_S))
+
+    def validate(self, weights, seed: int = 0, max_control_steps: int | None = None, generator=None) -> dict:
         """Success rate and mean |XTE| (m, every control step) over ``episodes`` procedural
         layouts (never the built-ins; ``generator``: training's GeneratorParams, default the
         vehicle's): the trainer's model selection, kept apart from the built-in missions it
-        reports on."""
+        reports on. ``max_control_steps`` None: ``validation_steps``."""
+        if max_control_steps is None:
+            max_control_steps = self.validation_steps(generator)
         extra = {} if generator is None else {"generator": generator}
         metrics = self.rollout_procedural(weights, seed, max_control_steps, max_wind=0.0, max_current=0.0, **extra)
         result = summarize(metrics, CONTROL_DT_S)

@@ -80,6 +80,12 @@ def capacity(num_legs: int, slots_per_leg: int) -> tuple:
     return slots, 4 + slots * SEGMENTS_PER_SLOT
 
 
+def max_mission_length(params: GeneratorParams, num_legs: int = 4) -> float:
+    """The longest loop ``generate`` draws (m, host-side): ``num_legs`` chords of a circle
+    of ``max_radius``, whose sum is largest at equal angles (sin is concave)."""
+    return num_legs * 2.0 * float(params.max_radius) * math.sin(math.pi / num_legs)
+
+
 def generate(key, params: GeneratorParams, num_legs: int = 4, slots_per_leg: int = 2,
              max_circles: int | None = None, max_segments: int | None = None) -> Layout:
     """Draw one random layout. Static: ``num_legs``, ``slots_per_leg`` and the padded sizes

@@ -9,6 +9,7 @@ import jax
 import numpy as np
 import pytest
 
+from jaxnav import generator as G
 from jaxnav.env import NavEnv
 from jaxnav.evaluator import episode_records, shared_evaluator, summarize, wilson_interval
 from jaxnav.policy_file import load_policy
@@ -122,3 +123,17 @@ def test_a_three_lap_mission_among_sixty_obstacles_evaluates(agent):
     result = shared_evaluator("agv", 4).evaluate(agent, scenario, seed=0)
     assert result["episodes"] == 4 and result["waypoints_reached"] > 4  # into the second lap at least
     assert dataclasses.replace(scenario, laps=1).num_waypoints == 5
+
+
+def test_validation_lasts_long_enough_for_a_vessel_to_finish_its_longest_loops(evaluator):
+    """Model selection's episodes: a BREAM following the mission alone around open loops
+    at the generator's largest radius (up to 453 m, 377 s at its 1.2 m/s) finishes them
+    all within ``validation_steps`` and none within the 3,000 steps (300 s) every vehicle
+    had before; the ground robot keeps 3,000."""
+    bream = shared_evaluator("bream", 4)
+    loops = bream.env.default_params.generator._replace(min_radius=80.0, occupancy=0.0, walls_prob=0.0)
+    steps = bream.validation_steps(loops)
+    assert steps == math.ceil(2 * G.max_mission_length(loops) / 1.2 / 0.1) == 7543
+    assert bream.validate(None, generator=loops)["success"] == 1.0
+    assert bream.validate(None, generator=loops, max_control_steps=3000)["success"] == 0.0
+    assert evaluator.validation_steps() == 3000

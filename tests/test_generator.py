@@ -107,3 +107,18 @@ def test_no_encounters_leave_the_layout_as_before():
     for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
         np.testing.assert_array_equal(x, y)
     np.testing.assert_array_equal(a.world.seg_velocity, 0.0)
+
+
+def test_max_mission_length_bounds_every_loop_and_is_reached():
+    """The analytic bound (equal chords at the largest radius) holds over 4 x 64 layouts,
+    and the loops drawn at the largest radius come within 3 % of it."""
+    for params in (G.GeneratorParams(), G.GeneratorParams.for_vessel()):
+        bound = G.max_mission_length(params)
+        for fixed in (False, True):
+            drawn = params._replace(min_radius=params.max_radius) if fixed else params
+            wps = np.asarray(_layouts(drawn, seed=5)[0], np.float64)
+            loops = np.linalg.norm(np.roll(wps, -1, axis=1) - wps, axis=-1).sum(axis=1)
+            assert loops.max() <= bound * (1 + 1e-6)
+            if fixed:
+                assert loops.max() >= 0.97 * bound, (loops.max(), bound)
+    assert G.max_mission_length(G.GeneratorParams.for_vessel()) == 4 * 2 * 80.0 * np.sin(np.pi / 4)
