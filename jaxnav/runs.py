@@ -136,6 +136,7 @@ def restore_latest(manager, abstract_state, step: int | None = None, partial: bo
         if step not in steps:
             raise RunError(f"no checkpoint at step {step}; available: {sorted(steps)}")
         steps = [step]
+    layout_changed = []
     for candidate in steps:
         try:
             if partial:
@@ -148,9 +149,24 @@ def restore_latest(manager, abstract_state, step: int | None = None, partial: bo
                                                                           meta=ocp.args.JsonRestore()))
             return restored["state"], restored["meta"]
         except Exception as err:  # noqa: BLE001 - any unreadable checkpoint is skipped, loudly
+            text = str(err)
+            if _STRUCTURE_MISMATCH in text:
+                # Not damage: the training state's layout differs from this version's.
+                layout_changed.append(text.split(":\n", 1)[-1].split(":", 1)[0].strip() or "?")
+                continue
             warnings.warn(f"checkpoint at step {candidate} could not be restored ({type(err).__name__}: "
-                          f"{str(err)[:200]}); trying the previous one", stacklevel=2)
+                          f"{text[:200]}); trying the previous one", stacklevel=2)
+    if layout_changed and len(layout_changed) == len(steps):
+        run_dir = os.path.dirname(os.path.normpath(str(manager.directory)))
+        raise RunError(f"{manager.directory}: the checkpoints hold a training state of another layout (written by "
+                       f"another jaxnav version; first difference: {layout_changed[0]}), so they cannot be resumed "
+                       f"here. The run's policy files still load: fine-tune from them in a new run with "
+                       f"--init-policy {os.path.join(run_dir, 'policy.npz')}")
     raise RunError(f"{manager.directory}: no checkpoint could be restored")
+
+
+# Orbax's message when the saved tree and the one asked for differ in structure.
+_STRUCTURE_MISMATCH = "tree structures do not match"
 
 
 def _restore_args(leaf):

@@ -63,3 +63,25 @@ def test_a_partial_restore_reads_the_named_part_only(tmp_path):
                                      partial=True)
     assert set(part) == {"params"} and meta["env_steps"] == 10 and meta["metrics_lines"] == 3
     assert jnp.array_equal(part["params"]["hidden_0"]["kernel"], params["hidden_0"]["kernel"])
+
+
+def test_checkpoints_of_another_state_layout_are_refused_as_such_not_as_damage(tmp_path):
+    """A run folder written by a version whose training state had other fields (as
+    before the sea state joined it) is refused with one error naming the difference and
+    the way on (its policy files), without a 'could not be restored' warning per step."""
+    import warnings
+
+    config = preset("fast")
+    manager = runs.checkpoint_manager(str(tmp_path), keep=3)
+    old = {"params": {"w": jnp.zeros(3)}, "env_state": {"env": {"wind": jnp.zeros(2)}}}
+    for step in (10, 20):
+        runs.save_checkpoint(manager, step, old, config, 1)
+    new = {"params": {"w": jnp.zeros(3)}, "env_state": {"env": {"wind": jnp.zeros(2), "waves": jnp.zeros(5)}}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(RunError, match=r"another layout .*env_state.env.*--init-policy .*policy\.npz"):
+            runs.restore_latest(manager, runs.abstract_state(new))
+    # The named part still restores alone (what export reads).
+    part, _ = runs.restore_latest(runs.checkpoint_manager(str(tmp_path), keep=3, create=False),
+                                  {"params": runs.abstract_state(old["params"])}, partial=True)
+    assert jnp.array_equal(part["params"]["w"], old["params"]["w"])
