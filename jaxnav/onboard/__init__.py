@@ -30,7 +30,8 @@ Defined behaviour on bad sensor data (every case is counted in ``out["diagnostic
 With ``scan_memory=K`` (default: the preset's, 2 for the vessels, 0 for the ground robot)
 the scan the agent and the gate read at a tick also holds the returns of the K previous
 ticks, moved by dead reckoning (speed along the compass heading) into the present
-(``autonomy.recall``, as the simulator's ``NavEnv(scan_memory=K)``).
+(``autonomy.recall``, as the simulator's ``NavEnv(scan_memory=K)``; kept in place by
+``onboard.memory.ScanMemoryBuffer``, the same arithmetic in fewer NumPy calls).
 """
 
 from __future__ import annotations
@@ -44,13 +45,13 @@ from .. import AGENT_BEAMS, CONTROL_DT_S
 from .. import _scalar as sx
 from .. import geo
 from .._scalar import Vec2
-from ..autonomy import (autonomy_init, build_observation, control_step, empty_memory, gate_open, initial_history,
-                        objective_waypoint, push_history, recall, remember, resample_scan, scan_sectors, sector_plan,
-                        water_returns)
+from ..autonomy import (autonomy_init, build_observation, control_step, gate_open, initial_history, objective_waypoint,
+                        push_history, resample_scan, scan_sectors, sector_plan, water_returns)
 from ..ilos import ILOS, Path
 from ..policy_file import check_observation, load_policy
 from ..presets import get_preset
 from ..qnet import layers, q_values
+from .memory import ScanMemoryBuffer
 
 
 class Agent:
@@ -150,7 +151,8 @@ class Autonomy:
         scan_memory = self.preset.scan_memory if scan_memory is None else scan_memory
         if int(scan_memory) < 0:
             raise ValueError(f"scan_memory must be >= 0, got {scan_memory}")
-        self.memory = empty_memory(int(scan_memory), AGENT_BEAMS, np, np.float64) if scan_memory else None
+        self.memory = ScanMemoryBuffer(int(scan_memory), AGENT_BEAMS, self.params.autonomy.fov,
+                                       self.params.lidar.max_range) if scan_memory else None
         self.odometry = Vec2(0.0, 0.0)
         points = np.asarray(mission, np.float64)
         if points.ndim != 2 or points.shape[1] != 2 or len(points) < 2 or not np.all(np.isfinite(points)):
@@ -291,10 +293,9 @@ class Autonomy:
             self.last_tick = t
         q = None
         if tick and self.memory is not None:
-            lp = self.params.lidar
             seen = sectors
-            sectors = recall(self.memory, seen, self.odometry, yaw, self.params.autonomy.fov, lp.max_range, np)
-            self.memory = remember(self.memory, seen, self.odometry, yaw, self.params.autonomy.fov, lp.max_range, np)
+            sectors = self.memory.recall(seen, self.odometry, yaw)
+            self.memory.remember(seen, self.odometry, yaw)
         if tick and self.history is None:
             self.history = initial_history(sectors, self.scan_history, np)
         if tick and self.agent is not None and gate_open(self.params.autonomy, sectors, np):
