@@ -127,6 +127,10 @@ def save_checkpoint(manager, step: int, state, config: TrainConfig, metrics_line
             os.remove(os.path.join(directory, name))
 
 
+# Orbax's message when the saved tree and the one asked for differ in structure.
+_STRUCTURE_MISMATCH = "tree structures do not match"
+
+
 def restore_latest(manager, abstract_state, step: int | None = None, partial: bool = False):
     """-> (state, meta) from the newest checkpoint that restores (or exactly ``step``).
     ``partial``: ``abstract_state`` names a part of the saved state (a dict of some of its
@@ -163,10 +167,6 @@ def restore_latest(manager, abstract_state, step: int | None = None, partial: bo
                        f"here. The run's policy files still load: fine-tune from them in a new run with "
                        f"--init-policy {os.path.join(run_dir, 'policy.npz')}")
     raise RunError(f"{manager.directory}: no checkpoint could be restored")
-
-
-# Orbax's message when the saved tree and the one asked for differ in structure.
-_STRUCTURE_MISMATCH = "tree structures do not match"
 
 
 def _restore_args(leaf):

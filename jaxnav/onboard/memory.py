@@ -1,8 +1,8 @@
 """The vehicle's scan memory, kept in place: ``autonomy.remember`` and ``autonomy.recall``
-with the same arithmetic in the same order (tested equal, bit for bit), in about a tenth
-of the NumPy calls. On the vehicle each call's dispatch costs more than its work over
-these 24-beam arrays: the shared functions took 94 + 61 us a tick here, against a
-100 ms control period that does not need it but an onboard budget that does."""
+with the same arithmetic in the same order (tested equal, bit for bit), without their
+concatenations and their (K B, B) one-hot. On the vehicle each NumPy call's dispatch
+costs more than its work over these 24-beam arrays: recall + remember took 94 + 61 us a
+tick through the shared functions and 65 + 27 us here (2-core x86, the same session)."""
 
 from __future__ import annotations
 
