@@ -158,6 +158,10 @@ def episode_records(metrics, dt: float, **fields) -> list:
             for i in range(outcome.shape[0])]
 
 
+# A procedural episode's default limit (300 s), also the shortest validation episode.
+PROCEDURAL_STEPS = 3000
+
+
 class Evaluator:
     """Compiled evaluators of one vehicle and episode count, one per padded size
     (``size_bucket``); reuse it across scenarios and policies."""
@@ -266,7 +270,8 @@ class Evaluator:
         return {"scenario": scenario.name, "vehicle": self.env.preset.name, "nominal": bool(nominal), "seed": seed,
                 **summarize(metrics, CONTROL_DT_S)}
 
-    def rollout_procedural(self, weights, seed: int = 0, max_control_steps: int = 3000, lidar_noise=(0.0, 0.0),
+    def rollout_procedural(self, weights, seed: int = 0, max_control_steps: int = PROCEDURAL_STEPS,
+                           lidar_noise=(0.0, 0.0),
                            sizes=None, **overrides):
         """``episodes`` procedural layouts (``generator``), each drawn from its episode's key
         -> host EpisodeMetrics. overrides: EnvParams fields (generator, max_wind, ...).
@@ -295,7 +300,7 @@ class Evaluator:
         generator = self.env.default_params.generator if generator is None else generator
         length = G.max_mission_length(generator, self.env.num_legs)
         cruise = float(self.env.preset.params.frontseat.cruise_speed)
-        return max(3000, math.ceil(2.0 * length / cruise / CONTROL_DT_S))
+        return max(PROCEDURAL_STEPS, math.ceil(2.0 * length / cruise / CONTROL_DT_S))
 
     def validate(self, weights, seed: int = 0, max_control_steps: int | None = None, generator=None) -> dict:
         """Success rate and mean |XTE| (m, every control step) over ``episodes`` procedural

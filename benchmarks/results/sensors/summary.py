@@ -38,7 +38,6 @@ def main():
     print("| condition | " + " | ".join(n.removesuffix(".json") for n, _ in tables) + " |")
     print("|---|" + "---|" * len(tables))
     for c in names:
-        # A later file may hold the row under the other domain's files; look in all.
         print(f"| {c} | " + " | ".join(cell(t[c]) if c in t else "-" for _, t in tables) + " |")
 
 
