@@ -1,0 +1,150 @@
+"""Are the suite's moving-obstacle encounters avoidable within the agent's action set?
+
+An oracle replaces the Q-network: at each decision where the agent is consulted (the
+gate open, Algorithm 1 unchanged), it simulates every candidate plan with the true
+simulator (``NavEnv.step_env``: the same LiDAR, guidance, PID and dynamics, the obstacles'
+true velocities) over ``--horizon`` decisions and takes the first action of the best one.
+A plan is one of the five actions held for 1, 2 or all ``horizon`` decisions, then
+straight (S). Score: a plan that collides loses (earlier is worse); among the rest, the
+larger clearance (capped at ``--safe-clearance`` m) wins, then progress to the objective.
+
+It sees what no agent sees (the future, exactly), so its collision rate is a lower bound
+of what this action set and gate allow on the same episodes (same layouts and keys as
+``jaxnav.evaluate --suite robustness``): what is left over is the encounters' own
+unavoidability, the rest is the agent's to learn.
+
+    python -m benchmarks.encounter_oracle --conditions agv:crossing,agv:head_on --episodes 1000 --json OUT
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import jax
+import jax.numpy as jnp
+
+from jaxnav import CONTROL_DT_S
+from jaxnav import suite as S
+from jaxnav.evaluator import PROCEDURAL_STREAM, _layout_batch, shared_evaluator, summarize
+from jaxnav.vehicles import VESSEL
+from jaxnav.world import footprint_clearance
+
+
+def plans(horizon: int) -> jnp.ndarray:
+    """(P, horizon) int32 action sequences: each action held 1, 2 or ``horizon`` decisions, then S."""
+    rows = []
+    for action in range(5):
+        for hold in sorted({1, 2, horizon}):
+            if action == 2 and hold != horizon:
+                continue
+            rows.append([action if t < hold else 2 for t in range(horizon)])
+    return jnp.asarray(rows, jnp.int32)
+
+
+def make_oracle(env, params, horizon: int, safe_clearance: float):
+    candidates = plans(horizon)
+    half_length = params.vehicle.dynamics.half_length if env.kind == VESSEL else 0.0
+    radius = params.vehicle.dynamics.radius
+
+    def score(key, state, plan):
+        def body(s, a):
+            s2 = env.step_env(key, s, a, params)[1]
+            gap = footprint_clearance(s2.sim.world, s2.sim.vehicle.pose, half_length, jnp) - radius
+            return s2, (s2.metrics.collided, gap)
+
+        final, (collided, gap) = jax.lax.scan(body, state, plan)
+        hit = jnp.any(collided)
+        first_hit = jnp.argmax(collided)
+        goal = env_goal(final)
+        progress = -jnp.linalg.norm(goal - final.sim.vehicle.pose[:2])
+        safe = jnp.minimum(jnp.min(gap), safe_clearance)
+        return jnp.where(hit, -1e3 + 10.0 * first_hit, 10.0 * safe + 0.01 * progress)
+
+    def env_goal(state):
+        from jaxnav.autonomy import objective_waypoint
+        return objective_waypoint(state.path, state.sim.autonomy.guidance, jnp)
+
+    def act(key, state):
+        scores = jax.vmap(score, (None, None, 0))(key, state, candidates)
+        return candidates[jnp.argmax(scores), 0]
+
+    return act
+
+
+def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: float, always: bool = False):
+    evaluator = shared_evaluator(cond.vehicle, episodes)
+    env, _ = evaluator._for_sizes(S.SUITE_SIZES)
+    # Any non-None weights: the gate arms as it does for an agent.
+    params, decisions = evaluator._params(env, {}, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise,
+                                          generator_prob=1.0, **cond.overrides)
+    if always:
+        params = params.replace(ask_always=1.0)
+    key = jax.random.key(seed)
+    keys = jax.random.split(jax.random.fold_in(key, PROCEDURAL_STREAM), episodes)
+    layout = _layout_batch(env)(keys, params)
+    act = make_oracle(env, params, horizon, safe_clearance)
+
+    @jax.jit
+    def run(key, layout):
+        k_reset, k_loop = jax.random.split(key)
+        reset = jax.vmap(env.reset_to, (0, None, 0, 0, 0, 0, 0))
+        _, state = reset(jax.random.split(k_reset, episodes), params, *layout)
+
+        def cond_fn(carry):
+            _, done, t, _ = carry
+            return (~jnp.all(done)) & (t < decisions)
+
+        def body(carry):
+            state, done, t, key = carry
+            key, k_step, k_plan = jax.random.split(key, 3)
+            action = jax.vmap(act)(jax.random.split(k_plan, episodes), state)
+            _, new_state, _, terminated, truncated, _ = jax.vmap(env.step_env, (0, 0, 0, None))(
+                jax.random.split(k_step, episodes), state, action, params)
+            keep = lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b)
+            return jax.tree.map(keep, state, new_state), done | terminated | truncated, t + 1, key
+
+        state, _, _, _ = jax.lax.while_loop(cond_fn, body, (state, jnp.zeros(episodes, bool), jnp.int32(0), k_loop))
+        return state.metrics
+
+    return jax.device_get(run(key, layout))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--conditions", default="agv:crossing,agv:head_on,agv:overtaking,agv:drifting")
+    ap.add_argument("--episodes", type=int, default=1000)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--horizon", type=int, default=6, help="decisions simulated ahead (0.5 s each)")
+    ap.add_argument("--safe-clearance", type=float, default=0.5, help="m of clearance beyond which plans tie")
+    ap.add_argument("--always", action="store_true",
+                    help="the oracle commands at every decision (the gate held open), not only within the gate")
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args(argv)
+    only = [c for c in args.conditions.split(",") if c]
+    rows = []
+    for domain in ("agv", "asv"):
+        for cond in S.select(domain, [c for c in only if c.startswith(domain + ":")]) if any(
+                c.startswith(domain + ":") for c in only) else []:
+            if cond.domain != domain or cond.kind != "procedural":
+                continue
+            start = time.perf_counter()
+            metrics = run_condition(cond, args.episodes, args.seed, args.horizon, args.safe_clearance,
+                                    args.always)
+            row = {"condition": f"{cond.domain}:{cond.name}", "vehicle": cond.vehicle, "policy": "oracle",
+                   "horizon": args.horizon, "safe_clearance": args.safe_clearance,
+                   "always": args.always,
+                   **summarize(metrics, CONTROL_DT_S), "wall_s": round(time.perf_counter() - start, 1)}
+            rows.append(row)
+            print(json.dumps({k: row[k] for k in ("condition", "episodes", "collisions", "collision_ci95",
+                                                  "success", "timeout_rate", "mean_xte_m", "wall_s")
+                              if k in row}), flush=True)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"command": "python -m benchmarks.encounter_oracle", "args": vars(args), "rows": rows}, f,
+                      indent=1)
+
+
+if __name__ == "__main__":
+    main()
