@@ -9,6 +9,7 @@
 set -euo pipefail
 name=$1; seconds=$2; shift 2
 here=$(cd "$(dirname "$0")" && pwd)
+results=$here/privileged
 repo=$(git -C "$here" rev-parse --show-toplevel)
 scratch=$(mktemp -d)
 git -C "$repo" worktree add -q --detach "$scratch/tree" HEAD
@@ -16,8 +17,8 @@ trap 'git -C "$repo" worktree remove --force "$scratch/tree"; rm -rf "$scratch"'
 cd "$scratch/tree"
 git apply "$here/privileged_future_scan.patch"
 export JAXNAV_PRIVILEGED=$seconds
-python -m jaxnav.train --out "$scratch/run" --no-progress --eval-episodes 0 "$@" > "$here/$name.train.json"
+python -m jaxnav.train --out "$scratch/run" --no-progress --eval-episodes 0 "$@" > "$results/$name.train.json"
 python -m jaxnav.evaluate --policy "$scratch/run" --suite robustness --episodes 1000 \
   --conditions agv:static,agv:dense_clutter,agv:drifting,agv:crossing,agv:head_on,agv:overtaking \
-  --json "$here/$name.json" --markdown "$here/$name.md" > /dev/null
-cp "$scratch/run/metrics.jsonl" "$here/$name.metrics.jsonl"
+  --json "$results/$name.json" --markdown "$results/$name.md" > /dev/null
+cp "$scratch/run/metrics.jsonl" "$results/$name.metrics.jsonl"
