@@ -4,7 +4,8 @@
 # rows by the TRUE scan of the world advanced SECONDS ahead (the obstacles' exact future,
 # which no vehicle has); the variant trains with FLAGS (which must include
 # --scan-history >= 1) and runs the ground robot's static and moving suite conditions at
-# 1,000 episodes, observing the same way.
+# 1,000 episodes, observing the same way. With JAXNAV_PRIVILEGED_STATE=1 and H >= 2 the
+# second row holds the vehicle's own motion and its last command instead.
 #   bash benchmarks/results/moving/privileged.sh NAME SECONDS [TRAIN FLAGS...]
 set -euo pipefail
 name=$1; seconds=$2; shift 2
