@@ -27,6 +27,7 @@ import jax.numpy as jnp
 
 from jaxnav import CONTROL_DT_S
 from jaxnav import suite as S
+from jaxnav.autonomy import objective_waypoint
 from jaxnav.evaluator import PROCEDURAL_STREAM, _layout_batch, shared_evaluator, summarize
 from jaxnav.vehicles import VESSEL
 from jaxnav.world import footprint_clearance
@@ -49,22 +50,19 @@ def make_oracle(env, params, horizon: int, safe_clearance: float):
     radius = params.vehicle.dynamics.radius
 
     def score(key, state, plan):
-        def body(s, a):
-            s2 = env.step_env(key, s, a, params)[1]
+        def body(s, xs):
+            a, t = xs
+            s2 = env.step_env(jax.random.fold_in(key, t), s, a, params)[1]
             gap = footprint_clearance(s2.sim.world, s2.sim.vehicle.pose, half_length, jnp) - radius
             return s2, (s2.metrics.collided, gap)
 
-        final, (collided, gap) = jax.lax.scan(body, state, plan)
+        final, (collided, gap) = jax.lax.scan(body, state, (plan, jnp.arange(plan.shape[0])))
         hit = jnp.any(collided)
         first_hit = jnp.argmax(collided)
-        goal = env_goal(final)
+        goal = objective_waypoint(final.path, final.sim.autonomy.guidance, jnp)
         progress = -jnp.linalg.norm(goal - final.sim.vehicle.pose[:2])
         safe = jnp.minimum(jnp.min(gap), safe_clearance)
         return jnp.where(hit, -1e3 + 10.0 * first_hit, 10.0 * safe + 0.01 * progress)
-
-    def env_goal(state):
-        from jaxnav.autonomy import objective_waypoint
-        return objective_waypoint(state.path, state.sim.autonomy.guidance, jnp)
 
     def act(key, state):
         scores = jax.vmap(score, (None, None, 0))(key, state, candidates)
@@ -73,14 +71,12 @@ def make_oracle(env, params, horizon: int, safe_clearance: float):
     return act
 
 
-def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: float, always: bool = False):
+def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: float):
     evaluator = shared_evaluator(cond.vehicle, episodes)
     env, _ = evaluator._for_sizes(S.SUITE_SIZES)
     # Any non-None weights: the gate arms as it does for an agent.
     params, decisions = evaluator._params(env, {}, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise,
                                           generator_prob=1.0, **cond.overrides)
-    if always:
-        params = params.replace(ask_always=1.0)
     key = jax.random.key(seed)
     keys = jax.random.split(jax.random.fold_in(key, PROCEDURAL_STREAM), episodes)
     layout = _layout_batch(env)(keys, params)
@@ -118,8 +114,6 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--horizon", type=int, default=6, help="decisions simulated ahead (0.5 s each)")
     ap.add_argument("--safe-clearance", type=float, default=0.5, help="m of clearance beyond which plans tie")
-    ap.add_argument("--always", action="store_true",
-                    help="the oracle commands at every decision (the gate held open), not only within the gate")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     only = [c for c in args.conditions.split(",") if c]
@@ -130,11 +124,9 @@ def main(argv=None):
             if cond.domain != domain or cond.kind != "procedural":
                 continue
             start = time.perf_counter()
-            metrics = run_condition(cond, args.episodes, args.seed, args.horizon, args.safe_clearance,
-                                    args.always)
+            metrics = run_condition(cond, args.episodes, args.seed, args.horizon, args.safe_clearance)
             row = {"condition": f"{cond.domain}:{cond.name}", "vehicle": cond.vehicle, "policy": "oracle",
                    "horizon": args.horizon, "safe_clearance": args.safe_clearance,
-                   "always": args.always,
                    **summarize(metrics, CONTROL_DT_S), "wall_s": round(time.perf_counter() - start, 1)}
             rows.append(row)
             print(json.dumps({k: row[k] for k in ("condition", "episodes", "collisions", "collision_ci95",
