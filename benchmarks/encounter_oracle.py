@@ -116,22 +116,18 @@ def main(argv=None):
     ap.add_argument("--safe-clearance", type=float, default=0.5, help="m of clearance beyond which plans tie")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
-    only = [c for c in args.conditions.split(",") if c]
     rows = []
-    for domain in ("agv", "asv"):
-        for cond in S.select(domain, [c for c in only if c.startswith(domain + ":")]) if any(
-                c.startswith(domain + ":") for c in only) else []:
-            if cond.domain != domain or cond.kind != "procedural":
-                continue
-            start = time.perf_counter()
-            metrics = run_condition(cond, args.episodes, args.seed, args.horizon, args.safe_clearance)
-            row = {"condition": f"{cond.domain}:{cond.name}", "vehicle": cond.vehicle, "policy": "oracle",
-                   "horizon": args.horizon, "safe_clearance": args.safe_clearance,
-                   **summarize(metrics, CONTROL_DT_S), "wall_s": round(time.perf_counter() - start, 1)}
-            rows.append(row)
-            print(json.dumps({k: row[k] for k in ("condition", "episodes", "collisions", "collision_ci95",
-                                                  "success", "timeout_rate", "mean_xte_m", "wall_s")
-                              if k in row}), flush=True)
+    for cond in S.select("agv", [c for c in args.conditions.split(",") if c]):
+        if cond.kind != "procedural":
+            continue
+        start = time.perf_counter()
+        metrics = run_condition(cond, args.episodes, args.seed, args.horizon, args.safe_clearance)
+        row = {"condition": f"{cond.domain}:{cond.name}", "vehicle": cond.vehicle, "policy": "oracle",
+               "horizon": args.horizon, "safe_clearance": args.safe_clearance,
+               **summarize(metrics, CONTROL_DT_S), "wall_s": round(time.perf_counter() - start, 1)}
+        rows.append(row)
+        print(json.dumps({k: row[k] for k in ("condition", "episodes", "collisions", "collision_ci95",
+                                              "success", "timeout_rate", "mean_xte_m", "wall_s")}), flush=True)
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"command": "python -m benchmarks.encounter_oracle", "args": vars(args), "rows": rows}, f,
