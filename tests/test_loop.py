@@ -129,7 +129,7 @@ def test_a_finished_run_folder_has_every_output(tmp_path):
 
 TWO_DEVICES = """
 import os, sys
-os.environ["XLA_FLAGS"] = "--xla_force_host_platform_device_count=2"
+os.environ["XLA_FLAGS"] = "--xla_force_host_platform_device_count=2 {xla_flags}"
 import dataclasses, jax, numpy as np
 from jaxnav.config import preset
 from jaxnav.dqn import make_train
@@ -169,14 +169,16 @@ def _free_port():
 
 def test_two_devices_and_two_processes_learn_the_same_as_one_device(tmp_path):
     env = dict(os.environ, PYTHONPATH=ROOT)
-    env.pop("XLA_FLAGS", None)
+    flags = env.pop("XLA_FLAGS", "")
     reference = tmp_path / "two_devices.npz"
-    proc = subprocess.run([sys.executable, "-c", TWO_DEVICES.format(scenario=TURN_RIGHT), str(reference)],
+    script = TWO_DEVICES.format(scenario=TURN_RIGHT, xla_flags=flags)
+    proc = subprocess.run([sys.executable, "-c", script, str(reference)],
                           capture_output=True, text=True, env=env, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr[-3000:]
 
     # jax.distributed over 2 processes of 1 CPU device each (gloo collectives), one run folder.
     out, port = tmp_path / "run", _free_port()
+    env["XLA_FLAGS"] = flags  # the session's (conftest), without a device count
     procs = [subprocess.Popen([sys.executable, "-m", "jaxnav.train", *MULTI_PROCESS_ARGS, "--out", str(out),
                                "--coordinator", f"localhost:{port}", "--num-processes", "2", "--process-id", str(i)],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT)
