@@ -68,6 +68,7 @@ class TrainConfig:
     lr_end_fraction: float = _field(0.1, "final learning rate as a share of the initial one (linear schedule)")
     max_grad_norm: float = _field(10.0, "global gradient-norm clip")
     gamma: float = _field(0.99, "discount per agent decision")
+    n_step: int = _field(1, "agent transitions chained into one TD target (n-step returns; 1: one-step DQN)")
     batch_size: int = _field(256, "transitions per gradient step")
     # A third of the default run's transitions: a 131k buffer peaked early and degraded.
     buffer_size: int = _field(1_048_576, "replay capacity in transitions (rounded to a multiple of num_envs)")
@@ -133,7 +134,7 @@ class TrainConfig:
                             f"({', '.join(VEHICLES_BY_DOMAIN[self.domain])})")
         for name in ("num_envs", "total_steps", "num_seeds", "batch_size", "buffer_size", "iterations_per_chunk",
                      "updates_per_iteration", "target_update_every", "agent_period_steps", "max_control_steps",
-                     "checkpoint_every", "keep_checkpoints"):
+                     "checkpoint_every", "keep_checkpoints", "n_step"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 problems.append(f"{name} must be a positive integer, got {value!r}")

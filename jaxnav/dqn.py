@@ -20,6 +20,9 @@ max Q_target(next_obs):
         the two coincide.
 The discount is 0 after a termination; a time-limit truncation still bootstraps from
 the true final observation (``info['final_obs']``), never from the next episode's reset.
+With ``n_step`` n > 1, n such transitions in a row become one (``chain_transitions``):
+reward r_1 + d_1 r_2 + ... + d_1 ... d_{n-1} r_n, discount d_1 ... d_n, bootstrapped
+from the n-th one's next observation; an episode end closes every open chain there.
 
 Counters: ``env_steps`` counts agent decisions summed over the envs of one seed (one
 decision = ``agent_period_steps`` control steps of 0.1 s); ``updates`` counts gradient
@@ -159,6 +162,9 @@ class TrainState:
     key: jax.Array
     env_steps: jax.Array  # () int32 decisions so far (sum over envs)
     updates: jax.Array  # () int32 gradient steps so far
+    # per env: the n-step transitions still open (``Chains``); None for one-step DQN, so
+    # that its training state keeps the layout it had before n-step returns existed
+    chains: object = None
 
 
 class Pending(NamedTuple):
@@ -194,6 +200,57 @@ def agent_transitions(pending: Pending, obs, action, reward, final_obs, terminat
     rows = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), row1, row2)
     # What an invalid pending accumulates is never emitted: a decision overwrites it.
     return rows, jnp.concatenate([closing, ending]), opened._replace(valid=opened.valid & ~done)
+
+
+class Chains(NamedTuple):
+    """Per env (N, W) with W = n_step - 1: the transitions that have gathered fewer than n
+    one-step transitions so far, newest first (slot k has k + 1)."""
+
+    obs: jax.Array  # (N, W, D) the observation the chain's first decision was taken on
+    action: jax.Array  # (N, W) int32 that decision
+    ret: jax.Array  # (N, W) discounted reward so far
+    discount: jax.Array  # (N, W) product of the one-step discounts so far
+    valid: jax.Array  # (N, W) bool
+
+
+def empty_chains(num_envs: int, n_step: int, obs_size: int) -> Chains:
+    w = n_step - 1
+    return Chains(obs=jnp.zeros((num_envs, w, obs_size), jnp.float32), action=jnp.zeros((num_envs, w), jnp.int32),
+                  ret=jnp.zeros((num_envs, w), jnp.float32), discount=jnp.ones((num_envs, w), jnp.float32),
+                  valid=jnp.zeros((num_envs, w), bool))
+
+
+def chain_transitions(chains: Chains, row: dict, valid, end):
+    """Feed one one-step transition per env (``row`` field -> (N, ...), ``valid`` (N,))
+    to the open chains. -> (rows field -> (N (W + 1), ...), valid (N (W + 1),), new chains).
+
+    Every open chain takes the transition's reward and discount; the transition opens a
+    chain of its own; the chain that now holds n transitions is emitted, bootstrapped from
+    the transition's next observation. Where ``end`` (N,) (the transition ends an episode),
+    every chain is emitted there (its discount is the transition's: 0 after a termination)
+    and none stays open. (An episode end without a transition has no open chain: a chain
+    opens at an agent decision, whose pending transition the episode end then closes.)
+    """
+    w = chains.valid.shape[1]
+    live = chains.valid & valid[:, None]
+    ret = jnp.where(live, chains.ret + chains.discount * row["reward"][:, None], chains.ret)
+    discount = jnp.where(live, chains.discount * row["discount"][:, None], chains.discount)
+    obs = jnp.concatenate([row["obs"][:, None], chains.obs], axis=1)
+    action = jnp.concatenate([row["action"][:, None], chains.action], axis=1)
+    ret = jnp.concatenate([row["reward"][:, None], ret], axis=1)
+    discount = jnp.concatenate([row["discount"][:, None], discount], axis=1)
+    open_ = jnp.concatenate([valid[:, None], live], axis=1)  # (N, W + 1), newest first
+    full = jnp.arange(w + 1)[None, :] == w
+    emit = open_ & (full | end[:, None])
+    n, d = obs.shape[0], obs.shape[-1]
+    rows = {"obs": obs.reshape(n * (w + 1), d), "action": action.reshape(-1), "reward": ret.reshape(-1),
+            "next_obs": jnp.broadcast_to(row["next_obs"][:, None], obs.shape).reshape(n * (w + 1), d),
+            "discount": discount.reshape(-1)}
+    shifted = Chains(obs=obs[:, :w], action=action[:, :w], ret=ret[:, :w], discount=discount[:, :w],
+                     valid=open_[:, :w] & ~end[:, None])
+    kept = jax.tree.map(lambda new, old: jnp.where(valid.reshape((-1,) + (1,) * (new.ndim - 1)), new, old),
+                        shifted, chains)
+    return rows, emit.reshape(-1), kept._replace(valid=kept.valid & ~end[:, None])
 
 
 def initial_params(path: str, network: QNetwork, obs_size: int) -> dict:
@@ -314,7 +371,7 @@ class Trainer:
 
     # ------------------------------------------------------------------ sharding
 
-    ENV_FIELDS = ("env_state", "obs", "episodes", "pending")
+    ENV_FIELDS = ("env_state", "obs", "episodes", "pending", "chains")
 
     def _state_shardings(self, state: "TrainState") -> "TrainState":
         """Per-leaf shardings: env fields split on axis 1 (after seeds), the rest replicated."""
@@ -334,9 +391,9 @@ class Trainer:
     def _constrain(self, state: TrainState) -> TrainState:
         if self.mesh is None:
             return state
-        env_state, obs, episodes, pending = self._env_sharded((state.env_state, state.obs, state.episodes,
-                                                                state.pending))
-        return state.replace(env_state=env_state, obs=obs, episodes=episodes, pending=pending)
+        env_state, obs, episodes, pending, chains = self._env_sharded((state.env_state, state.obs, state.episodes,
+                                                                        state.pending, state.chains))
+        return state.replace(env_state=env_state, obs=obs, episodes=episodes, pending=pending, chains=chains)
 
     # ------------------------------------------------------------------ init
 
@@ -358,7 +415,8 @@ class Trainer:
         return TrainState(params=params, target_params=params, opt_state=self.optimizer.init(params),
                           buffer=R.init(item, self.buffer_capacity), env_state=env_state, obs=obs,
                           episodes=jnp.zeros(self.config.num_envs, jnp.int32), pending=pending, key=k_loop,
-                          env_steps=jnp.int32(0), updates=jnp.int32(0))
+                          env_steps=jnp.int32(0), updates=jnp.int32(0),
+                          chains=empty_chains(n, self.config.n_step, self.obs_size) if self.config.n_step > 1 else None)
 
     def init(self, key) -> TrainState:
         """All seeds' initial states (leading axis = seed) from one key."""
@@ -417,6 +475,15 @@ class Trainer:
         decided = info["agent_active"] if c.transitions == "agent" else jnp.ones_like(done)
         rows, valid, pending = agent_transitions(state.pending, state.obs, actions, reward, info["final_obs"],
                                                  terminated, done, decided, c.gamma)
+        chains = state.chains
+        if c.n_step > 1:
+            # agent_transitions' rows: the N closed at a decision, then the N closed by an episode end.
+            n = c.num_envs
+            first, second = (jax.tree.map(lambda x, part=part: x[part * n:(part + 1) * n], rows) for part in (0, 1))
+            rows1, valid1, chains = chain_transitions(chains, first, valid[:n], jnp.zeros_like(done))
+            rows2, valid2, chains = chain_transitions(chains, second, valid[n:], done)
+            rows = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), rows1, rows2)
+            valid = jnp.concatenate([valid1, valid2])
         buffer = R.add_masked(state.buffer, rows, valid)
         env_steps = state.env_steps + c.num_envs
         learn = (env_steps >= max(c.learning_starts, c.batch_size)) & (buffer.size >= c.batch_size)
@@ -441,7 +508,7 @@ class Trainer:
         }
         new_state = TrainState(params=params, target_params=target_params, opt_state=opt_state, buffer=buffer,
                                env_state=env_state, obs=obs, episodes=state.episodes + done.astype(jnp.int32),
-                               pending=pending, key=key, env_steps=env_steps, updates=updates)
+                               pending=pending, key=key, env_steps=env_steps, updates=updates, chains=chains)
         return new_state, metrics
 
     def _chunk_impl(self, state: TrainState):

@@ -155,6 +155,51 @@ def test_agent_transitions_span_the_decisions_without_the_agent():
     np.testing.assert_allclose(emitted, expected, rtol=1e-6)
 
 
+@pytest.mark.parametrize("n_step", [2, 3, 5])
+def test_n_step_chains_are_the_discounted_sums_of_consecutive_transitions(n_step):
+    from jaxnav.dqn import chain_transitions, empty_chains
+
+    rng = np.random.default_rng(n_step)
+    envs, steps = 3, 40
+    # Per env a stream of one-step transitions (some steps carry none), episodes ending at random.
+    has = rng.random((steps, envs)) < 0.7
+    end = (rng.random((steps, envs)) < 0.15) & has  # an episode ends with a transition (agent_transitions' row 2)
+    reward = rng.normal(size=(steps, envs)).astype(np.float32)
+    discount = np.where(rng.random((steps, envs)) < 0.2, 0.0, rng.uniform(0.8, 0.99, (steps, envs))).astype(np.float32)
+    obs_id = np.arange(steps * envs, dtype=np.float32).reshape(steps, envs)
+
+    chains = empty_chains(envs, n_step, 1)
+    emitted = []
+    for t in range(steps):
+        row = {"obs": jnp.asarray(obs_id[t][:, None]), "action": jnp.asarray(np.arange(envs), jnp.int32),
+               "reward": jnp.asarray(reward[t]), "next_obs": jnp.asarray(-obs_id[t][:, None]),
+               "discount": jnp.asarray(discount[t])}
+        rows, valid, chains = chain_transitions(chains, row, jnp.asarray(has[t]), jnp.asarray(end[t]))
+        for i in np.flatnonzero(np.asarray(valid)):
+            emitted.append((float(rows["obs"][i, 0]), float(rows["next_obs"][i, 0]), float(rows["reward"][i]),
+                            float(rows["discount"][i])))
+
+    # Reference: split each env's transitions into episodes, then chain up to n within each.
+    expected = []
+    for e in range(envs):
+        episode = []
+        for t in range(steps):
+            if has[t, e]:
+                episode.append(t)
+            if end[t, e] or t == steps - 1:
+                for i, start in enumerate(episode):
+                    chain = episode[i:i + n_step]
+                    if len(chain) < n_step and not end[t, e]:
+                        continue  # still open when the stream stops
+                    ret, disc = 0.0, 1.0
+                    for k in chain:
+                        ret, disc = ret + disc * float(reward[k, e]), disc * float(discount[k, e])
+                    expected.append((float(obs_id[start, e]), float(-obs_id[chain[-1], e]), ret, disc))
+                episode = []
+    assert len(emitted) == len(expected) > steps
+    np.testing.assert_allclose(sorted(emitted), sorted(expected), rtol=1e-5, atol=1e-6)
+
+
 def test_moving_obstacles_in_training_follow_the_config_per_vehicle():
     from jaxnav.config import preset
     from jaxnav.dqn import with_moving_obstacles
