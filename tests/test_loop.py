@@ -29,13 +29,15 @@ TINY = preset("fast", num_envs=8, iterations_per_chunk=5, total_steps=8 * 5 * 4,
 
 def _final_params(run_dir):
     _, state, step = runs.restore_for_export(run_dir)
-    return step, jax.tree.map(np.asarray, (state.params, state.opt_state, state.buffer, state.env_state, state.key))
+    return step, jax.tree.map(np.asarray, (state.params, state.opt_state, state.buffer, state.env_state, state.key,
+                                           state.chains))
 
 
 def test_resume_after_a_kill_is_bit_identical_even_past_a_corrupt_checkpoint(tmp_path):
     whole, cut = str(tmp_path / "whole"), str(tmp_path / "cut")
-    loop.run(TINY, whole, progress=False, finish=False)
-    loop.run(TINY, cut, progress=False, finish=False, stop_after_chunks=2)
+    config = dataclasses.replace(TINY, n_step=2)  # its open n-step chains are part of the state resumed
+    loop.run(config, whole, progress=False, finish=False)
+    loop.run(config, cut, progress=False, finish=False, stop_after_chunks=2)
     # The newest checkpoint (chunk 2) is damaged as a kill -9 mid-write might leave it.
     newest = os.path.join(cut, "checkpoints", "80")
     damaged = 0
@@ -46,10 +48,10 @@ def test_resume_after_a_kill_is_bit_identical_even_past_a_corrupt_checkpoint(tmp
                 damaged += 1
     assert damaged
     with pytest.warns(UserWarning, match="step 80 could not be restored"):
-        loop.run(TINY, cut, resume=True, progress=False, finish=False)
+        loop.run(config, cut, resume=True, progress=False, finish=False)
     step_a, a = _final_params(whole)
     step_b, b = _final_params(cut)
-    assert step_a == step_b == TINY.total_steps
+    assert step_a == step_b == config.total_steps
     for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
         np.testing.assert_array_equal(x, y)
     lines = [json.loads(line) for line in open(os.path.join(cut, "metrics.jsonl"))]
