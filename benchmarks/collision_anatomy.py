@@ -20,19 +20,16 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxnav import suite as S
-from jaxnav.evaluator import PROCEDURAL_STREAM, _device_weights, _layout_batch, shared_evaluator
+from jaxnav.evaluator import shared_evaluator
 from jaxnav.policy_file import load_policy
 from jaxnav.qnet import q_values
 
 
 def anatomy(weights, cond, episodes: int, seed: int) -> dict:
-    evaluator = shared_evaluator(cond.vehicle, episodes)
-    env, _ = evaluator._for_sizes(S.SUITE_SIZES, weights)
-    params, decisions = evaluator._params(env, weights, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise,
-                                          generator_prob=1.0, **cond.overrides)
-    w = _device_weights(weights)
-    key = jax.random.key(seed)
-    layout = _layout_batch(env)(jax.random.split(jax.random.fold_in(key, PROCEDURAL_STREAM), episodes), params)
+    batch = shared_evaluator(cond.vehicle, episodes).procedural_batch(
+        weights, seed, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise, S.SUITE_SIZES, **cond.overrides)
+    env, params, decisions, key, layout = batch.env, batch.params, batch.decisions, batch.key, batch.layout
+    w = jax.tree.map(jnp.asarray, weights)
     max_range = params.vehicle.lidar.max_range
     gate = params.vehicle.autonomy.safety_threshold
 

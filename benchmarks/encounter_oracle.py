@@ -28,7 +28,7 @@ import jax.numpy as jnp
 from jaxnav import CONTROL_DT_S
 from jaxnav import suite as S
 from jaxnav.autonomy import objective_waypoint
-from jaxnav.evaluator import PROCEDURAL_STREAM, _layout_batch, shared_evaluator, summarize
+from jaxnav.evaluator import shared_evaluator, summarize
 from jaxnav.vehicles import VESSEL
 from jaxnav.world import footprint_clearance
 
@@ -72,14 +72,10 @@ def make_oracle(env, params, horizon: int, safe_clearance: float):
 
 
 def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: float):
-    evaluator = shared_evaluator(cond.vehicle, episodes)
-    env, _ = evaluator._for_sizes(S.SUITE_SIZES)
-    # Any non-None weights: the gate arms as it does for an agent.
-    params, decisions = evaluator._params(env, {}, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise,
-                                          generator_prob=1.0, **cond.overrides)
-    key = jax.random.key(seed)
-    keys = jax.random.split(jax.random.fold_in(key, PROCEDURAL_STREAM), episodes)
-    layout = _layout_batch(env)(keys, params)
+    # The suite's own episodes; {} arms the gate as an agent does.
+    batch = shared_evaluator(cond.vehicle, episodes).procedural_batch(
+        {}, seed, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise, S.SUITE_SIZES, **cond.overrides)
+    env, params, decisions, key, layout = batch.env, batch.params, batch.decisions, batch.key, batch.layout
     act = make_oracle(env, params, horizon, safe_clearance)
 
     @jax.jit

@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -162,6 +163,18 @@ def episode_records(metrics, dt: float, **fields) -> list:
 PROCEDURAL_STEPS = 3000
 
 
+class ProceduralBatch(NamedTuple):
+    """``Evaluator.procedural_batch``: env, its compiled ``make_evaluator`` run, EnvParams,
+    the decision limit, the episodes' key and their layouts (None: drawn in the program)."""
+
+    env: NavEnv
+    run: object
+    params: object
+    decisions: int
+    key: jax.Array
+    layout: object
+
+
 class Evaluator:
     """Compiled evaluators of one vehicle and episode count, one per padded size
     (``size_bucket``); reuse it across scenarios and policies."""
@@ -270,6 +283,22 @@ class Evaluator:
         return {"scenario": scenario.name, "vehicle": self.env.preset.name, "nominal": bool(nominal), "seed": seed,
                 **summarize(metrics, CONTROL_DT_S)}
 
+    def procedural_batch(self, weights, seed: int = 0, max_control_steps: int = PROCEDURAL_STEPS,
+                         lidar_noise=(0.0, 0.0), sizes=None, **overrides) -> "ProceduralBatch":
+        """The episodes ``rollout_procedural`` runs, for callers that drive them with another
+        policy (``benchmarks/encounter_oracle.py``, ``benchmarks/collision_anatomy.py``):
+        the same env, params, key and layouts. ``weights`` {} arms the gate as an agent
+        does, without a network (the observation then has no scan history)."""
+        env, run = self._for_sizes(BASE_SIZES if sizes is None else tuple(sizes), weights or None)
+        params, decisions = self._params(env, weights, int(max_control_steps), lidar_noise,
+                                         generator_prob=1.0, **overrides)
+        key = jax.random.key(seed)
+        layout = None
+        if sizes is not None:
+            keys = jax.random.split(jax.random.fold_in(key, PROCEDURAL_STREAM), self.episodes)
+            layout = _layout_batch(env)(keys, params)
+        return ProceduralBatch(env, run, params, decisions, key, layout)
+
     def rollout_procedural(self, weights, seed: int = 0, max_control_steps: int = PROCEDURAL_STEPS,
                            lidar_noise=(0.0, 0.0),
                            sizes=None, **overrides):
@@ -280,16 +309,9 @@ class Evaluator:
         otherwise drawn apart, from their own key stream (``PROCEDURAL_STREAM``), and run
         by the program padded to ``sizes`` that scenarios share.
         """
-        env, run = self._for_sizes(BASE_SIZES if sizes is None else tuple(sizes), weights)
-        params, decisions = self._params(env, weights, int(max_control_steps), lidar_noise,
-                                         generator_prob=1.0, **overrides)
-        w = _device_weights(weights)
-        key = jax.random.key(seed)
-        layout = None
-        if sizes is not None:
-            keys = jax.random.split(jax.random.fold_in(key, PROCEDURAL_STREAM), self.episodes)
-            layout = _layout_batch(env)(keys, params)
-        return jax.device_get(run(w, key, params, layout, jnp.int32(decisions), batched=layout is not None))
+        batch = self.procedural_batch(weights, seed, max_control_steps, lidar_noise, sizes, **overrides)
+        return jax.device_get(batch.run(_device_weights(weights), batch.key, batch.params, batch.layout,
+                                        jnp.int32(batch.decisions), batched=batch.layout is not None))
 
     def validation_steps(self, generator=None) -> int:
         """Control steps a validation episode may last: 3,000 (300 s), or twice the time the
