@@ -162,8 +162,8 @@ class TrainState:
     key: jax.Array
     env_steps: jax.Array  # () int32 decisions so far (sum over envs)
     updates: jax.Array  # () int32 gradient steps so far
-    # per env: the n-step transitions still open (``Chains``); None for one-step DQN, so
-    # that its training state keeps the layout it had before n-step returns existed
+    # per env: the n-step transitions still open (``Chains``); None for one-step DQN, whose
+    # compiled program is then the one it was before n-step returns existed
     chains: object = None
 
 
@@ -247,7 +247,7 @@ def chain_transitions(chains: Chains, row: dict, valid, end):
             "next_obs": jnp.broadcast_to(row["next_obs"][:, None], obs.shape).reshape(n * (w + 1), d),
             "discount": discount.reshape(-1)}
     shifted = Chains(obs=obs[:, :w], action=action[:, :w], ret=ret[:, :w], discount=discount[:, :w],
-                     valid=open_[:, :w] & ~end[:, None])
+                     valid=open_[:, :w])
     kept = jax.tree.map(lambda new, old: jnp.where(valid.reshape((-1,) + (1,) * (new.ndim - 1)), new, old),
                         shifted, chains)
     return rows, emit.reshape(-1), kept._replace(valid=kept.valid & ~end[:, None])

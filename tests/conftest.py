@@ -11,10 +11,9 @@ import os
 import shutil
 import tempfile
 
-# LLVM at -O1 instead of -O3: the suite's programs compile in ~40 % less time (the tiny
-# trainer's first chunk 31.6 -> 19.3 s here) and run as fast at the tests' small shapes;
-# results move by ~1e-6, which no test's tolerance is tighter than. Set before any
-# computation, and inherited by the CLI subprocesses the tests start.
+# LLVM at -O1 instead of -O3: the suite's programs compile in ~40 % less time and run as
+# fast at the tests' small shapes; results move by ~1e-6, within every test's tolerance.
+# Set before any computation, and inherited by the CLI subprocesses the tests start.
 TEST_XLA_FLAGS = "--xla_backend_optimization_level=1"
 if "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
     os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {TEST_XLA_FLAGS}".strip()
