@@ -14,7 +14,8 @@ by a few percent from run to run).
 
 ``--imu`` feeds the IMU's pitch and roll (1 and -0.5 degrees) so that every call runs the
 water rejection over the 360 raw beams; ``--scan-memory K`` folds in the returns of the K
-previous ticks (``Autonomy(scan_memory=K)``).
+previous ticks (``Autonomy(scan_memory=K)``); ``--shared`` times the simulator's own
+functions (``Autonomy(fused=False)``) instead of the vehicle's fused path, the same numbers.
 """
 
 import argparse
@@ -39,11 +40,11 @@ from jaxnav.onboard import Agent, Autonomy  # noqa: E402
 JETSON_NANO_FACTOR = (4.0, 6.0)
 
 
-def time_calls(agent, scans, warmup=100, imu=False, scan_memory=None):
+def time_calls(agent, scans, warmup=100, imu=False, scan_memory=None, fused=True):
     # Every call is an agent tick: the clock advances one agent period per call (the
     # policy's own, which a scan-history policy requires), the fix a little.
     auto = Autonomy(agent, "wamv", [(40.43, -86.86), (40.431, -86.86)], max_scan_age_s=math.inf,
-                    scan_memory=scan_memory)
+                    scan_memory=scan_memory, fused=fused)
     period = auto.agent_period_s
     attitude = (1.0, -0.5) if imu else (None, None)
     times = []
@@ -62,13 +63,14 @@ def main():
     parser.add_argument("--json", default=None)
     parser.add_argument("--imu", action="store_true", help="feed pitch and roll: the water rejection runs")
     parser.add_argument("--scan-memory", type=int, default=None, help="default: the WAM-V preset's (2)")
+    parser.add_argument("--shared", action="store_true", help="time Autonomy(fused=False): the simulator's functions")
     args = parser.parse_args()
     if args.calls <= 100 or args.repeats < 1:
         parser.error("--calls must be over 100 (the first 100 are warm-up) and --repeats at least 1")
     agent = Agent(args.policy)
     # The runtime's own footprint: the interpreter, NumPy, the weights and a warmed-up
     # Autonomy, before this script allocates its banks of test scans.
-    time_calls(agent, np.full((200, 360), 5.0))
+    time_calls(agent, np.full((200, 360), 5.0), fused=not args.shared)
     runtime_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     rng = np.random.default_rng(0)
     land = rng.uniform(2.0, 15.0, (args.calls, 360))  # gate open: min < 10 m
@@ -76,9 +78,11 @@ def main():
     water[rng.uniform(size=water.shape) < 0.8] = np.inf
     result = {"benchmark": "onboard_latency", "machine": f"{platform.machine()} {os.cpu_count()} CPU",
               "python": platform.python_version(), "numpy": np.__version__, "calls": args.calls - 100,
-              "repeats": args.repeats, "imu": args.imu, "scan_memory": args.scan_memory}
+              "repeats": args.repeats, "imu": args.imu, "scan_memory": args.scan_memory,
+              "path": "shared" if args.shared else "fused"}
     for name, scans in (("land", land), ("water", water)):
-        runs = [time_calls(agent, scans, imu=args.imu, scan_memory=args.scan_memory) for _ in range(args.repeats)]
+        runs = [time_calls(agent, scans, imu=args.imu, scan_memory=args.scan_memory, fused=not args.shared)
+                for _ in range(args.repeats)]
         p50 = [float(np.percentile(us, 50)) for us in runs]
         p99 = [float(np.percentile(us, 99)) for us in runs]
         result[name] = {"p50_us": float(np.median(p50)), "p99_us": float(np.median(p99)),

@@ -25,7 +25,7 @@ def test_import_jaxnav_does_not_import_jax():
 
 # DESIGN.md's tiers, top (CLIs) to bottom; an import may point within its tier or down.
 TIERS = [
-    {"train", "evaluate", "export", "suite", "onboard", "onboard.__main__", "onboard.memory"},
+    {"train", "evaluate", "export", "suite", "onboard", "onboard.__main__", "onboard.memory", "onboard.fused"},
     {"loop", "plots"},
     {"runs"},
     {"evaluator", "disturb"},

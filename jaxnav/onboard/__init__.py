@@ -1,9 +1,11 @@
 """NumPy-only runtime for the vehicle computer (Jetson): the paper's Figure 2 stack.
 
 Imports NumPy and the project's array-namespace modules only (never JAX, Flax, Optax,
-Brax, Chex or Orbax): the guidance, PID, Algorithm 1, observation and Q-network code
-are the very functions the simulator runs, here under NumPy (beams, network) and the
-scalar namespace ``jaxnav._scalar`` (one vehicle's state: Python floats, ``Vec2``).
+Brax, Chex or Orbax). A decision runs ``onboard.fused``: the simulator's guidance, PID,
+Algorithm 1, observation and Q-network arithmetic written out for one vehicle (a few
+NumPy calls and Python floats), tested equal to the shared functions, which
+``Autonomy(fused=False)`` runs instead (under NumPy for the beams and network and the
+scalar namespace ``jaxnav._scalar`` for one vehicle's state).
 
     agent = Agent("policy.npz")
     auto = Autonomy(agent, vehicle="wamv", mission=[(lat, lon), ...], loop=True)
@@ -51,6 +53,7 @@ from ..ilos import ILOS, Path
 from ..policy_file import check_observation, load_policy
 from ..presets import get_preset
 from ..qnet import layers, q_values
+from .fused import FusedControl, FusedGeodesy, FusedPolicy
 from .memory import ScanMemoryBuffer
 
 
@@ -107,18 +110,19 @@ class Autonomy:
     mission: [(lat, lon), ...] degrees, or ENU metres with ``frame="enu"``;
     origin: ENU origin (lat, lon) (default: the first mission waypoint);
     lidar_height_m: the scan plane above the water (default: the preset's; the ground
-    robot's is infinite: a level plane, no water rejection).
-
-    The scalar part of the stack (geodesy, Algorithm 1, guidance, PID) runs the
-    simulator's functions over the ``_scalar`` namespace (Python floats, ``Vec2``
-    positions); the beams (resampling, observation, Q-network) over NumPy.
+    robot's is infinite: a level plane, no water rejection);
+    fused: decide with ``onboard.fused`` (the default); False runs the simulator's own
+    functions, over the ``_scalar`` namespace (Python floats, ``Vec2`` positions) and
+    NumPy (beams, network): the same numbers, several times slower.
     """
 
     def __init__(self, agent: Agent | None, vehicle: str, mission, loop: bool = False, laps: int = 1,
                  frame: str = "geodetic", origin=None, agent_period_s: float | None = None, law: str = ILOS,
                  max_scan_age_s: float = 1.0, max_fix_speed_mps: float = 15.0, max_fix_rejects: int = 5,
-                 dt: float = CONTROL_DT_S, lidar_height_m: float | None = None, scan_memory: int | None = None):
+                 dt: float = CONTROL_DT_S, lidar_height_m: float | None = None, scan_memory: int | None = None,
+                 fused: bool = True):
         self.preset = get_preset(vehicle)
+        self.fused = bool(fused)
         self.agent = agent
         self.max_scan_age = float(max_scan_age_s)
         self.max_fix_speed = float(max_fix_speed_mps)
@@ -169,7 +173,11 @@ class Autonomy:
             legs = [np.concatenate([points, points[:1]])] + [np.concatenate([points[1:], points[:1]])] * (laps - 1)
         full = np.concatenate(legs)
         self.path = Path(points=tuple(Vec2(float(x), float(y)) for x, y in full), count=len(full))
-        self.state = None
+        self._state = None
+        self.control = FusedControl(self.preset.kind, self.params, self.path, law, self.dt) if self.fused else None
+        self.policy = FusedPolicy(agent.weights, self.params.autonomy, AGENT_BEAMS, agent.scan_history) \
+            if self.fused and agent is not None else None
+        self.geodesy = FusedGeodesy(*self.origin) if self.fused and frame == "geodetic" else None
         self.last_tick = -math.inf
         self.last_scan = None
         self.last_scan_time = -math.inf
@@ -186,12 +194,22 @@ class Autonomy:
         self.scan_history = agent.scan_history if agent is not None else 0
         self.history = None
 
+    @property
+    def state(self):
+        """The stack's ``autonomy.AutonomyState`` (None before the first call)."""
+        if self.control is not None:
+            return self.control.state() if self.control.started else None
+        return self._state
+
     # ------------------------------------------------------------------ sensors
 
     def _position(self, t, a, b, speed, diag):
         finite = _finite(a) and _finite(b)
-        if self.frame == "geodetic":
-            fix = Vec2(*geo.geodetic_to_enu(float(a), float(b), *self.origin, xp=sx)) if finite else None
+        if self.frame == "geodetic" and finite:
+            fix = Vec2(*(self.geodesy.to_enu(float(a), float(b)) if self.geodesy is not None else
+                         geo.geodetic_to_enu(float(a), float(b), *self.origin, xp=sx)))
+        elif self.frame == "geodetic":
+            fix = None
         else:
             fix = Vec2(float(a), float(b)) if finite else None
         if fix is not None and not (math.isfinite(fix[0]) and math.isfinite(fix[1])):
@@ -281,8 +299,11 @@ class Autonomy:
         self._position(t, lat_or_x, lon_or_y, speed, diag)
         self.heading = yaw
         position = self.position
-        if self.state is None:
-            self.state = autonomy_init(position, yaw, sx)
+        control = self.control
+        if control is not None and not control.started:
+            control.reset(position[0], position[1], yaw)
+        elif control is None and self._state is None:
+            self._state = autonomy_init(position, yaw, sx)
         sectors = self._scan(t, ranges, angle_min, angle_increment, scan_time, diag, pitch_deg, roll_deg)
         if sectors is None:
             # No trustworthy picture of the surroundings: stop, hold the state.
@@ -298,23 +319,41 @@ class Autonomy:
             self.memory.remember(seen, self.odometry, yaw)
         if tick and self.history is None:
             self.history = initial_history(sectors, self.scan_history, np)
-        if tick and self.agent is not None and gate_open(self.params.autonomy, sectors, np):
-            goal = objective_waypoint(self.path, self.state.guidance, sx)
-            obs = build_observation(self.params.autonomy, sectors, position, yaw, goal, np,
-                                    history=self.history)
-            self.action, q = self.agent.act(obs)
-        if tick and self.scan_history:
-            self.history = push_history(self.history, sectors, np)
-        command, self.state, (desired, xte, active) = control_step(
-            self.preset.kind, self.params, self.state, sectors, position, yaw, speed, self.path,
-            self.action, tick, self.dt, self.law, xp=sx)
-        temp = None
-        if active:
-            tw = self.state.temp_waypoint
-            temp = list(geo.enu_to_geodetic(tw[0], tw[1], *self.origin, xp=sx)) if self.frame == "geodetic" \
-                else list(tw)
+        if control is not None:
+            nearest = int(sectors.argmin())
+            closest = float(sectors[nearest])
+            if tick and self.agent is not None and closest <= self.params.autonomy.safety_threshold:
+                obs = self.policy.observe(sectors, nearest, position[0], position[1], yaw, control.objective(),
+                                          self.history)
+                self.action, q = self.policy.act(obs)
+            if tick and self.scan_history:
+                self.history = push_history(self.history, sectors, np)
+            command, desired, xte, active = control.step(closest, position[0], position[1], yaw, speed, self.action,
+                                                         tick)
+            done = control.done
+            temp = (control.temp_x, control.temp_y) if active else None
+        else:
+            if tick and self.agent is not None and gate_open(self.params.autonomy, sectors, np):
+                goal = objective_waypoint(self.path, self._state.guidance, sx)
+                obs = build_observation(self.params.autonomy, sectors, position, yaw, goal, np,
+                                        history=self.history)
+                self.action, q = self.agent.act(obs)
+            if tick and self.scan_history:
+                self.history = push_history(self.history, sectors, np)
+            command, self._state, (desired, xte, active) = control_step(
+                self.preset.kind, self.params, self._state, sectors, position, yaw, speed, self.path,
+                self.action, tick, self.dt, self.law, xp=sx)
+            done = self._state.guidance.done
+            temp = tuple(self._state.temp_waypoint) if active else None
+        if temp is not None:
+            if self.frame != "geodetic":
+                temp = list(temp)
+            elif self.geodesy is not None:
+                temp = list(self.geodesy.to_geodetic(*temp))
+            else:
+                temp = list(geo.enu_to_geodetic(temp[0], temp[1], *self.origin, xp=sx))
         return {"mode": "avoid" if active else "mission", "command": list(command),
                 "desired_heading_deg": geo.yaw_to_compass(desired, xp=sx), "cruise_speed": float(
                     self.params.frontseat.cruise_speed), "action": self.action if active else None,
                 "q_values": None if q is None else q.tolist(), "temp_waypoint": temp,
-                "xte_m": xte, "mission_done": bool(self.state.guidance.done), "diagnostics": diag}
+                "xte_m": xte, "mission_done": bool(done), "diagnostics": diag}
