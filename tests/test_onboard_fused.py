@@ -110,3 +110,7 @@ def test_the_fused_geodesy_is_geo_exactly():
         assert bridge.to_enu(lat, lon) == geo.geodetic_to_enu(lat, lon, *ORIGIN, xp=_scalar)
         np.testing.assert_allclose(bridge.to_enu(lat, lon), (east, north), rtol=0, atol=1e-6)
         np.testing.assert_allclose(bridge.to_enu(lat, lon), geo.geodetic_to_enu(lat, lon, *ORIGIN), rtol=0, atol=1e-9)
+    for angle in np.concatenate([rng.uniform(-720.0, 720.0, 200), [0.0, 90.0, 180.0, 270.0, 359.999999, -180.0]]):
+        angle = float(angle)
+        assert FusedGeodesy.compass_to_yaw(angle % 360.0) == geo.compass_to_yaw(angle % 360.0, xp=_scalar)
+        assert FusedGeodesy.yaw_to_compass(math.radians(angle)) == geo.yaw_to_compass(math.radians(angle), xp=_scalar)

@@ -44,16 +44,14 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import AGENT_BEAMS, CONTROL_DT_S
-from .. import _scalar as sx
 from .. import geo
 from .._scalar import Vec2
-from ..autonomy import (autonomy_init, build_observation, control_step, gate_open, initial_history, objective_waypoint,
-                        push_history, resample_scan, scan_sectors, sector_plan, water_returns)
+from ..autonomy import initial_history, push_history, resample_scan, scan_sectors, sector_plan, water_returns
 from ..ilos import ILOS, Path
 from ..policy_file import check_observation, load_policy
 from ..presets import get_preset
 from ..qnet import layers, q_values
-from .fused import FusedControl, FusedGeodesy, FusedPolicy
+from .fused import decision_path
 from .memory import ScanMemoryBuffer
 
 
@@ -173,11 +171,12 @@ class Autonomy:
             legs = [np.concatenate([points, points[:1]])] + [np.concatenate([points[1:], points[:1]])] * (laps - 1)
         full = np.concatenate(legs)
         self.path = Path(points=tuple(Vec2(float(x), float(y)) for x, y in full), count=len(full))
-        self._state = None
-        self.control = FusedControl(self.preset.kind, self.params, self.path, law, self.dt) if self.fused else None
-        self.policy = FusedPolicy(agent.weights, self.params.autonomy, AGENT_BEAMS, agent.scan_history) \
-            if self.fused and agent is not None else None
-        self.geodesy = FusedGeodesy(*self.origin) if self.fused and frame == "geodetic" else None
+        control, policy, geodesy = decision_path(self.fused)
+        self.control = control(self.preset.kind, self.params, self.path, law, self.dt)
+        self.policy = policy(agent.weights, self.params.autonomy, AGENT_BEAMS, agent.scan_history) \
+            if agent is not None else None
+        self.geodesy = geodesy(*self.origin) if frame == "geodetic" else None
+        self.compass_to_yaw, self.yaw_to_compass = geodesy.compass_to_yaw, geodesy.yaw_to_compass
         self.last_tick = -math.inf
         self.last_scan = None
         self.last_scan_time = -math.inf
@@ -197,19 +196,14 @@ class Autonomy:
     @property
     def state(self):
         """The stack's ``autonomy.AutonomyState`` (None before the first call)."""
-        if self.control is not None:
-            return self.control.state() if self.control.started else None
-        return self._state
+        return self.control.state() if self.control.started else None
 
     # ------------------------------------------------------------------ sensors
 
     def _position(self, t, a, b, speed, diag):
         finite = _finite(a) and _finite(b)
-        if self.frame == "geodetic" and finite:
-            fix = Vec2(*(self.geodesy.to_enu(float(a), float(b)) if self.geodesy is not None else
-                         geo.geodetic_to_enu(float(a), float(b), *self.origin, xp=sx)))
-        elif self.frame == "geodetic":
-            fix = None
+        if self.frame == "geodetic":
+            fix = Vec2(*self.geodesy.to_enu(float(a), float(b))) if finite else None
         else:
             fix = Vec2(float(a), float(b)) if finite else None
         if fix is not None and not (math.isfinite(fix[0]) and math.isfinite(fix[1])):
@@ -290,7 +284,7 @@ class Autonomy:
             compass_deg = float(compass_deg)
             if not 0.0 <= compass_deg < 360.0:
                 diag["heading_wrapped"] = True
-            yaw = geo.compass_to_yaw(compass_deg % 360.0, xp=sx)
+            yaw = self.compass_to_yaw(compass_deg % 360.0)
         speed = float(speed) if _finite(speed) else 0.0
         # Dead reckoning, the scan memory's frame: exact over a few ticks, free of GPS noise.
         if self.memory is not None:
@@ -300,15 +294,13 @@ class Autonomy:
         self.heading = yaw
         position = self.position
         control = self.control
-        if control is not None and not control.started:
-            control.reset(position[0], position[1], yaw)
-        elif control is None and self._state is None:
-            self._state = autonomy_init(position, yaw, sx)
+        if not control.started:
+            control.reset(position, yaw)
         sectors = self._scan(t, ranges, angle_min, angle_increment, scan_time, diag, pitch_deg, roll_deg)
         if sectors is None:
             # No trustworthy picture of the surroundings: stop, hold the state.
             return {"mode": "stale_scan", "command": [0.0, 0.0], "desired_heading_deg": None, "action": None,
-                    "temp_waypoint": None, "mission_done": bool(self.state.guidance.done), "diagnostics": diag}
+                    "temp_waypoint": None, "mission_done": bool(control.done), "diagnostics": diag}
         tick = (t - self.last_tick) >= self.agent_period_s - 1e-9
         if tick:
             self.last_tick = t
@@ -319,41 +311,21 @@ class Autonomy:
             self.memory.remember(seen, self.odometry, yaw)
         if tick and self.history is None:
             self.history = initial_history(sectors, self.scan_history, np)
-        if control is not None:
-            nearest = int(sectors.argmin())
-            closest = float(sectors[nearest])
-            if tick and self.agent is not None and closest <= self.params.autonomy.safety_threshold:
-                obs = self.policy.observe(sectors, nearest, position[0], position[1], yaw, control.objective(),
-                                          self.history)
-                self.action, q = self.policy.act(obs)
-            if tick and self.scan_history:
-                self.history = push_history(self.history, sectors, np)
-            command, desired, xte, active = control.step(closest, position[0], position[1], yaw, speed, self.action,
-                                                         tick)
-            done = control.done
-            temp = (control.temp_x, control.temp_y) if active else None
-        else:
-            if tick and self.agent is not None and gate_open(self.params.autonomy, sectors, np):
-                goal = objective_waypoint(self.path, self._state.guidance, sx)
-                obs = build_observation(self.params.autonomy, sectors, position, yaw, goal, np,
-                                        history=self.history)
-                self.action, q = self.agent.act(obs)
-            if tick and self.scan_history:
-                self.history = push_history(self.history, sectors, np)
-            command, self._state, (desired, xte, active) = control_step(
-                self.preset.kind, self.params, self._state, sectors, position, yaw, speed, self.path,
-                self.action, tick, self.dt, self.law, xp=sx)
-            done = self._state.guidance.done
-            temp = tuple(self._state.temp_waypoint) if active else None
-        if temp is not None:
-            if self.frame != "geodetic":
-                temp = list(temp)
-            elif self.geodesy is not None:
-                temp = list(self.geodesy.to_geodetic(*temp))
-            else:
-                temp = list(geo.enu_to_geodetic(temp[0], temp[1], *self.origin, xp=sx))
+        nearest = int(sectors.argmin())
+        closest = float(sectors[nearest])
+        # Algorithm 1's gate (``autonomy.gate_open``): the agent is consulted at a tick only.
+        if tick and self.policy is not None and closest <= self.params.autonomy.safety_threshold:
+            obs = self.policy.observe(sectors, nearest, position, yaw, control.objective(), self.history)
+            self.action, q = self.policy.act(obs)
+        if tick and self.scan_history:
+            self.history = push_history(self.history, sectors, np)
+        command, desired, xte, active = control.step(sectors, closest, position, yaw, speed, self.action, tick)
+        temp = None
+        if active:
+            temp = list(self.geodesy.to_geodetic(*control.temp_waypoint()) if self.frame == "geodetic"
+                        else control.temp_waypoint())
         return {"mode": "avoid" if active else "mission", "command": list(command),
-                "desired_heading_deg": geo.yaw_to_compass(desired, xp=sx), "cruise_speed": float(
+                "desired_heading_deg": self.yaw_to_compass(desired), "cruise_speed": float(
                     self.params.frontseat.cruise_speed), "action": self.action if active else None,
                 "q_values": None if q is None else q.tolist(), "temp_waypoint": temp,
-                "xte_m": xte, "mission_done": bool(done), "diagnostics": diag}
+                "xte_m": xte, "mission_done": bool(control.done), "diagnostics": diag}

@@ -26,9 +26,11 @@ import math
 
 import numpy as np
 
-from ..autonomy import ACTION_OFFSETS_RAD, DISTANCE_SCALE, OBS_HEADER, AutonomyState, observation_size
+from .. import _scalar, geo
+from ..autonomy import (ACTION_OFFSETS_RAD, DISTANCE_SCALE, OBS_HEADER, AutonomyState, autonomy_init,
+                        build_observation, control_step, objective_waypoint, observation_size)
 from ..geo import EARTH_RADIUS_M
-from ..ilos import ALOS, ILOS, LAWS, LOS, WORLD_ILOS, GuidanceState, Path
+from ..ilos import ILOS, LAWS, LOS, WORLD_ILOS, GuidanceState, Path
 from ..pid import FrontseatState, PIDState
 from ..qnet import layers as network_layers, q_values
 from ..vehicles import DIFF_DRIVE, VESSEL
@@ -66,9 +68,9 @@ class FusedControl:
     """``autonomy.control_step`` of one vehicle (kind, ``presets.VehicleParams``, mission
     ``Path``, guidance ``law``, period ``dt`` s), its state held in attributes.
 
-    ``step(min_range, x, y, heading, speed, action, tick)`` -> (command (a, b), desired
-    heading rad, |cross-track error| m, active); ``state()`` is the same state as the
-    shared ``AutonomyState``.
+    ``step(ranges, closest, position, heading, speed, action, tick)`` -> (command (a, b),
+    desired heading rad, |cross-track error| m, active), with ``closest`` the scan's minimum
+    (``ranges`` itself is not read); ``state()`` is the shared ``AutonomyState``.
     """
 
     def __init__(self, kind: str, params, path: Path, law: str = ILOS, dt: float = 0.1):
@@ -100,8 +102,9 @@ class FusedControl:
             self.legs.append((ax, ay, bx, by, pi_h, _cos(pi_h), _sin(pi_h)))
         self.started = False
 
-    def reset(self, x: float, y: float, heading: float):
+    def reset(self, position, heading: float):
         """``autonomy.autonomy_init``: approaching waypoint 1, integrators zero, no waypoint."""
+        x, y = position
         self.leg, self.y_int, self.beta_hat, self.done = 1, 0.0, 0.0, False
         self.drift_x = self.drift_y = 0.0
         self.h_integral, self.h_prev, self.h_out = 0.0, float(heading), 0.0
@@ -113,6 +116,9 @@ class FusedControl:
     def objective(self):
         """The mission waypoint approached (``autonomy.objective_waypoint``), (x, y) m."""
         return self.points[_clip(self.leg, 1, self.count - 1)]
+
+    def temp_waypoint(self):
+        return self.temp_x, self.temp_y
 
     def state(self) -> AutonomyState:
         guidance = GuidanceState(self.leg, self.y_int, self.beta_hat, self.done, Vec2(self.drift_x, self.drift_y))
@@ -175,8 +181,9 @@ class FusedControl:
         output = _clip(output, prev_out - gains.step, prev_out + gains.step)
         return output, integral
 
-    def step(self, min_range: float, x: float, y: float, heading: float, speed: float, action: int, tick: bool):
-        gate = min_range <= self.threshold
+    def step(self, ranges, closest: float, position, heading: float, speed: float, action: int, tick: bool):
+        x, y = position
+        gate = closest <= self.threshold
         if tick:
             if gate:
                 bearing = heading + ACTION_OFFSETS_RAD[action]
@@ -241,10 +248,11 @@ class FusedPolicy:
         self.head = head[1:]
         self.q = np.zeros(self.head[0].shape[1], np.float32) if self.in_place else None
 
-    def observe(self, ranges, nearest: int, x: float, y: float, heading: float, goal, history=None):
+    def observe(self, ranges, nearest: int, position, heading: float, goal, history=None):
         """ranges (B,) clean metres with its argmin ``nearest``; history (H, B) metres,
         newest first -> the observation buffer (overwritten at the next call)."""
         b, beams, obs = self.num_beams, self.beams, self.obs
+        x, y = position
         beams[:b] = ranges
         if self.scan_history:
             beams[b:] = history.reshape(-1)
@@ -276,7 +284,16 @@ class FusedPolicy:
 
 
 class FusedGeodesy:
-    """``geo.geodetic_to_enu`` / ``geo.enu_to_geodetic`` about one origin (lat, lon deg)."""
+    """``geo.geodetic_to_enu`` / ``geo.enu_to_geodetic`` about one origin (lat, lon deg), and
+    ``geo.compass_to_yaw`` / ``geo.yaw_to_compass``."""
+
+    @staticmethod
+    def compass_to_yaw(bearing_deg: float) -> float:
+        return _wrap(math.radians(90.0 - bearing_deg))
+
+    @staticmethod
+    def yaw_to_compass(yaw: float) -> float:
+        return (90.0 - math.degrees(yaw)) % 360.0
 
     def __init__(self, lat_deg: float, lon_deg: float, radius_m: float = EARTH_RADIUS_M):
         self.radius = radius_m
@@ -303,3 +320,78 @@ class FusedGeodesy:
         lat2 = math.asin(_clip(self.sin0 * cos_delta + self.cos0 * sin_delta * _cos(phi), -1.0, 1.0))
         lon2 = self.lon0 + _atan2(_sin(phi) * sin_delta * self.cos0, cos_delta - self.sin0 * _sin(lat2))
         return math.degrees(lat2), (math.degrees(lon2) + 180.0) % 360.0 - 180.0
+
+
+# The reference: the same interfaces over the simulator's own functions (``Autonomy(fused=False)``).
+
+
+class SharedControl:
+    """``FusedControl``'s interface over ``autonomy.control_step`` (``_scalar`` namespace)."""
+
+    def __init__(self, kind: str, params, path: Path, law: str = ILOS, dt: float = 0.1):
+        self.kind, self.params, self.path, self.law, self.dt = kind, params, path, law, float(dt)
+        self._state = None
+        self.started = False
+
+    def reset(self, position, heading: float):
+        self._state = autonomy_init(position, heading, _scalar)
+        self.started = True
+
+    @property
+    def done(self):
+        return self._state.guidance.done
+
+    def objective(self):
+        return objective_waypoint(self.path, self._state.guidance, _scalar)
+
+    def temp_waypoint(self):
+        return tuple(self._state.temp_waypoint)
+
+    def state(self) -> AutonomyState:
+        return self._state
+
+    def step(self, ranges, closest, position, heading, speed, action, tick):
+        command, self._state, (desired, xte, active) = control_step(
+            self.kind, self.params, self._state, ranges, position, heading, speed, self.path, action, tick, self.dt,
+            self.law, xp=_scalar)
+        return command, desired, xte, active
+
+
+class SharedPolicy:
+    """``FusedPolicy``'s interface over ``autonomy.build_observation`` and ``qnet.q_values``."""
+
+    def __init__(self, weights, autonomy, num_beams: int, scan_history: int):
+        self.autonomy, self.layers = autonomy, network_layers(weights)
+
+    def observe(self, ranges, nearest, position, heading, goal, history=None):
+        return build_observation(self.autonomy, ranges, position, heading, goal, np, history=history)
+
+    def act(self, obs):
+        q = q_values(None, np.asarray(obs, np.float32), np, prepared=self.layers)
+        return int(q.argmax()), q
+
+
+class SharedGeodesy:
+    """``FusedGeodesy``'s interface over ``geo`` (``_scalar`` namespace)."""
+
+    def __init__(self, lat_deg: float, lon_deg: float):
+        self.origin = (lat_deg, lon_deg)
+
+    @staticmethod
+    def compass_to_yaw(bearing_deg: float) -> float:
+        return geo.compass_to_yaw(bearing_deg, xp=_scalar)
+
+    @staticmethod
+    def yaw_to_compass(yaw: float) -> float:
+        return geo.yaw_to_compass(yaw, xp=_scalar)
+
+    def to_enu(self, lat_deg: float, lon_deg: float):
+        return geo.geodetic_to_enu(lat_deg, lon_deg, *self.origin, xp=_scalar)
+
+    def to_geodetic(self, east: float, north: float):
+        return geo.enu_to_geodetic(east, north, *self.origin, xp=_scalar)
+
+
+def decision_path(fused: bool):
+    """(control, policy, geodesy) classes of the fused path or of the shared reference."""
+    return (FusedControl, FusedPolicy, FusedGeodesy) if fused else (SharedControl, SharedPolicy, SharedGeodesy)
