@@ -1,6 +1,7 @@
 """The single-env MDP: vmap equals a loop, determinism, compile count, bounds, missions,
 collisions, and one scan per decision equal to scanning every control step."""
 
+import functools
 
 import chex
 import jax
@@ -62,15 +63,11 @@ def test_same_key_same_trajectory_and_one_compile(batched_step):
     assert not np.allclose(a[-1][0], c[-1][0])
 
 
-@pytest.mark.parametrize("vehicle", ["agv", "wamv", "bream", "otter"])
-def test_observations_bounded_and_finite_with_wind_and_noise(vehicle):
-    env = NavEnv(vehicle)
-    params = env.default_params
-    params = params.replace(vehicle=params.vehicle._replace(lidar=params.vehicle.lidar._replace(
-        noise_std=0.05, dropout_prob=0.05, dropout_nan=1.0)),
-                            max_wind=8.0)
-
-    def run(key):
+@pytest.mark.parametrize("vehicles", [("agv",), ("wamv", "bream", "otter")])
+def test_observations_bounded_and_finite_with_wind_and_noise(vehicles):
+    # Each vehicle's own env and params, the params an argument of the program: the three
+    # vessels then lower to the same program (checked), compiled once.
+    def run(env, key, params):
         obs, state = env.reset(key, params)
 
         def body(carry, k):
@@ -83,10 +80,22 @@ def test_observations_bounded_and_finite_with_wind_and_noise(vehicle):
         _, (obs_seq, rewards) = jax.lax.scan(body, state, jax.random.split(key, 150))
         return obs_seq, rewards
 
-    obs, rewards = jax.jit(jax.vmap(run))(jax.random.split(jax.random.key(0), 8))
-    assert obs.shape == (8, 150, env.observation_size)
-    assert bool(jnp.all(jnp.isfinite(obs))) and bool(jnp.all((obs >= 0) & (obs <= 1)))
-    assert bool(jnp.all(jnp.isfinite(rewards)))
+    keys = jax.random.split(jax.random.key(0), 8)
+    compiled = program = None
+    for vehicle in vehicles:
+        env = NavEnv(vehicle)
+        params = env.default_params
+        params = params.replace(vehicle=params.vehicle._replace(lidar=params.vehicle.lidar._replace(
+            noise_std=0.05, dropout_prob=0.05, dropout_nan=1.0)), max_wind=8.0)
+        lowered = jax.jit(jax.vmap(functools.partial(run, env), in_axes=(0, None))).lower(keys, params)
+        if compiled is None:
+            compiled, program = lowered.compile(), lowered.as_text()
+        else:
+            assert lowered.as_text() == program, f"{vehicle} lowers to another program than {vehicles[0]}"
+        obs, rewards = compiled(keys, params)
+        assert obs.shape == (8, 150, env.observation_size)
+        assert bool(jnp.all(jnp.isfinite(obs))) and bool(jnp.all((obs >= 0) & (obs <= 1))), vehicle
+        assert bool(jnp.all(jnp.isfinite(rewards))), vehicle
 
 
 def _scenario_episode(env, params, scenario, actions_fn, steps):
