@@ -19,16 +19,22 @@ def world_geometry(world):
 
 
 def ray_range(geometry, origin, angle, max_range):
-    """Distance along the ray to its first point in ``geometry`` (shapely intersection)."""
+    """Distance along the ray to its first point in ``geometry`` (shapely intersection),
+    part by part: the nearest point of the whole is the nearest over its parts, and one
+    overlay with a union of 16k-vertex circles took ~90 ms a ray against ~2 ms for its parts."""
     if geometry is None:
         return max_range
     o = np.asarray(origin, float)
     end = o + max_range * np.array([np.cos(angle), np.sin(angle)])
     ray = LineString([tuple(o), tuple(end)])
-    hit = ray.intersection(geometry)
-    if hit.is_empty:
-        return max_range
-    return min(max_range, Point(*o).distance(hit))
+    start = Point(*o)
+    best = max_range
+    for part in getattr(geometry, "geoms", [geometry]):
+        if ray.intersects(part):
+            hit = ray.intersection(part)
+            if not hit.is_empty:
+                best = min(best, start.distance(hit))
+    return best
 
 
 def ray_range_3d(world, origin, height, azimuth, depression, max_range):
