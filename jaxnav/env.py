@@ -400,7 +400,8 @@ class NavEnv:
 
         near_world: the primitives near the vehicle (``vec``'s broad phase) for the control
         steps to run against while the state's full world advances alongside.
-        -> (sim, metrics, consulted (T,) bool, excursion: farthest distance from the start m).
+        -> (sim, metrics, consulted (T,) bool, excursion: farthest distance from the start m,
+        the near world advanced to the decision's end (None without one)).
         """
         autonomy = params.vehicle.autonomy
         # "Ask always": the gate is held open so the agent commands at every decision.
@@ -428,20 +429,27 @@ class NavEnv:
         init = (sim0, state.sim.world if near else None, jnp.bool_(False), state.metrics, jnp.float32(0.0))
         (sim, world, _, metrics, excursion), consulted = jax.lax.scan(substep, init,
                                                                    jnp.arange(self.agent_period_steps))
+        near_end = None
         if near:
-            sim = sim._replace(world=world)
-        return sim, metrics, consulted, excursion
+            near_end, sim = sim.world, sim._replace(world=world)
+        return sim, metrics, consulted, excursion, near_end
 
     def decide(self, key, state: EnvState, action, params: EnvParams, near_world: World | None = None):
         """``step_env`` with an optional ``near_world`` (see ``control_steps``)
         -> ((obs, state, reward, terminated, truncated, info), excursion m)."""
-        sim, metrics, consulted, excursion = self.control_steps(state, action, params, near_world)
+        sim, metrics, consulted, excursion, near_end = self.control_steps(state, action, params, near_world)
         time = state.time + (metrics.length - state.metrics.length)
         nav_error = None
         if self.sensor_model:
             key, k_nav = jax.random.split(key)
             nav_error = self.draw_nav_error(k_nav, params)
-        ranges = self.scan(key, sim, params, state.env, time)
+        # The closing scan against the near primitives too: all it can hit lies within the
+        # LiDAR range of the end pose, which the broad phase's reach covers while the
+        # vehicle stays within its margin (the same ranges; the full world's 56 primitives
+        # cost most of a decision). Not with the sensor model, whose per-obstacle flicker
+        # draws follow the full world's slots.
+        scanned = sim if near_end is None or self.sensor_model else sim._replace(world=near_end)
+        ranges = self.scan(key, scanned, params, state.env, time)
         memory = state.memory
         if memory is not None:
             position, heading = self._odometry(sim, nav_error)
