@@ -74,8 +74,8 @@ def _inputs(vehicle: str, steps: int, seed: int):
 @pytest.mark.parametrize("law", LAWS)
 def test_the_fused_stack_is_the_shared_stack_call_for_call(tmp_path, vehicle, memory, dueling, law):
     agent = Agent(_policy(tmp_path / "p.npz", dueling))
-    mission = [geo.enu_to_geodetic(e, n, *ORIGIN) for e, n in
-               np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0, 0]]) * 12.0 * get_preset(vehicle).params.autonomy.waypoint_distance]
+    side = 12.0 * get_preset(vehicle).params.autonomy.waypoint_distance  # as ``_inputs`` walks it
+    mission = [geo.enu_to_geodetic(e, n, *ORIGIN) for e, n in np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0, 0]]) * side]
     stacks = [Autonomy(agent, vehicle, mission, origin=ORIGIN, law=law, scan_memory=memory, fused=fused)
               for fused in (True, False)]
     seen = {"avoid": 0, "mission": 0, "legs": set(), "done": False, "held": 0}
@@ -86,7 +86,8 @@ def test_the_fused_stack_is_the_shared_stack_call_for_call(tmp_path, vehicle, me
         assert np.array_equal(stacks[0].history, stacks[1].history)
         seen[fast["mode"]] += 1
         seen["legs"].add(stacks[0].state.guidance.leg)
-        seen["held"] += bool(fast["mode"] == "avoid" and min(stacks[0].last_scan) > stacks[0].params.autonomy.safety_threshold)
+        threshold = stacks[0].params.autonomy.safety_threshold
+        seen["held"] += bool(fast["mode"] == "avoid" and min(stacks[0].last_scan) > threshold)
         if fast["mission_done"]:
             seen["done"] = True
             break
