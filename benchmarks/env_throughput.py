@@ -5,7 +5,9 @@
         [--sensor-model] [--scan-memory K] [--json OUT]
 
 Full stack per control step: 24-beam LiDAR against the padded world (16 circle + 40
-segment slots = 56 primitives including the 4 walls), dynamics, ILOS + PID, Algorithm 1,
+segment slots = 56 primitives including the 4 walls; from 256 envs ``VecEnv``'s broad
+phase narrows each decision's control steps and closing scan to the 4 + 16 primitives
+near the vehicle, bit for bit the same), dynamics, ILOS + PID, Algorithm 1,
 collision check, the sensor-noise hook (off by default, as in training); random actions; auto-reset. ``--reset-fraction F`` draws ceil(F N) fresh layouts
 per decision (optimistic resets, ``VecEnv.batch_step``); 1 draws one per env. Compile time is measured
 separately (the first call). Memory per env: the state's buffers, and the peak of the
