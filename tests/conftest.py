@@ -16,7 +16,8 @@ import tempfile
 # (the tiny trainer's first chunk 31.6 s at the defaults, 19.3 s at -O1, 16.8-17.0 s with
 # all three against 23.7-24.2 s at -O1 alone, alternating) and run about as fast at the
 # tests' small shapes; results move by ~1e-6, within every test's tolerance. Set before
-# any computation, and inherited by the CLI subprocesses the tests start.
+# any computation, and inherited by the CLI subprocesses the tests start. (XLA flags of
+# jax 0.10; an XLA that no longer knows one refuses to start: drop that one here.)
 TEST_XLA_FLAGS = ("--xla_backend_optimization_level=1 --xla_llvm_disable_expensive_passes=true "
                   "--xla_cpu_use_fusion_emitters=false")
 if "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
