@@ -2,8 +2,8 @@
 
 The simulator's functions (``autonomy``, ``ilos``, ``pid``, ``geo``, ``qnet``) also run on the
 vehicle (``Autonomy(fused=False)``), but there a decision is some 250 Python calls through
-small functions written for batches, and it took p50 160-300 us on a 2-core x86 against the
-redesign issue's 100 us. Here the same arithmetic, in the same order, is written out once:
+small functions written for batches, whose dispatch is most of its time (the README's "On
+the vehicle" times both). Here the same arithmetic, in the same order, is written out once:
 
 - ``FusedControl``: Algorithm 1's gate and temporary waypoint, the path manager and the
   LOS / ILOS / ALOS / WILOS laws of Eq. 11, the two PID loops (derivative on measurement,
