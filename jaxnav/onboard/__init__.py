@@ -125,7 +125,6 @@ class Autonomy:
         self.max_scan_age = float(max_scan_age_s)
         self.max_fix_speed = float(max_fix_speed_mps)
         self.max_fix_rejects = int(max_fix_rejects)
-        self.law = law
         self.dt = float(dt)
         if agent is not None:
             check_observation(agent.manifest, AGENT_BEAMS, agent.path)

@@ -270,8 +270,7 @@ class FusedPolicy:
     def act(self, obs):
         """-> (action, Q-values (A,) float32: a buffer overwritten at the next call)."""
         if not self.in_place:
-            q = q_values(None, obs, np, prepared=self.layers)
-            return int(q.argmax()), q
+            return SharedPolicy.act(self, obs)
         h = obs
         for (kernel, bias), out, floor in zip(self.hidden, self.activations, self.floors):
             np.dot(h, kernel, out=out)
