@@ -44,7 +44,16 @@ def plans(horizon: int) -> jnp.ndarray:
     return jnp.asarray(rows, jnp.int32)
 
 
-def make_oracle(env, params, horizon: int, safe_clearance: float):
+# With a rule tolerance, the first action's preference among plans that score alike:
+# straight, then starboard (-40, -80 deg), then port, as COLREGs would have a vessel turn.
+RULE_RANK = jnp.asarray([4, 3, 0, 1, 2], jnp.float32)  # by action index (offsets +80 ... -80 deg)
+
+
+def make_oracle(env, params, horizon: int, safe_clearance: float, rule_tolerance: float | None = None):
+    """-> act(key, state) -> the first action of the best plan. ``rule_tolerance``: among
+    the plans within it of the best score, the first action ``RULE_RANK`` prefers (then
+    the better score), so that alike states get alike decisions (labels that are a
+    function of the state for ``oracle_imitation.py``)."""
     candidates = plans(horizon)
     half_length = params.vehicle.dynamics.half_length if env.kind == VESSEL else 0.0
     radius = params.vehicle.dynamics.radius
@@ -66,7 +75,11 @@ def make_oracle(env, params, horizon: int, safe_clearance: float):
 
     def act(key, state):
         scores = jax.vmap(score, (None, None, 0))(key, state, candidates)
-        return candidates[jnp.argmax(scores), 0]
+        if rule_tolerance is None:
+            return candidates[jnp.argmax(scores), 0]
+        near = scores >= jnp.max(scores) - rule_tolerance
+        ranked = jnp.where(near, -1e4 * RULE_RANK[candidates[:, 0]] + scores, -jnp.inf)
+        return candidates[jnp.argmax(ranked), 0]
 
     return act
 

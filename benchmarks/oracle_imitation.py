@@ -57,7 +57,8 @@ def privileged_features(state, params):
 
 
 def collect(template_weights, cond, episodes: int, seed: int, horizon: int, safe_clearance: float,
-            driver_weights=None, privileged: bool = False, labels: bool = True) -> dict:
+            driver_weights=None, privileged: bool = False, labels: bool = True,
+            rule_tolerance: float | None = None) -> dict:
     """-> {'obs': (M, D) float32, 'action': (M,) int32 oracle labels, 'condition'} over the
     decisions at which the agent was consulted, and the episodes' collision count.
     privileged: the observation gains ``privileged_features`` (for the driver too);
@@ -65,7 +66,7 @@ def collect(template_weights, cond, episodes: int, seed: int, horizon: int, safe
     batch = shared_evaluator(cond.vehicle, episodes).procedural_batch(
         template_weights, seed, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise, S.SUITE_SIZES, **cond.overrides)
     env, params, decisions, key, layout = batch.env, batch.params, batch.decisions, batch.key, batch.layout
-    oracle = make_oracle(env, params, horizon, safe_clearance)
+    oracle = make_oracle(env, params, horizon, safe_clearance, rule_tolerance)
     driver = None if driver_weights is None else jax.tree.map(jnp.asarray, driver_weights)
     obs_size = env.observation_size + (2 * PRIVILEGED_BEAMS + 3 if privileged else 0)
 
@@ -177,6 +178,8 @@ def main(argv=None):
     c.add_argument("--horizon", type=int, default=10)
     c.add_argument("--safe-clearance", type=float, default=0.5)
     c.add_argument("--privileged", action="store_true", help="record privileged_features too (diagnostic)")
+    c.add_argument("--rule-tolerance", type=float, default=None,
+                   help="score within which the oracle prefers straight, then starboard (consistent labels)")
     c.add_argument("--no-labels", action="store_true", help="no oracle: measure the driver alone")
     c.add_argument("--out", required=True)
     f = sub.add_parser("fit")
@@ -199,7 +202,7 @@ def main(argv=None):
                 continue
             start = time.perf_counter()
             data = collect(template, cond, args.episodes, args.seed, args.horizon, args.safe_clearance, driver,
-                           args.privileged, not args.no_labels)
+                           args.privileged, not args.no_labels, args.rule_tolerance)
             name = f"{cond.domain}:{cond.name}"
             parts[name] = data
             summary.append({"condition": name, "samples": int(data["action"].shape[0]),

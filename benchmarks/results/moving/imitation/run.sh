@@ -45,7 +45,13 @@ done
 python -m benchmarks.oracle_imitation collect --template $template --no-labels --driver $tmp/bc.npz \
   --episodes 1000 --seed 0 --conditions agv:crossing,agv:head_on --out $tmp/bc_eval.npz \
   | tee "$here/bc_eval_seed0.log"
-# 4. DQfD (a large-margin loss on the oracle's data beside the TD loss): the patch, in a scratch worktree.
+# 4. Labels made consistent by rule: among plans within 1.0 of the best score, straight, then starboard.
+python -m benchmarks.oracle_imitation collect --template $template --rule-tolerance 1.0 --episodes 300 --seed 1004 \
+  --conditions agv:crossing,agv:head_on,agv:overtaking,agv:drifting,agv:static --out $tmp/rule.npz \
+  | tee "$here/collect_rule_s1004.log"
+python -m benchmarks.oracle_imitation fit --template $template --data $tmp/rule.npz --epochs 60 --out $tmp/bc_rule.npz
+suite $tmp/bc_rule.npz "$here/bc_oracle_rule.json"
+# 5. DQfD (a large-margin loss on the oracle's data beside the TD loss): the patch, in a scratch worktree.
 #    git worktree add /tmp/dqfd HEAD && git -C /tmp/dqfd apply $PWD/$here/dqfd_margin_loss.patch
 #    (cd /tmp/dqfd && python -m jaxnav.train --out $tmp/dqfd --no-progress --eval-episodes 0 --scan-history 1 \
 #       --encounter-prob 0.6 --drifting-prob 0.2 --set n_step=5 --set demonstrations=$tmp/oracle.npz)
