@@ -113,7 +113,17 @@ def _policy(path: str):
     return weights, manifest
 
 
-def _run_scenarios(args, weights) -> None:
+def agent_period_steps(manifest: dict) -> int:
+    """Control steps between the policy's decisions, as it was trained (5 without a
+    manifest's record: every policy file before the period was recorded had 5). A
+    policy asked at another rate would see its scan history at the wrong spacing."""
+    period = manifest.get("trained_with", {}).get("agent_period_steps", 5)
+    if not isinstance(period, int) or isinstance(period, bool) or period < 1:
+        raise PolicyError(f"policy manifest: agent_period_steps {period!r} is not a positive integer")
+    return period
+
+
+def _run_scenarios(args, weights, manifest) -> None:
     domain = args.domain or ("agv" if args.vehicle in (None, "agv") else "asv")
     scenarios = _scenarios(args.scenario or ["builtin:" + n for n in builtin_names(domain)])
     episodes = args.episodes or DEFAULT_EPISODES
@@ -121,7 +131,8 @@ def _run_scenarios(args, weights) -> None:
     for scenario in scenarios:
         vehicle = args.vehicle or (scenario.vehicle if args.domain in (None, scenario.domain)
                                    else DEFAULT_VEHICLE[domain])
-        evaluator = shared_evaluator(vehicle, episodes, scan_memory=args.scan_memory)
+        evaluator = shared_evaluator(vehicle, episodes, agent_period_steps=agent_period_steps(manifest),
+                                     scan_memory=args.scan_memory)
         metrics = evaluator.rollout(weights, scenario, args.seed, nominal=args.nominal)
         result = evaluator.result(scenario, metrics, args.seed, args.nominal)
         print(json.dumps(result), flush=True)
@@ -135,7 +146,8 @@ def _run_scenarios(args, weights) -> None:
         with open(args.per_episode, "w") as f:
             f.writelines(json.dumps(r) + "\n" for r in records)
     if args.plot:
-        plot_scenarios(weights, scenarios, args.plot, vehicle=args.vehicle)
+        plot_scenarios(weights, scenarios, args.plot, vehicle=args.vehicle,
+                       agent_period_steps=agent_period_steps(manifest))
 
 
 def _run_suite(args, weights, manifest) -> None:
@@ -153,7 +165,7 @@ def _run_suite(args, weights, manifest) -> None:
     except ValueError as err:
         raise EvalError(str(err)) from None
     rows = suite.run_suite(weights, policy_domain, episodes, args.seed, progress=progress, only=only,
-                           scan_memory=args.scan_memory)
+                           scan_memory=args.scan_memory, agent_period_steps=agent_period_steps(manifest))
     table = suite.markdown(rows)
     print(table, flush=True)
     meta = {"suite": args.suite, "policy": args.policy, "policy_domain": policy_domain, "episodes": episodes,
@@ -176,7 +188,7 @@ def main(argv=None) -> int:
         if args.suite:
             _run_suite(args, weights, manifest)
         else:
-            _run_scenarios(args, weights)
+            _run_scenarios(args, weights, manifest)
     except (EvalError, ScenarioError, PolicyError, OSError) as err:
         print(f"jaxnav.evaluate: error: {err}", file=sys.stderr)
         return 2

@@ -109,10 +109,11 @@ def compare_runs(runs: list, path: str, key: str = "success_rate") -> str:
     return path
 
 
-def trajectory(weights, scenario, vehicle: str | None = None, seed: int = 0):
+def trajectory(weights, scenario, vehicle: str | None = None, seed: int = 0, agent_period_steps: int = 5):
     """Closed-loop noise-free run of one scenario -> dict of NumPy traces (pose, active,
     temp_waypoint, circles, valid) and the scenario arrays; with the vehicle preset's scan
-    memory, as the evaluation runs it."""
+    memory, as the evaluation runs it; the agent asked every ``agent_period_steps``
+    control steps (its policy file's)."""
     preset = get_preset(vehicle or scenario.vehicle)
     circles, segments, _ = size_bucket(scenario)
     world, path, env, position, heading = jax.tree.map(jnp.asarray, scenario_inputs(scenario, circles, segments))
@@ -123,12 +124,13 @@ def trajectory(weights, scenario, vehicle: str | None = None, seed: int = 0):
         w = {k: jnp.asarray(v) for k, v in weights.items()}
         policy = lambda obs: jnp.argmax(q_values(w, obs, jnp)).astype(jnp.int32)
         history = history_for_width(input_width(weights), AGENT_BEAMS)
-    _, trace = jax.jit(lambda s: rollout(preset.kind, preset.params, s, path, env, steps, policy=policy,
+    _, trace = jax.jit(lambda s: rollout(preset.kind, preset.params, s, path, env, steps,
+                                         agent_period_steps=agent_period_steps, policy=policy,
                                          scan_history=history, scan_memory=preset.scan_memory))(state)
     return {k: np.asarray(v) for k, v in trace.items()}
 
 
-def plot_scenarios(weights, scenarios, path: str, vehicle: str | None = None) -> str:
+def plot_scenarios(weights, scenarios, path: str, vehicle: str | None = None, agent_period_steps: int = 5) -> str:
     """One panel per scenario, in the paper's colours; returns ``path``."""
     plt = _pyplot()
     n = len(scenarios)
@@ -136,7 +138,7 @@ def plot_scenarios(weights, scenarios, path: str, vehicle: str | None = None) ->
     rows = -(-n // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(5 * cols, 4.5 * rows), squeeze=False)
     for ax, scenario in zip(axes.flat, scenarios):
-        trace = trajectory(weights, scenario, vehicle)
+        trace = trajectory(weights, scenario, vehicle, agent_period_steps=agent_period_steps)
         valid = trace["valid"]
         pose = trace["pose"][valid]
         wps = np.asarray(scenario.waypoints)

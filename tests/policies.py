@@ -6,11 +6,12 @@ from jaxnav import policy_file
 from jaxnav.presets import AGV
 
 
-def write_policy(path, weights: dict, num_beams: int = 24, hidden=(8,), scan_history: int = 0) -> str:
+def write_policy(path, weights: dict, num_beams: int = 24, hidden=(8,), scan_history: int = 0,
+                 agent_period_steps: int = 5) -> str:
     vehicle = AGV.params
     manifest = policy_file.build_manifest(weights, hidden=hidden, dueling=False, num_beams=num_beams, vehicle="agv",
                                           domain="agv", autonomy=vehicle.autonomy, lidar=vehicle.lidar,
-                                          agent_period_steps=5, dt=0.1, scan_history=scan_history)
+                                          agent_period_steps=agent_period_steps, dt=0.1, scan_history=scan_history)
     return policy_file.save_policy(str(path), weights, manifest)
 
 

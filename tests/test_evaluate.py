@@ -7,7 +7,7 @@ import os
 import pytest
 
 from jaxnav import evaluate, suite
-from tests.policies import random_policy
+from tests.policies import random_policy, random_weights, write_policy
 
 DATA = os.path.join(os.path.dirname(__file__), "data")
 POLICY = os.path.join(DATA, "agv_policy_s0.npz")
@@ -58,6 +58,28 @@ def test_malformed_blocks_are_refused_with_one_line_and_exit_2(tmp_path, capsys,
     path = tmp_path / "bad.json"
     path.write_text(json.dumps({"name": "bad", "waypoints": [[0, 0], [5, 0]], **block}))
     assert message in _refused(["--policy", "none", "--scenario", str(path)], capsys)
+
+
+def test_the_policy_runs_at_the_agent_period_it_was_trained_with(tmp_path, capsys, monkeypatch):
+    slow = write_policy(tmp_path / "slow.npz", random_weights(), agent_period_steps=10)
+    asked = []
+
+    def capture(vehicle, episodes, **kwargs):
+        asked.append(kwargs.get("agent_period_steps", 5))
+        raise evaluate.EvalError("captured")
+
+    monkeypatch.setattr(evaluate, "shared_evaluator", capture)
+    monkeypatch.setattr(suite, "shared_evaluator", capture)
+    _refused(["--policy", slow, "--scenario", "builtin:agv_square_clear"], capsys)
+    _refused(["--policy", slow, "--suite", "robustness", "--conditions", "agv:static"], capsys)
+    _refused(["--policy", POLICY, "--scenario", "builtin:agv_square_clear"], capsys)
+    assert asked == [10, 10, 5]
+    from jaxnav.policy_file import load_policy, save_policy
+
+    weights, manifest = load_policy(slow)
+    manifest["trained_with"]["agent_period_steps"] = 0
+    bad = save_policy(str(tmp_path / "bad.npz"), weights, manifest)
+    assert "agent_period_steps 0" in _refused(["--policy", bad, "--scenario", "builtin:agv_square_clear"], capsys)
 
 
 def test_bad_command_lines_are_refused(tmp_path, capsys):
