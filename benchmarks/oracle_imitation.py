@@ -58,22 +58,27 @@ def privileged_features(state, params):
 
 def collect(template_weights, cond, episodes: int, seed: int, horizon: int, safe_clearance: float,
             driver_weights=None, privileged: bool = False, labels: bool = True,
-            rule_tolerance: float | None = None) -> dict:
+            rule_tolerance: float | None = None, previous_action: bool = False) -> dict:
     """-> {'obs': (M, D) float32, 'action': (M,) int32 oracle labels, 'condition'} over the
     decisions at which the agent was consulted, and the episodes' collision count.
     privileged: the observation gains ``privileged_features`` (for the driver too);
-    labels False: no oracle (a driver's own collision count on these episodes)."""
+    labels False: no oracle (a driver's own collision count on these episodes);
+    previous_action: the observation ends with the one-hot (5,) of the action last in
+    command in the episode (zeros before the first), the driver's own where it drives."""
     batch = shared_evaluator(cond.vehicle, episodes).procedural_batch(
         template_weights, seed, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise, S.SUITE_SIZES, **cond.overrides)
     env, params, decisions, key, layout = batch.env, batch.params, batch.decisions, batch.key, batch.layout
     oracle = make_oracle(env, params, horizon, safe_clearance, rule_tolerance)
     driver = None if driver_weights is None else jax.tree.map(jnp.asarray, driver_weights)
-    obs_size = env.observation_size + (2 * PRIVILEGED_BEAMS + 3 if privileged else 0)
+    obs_size = env.observation_size + (2 * PRIVILEGED_BEAMS + 3 if privileged else 0) + (5 if previous_action else 0)
 
-    def observed(obs, state):
-        if not privileged:
-            return obs
-        return jnp.concatenate([obs, jax.vmap(privileged_features, (0, None))(state, params)], axis=-1)
+    def observed(obs, state, previous):
+        parts = [obs]
+        if privileged:
+            parts.append(jax.vmap(privileged_features, (0, None))(state, params))
+        if previous_action:
+            parts.append(jax.nn.one_hot(previous, 5, dtype=jnp.float32))  # -1: all zeros
+        return jnp.concatenate(parts, axis=-1)
 
     @jax.jit
     def run(key, layout):
@@ -90,9 +95,9 @@ def collect(template_weights, cond, episodes: int, seed: int, horizon: int, safe
             return (~jnp.all(carry[2])) & (carry[3] < decisions)
 
         def body(carry):
-            obs, state, done, t, key, r_obs, r_action, r_valid = carry
+            obs, state, done, t, key, r_obs, r_action, r_valid, previous = carry
             key, k_step, k_plan = jax.random.split(key, 3)
-            seen = observed(obs, state)
+            seen = observed(obs, state, previous)
             driven = None if driver is None else jnp.argmax(q_values(driver, seen, jnp), axis=-1).astype(jnp.int32)
             label = jax.vmap(oracle)(jax.random.split(k_plan, episodes), state) if labels else driven
             action = label if driver is None else driven
@@ -104,12 +109,13 @@ def collect(template_weights, cond, episodes: int, seed: int, horizon: int, safe
                 r_valid = r_valid.at[t].set(info["agent_active"] & ~done)
             keep = lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b)
             state = jax.tree.map(keep, state, new_state)
+            previous = jnp.where(info["agent_active"] & ~done, action, previous)
             return (keep(obs, new_obs), state, done | terminated | truncated, t + 1, key, r_obs, r_action,
-                    r_valid)
+                    r_valid, previous)
 
         init = (obs, state, jnp.zeros(episodes, bool), jnp.int32(0), k_loop, record_obs, record_action,
-                record_valid)
-        _, state, _, _, _, r_obs, r_action, r_valid = jax.lax.while_loop(cond_fn, body, init)
+                record_valid, jnp.full(episodes, -1, jnp.int32))
+        _, state, _, _, _, r_obs, r_action, r_valid, _ = jax.lax.while_loop(cond_fn, body, init)
         return state.metrics.collided, r_obs, r_action, r_valid
 
     collided, r_obs, r_action, r_valid = jax.device_get(run(key, layout))
@@ -180,6 +186,7 @@ def main(argv=None):
     c.add_argument("--privileged", action="store_true", help="record privileged_features too (diagnostic)")
     c.add_argument("--rule-tolerance", type=float, default=None,
                    help="score within which the oracle prefers straight, then starboard (consistent labels)")
+    c.add_argument("--previous-action", action="store_true", help="the last action in command as an input too")
     c.add_argument("--no-labels", action="store_true", help="no oracle: measure the driver alone")
     c.add_argument("--out", required=True)
     f = sub.add_parser("fit")
@@ -202,7 +209,7 @@ def main(argv=None):
                 continue
             start = time.perf_counter()
             data = collect(template, cond, args.episodes, args.seed, args.horizon, args.safe_clearance, driver,
-                           args.privileged, not args.no_labels, args.rule_tolerance)
+                           args.privileged, not args.no_labels, args.rule_tolerance, args.previous_action)
             name = f"{cond.domain}:{cond.name}"
             parts[name] = data
             summary.append({"condition": name, "samples": int(data["action"].shape[0]),
