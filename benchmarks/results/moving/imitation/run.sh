@@ -51,7 +51,16 @@ python -m benchmarks.oracle_imitation collect --template $template --rule-tolera
   | tee "$here/collect_rule_s1004.log"
 python -m benchmarks.oracle_imitation fit --template $template --data $tmp/rule.npz --epochs 60 --out $tmp/bc_rule.npz
 suite $tmp/bc_rule.npz "$here/bc_oracle_rule.json"
-# 5. DQfD (a large-margin loss on the oracle's data beside the TD loss): the patch, in a scratch worktree.
+# 5. The action last in command as an input (the oracle keeps its manoeuvre; does the imitation, given it?).
+python -m benchmarks.oracle_imitation collect --template $template --previous-action --episodes 300 --seed 1005 \
+  --conditions agv:crossing,agv:head_on,agv:overtaking,agv:drifting,agv:static --out $tmp/prev.npz \
+  | tee "$here/collect_previous_action_s1005.log"
+python -m benchmarks.oracle_imitation fit --template $template --data $tmp/prev.npz --epochs 60 --hidden "[64, 64]" \
+  --out $tmp/bc_prev.npz
+python -m benchmarks.oracle_imitation collect --template $template --previous-action --no-labels --driver $tmp/bc_prev.npz \
+  --episodes 1000 --seed 0 --conditions agv:static,agv:drifting,agv:crossing,agv:head_on,agv:overtaking \
+  --out $tmp/eval.npz | tee "$here/bc_previous_action_eval_seed0.log"
+# 6. DQfD (a large-margin loss on the oracle's data beside the TD loss): the patch, in a scratch worktree.
 #    git worktree add /tmp/dqfd HEAD && git -C /tmp/dqfd apply $PWD/$here/dqfd_margin_loss.patch
 #    (cd /tmp/dqfd && python -m jaxnav.train --out $tmp/dqfd --no-progress --eval-episodes 0 --scan-history 1 \
 #       --encounter-prob 0.6 --drifting-prob 0.2 --set n_step=5 --set demonstrations=$tmp/oracle.npz)
