@@ -25,7 +25,7 @@ import time
 from . import AGENT_BEAMS, CONTROL_DT_S, DEFAULT_VEHICLE, DOMAINS, VEHICLES, compile_cache, suite
 from .evaluator import EvalError, episode_records, shared_evaluator
 from .plots import plot_scenarios
-from .policy_file import PolicyError, check_observation, load_policy
+from .policy_file import PolicyError, agent_period_steps, check_observation, load_policy
 from .scenarios import ScenarioError, builtin_names, load_scenario
 
 DEFAULT_EPISODES = 100
@@ -113,26 +113,16 @@ def _policy(path: str):
     return weights, manifest
 
 
-def agent_period_steps(manifest: dict) -> int:
-    """Control steps between the policy's decisions, as it was trained (5 without a
-    manifest's record: every policy file before the period was recorded had 5). A
-    policy asked at another rate would see its scan history at the wrong spacing."""
-    period = manifest.get("trained_with", {}).get("agent_period_steps", 5)
-    if not isinstance(period, int) or isinstance(period, bool) or period < 1:
-        raise PolicyError(f"policy manifest: agent_period_steps {period!r} is not a positive integer")
-    return period
-
-
 def _run_scenarios(args, weights, manifest) -> None:
     domain = args.domain or ("agv" if args.vehicle in (None, "agv") else "asv")
     scenarios = _scenarios(args.scenario or ["builtin:" + n for n in builtin_names(domain)])
     episodes = args.episodes or DEFAULT_EPISODES
+    period = agent_period_steps(manifest)
     results, records = [], []
     for scenario in scenarios:
         vehicle = args.vehicle or (scenario.vehicle if args.domain in (None, scenario.domain)
                                    else DEFAULT_VEHICLE[domain])
-        evaluator = shared_evaluator(vehicle, episodes, agent_period_steps=agent_period_steps(manifest),
-                                     scan_memory=args.scan_memory)
+        evaluator = shared_evaluator(vehicle, episodes, agent_period_steps=period, scan_memory=args.scan_memory)
         metrics = evaluator.rollout(weights, scenario, args.seed, nominal=args.nominal)
         result = evaluator.result(scenario, metrics, args.seed, args.nominal)
         print(json.dumps(result), flush=True)
@@ -146,8 +136,7 @@ def _run_scenarios(args, weights, manifest) -> None:
         with open(args.per_episode, "w") as f:
             f.writelines(json.dumps(r) + "\n" for r in records)
     if args.plot:
-        plot_scenarios(weights, scenarios, args.plot, vehicle=args.vehicle,
-                       agent_period_steps=agent_period_steps(manifest))
+        plot_scenarios(weights, scenarios, args.plot, vehicle=args.vehicle, agent_period_steps=period)
 
 
 def _run_suite(args, weights, manifest) -> None:

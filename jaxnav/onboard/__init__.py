@@ -48,7 +48,7 @@ from .. import geo
 from .._scalar import Vec2
 from ..autonomy import initial_history, push_history, resample_scan, scan_sectors, sector_plan, water_returns
 from ..ilos import ILOS, Path
-from ..policy_file import check_observation, load_policy
+from ..policy_file import agent_period_steps, check_observation, load_policy
 from ..presets import get_preset
 from ..qnet import layers, q_values
 from .fused import decision_path
@@ -128,8 +128,7 @@ class Autonomy:
         self.dt = float(dt)
         if agent is not None:
             check_observation(agent.manifest, AGENT_BEAMS, agent.path)
-            trained = agent.manifest["trained_with"]
-            period = agent_period_s if agent_period_s is not None else trained["agent_period_steps"] * self.dt
+            period = agent_period_s if agent_period_s is not None else agent_period_steps(agent.manifest) * self.dt
             history_period = float(agent.manifest["observation"]["history_period_s"])
             if agent.scan_history and abs(float(period) - history_period) > 1e-6:
                 # Its motion cue is the change between scans one agent period apart.
