@@ -21,12 +21,13 @@ import numpy as np
 
 from jaxnav import suite as S
 from jaxnav.evaluator import shared_evaluator
-from jaxnav.policy_file import load_policy
+from jaxnav.policy_file import agent_period_steps, load_policy
 from jaxnav.qnet import q_values
 
 
-def anatomy(weights, cond, episodes: int, seed: int) -> dict:
-    batch = shared_evaluator(cond.vehicle, episodes).procedural_batch(
+def anatomy(weights, cond, episodes: int, seed: int, period: int = 5) -> dict:
+    """period: control steps between the agent's decisions (its policy file's)."""
+    batch = shared_evaluator(cond.vehicle, episodes, agent_period_steps=period).procedural_batch(
         weights, seed, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise, S.SUITE_SIZES, **cond.overrides)
     env, params, decisions, key, layout = batch.env, batch.params, batch.decisions, batch.key, batch.layout
     w = jax.tree.map(jnp.asarray, weights)
@@ -78,12 +79,12 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
-    weights, _ = load_policy(args.policy)
+    weights, manifest = load_policy(args.policy)
     rows = []
     for cond in S.select("agv", args.conditions.split(",")):
         if cond.kind != "procedural":
             continue
-        row = anatomy(weights, cond, args.episodes, args.seed)
+        row = anatomy(weights, cond, args.episodes, args.seed, agent_period_steps(manifest))
         rows.append(row)
         print(json.dumps(row), flush=True)
     if args.json:

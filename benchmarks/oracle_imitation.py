@@ -33,7 +33,7 @@ import optax
 from benchmarks.encounter_oracle import make_oracle
 from jaxnav import suite as S
 from jaxnav.evaluator import shared_evaluator
-from jaxnav.policy_file import load_policy, save_policy, weights_digest
+from jaxnav.policy_file import agent_period_steps, load_policy, save_policy, weights_digest
 from jaxnav.lidar import scan
 from jaxnav.qnet import q_values
 from jaxnav.world import advance
@@ -58,14 +58,15 @@ def privileged_features(state, params):
 
 def collect(template_weights, cond, episodes: int, seed: int, horizon: int, safe_clearance: float,
             driver_weights=None, privileged: bool = False, labels: bool = True,
-            rule_tolerance: float | None = None, previous_action: bool = False) -> dict:
+            rule_tolerance: float | None = None, previous_action: bool = False, period: int = 5) -> dict:
     """-> {'obs': (M, D) float32, 'action': (M,) int32 oracle labels, 'condition'} over the
     decisions at which the agent was consulted, and the episodes' collision count.
     privileged: the observation gains ``privileged_features`` (for the driver too);
     labels False: no oracle (a driver's own collision count on these episodes);
     previous_action: the observation ends with the one-hot (5,) of the action last in
-    command in the episode (zeros before the first), the driver's own where it drives."""
-    batch = shared_evaluator(cond.vehicle, episodes).procedural_batch(
+    command in the episode (zeros before the first), the driver's own where it drives;
+    period: control steps between decisions (the template's policy file's)."""
+    batch = shared_evaluator(cond.vehicle, episodes, agent_period_steps=period).procedural_batch(
         template_weights, seed, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise, S.SUITE_SIZES, **cond.overrides)
     env, params, decisions, key, layout = batch.env, batch.params, batch.decisions, batch.key, batch.layout
     oracle = make_oracle(env, params, horizon, safe_clearance, rule_tolerance)
@@ -202,14 +203,21 @@ def main(argv=None):
     args = ap.parse_args(argv)
     template, manifest = load_policy(args.template)
     if args.command == "collect":
-        driver = None if args.driver is None else load_policy(args.driver)[0]
+        driver = None
+        if args.driver is not None:
+            driver, driver_manifest = load_policy(args.driver)
+            if agent_period_steps(driver_manifest) != agent_period_steps(manifest):
+                raise SystemExit(f"oracle_imitation: error: --driver decides every "
+                                 f"{agent_period_steps(driver_manifest)} control steps, the template every "
+                                 f"{agent_period_steps(manifest)}")
         parts, summary = {}, []
         for cond in S.select("agv", [x for x in args.conditions.split(",") if x]):
             if cond.kind != "procedural":
                 continue
             start = time.perf_counter()
             data = collect(template, cond, args.episodes, args.seed, args.horizon, args.safe_clearance, driver,
-                           args.privileged, not args.no_labels, args.rule_tolerance, args.previous_action)
+                           args.privileged, not args.no_labels, args.rule_tolerance, args.previous_action,
+                           agent_period_steps(manifest))
             name = f"{cond.domain}:{cond.name}"
             parts[name] = data
             summary.append({"condition": name, "samples": int(data["action"].shape[0]),
@@ -238,7 +246,8 @@ def main(argv=None):
                for i in range(int(part.split(":")[0]), int(part.split(":")[1]))]
     weights, loss, accuracy = fit(shapes, obs, action, args.epochs, args.batch_size, args.lr, args.seed, dropped)
     manifest = dict(manifest, weights_sha256=weights_digest(weights),
-                    extra={"imitation": {"data": args.data, "samples": int(obs.shape[0]), "epochs": args.epochs, "dropped": args.drop,
+                    extra={"imitation": {"data": args.data, "samples": int(obs.shape[0]), "epochs": args.epochs,
+                                         "dropped": args.drop,
                                          "loss": loss, "train_accuracy": accuracy}})
     save_policy(args.out, weights, manifest)
     print(json.dumps({"samples": int(obs.shape[0]), "loss": round(loss, 4), "train_accuracy": round(accuracy, 4),
