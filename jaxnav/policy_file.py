@@ -138,7 +138,7 @@ def load_policy(path: str):
         # Version 1 had no history: the paper's observation, one scan.
         trained = manifest.get("trained_with", {})
         observation.setdefault("scan_history", 0)
-        observation.setdefault("history_period_s", trained.get("agent_period_steps", 5) * trained.get(
+        observation.setdefault("history_period_s", agent_period_steps(manifest, path) * trained.get(
             "control_dt_s", 0.1))
     for name, array in arrays.items():
         if array.dtype != np.float32:
@@ -169,13 +169,13 @@ def _check_architecture(path, weights, manifest):
         raise PolicyError(f"{path}: missing {err} in the weights or manifest") from None
 
 
-def agent_period_steps(manifest: dict) -> int:
+def agent_period_steps(manifest: dict, source: str = "policy manifest") -> int:
     """Control steps between the policy's decisions, as it was trained (5 where the
     manifest has no record: every policy file before it was recorded had 5). A policy
     asked at another rate sees its scan history at the wrong spacing."""
     period = manifest.get("trained_with", {}).get("agent_period_steps", 5)
     if not isinstance(period, int) or isinstance(period, bool) or period < 1:
-        raise PolicyError(f"policy manifest: agent_period_steps {period!r} is not a positive integer")
+        raise PolicyError(f"{source}: agent_period_steps {period!r} is not a positive integer")
     return period
 
 
@@ -183,7 +183,7 @@ def check_observation(manifest: dict, num_beams: int, source: str = "policy"):
     """Refuse a policy whose observation layout does not match ``num_beams`` agent beams,
     whose scan history does not add up to its network's input size, or whose agent
     period is not a positive number of control steps."""
-    agent_period_steps(manifest)
+    agent_period_steps(manifest, source)
     observation = manifest["observation"]
     expected, history = observation["num_beams"], observation.get("scan_history", 0)
     if expected != num_beams:

@@ -7,6 +7,7 @@ import os
 import pytest
 
 from jaxnav import evaluate, suite
+from jaxnav.policy_file import load_policy, save_policy
 from tests.policies import random_policy, random_weights, write_policy
 
 DATA = os.path.join(os.path.dirname(__file__), "data")
@@ -74,12 +75,11 @@ def test_the_policy_runs_at_the_agent_period_it_was_trained_with(tmp_path, capsy
     _refused(["--policy", slow, "--suite", "robustness", "--conditions", "agv:static"], capsys)
     _refused(["--policy", POLICY, "--scenario", "builtin:agv_square_clear"], capsys)
     assert asked == [10, 10, 5]
-    from jaxnav.policy_file import load_policy, save_policy
-
     weights, manifest = load_policy(slow)
     manifest["trained_with"]["agent_period_steps"] = 0
     bad = save_policy(str(tmp_path / "bad.npz"), weights, manifest)
-    assert "agent_period_steps 0" in _refused(["--policy", bad, "--scenario", "builtin:agv_square_clear"], capsys)
+    err = _refused(["--policy", bad, "--scenario", "builtin:agv_square_clear"], capsys)
+    assert "agent_period_steps 0" in err and "bad.npz" in err
 
 
 def test_bad_command_lines_are_refused(tmp_path, capsys):
