@@ -29,8 +29,87 @@ from jaxnav import CONTROL_DT_S
 from jaxnav import suite as S
 from jaxnav.autonomy import objective_waypoint
 from jaxnav.evaluator import shared_evaluator, summarize
+from jaxnav.lidar import beam_angles
 from jaxnav.vehicles import VESSEL
-from jaxnav.world import footprint_clearance
+from jaxnav.world import TALL, World, footprint_clearance, point_segment_distance
+
+# What the plans are simulated against (``--world``): the true world; the true world with
+# every obstacle frozen where it is; the true world less what lies beyond the LiDAR's
+# range at the decision (whole shapes, true velocities); or a world perceived from the agent's own scans, each
+# return a small disc, still or moving at the velocity estimated from the previous
+# decision's returns (the model-predictive check a vehicle could run: no true state), or
+# at the true velocity of the obstacle each return lies on (perfect tracking of what is seen).
+WORLDS = ("true", "frozen", "in-range", "perceived", "perceived-still", "perceived-true-velocity")
+POINT_RADIUS_M = 0.05  # a return's disc: beams 5 deg apart leave gaps no footprint passes
+
+
+def scan_points(env, params, state):
+    """The decision's returns as ENU points (B, 2) from the pose the autonomy sees, and
+    their validity (B,) (a return nearer than the LiDAR's range)."""
+    lidar = params.vehicle.lidar
+    pose = env.estimated_pose(state)
+    bearing = pose[2] + beam_angles(state.ranges.shape[-1], lidar.fov, jnp)
+    points = pose[:2] + state.ranges[:, None] * jnp.stack([jnp.cos(bearing), jnp.sin(bearing)], -1)
+    return points, state.ranges < lidar.max_range
+
+
+def within_range(world: World, position, max_range):
+    """The world less the primitives wholly beyond ``max_range`` m of ``position`` (2,)."""
+    to_circle = jnp.linalg.norm(world.circle_center - position, axis=-1) - world.circle_radius
+    to_segment = point_segment_distance(position, world.seg_start, world.seg_end)
+    return world._replace(circle_valid=world.circle_valid & (to_circle <= max_range),
+                          seg_valid=world.seg_valid & (to_segment <= max_range))
+
+
+def true_velocity(world: World, points):
+    """(B, 2) m/s: the velocity of the primitive nearest each point (the one it lies on)."""
+    to_circle = jnp.abs(jnp.linalg.norm(points[:, None, :] - world.circle_center[None], axis=-1)
+                        - world.circle_radius[None])
+    to_circle = jnp.where(world.circle_valid[None], to_circle, jnp.inf)
+    to_segment = jax.vmap(lambda p: point_segment_distance(p, world.seg_start, world.seg_end))(points)
+    to_segment = jnp.where(world.seg_valid[None], to_segment, jnp.inf)
+    on_circle = jnp.min(to_circle, axis=1) <= jnp.min(to_segment, axis=1)
+    return jnp.where(on_circle[:, None], world.circle_velocity[jnp.argmin(to_circle, axis=1)],
+                     world.seg_velocity[jnp.argmin(to_segment, axis=1)])
+
+
+def perceived_world(points, valid, previous, previous_valid, period_s: float, max_speed: float, moving: bool,
+                    velocity=None, origin=None, depth: float = 0.0, connect: float = 0.0, beams: int = 0):
+    """Discs at the returns; with ``moving``, each at the velocity from its nearest return
+    of the previous decision, if one lies within ``max_speed * period_s`` (else still);
+    or at ``velocity`` (B, 2) where given. ``depth`` > 0: each return also a segment that
+    long behind it along its beam (from ``origin`` (2,)), moving with it: the body the
+    scan cannot see behind an obstacle's near face. ``connect`` > 0: neighbouring returns of
+    the first ``beams`` (the current scan) nearer each other than that also joined by a
+    segment, moving at their mean velocity (the surface between the beams, which the
+    plans' own simulated scans must hit)."""
+    if velocity is None:
+        gap = points[:, None, :] - previous[None, :, :]
+        distance = jnp.where(previous_valid[None, :], jnp.linalg.norm(gap, axis=-1), jnp.inf)
+        nearest = jnp.argmin(distance, axis=1)
+        matched = jnp.min(distance, axis=1) <= max_speed * period_s
+        velocity = jnp.where(matched[:, None] & moving, gap[jnp.arange(points.shape[0]), nearest] / period_s, 0.0)
+    count = points.shape[0]
+    velocity = velocity.astype(points.dtype)
+    if depth > 0.0:
+        ray = points - origin
+        behind = points + depth * ray / jnp.maximum(jnp.linalg.norm(ray, axis=-1, keepdims=True), 1e-6)
+        segments = dict(seg_start=points, seg_end=behind, seg_valid=valid, seg_velocity=velocity,
+                        seg_height=jnp.full((count,), TALL, points.dtype))
+    else:
+        segments = dict(seg_start=jnp.zeros((1, 2), points.dtype), seg_end=jnp.zeros((1, 2), points.dtype),
+                        seg_valid=jnp.zeros((1,), bool), seg_velocity=jnp.zeros((1, 2), points.dtype),
+                        seg_height=jnp.full((1,), TALL, points.dtype))
+    if connect > 0.0:
+        a, b = points[:beams - 1], points[1:beams]
+        joined = valid[:beams - 1] & valid[1:beams] & (jnp.linalg.norm(b - a, axis=-1) <= connect)
+        extra = dict(seg_start=a, seg_end=b, seg_valid=joined,
+                     seg_velocity=0.5 * (velocity[:beams - 1] + velocity[1:beams]),
+                     seg_height=jnp.full((beams - 1,), TALL, points.dtype))
+        segments = {k: jnp.concatenate([segments[k], extra[k]]) for k in segments}
+    return World(circle_center=points, circle_radius=jnp.full((count,), POINT_RADIUS_M, points.dtype),
+                 circle_velocity=velocity, circle_valid=valid,
+                 circle_height=jnp.full((count,), TALL, points.dtype), **segments)
 
 
 def plans(horizon: int) -> jnp.ndarray:
@@ -73,7 +152,9 @@ def make_oracle(env, params, horizon: int, safe_clearance: float, rule_tolerance
         safe = jnp.minimum(jnp.min(gap), safe_clearance)
         return jnp.where(hit, -1e3 + 10.0 * first_hit, 10.0 * safe + 0.01 * progress)
 
-    def act(key, state):
+    def act(key, state, world=None):
+        if world is not None:  # plans simulated against another world than the true one
+            state = state.replace(sim=state.sim._replace(world=world))
         scores = jax.vmap(score, (None, None, 0))(key, state, candidates)
         if rule_tolerance is None:
             return candidates[jnp.argmax(scores), 0]
@@ -84,12 +165,14 @@ def make_oracle(env, params, horizon: int, safe_clearance: float, rule_tolerance
     return act
 
 
-def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: float):
+def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: float, world_kind: str = "true",
+                  max_speed: float = 0.5, depth: float = 0.0, memory: int = 1, connect: float = 0.0):
     # The suite's own episodes; {} arms the gate as an agent does.
     batch = shared_evaluator(cond.vehicle, episodes).procedural_batch(
         {}, seed, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise, S.SUITE_SIZES, **cond.overrides)
     env, params, decisions, key, layout = batch.env, batch.params, batch.decisions, batch.key, batch.layout
     act = make_oracle(env, params, horizon, safe_clearance)
+    period_s = env.agent_period_steps * float(params.dt)
 
     @jax.jit
     def run(key, layout):
@@ -97,20 +180,58 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
         reset = jax.vmap(env.reset_to, (0, None, 0, 0, 0, 0, 0))
         _, state = reset(jax.random.split(k_reset, episodes), params, *layout)
 
+        points, valid = jax.vmap(scan_points, (None, None, 0))(env, params, state)
+
+        rows = max(memory - 1, 1)
+        seen0 = (jnp.zeros((episodes, rows) + points.shape[1:], points.dtype),
+                 jnp.zeros((episodes, rows) + points.shape[1:], points.dtype),
+                 jnp.zeros((episodes, rows) + valid.shape[1:], bool))
+
         def cond_fn(carry):
-            _, done, t, _ = carry
+            _, done, t, _, _, _ = carry
             return (~jnp.all(done)) & (t < decisions)
 
         def body(carry):
-            state, done, t, key = carry
+            state, done, t, key, (previous, previous_valid), seen = carry
             key, k_step, k_plan = jax.random.split(key, 3)
-            action = jax.vmap(act)(jax.random.split(k_plan, episodes), state)
+            points, valid = jax.vmap(scan_points, (None, None, 0))(env, params, state)
+            if world_kind == "true":
+                world = None
+            elif world_kind == "frozen":
+                world = state.sim.world._replace(circle_velocity=jnp.zeros_like(state.sim.world.circle_velocity),
+                                                 seg_velocity=jnp.zeros_like(state.sim.world.seg_velocity))
+            elif world_kind == "in-range":
+                world = jax.vmap(within_range, (0, 0, None))(state.sim.world, jax.vmap(env.estimated_pose)(state)[:, :2],
+                                                            params.vehicle.lidar.max_range)
+            else:
+                velocity = (jax.vmap(true_velocity)(state.sim.world, points)
+                            if world_kind == "perceived-true-velocity" else None)
+                origin = jax.vmap(env.estimated_pose)(state)[:, :2]
+                planned, planned_valid = points, valid
+                if velocity is not None and memory > 1:
+                    # The returns of the previous decisions too, each carried along at its
+                    # obstacle's true velocity to where it is now.
+                    planned = jnp.concatenate([points, seen[0].reshape(episodes, -1, 2)], axis=1)
+                    planned_valid = jnp.concatenate([valid, seen[2].reshape(episodes, -1)], axis=1)
+                    velocity = jnp.concatenate([velocity, seen[1].reshape(episodes, -1, 2)], axis=1)
+                world = jax.vmap(perceived_world, (0, 0, 0, 0, None, None, None, 0, 0, None, None, None))(
+                    planned, planned_valid, previous, previous_valid, period_s, max_speed, world_kind == "perceived",
+                    velocity, origin, depth, connect, points.shape[1])
+                if velocity is not None and memory > 1:
+                    now = (points, velocity[:, :points.shape[1]], valid)
+                    seen = tuple(jnp.concatenate([a[:, None], b], axis=1)[:, :-1] for a, b in zip(now, seen))
+                    seen = (seen[0] + period_s * seen[1],) + seen[1:]
+            action = jax.vmap(act)(jax.random.split(k_plan, episodes), state, world)
             _, new_state, _, terminated, truncated, _ = jax.vmap(env.step_env, (0, 0, 0, None))(
                 jax.random.split(k_step, episodes), state, action, params)
             keep = lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b)
-            return jax.tree.map(keep, state, new_state), done | terminated | truncated, t + 1, key
+            return (jax.tree.map(keep, state, new_state), done | terminated | truncated, t + 1, key,
+                    (points, valid), seen)
 
-        state, _, _, _ = jax.lax.while_loop(cond_fn, body, (state, jnp.zeros(episodes, bool), jnp.int32(0), k_loop))
+        # The first decision has no previous returns: everything reads as still.
+        state, _, _, _, _, _ = jax.lax.while_loop(
+            cond_fn, body, (state, jnp.zeros(episodes, bool), jnp.int32(0), k_loop, (points, jnp.zeros_like(valid)),
+                            seen0))
         return state.metrics
 
     return jax.device_get(run(key, layout))
@@ -123,6 +244,15 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--horizon", type=int, default=6, help="decisions simulated ahead (0.5 s each)")
     ap.add_argument("--safe-clearance", type=float, default=0.5, help="m of clearance beyond which plans tie")
+    ap.add_argument("--world", choices=WORLDS, default="true", help="what the plans are simulated against")
+    ap.add_argument("--max-speed", type=float, default=0.5,
+                    help="m/s: the fastest obstacle motion the perceived world matches returns over")
+    ap.add_argument("--depth", type=float, default=0.0,
+                    help="m: a perceived return also a segment this long behind it along its beam")
+    ap.add_argument("--memory", type=int, default=1,
+                    help="decisions of returns the perceived-true-velocity world holds (1: the current scan)")
+    ap.add_argument("--connect", type=float, default=0.0,
+                    help="m: neighbouring perceived returns nearer than this joined by a segment")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     rows = []
@@ -130,8 +260,11 @@ def main(argv=None):
         if cond.kind != "procedural":
             continue
         start = time.perf_counter()
-        metrics = run_condition(cond, args.episodes, args.seed, args.horizon, args.safe_clearance)
+        metrics = run_condition(cond, args.episodes, args.seed, args.horizon, args.safe_clearance, args.world,
+                                args.max_speed, args.depth, args.memory, args.connect)
         row = {"condition": f"{cond.domain}:{cond.name}", "vehicle": cond.vehicle, "policy": "oracle",
+               "world": args.world, "depth": args.depth, "memory": args.memory,
+               "connect": args.connect,
                "horizon": args.horizon, "safe_clearance": args.safe_clearance,
                **summarize(metrics, CONTROL_DT_S), "wall_s": round(time.perf_counter() - start, 1)}
         rows.append(row)
