@@ -29,7 +29,7 @@ from jaxnav import CONTROL_DT_S
 from jaxnav import suite as S
 from jaxnav.autonomy import objective_waypoint
 from jaxnav.evaluator import shared_evaluator, summarize
-from jaxnav.lidar import beam_angles
+from jaxnav.lidar import beam_angles, scan
 from jaxnav.vehicles import VESSEL
 from jaxnav.world import TALL, World, footprint_clearance, point_segment_distance
 
@@ -38,19 +38,27 @@ from jaxnav.world import TALL, World, footprint_clearance, point_segment_distanc
 # range at the decision (whole shapes, true velocities); or a world perceived from the agent's own scans, each
 # return a small disc, still or moving at the velocity estimated from the previous
 # decision's returns (the model-predictive check a vehicle could run: no true state), or
-# at the true velocity of the obstacle each return lies on (perfect tracking of what is seen).
-WORLDS = ("true", "frozen", "in-range", "perceived", "perceived-still", "perceived-true-velocity")
+# at the velocity of its cluster's centroid since the previous decision (``tracked_velocity``),
+# or at the true velocity of the obstacle each return lies on (perfect tracking of what is seen).
+WORLDS = ("true", "frozen", "in-range", "perceived", "perceived-still", "perceived-tracked",
+          "perceived-true-velocity")
 POINT_RADIUS_M = 0.05  # a return's disc: beams 5 deg apart leave gaps no footprint passes
 
 
-def scan_points(env, params, state):
+def scan_points(env, params, state, beams: int = 0):
     """The decision's returns as ENU points (B, 2) from the pose the autonomy sees, and
-    their validity (B,) (a return nearer than the LiDAR's range)."""
-    lidar = params.vehicle.lidar
+    their validity (B,) (a return nearer than the LiDAR's range). ``beams`` > 0: a finer
+    noise-free scan of that many beams over the same field of view instead of the agent's
+    (a real LiDAR has about 120 beams there, the agent 24)."""
+    lidar_params = params.vehicle.lidar
     pose = env.estimated_pose(state)
-    bearing = pose[2] + beam_angles(state.ranges.shape[-1], lidar.fov, jnp)
-    points = pose[:2] + state.ranges[:, None] * jnp.stack([jnp.cos(bearing), jnp.sin(bearing)], -1)
-    return points, state.ranges < lidar.max_range
+    ranges = state.ranges
+    if beams:
+        true_pose = state.sim.vehicle.pose
+        ranges = scan(state.sim.world, true_pose[:2], true_pose[2], lidar_params, beams)
+    bearing = pose[2] + beam_angles(ranges.shape[-1], lidar_params.fov, jnp)
+    points = pose[:2] + ranges[:, None] * jnp.stack([jnp.cos(bearing), jnp.sin(bearing)], -1)
+    return points, ranges < lidar_params.max_range
 
 
 def within_range(world: World, position, max_range):
@@ -59,6 +67,38 @@ def within_range(world: World, position, max_range):
     to_segment = point_segment_distance(position, world.seg_start, world.seg_end)
     return world._replace(circle_valid=world.circle_valid & (to_circle <= max_range),
                           seg_valid=world.seg_valid & (to_segment <= max_range))
+
+
+CLUSTER_GAP_M = 0.3  # neighbouring returns nearer than this belong to one object
+
+
+def scan_clusters(points, valid):
+    """Runs of neighbouring returns (B, 2) closer than ``CLUSTER_GAP_M``: each beam's cluster
+    id (B,), the clusters' centroids (B, 2), which hold a return (B,), and which touch the
+    field of view's edge (B,) (an object cut by the edge: its centroid moves as it
+    enters the view, not as it moves)."""
+    beams = points.shape[0]
+    joined = valid[1:] & valid[:-1] & (jnp.linalg.norm(points[1:] - points[:-1], axis=-1) < CLUSTER_GAP_M)
+    cluster = jnp.cumsum(jnp.concatenate([jnp.ones(1, bool), ~joined]).astype(jnp.int32)) - 1
+    count = jax.ops.segment_sum(valid.astype(points.dtype), cluster, beams)
+    total = jax.ops.segment_sum(jnp.where(valid[:, None], points, 0.0), cluster, beams)
+    centroid = total / jnp.maximum(count, 1.0)[:, None]
+    edge = jnp.zeros(beams, bool).at[cluster[0]].set(True).at[cluster[-1]].set(True)
+    return cluster, centroid, count > 0, edge
+
+
+def tracked_velocity(points, valid, previous, previous_valid, period_s: float, max_speed: float):
+    """(B, 2) m/s: each return at its cluster's velocity, the centroid's displacement to the
+    nearest previous centroid within ``max_speed * period_s``; still where none is, or where
+    either cluster touches the field of view's edge."""
+    cluster, centroid, present, edge = scan_clusters(points, valid)
+    _, old_centroid, old_present, old_edge = scan_clusters(previous, previous_valid)
+    gap = centroid[:, None, :] - old_centroid[None, :, :]
+    distance = jnp.where(old_present[None, :], jnp.linalg.norm(gap, axis=-1), jnp.inf)
+    nearest = jnp.argmin(distance, axis=1)
+    matched = present & (jnp.min(distance, axis=1) <= max_speed * period_s) & ~edge & ~old_edge[nearest]
+    velocity = jnp.where(matched[:, None], gap[jnp.arange(points.shape[0]), nearest] / period_s, 0.0)
+    return velocity[cluster]
 
 
 def true_velocity(world: World, points):
@@ -166,7 +206,8 @@ def make_oracle(env, params, horizon: int, safe_clearance: float, rule_tolerance
 
 
 def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: float, world_kind: str = "true",
-                  max_speed: float = 0.5, depth: float = 0.0, memory: int = 1, connect: float = 0.0):
+                  max_speed: float = 0.5, depth: float = 0.0, memory: int = 1, connect: float = 0.0,
+                  baseline: int = 1, beams: int = 0):
     # The suite's own episodes; {} arms the gate as an agent does.
     batch = shared_evaluator(cond.vehicle, episodes).procedural_batch(
         {}, seed, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise, S.SUITE_SIZES, **cond.overrides)
@@ -180,7 +221,7 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
         reset = jax.vmap(env.reset_to, (0, None, 0, 0, 0, 0, 0))
         _, state = reset(jax.random.split(k_reset, episodes), params, *layout)
 
-        points, valid = jax.vmap(scan_points, (None, None, 0))(env, params, state)
+        points, valid = jax.vmap(scan_points, (None, None, 0, None))(env, params, state, beams)
 
         rows = max(memory - 1, 1)
         seen0 = (jnp.zeros((episodes, rows) + points.shape[1:], points.dtype),
@@ -192,9 +233,10 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
             return (~jnp.all(done)) & (t < decisions)
 
         def body(carry):
-            state, done, t, key, (previous, previous_valid), seen = carry
+            state, done, t, key, (past, past_valid), seen = carry
+            previous, previous_valid = past[:, 0], past_valid[:, 0]
             key, k_step, k_plan = jax.random.split(key, 3)
-            points, valid = jax.vmap(scan_points, (None, None, 0))(env, params, state)
+            points, valid = jax.vmap(scan_points, (None, None, 0, None))(env, params, state, beams)
             if world_kind == "true":
                 world = None
             elif world_kind == "frozen":
@@ -204,8 +246,13 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
                 world = jax.vmap(within_range, (0, 0, None))(state.sim.world, jax.vmap(env.estimated_pose)(state)[:, :2],
                                                             params.vehicle.lidar.max_range)
             else:
-                velocity = (jax.vmap(true_velocity)(state.sim.world, points)
-                            if world_kind == "perceived-true-velocity" else None)
+                velocity = None
+                if world_kind == "perceived-true-velocity":
+                    velocity = jax.vmap(true_velocity)(state.sim.world, points)
+                elif world_kind == "perceived-tracked":
+                    # Against the scan ``baseline`` decisions back: a longer baseline, less jitter.
+                    velocity = jax.vmap(tracked_velocity, (0, 0, 0, 0, None, None))(
+                        points, valid, past[:, -1], past_valid[:, -1], baseline * period_s, max_speed)
                 origin = jax.vmap(env.estimated_pose)(state)[:, :2]
                 planned, planned_valid = points, valid
                 if velocity is not None and memory > 1:
@@ -225,13 +272,16 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
             _, new_state, _, terminated, truncated, _ = jax.vmap(env.step_env, (0, 0, 0, None))(
                 jax.random.split(k_step, episodes), state, action, params)
             keep = lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b)
+            past = jnp.concatenate([points[:, None], past], axis=1)[:, :-1]
+            past_valid = jnp.concatenate([valid[:, None], past_valid], axis=1)[:, :-1]
             return (jax.tree.map(keep, state, new_state), done | terminated | truncated, t + 1, key,
-                    (points, valid), seen)
+                    (past, past_valid), seen)
 
         # The first decision has no previous returns: everything reads as still.
         state, _, _, _, _, _ = jax.lax.while_loop(
-            cond_fn, body, (state, jnp.zeros(episodes, bool), jnp.int32(0), k_loop, (points, jnp.zeros_like(valid)),
-                            seen0))
+            cond_fn, body, (state, jnp.zeros(episodes, bool), jnp.int32(0), k_loop,
+                            (jnp.repeat(points[:, None], baseline, 1), jnp.zeros((episodes, baseline) + valid.shape[1:],
+                                                                                  bool)), seen0))
         return state.metrics
 
     return jax.device_get(run(key, layout))
@@ -253,6 +303,10 @@ def main(argv=None):
                     help="decisions of returns the perceived-true-velocity world holds (1: the current scan)")
     ap.add_argument("--connect", type=float, default=0.0,
                     help="m: neighbouring perceived returns nearer than this joined by a segment")
+    ap.add_argument("--baseline", type=int, default=1,
+                    help="decisions back the perceived-tracked world measures its clusters' motion over")
+    ap.add_argument("--beams", type=int, default=0,
+                    help="perceived worlds: returns of a finer scan of this many beams (0: the agent's 24)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     rows = []
@@ -261,10 +315,11 @@ def main(argv=None):
             continue
         start = time.perf_counter()
         metrics = run_condition(cond, args.episodes, args.seed, args.horizon, args.safe_clearance, args.world,
-                                args.max_speed, args.depth, args.memory, args.connect)
+                                args.max_speed, args.depth, args.memory, args.connect, args.baseline,
+                                args.beams)
         row = {"condition": f"{cond.domain}:{cond.name}", "vehicle": cond.vehicle, "policy": "oracle",
                "world": args.world, "depth": args.depth, "memory": args.memory,
-               "connect": args.connect,
+               "connect": args.connect, "baseline": args.baseline, "beams": args.beams,
                "horizon": args.horizon, "safe_clearance": args.safe_clearance,
                **summarize(metrics, CONTROL_DT_S), "wall_s": round(time.perf_counter() - start, 1)}
         rows.append(row)
