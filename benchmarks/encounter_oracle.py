@@ -33,13 +33,13 @@ from jaxnav.lidar import beam_angles, scan
 from jaxnav.vehicles import VESSEL
 from jaxnav.world import TALL, World, footprint_clearance, point_segment_distance
 
-# What the plans are simulated against (``--world``): the true world; the true world with
-# every obstacle frozen where it is; the true world less what lies beyond the LiDAR's
-# range at the decision (whole shapes, true velocities); or a world perceived from the agent's own scans, each
-# return a small disc, still or moving at the velocity estimated from the previous
-# decision's returns (the model-predictive check a vehicle could run: no true state), or
-# at the velocity of its cluster's centroid since the previous decision (``tracked_velocity``),
-# or at the true velocity of the obstacle each return lies on (perfect tracking of what is seen).
+# What the plans are simulated against (``--world``): ``true``; ``frozen`` (every obstacle
+# still where it is); ``in-range`` (less what lies beyond the LiDAR's range at the decision:
+# whole shapes, true velocities); or the decision's own returns, each a small disc: still
+# (``perceived-still``), at the velocity to its nearest return of the previous decision
+# (``perceived``), at its cluster's centroid velocity (``perceived-tracked``), or at the true
+# velocity of the obstacle it lies on (``perceived-true-velocity``: what is seen, perfectly
+# tracked). The perceived worlds are what a model-predictive check on a vehicle could use.
 WORLDS = ("true", "frozen", "in-range", "perceived", "perceived-still", "perceived-tracked",
           "perceived-true-velocity")
 POINT_RADIUS_M = 0.05  # a return's disc: beams 5 deg apart leave gaps no footprint passes
@@ -113,22 +113,23 @@ def true_velocity(world: World, points):
                      world.seg_velocity[jnp.argmin(to_segment, axis=1)])
 
 
-def perceived_world(points, valid, previous, previous_valid, period_s: float, max_speed: float, moving: bool,
-                    velocity=None, origin=None, depth: float = 0.0, connect: float = 0.0, beams: int = 0):
-    """Discs at the returns; with ``moving``, each at the velocity from its nearest return
-    of the previous decision, if one lies within ``max_speed * period_s`` (else still);
-    or at ``velocity`` (B, 2) where given. ``depth`` > 0: each return also a segment that
-    long behind it along its beam (from ``origin`` (2,)), moving with it: the body the
-    scan cannot see behind an obstacle's near face. ``connect`` > 0: neighbouring returns of
-    the first ``beams`` (the current scan) nearer each other than that also joined by a
-    segment, moving at their mean velocity (the surface between the beams, which the
-    plans' own simulated scans must hit)."""
-    if velocity is None:
-        gap = points[:, None, :] - previous[None, :, :]
-        distance = jnp.where(previous_valid[None, :], jnp.linalg.norm(gap, axis=-1), jnp.inf)
-        nearest = jnp.argmin(distance, axis=1)
-        matched = jnp.min(distance, axis=1) <= max_speed * period_s
-        velocity = jnp.where(matched[:, None] & moving, gap[jnp.arange(points.shape[0]), nearest] / period_s, 0.0)
+def nearest_return_velocity(points, valid, previous, previous_valid, period_s: float, max_speed: float):
+    """(B, 2) m/s: each return at the velocity from its nearest return of the previous
+    decision, if one lies within ``max_speed * period_s``; still otherwise."""
+    gap = points[:, None, :] - previous[None, :, :]
+    distance = jnp.where(previous_valid[None, :], jnp.linalg.norm(gap, axis=-1), jnp.inf)
+    nearest = jnp.argmin(distance, axis=1)
+    matched = jnp.min(distance, axis=1) <= max_speed * period_s
+    return jnp.where(matched[:, None], gap[jnp.arange(points.shape[0]), nearest] / period_s, 0.0)
+
+
+def perceived_world(points, valid, velocity, origin, depth: float = 0.0, connect: float = 0.0, beams: int = 0):
+    """Discs at the returns (N, 2), moving at ``velocity`` (N, 2) m/s. ``depth`` > 0: each
+    return also a segment that long behind it along its beam (from ``origin`` (2,)), moving
+    with it: the body the scan cannot see behind an obstacle's near face. ``connect`` > 0:
+    neighbouring returns of the first ``beams`` (the current scan) nearer each other than
+    that also joined by a segment, moving at their mean velocity (the surface between the
+    beams, which the plans' own simulated scans must hit)."""
     count = points.shape[0]
     velocity = velocity.astype(points.dtype)
     if depth > 0.0:
@@ -234,7 +235,6 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
 
         def body(carry):
             state, done, t, key, (past, past_valid), seen = carry
-            previous, previous_valid = past[:, 0], past_valid[:, 0]
             key, k_step, k_plan = jax.random.split(key, 3)
             points, valid = jax.vmap(scan_points, (None, None, 0, None))(env, params, state, beams)
             if world_kind == "true":
@@ -246,26 +246,28 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
                 world = jax.vmap(within_range, (0, 0, None))(state.sim.world, jax.vmap(env.estimated_pose)(state)[:, :2],
                                                             params.vehicle.lidar.max_range)
             else:
-                velocity = None
                 if world_kind == "perceived-true-velocity":
                     velocity = jax.vmap(true_velocity)(state.sim.world, points)
                 elif world_kind == "perceived-tracked":
                     # Against the scan ``baseline`` decisions back: a longer baseline, less jitter.
                     velocity = jax.vmap(tracked_velocity, (0, 0, 0, 0, None, None))(
                         points, valid, past[:, -1], past_valid[:, -1], baseline * period_s, max_speed)
+                elif world_kind == "perceived":
+                    velocity = jax.vmap(nearest_return_velocity, (0, 0, 0, 0, None, None))(
+                        points, valid, past[:, 0], past_valid[:, 0], period_s, max_speed)
+                else:
+                    velocity = jnp.zeros_like(points)
                 origin = jax.vmap(env.estimated_pose)(state)[:, :2]
-                planned, planned_valid = points, valid
-                if velocity is not None and memory > 1:
+                now = (points, velocity, valid)
+                planned = now
+                if memory > 1:
                     # The returns of the previous decisions too, each carried along at its
-                    # obstacle's true velocity to where it is now.
-                    planned = jnp.concatenate([points, seen[0].reshape(episodes, -1, 2)], axis=1)
-                    planned_valid = jnp.concatenate([valid, seen[2].reshape(episodes, -1)], axis=1)
-                    velocity = jnp.concatenate([velocity, seen[1].reshape(episodes, -1, 2)], axis=1)
-                world = jax.vmap(perceived_world, (0, 0, 0, 0, None, None, None, 0, 0, None, None, None))(
-                    planned, planned_valid, previous, previous_valid, period_s, max_speed, world_kind == "perceived",
-                    velocity, origin, depth, connect, points.shape[1])
-                if velocity is not None and memory > 1:
-                    now = (points, velocity[:, :points.shape[1]], valid)
+                    # velocity to where it is now.
+                    planned = tuple(jnp.concatenate([a, b.reshape((episodes, -1) + a.shape[2:])], axis=1)
+                                    for a, b in zip(now, seen))
+                world = jax.vmap(perceived_world, (0, 0, 0, 0, None, None, None))(
+                    planned[0], planned[2], planned[1], origin, depth, connect, points.shape[1])
+                if memory > 1:
                     seen = tuple(jnp.concatenate([a[:, None], b], axis=1)[:, :-1] for a, b in zip(now, seen))
                     seen = (seen[0] + period_s * seen[1],) + seen[1:]
             action = jax.vmap(act)(jax.random.split(k_plan, episodes), state, world)
@@ -300,7 +302,7 @@ def main(argv=None):
     ap.add_argument("--depth", type=float, default=0.0,
                     help="m: a perceived return also a segment this long behind it along its beam")
     ap.add_argument("--memory", type=int, default=1,
-                    help="decisions of returns the perceived-true-velocity world holds (1: the current scan)")
+                    help="decisions of returns a perceived world holds (1: the current scan's)")
     ap.add_argument("--connect", type=float, default=0.0,
                     help="m: neighbouring perceived returns nearer than this joined by a segment")
     ap.add_argument("--baseline", type=int, default=1,
