@@ -13,7 +13,12 @@ of what this action set and gate allow on the same episodes (same layouts and ke
 ``jaxnav.evaluate --suite robustness``): what is left over is the encounters' own
 unavoidability, the rest is the agent's to learn.
 
+``--world`` swaps what the plans are simulated against (the vehicle's stack stays the
+true one): the true world frozen or cut to the LiDAR's range, or worlds perceived from
+the scans (below), to measure what a model-predictive check on a vehicle would need.
+
     python -m benchmarks.encounter_oracle --conditions agv:crossing,agv:head_on --episodes 1000 --json OUT
+    python -m benchmarks.encounter_oracle --conditions agv:crossing --episodes 200 --horizon 10 --world perceived
 """
 
 from __future__ import annotations
