@@ -40,12 +40,13 @@ from jaxnav.world import TALL, World, footprint_clearance, point_segment_distanc
 
 # What the plans are simulated against (``--world``): ``true``; ``frozen`` (every obstacle
 # still where it is); ``in-range`` (less what lies beyond the LiDAR's range at the decision:
-# whole shapes, true velocities); or the decision's own returns, each a small disc: still
+# whole shapes, true velocities); ``seen`` (only the primitives the decision's scan hit,
+# whole, true velocities); or the decision's own returns, each a small disc: still
 # (``perceived-still``), at the velocity to its nearest return of the previous decision
 # (``perceived``), at its cluster's centroid velocity (``perceived-tracked``), or at the true
 # velocity of the obstacle it lies on (``perceived-true-velocity``: what is seen, perfectly
 # tracked). The perceived worlds are what a model-predictive check on a vehicle could use.
-WORLDS = ("true", "frozen", "in-range", "perceived", "perceived-still", "perceived-tracked",
+WORLDS = ("true", "frozen", "in-range", "seen", "perceived", "perceived-still", "perceived-tracked",
           "perceived-true-velocity")
 POINT_RADIUS_M = 0.05  # a return's disc: beams 5 deg apart leave gaps no footprint passes
 
@@ -106,16 +107,31 @@ def tracked_velocity(points, valid, previous, previous_valid, period_s: float, m
     return velocity[cluster]
 
 
-def true_velocity(world: World, points):
-    """(B, 2) m/s: the velocity of the primitive nearest each point (the one it lies on)."""
+def _primitive_under(world: World, points):
+    """For each point (B, 2): whether the primitive nearest it (the one it lies on) is a
+    circle (B,), and the nearest circle's and segment's indices (B,), (B,)."""
     to_circle = jnp.abs(jnp.linalg.norm(points[:, None, :] - world.circle_center[None], axis=-1)
                         - world.circle_radius[None])
     to_circle = jnp.where(world.circle_valid[None], to_circle, jnp.inf)
     to_segment = jax.vmap(lambda p: point_segment_distance(p, world.seg_start, world.seg_end))(points)
     to_segment = jnp.where(world.seg_valid[None], to_segment, jnp.inf)
     on_circle = jnp.min(to_circle, axis=1) <= jnp.min(to_segment, axis=1)
-    return jnp.where(on_circle[:, None], world.circle_velocity[jnp.argmin(to_circle, axis=1)],
-                     world.seg_velocity[jnp.argmin(to_segment, axis=1)])
+    return on_circle, jnp.argmin(to_circle, axis=1), jnp.argmin(to_segment, axis=1)
+
+
+def true_velocity(world: World, points):
+    """(B, 2) m/s: the velocity of the primitive nearest each point (the one it lies on)."""
+    on_circle, circle, segment = _primitive_under(world, points)
+    return jnp.where(on_circle[:, None], world.circle_velocity[circle], world.seg_velocity[segment])
+
+
+def seen_primitives(world: World, points, valid):
+    """The world less every primitive no return (``points`` (B, 2), ``valid`` (B,)) lies on:
+    whole shapes, true velocities, of exactly what the scan saw."""
+    on_circle, circle, segment = _primitive_under(world, points)
+    circles = jnp.zeros(world.circle_valid.shape, bool).at[circle].max(valid & on_circle)
+    segments = jnp.zeros(world.seg_valid.shape, bool).at[segment].max(valid & ~on_circle)
+    return world._replace(circle_valid=world.circle_valid & circles, seg_valid=world.seg_valid & segments)
 
 
 def nearest_return_velocity(points, valid, previous, previous_valid, period_s: float, max_speed: float):
@@ -250,6 +266,8 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
             elif world_kind == "in-range":
                 world = jax.vmap(within_range, (0, 0, None))(state.sim.world, jax.vmap(env.estimated_pose)(state)[:, :2],
                                                             params.vehicle.lidar.max_range)
+            elif world_kind == "seen":
+                world = jax.vmap(seen_primitives)(state.sim.world, points, valid)
             else:
                 if world_kind == "perceived-true-velocity":
                     velocity = jax.vmap(true_velocity)(state.sim.world, points)
