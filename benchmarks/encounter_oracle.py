@@ -144,13 +144,16 @@ def nearest_return_velocity(points, valid, previous, previous_valid, period_s: f
     return jnp.where(matched[:, None], gap[jnp.arange(points.shape[0]), nearest] / period_s, 0.0)
 
 
-def perceived_world(points, valid, velocity, origin, depth: float = 0.0, connect: float = 0.0, beams: int = 0):
+def perceived_world(points, valid, velocity, origin, depth: float = 0.0, connect: float = 0.0, beams: int = 0,
+                    spread: float = 0.0):
     """Discs at the returns (N, 2), moving at ``velocity`` (N, 2) m/s. ``depth`` > 0: each
     return also a segment that long behind it along its beam (from ``origin`` (2,)), moving
     with it: the body the scan cannot see behind an obstacle's near face. ``connect`` > 0:
     neighbouring returns of the first ``beams`` (the current scan) nearer each other than
     that also joined by a segment, moving at their mean velocity (the surface between the
-    beams, which the plans' own simulated scans must hit)."""
+    beams, which the plans' own simulated scans must hit). ``spread`` > 0 (rad): each disc
+    grows by its range times half that angle, the width an obstacle can hide between two
+    beams ``spread`` apart."""
     count = points.shape[0]
     velocity = velocity.astype(points.dtype)
     if depth > 0.0:
@@ -169,7 +172,8 @@ def perceived_world(points, valid, velocity, origin, depth: float = 0.0, connect
                      seg_velocity=0.5 * (velocity[:beams - 1] + velocity[1:beams]),
                      seg_height=jnp.full((beams - 1,), TALL, points.dtype))
         segments = {k: jnp.concatenate([segments[k], extra[k]]) for k in segments}
-    return World(circle_center=points, circle_radius=jnp.full((count,), POINT_RADIUS_M, points.dtype),
+    radius = POINT_RADIUS_M + 0.5 * spread * jnp.linalg.norm(points - origin, axis=-1)
+    return World(circle_center=points, circle_radius=radius.astype(points.dtype),
                  circle_velocity=velocity, circle_valid=valid,
                  circle_height=jnp.full((count,), TALL, points.dtype), **segments)
 
@@ -229,7 +233,7 @@ def make_oracle(env, params, horizon: int, safe_clearance: float, rule_tolerance
 
 def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: float, world_kind: str = "true",
                   max_speed: float = 0.5, depth: float = 0.0, memory: int = 1, connect: float = 0.0,
-                  baseline: int = 1, beams: int = 0):
+                  baseline: int = 1, beams: int = 0, inflate: bool = False):
     # The suite's own episodes; {} arms the gate as an agent does.
     batch = shared_evaluator(cond.vehicle, episodes).procedural_batch(
         {}, seed, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise, S.SUITE_SIZES, **cond.overrides)
@@ -288,8 +292,9 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
                     # velocity to where it is now.
                     planned = tuple(jnp.concatenate([a, b.reshape((episodes, -1) + a.shape[2:])], axis=1)
                                     for a, b in zip(now, seen))
-                world = jax.vmap(perceived_world, (0, 0, 0, 0, None, None, None))(
-                    planned[0], planned[2], planned[1], origin, depth, connect, points.shape[1])
+                spread = params.vehicle.lidar.fov / points.shape[1] if inflate else 0.0
+                world = jax.vmap(perceived_world, (0, 0, 0, 0, None, None, None, None))(
+                    planned[0], planned[2], planned[1], origin, depth, connect, points.shape[1], spread)
                 if memory > 1:
                     seen = tuple(jnp.concatenate([a[:, None], b], axis=1)[:, :-1] for a, b in zip(now, seen))
                     seen = (seen[0] + period_s * seen[1],) + seen[1:]
@@ -332,6 +337,8 @@ def main(argv=None):
                     help="decisions back the perceived-tracked world measures its clusters' motion over")
     ap.add_argument("--beams", type=int, default=0,
                     help="perceived worlds: returns of a finer scan of this many beams (0: the agent's 24)")
+    ap.add_argument("--inflate", action="store_true",
+                    help="perceived worlds: each disc as wide as the gap between beams at its range")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     rows = []
@@ -341,10 +348,10 @@ def main(argv=None):
         start = time.perf_counter()
         metrics = run_condition(cond, args.episodes, args.seed, args.horizon, args.safe_clearance, args.world,
                                 args.max_speed, args.depth, args.memory, args.connect, args.baseline,
-                                args.beams)
+                                args.beams, args.inflate)
         row = {"condition": f"{cond.domain}:{cond.name}", "vehicle": cond.vehicle, "policy": "oracle",
                "world": args.world, "depth": args.depth, "memory": args.memory,
-               "connect": args.connect, "baseline": args.baseline, "beams": args.beams,
+               "connect": args.connect, "baseline": args.baseline, "beams": args.beams, "inflate": args.inflate,
                "horizon": args.horizon, "safe_clearance": args.safe_clearance,
                **summarize(metrics, CONTROL_DT_S), "wall_s": round(time.perf_counter() - start, 1)}
         rows.append(row)
