@@ -93,16 +93,50 @@ def scan_clusters(points, valid):
     return cluster, centroid, count > 0, edge
 
 
-def tracked_velocity(points, valid, previous, previous_valid, period_s: float, max_speed: float):
+FIT_MAX_RADIUS_M = 1.5  # a fitted circle wider than this is a flat face: its centroid stands in
+
+
+def cluster_centres(points, valid):
+    """Each cluster's (``scan_clusters``) centre (B, 2): the centre of the circle fitted to
+    its returns (Kasa's algebraic least squares, about the centroid), where it has three
+    returns or more and the fit is a circle at most ``FIT_MAX_RADIUS_M`` wide (a moving
+    buoy's centre moves with it, whichever arc of it is seen); else the centroid."""
+    cluster, centroid, present, edge = scan_clusters(points, valid)
+    beams = points.shape[0]
+    rel = jnp.where(valid[:, None], points - centroid[cluster], 0.0)
+    x, y = rel[:, 0], rel[:, 1]
+    z = x * x + y * y
+    w = valid.astype(points.dtype)
+    total = lambda v: jax.ops.segment_sum(v * w, cluster, beams)
+    # Normal equations of z = 2 a x + 2 b y + c in (a, b, c), per cluster.
+    sxx, sxy, syy, sx, sy, n = total(x * x), total(x * y), total(y * y), total(x), total(y), total(jnp.ones_like(x))
+    sxz, syz, sz = total(x * z), total(y * z), total(z)
+    normal = jnp.stack([jnp.stack([2 * sxx, 2 * sxy, sx], -1), jnp.stack([2 * sxy, 2 * syy, sy], -1),
+                        jnp.stack([2 * sx, 2 * sy, n], -1)], -2)
+    rhs = jnp.stack([sxz, syz, sz], -1)
+    well_posed = (n >= 3) & (jnp.abs(jnp.linalg.det(normal)) > 1e-9)
+    solution = jnp.linalg.solve(jnp.where(well_posed[:, None, None], normal, jnp.eye(3)), rhs[..., None])[..., 0]
+    radius = jnp.sqrt(jnp.maximum(solution[:, 2] + solution[:, 0] ** 2 + solution[:, 1] ** 2, 0.0))
+    fitted = well_posed & (radius <= FIT_MAX_RADIUS_M)
+    return cluster, jnp.where(fitted[:, None], centroid + solution[:, :2], centroid), present, edge
+
+
+def tracked_velocity(points, valid, previous, previous_valid, period_s: float, max_speed: float,
+                     fit: bool = False, edges: bool = False):
     """(B, 2) m/s: each return at its cluster's velocity, the centroid's displacement to the
     nearest previous centroid within ``max_speed * period_s``; still where none is, or where
-    either cluster touches the field of view's edge."""
-    cluster, centroid, present, edge = scan_clusters(points, valid)
-    _, old_centroid, old_present, old_edge = scan_clusters(previous, previous_valid)
+    either cluster touches the field of view's edge. ``fit``: the clusters' fitted centres
+    (``cluster_centres``) instead of their centroids; ``edges``: clusters at the field of
+    view's edge tracked too."""
+    clusters = cluster_centres if fit else scan_clusters
+    cluster, centroid, present, edge = clusters(points, valid)
+    _, old_centroid, old_present, old_edge = clusters(previous, previous_valid)
     gap = centroid[:, None, :] - old_centroid[None, :, :]
     distance = jnp.where(old_present[None, :], jnp.linalg.norm(gap, axis=-1), jnp.inf)
     nearest = jnp.argmin(distance, axis=1)
-    matched = present & (jnp.min(distance, axis=1) <= max_speed * period_s) & ~edge & ~old_edge[nearest]
+    matched = present & (jnp.min(distance, axis=1) <= max_speed * period_s)
+    if not edges:
+        matched = matched & ~edge & ~old_edge[nearest]
     velocity = jnp.where(matched[:, None], gap[jnp.arange(points.shape[0]), nearest] / period_s, 0.0)
     return velocity[cluster]
 
@@ -233,7 +267,8 @@ def make_oracle(env, params, horizon: int, safe_clearance: float, rule_tolerance
 
 def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: float, world_kind: str = "true",
                   max_speed: float = 0.5, depth: float = 0.0, memory: int = 1, connect: float = 0.0,
-                  baseline: int = 1, beams: int = 0, inflate: bool = False):
+                  baseline: int = 1, beams: int = 0, inflate: bool = False, fit: bool = False,
+                  edges: bool = False):
     # The suite's own episodes; {} arms the gate as an agent does.
     batch = shared_evaluator(cond.vehicle, episodes).procedural_batch(
         {}, seed, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise, S.SUITE_SIZES, **cond.overrides)
@@ -277,8 +312,8 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
                     velocity = jax.vmap(true_velocity)(state.sim.world, points)
                 elif world_kind == "perceived-tracked":
                     # Against the scan ``baseline`` decisions back: a longer baseline, less jitter.
-                    velocity = jax.vmap(tracked_velocity, (0, 0, 0, 0, None, None))(
-                        points, valid, past[:, -1], past_valid[:, -1], baseline * period_s, max_speed)
+                    velocity = jax.vmap(tracked_velocity, (0, 0, 0, 0, None, None, None, None))(
+                        points, valid, past[:, -1], past_valid[:, -1], baseline * period_s, max_speed, fit, edges)
                 elif world_kind == "perceived":
                     velocity = jax.vmap(nearest_return_velocity, (0, 0, 0, 0, None, None))(
                         points, valid, past[:, 0], past_valid[:, 0], period_s, max_speed)
@@ -339,6 +374,10 @@ def main(argv=None):
                     help="perceived worlds: returns of a finer scan of this many beams (0: the agent's 24)")
     ap.add_argument("--inflate", action="store_true",
                     help="perceived worlds: each disc as wide as the gap between beams at its range")
+    ap.add_argument("--fit", action="store_true",
+                    help="perceived-tracked: follow circles fitted to the clusters, not their centroids")
+    ap.add_argument("--edges", action="store_true",
+                    help="perceived-tracked: track clusters at the field of view's edge too")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     rows = []
@@ -348,10 +387,10 @@ def main(argv=None):
         start = time.perf_counter()
         metrics = run_condition(cond, args.episodes, args.seed, args.horizon, args.safe_clearance, args.world,
                                 args.max_speed, args.depth, args.memory, args.connect, args.baseline,
-                                args.beams, args.inflate)
+                                args.beams, args.inflate, args.fit, args.edges)
         row = {"condition": f"{cond.domain}:{cond.name}", "vehicle": cond.vehicle, "policy": "oracle",
                "world": args.world, "depth": args.depth, "memory": args.memory,
-               "connect": args.connect, "baseline": args.baseline, "beams": args.beams, "inflate": args.inflate,
+               "connect": args.connect, "baseline": args.baseline, "beams": args.beams, "inflate": args.inflate, "fit": args.fit, "edges": args.edges,
                "horizon": args.horizon, "safe_clearance": args.safe_clearance,
                **summarize(metrics, CONTROL_DT_S), "wall_s": round(time.perf_counter() - start, 1)}
         rows.append(row)
