@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -49,6 +50,21 @@ from jaxnav.world import TALL, World, footprint_clearance, point_segment_distanc
 WORLDS = ("true", "frozen", "in-range", "seen", "perceived", "perceived-still", "perceived-tracked",
           "perceived-true-velocity")
 POINT_RADIUS_M = 0.05  # a return's disc: beams 5 deg apart leave gaps no footprint passes
+
+
+class Perception(NamedTuple):
+    """What the plans are simulated against (``--world`` and its options; ``main``'s help)."""
+
+    world: str = "true"
+    max_speed: float = 0.5
+    depth: float = 0.0
+    memory: int = 1
+    connect: float = 0.0
+    baseline: int = 1
+    beams: int = 0
+    inflate: bool = False
+    fit: bool = False
+    edges: bool = False
 
 
 def scan_points(env, params, state, beams: int = 0):
@@ -265,16 +281,15 @@ def make_oracle(env, params, horizon: int, safe_clearance: float, rule_tolerance
     return act
 
 
-def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: float, world_kind: str = "true",
-                  max_speed: float = 0.5, depth: float = 0.0, memory: int = 1, connect: float = 0.0,
-                  baseline: int = 1, beams: int = 0, inflate: bool = False, fit: bool = False,
-                  edges: bool = False):
+def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: float,
+                  perception: Perception = Perception()):
     # The suite's own episodes; {} arms the gate as an agent does.
     batch = shared_evaluator(cond.vehicle, episodes).procedural_batch(
         {}, seed, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise, S.SUITE_SIZES, **cond.overrides)
     env, params, decisions, key, layout = batch.env, batch.params, batch.decisions, batch.key, batch.layout
     act = make_oracle(env, params, horizon, safe_clearance)
     period_s = env.agent_period_steps * float(params.dt)
+    world_kind, max_speed, depth, memory, connect, baseline, beams, inflate, fit, edges = perception
 
     @jax.jit
     def run(key, layout):
@@ -380,18 +395,15 @@ def main(argv=None):
                     help="perceived-tracked: track clusters at the field of view's edge too")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
+    perception = Perception(*(getattr(args, name) for name in Perception._fields))
     rows = []
     for cond in S.select("agv", [c for c in args.conditions.split(",") if c]):
         if cond.kind != "procedural":
             continue
         start = time.perf_counter()
-        metrics = run_condition(cond, args.episodes, args.seed, args.horizon, args.safe_clearance, args.world,
-                                args.max_speed, args.depth, args.memory, args.connect, args.baseline,
-                                args.beams, args.inflate, args.fit, args.edges)
+        metrics = run_condition(cond, args.episodes, args.seed, args.horizon, args.safe_clearance, perception)
         row = {"condition": f"{cond.domain}:{cond.name}", "vehicle": cond.vehicle, "policy": "oracle",
-               "world": args.world, "depth": args.depth, "memory": args.memory,
-               "connect": args.connect, "baseline": args.baseline, "beams": args.beams, "inflate": args.inflate, "fit": args.fit, "edges": args.edges,
-               "horizon": args.horizon, "safe_clearance": args.safe_clearance,
+               **perception._asdict(), "horizon": args.horizon, "safe_clearance": args.safe_clearance,
                **summarize(metrics, CONTROL_DT_S), "wall_s": round(time.perf_counter() - start, 1)}
         rows.append(row)
         print(json.dumps({k: row[k] for k in ("condition", "episodes", "collisions", "collision_ci95",
