@@ -16,6 +16,7 @@ where the time goes. ``--profile DIR`` also writes a ``jax.profiler`` trace of o
 
 import collections
 import dataclasses
+import functools
 import glob
 import gzip
 import json
@@ -30,22 +31,27 @@ import jax.numpy as jnp
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from jaxnav import replay as R  # noqa: E402
-from jaxnav.dqn import Trainer  # noqa: E402
+from jaxnav.dqn import Trainer, td_loss  # noqa: E402
+from jaxnav.env import NUM_ACTIONS  # noqa: E402
 from jaxnav.train import build_parser, config_from_args  # noqa: E402
 
 
 def _best_time(fn, *args, repeats=3):
+    """(best wall seconds, process CPU seconds of that call) over ``repeats`` calls."""
     jax.block_until_ready(fn(*args))
-    best = float("inf")
+    best, cpu = float("inf"), float("nan")
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         jax.block_until_ready(fn(*args))
-        best = min(best, time.perf_counter() - t0)
-    return best
+        wall = time.perf_counter() - t0
+        if wall < best:
+            best, cpu = wall, time.process_time() - c0
+    return best, cpu
 
 
 def split_timings(trainer: Trainer, state):
-    """(env seconds, learn seconds) for one chunk's worth of iterations, each alone."""
+    """((wall, CPU) seconds of the environment half, (wall, CPU) of the learning half) for
+    one chunk's worth of iterations, each alone."""
     c = trainer.config
     one = jax.tree.map(lambda x: x[0], state)  # seed 0
     iterations = c.iterations_per_chunk
@@ -62,8 +68,8 @@ def split_timings(trainer: Trainer, state):
 
         return jax.lax.scan(body, (s.env_state, s.obs), jax.random.split(s.key, iterations))[0]
 
-    @jax.jit
-    def learn_part(s):
+    @functools.partial(jax.jit, donate_argnums=0)
+    def learn_part(buffer, s):
         def body(carry, k):
             buffer, learner = carry
             item = {"obs": s.obs, "action": jnp.zeros(c.num_envs, jnp.int32), "reward": jnp.zeros(c.num_envs),
@@ -73,9 +79,49 @@ def split_timings(trainer: Trainer, state):
             return (buffer, learner), None
 
         learner = (s.params, s.target_params, s.opt_state, s.updates)
-        return jax.lax.scan(body, (s.buffer, learner), jax.random.split(s.key, iterations))[0]
+        return jax.lax.scan(body, (buffer, learner), jax.random.split(s.key, iterations))[0]
 
-    return _best_time(env_part, one), _best_time(learn_part, one)
+    def learn_threaded(s):
+        # The replay is donated and threaded from call to call, as the trainer does: an
+        # undonated 1 M-row buffer is copied on every call (about 100 ms here).
+        nonlocal buffer
+        buffer, learner = learn_part(buffer, s)
+        return learner
+
+    buffer = jax.tree.map(jnp.copy, one.buffer)
+    return _best_time(env_part, one), _best_time(learn_threaded, one.replace(buffer=None))
+
+
+def network_flops(trainer: Trainer, params) -> float:
+    """Floating-point operations of one gradient step's network arithmetic: the forward
+    passes of the TD loss (online on obs, target on next_obs, and the online argmax on
+    next_obs when double) plus the backward of the first (2 x its forward), counting the
+    multiply-adds of every Dense kernel."""
+    c = trainer.config
+    kernels = [x for path, x in jax.tree_util.tree_leaves_with_path(params) if "kernel" in jax.tree_util.keystr(path)]
+    forward = sum(2 * x.shape[-2] * x.shape[-1] for x in kernels) * c.batch_size
+    return forward * ((3 if c.double else 2) + 2)
+
+
+def arithmetic_floor(trainer: Trainer, state, steps: int):
+    """Seconds for ``steps`` gradient steps that keep only the TD loss's value and gradient
+    on one fixed minibatch, applied as plain SGD: no sampling, clipping, Adam or target
+    bookkeeping. What the networks' arithmetic alone costs through XLA:CPU at these shapes."""
+    c = trainer.config
+    one = jax.tree.map(lambda x: x[0], state)
+    batch = {"obs": one.obs[:c.batch_size], "next_obs": one.obs[:c.batch_size][::-1],
+             "action": jnp.arange(c.batch_size, dtype=jnp.int32) % NUM_ACTIONS,
+             "reward": jnp.ones(c.batch_size), "discount": jnp.full(c.batch_size, c.gamma)}
+
+    @jax.jit
+    def run(params, target_params, key):
+        def body(p, k):
+            grads = jax.grad(lambda q: td_loss(trainer.network, c, q, target_params, batch, k)[0])(p)
+            return jax.tree.map(lambda w, g: w - 1e-9 * g, p, grads), None
+
+        return jax.lax.scan(body, params, jax.random.split(key, steps))[0]
+
+    return _best_time(run, one.params, one.target_params, one.key)
 
 
 def profile_chunk(trainer: Trainer, state, out_dir: str, top: int = 15):
@@ -108,14 +154,27 @@ def bench(config, chunks: int, profile_dir=None) -> dict:
     jax.block_until_ready(state)
     run_s = time.perf_counter() - t0
     decisions = chunks * trainer.steps_per_chunk * config.num_seeds
-    env_s, learn_s = split_timings(trainer, state)
+    (env_s, env_cpu), (learn_s, learn_cpu) = split_timings(trainer, state)
+    grad_steps = config.iterations_per_chunk * config.updates_per_iteration
+    floor_s, floor_cpu = arithmetic_floor(trainer, state, grad_steps)
+    flops = network_flops(trainer, jax.tree.map(lambda x: x[0], state.params))
+    cores = os.cpu_count()
+    # The environment half as it is, the learning half reduced to its network arithmetic,
+    # the two side by side with every core busy: no chunk of this config can take less.
+    best_chunk_s = (env_cpu + floor_cpu) / cores
     row = {"num_envs": config.num_envs, "num_seeds": config.num_seeds,
            "updates_per_iteration": config.updates_per_iteration, "batch_size": config.batch_size,
            "control_steps_per_s": decisions * config.agent_period_steps / run_s, "decisions_per_s": decisions / run_s,
            "gradient_steps_per_s": chunks * config.iterations_per_chunk * config.updates_per_iteration
            * config.num_seeds / run_s,
            "chunk_s": run_s / chunks, "compile_plus_first_chunk_s": compile_s,
-           "chunk_env_alone_s": env_s, "chunk_learn_alone_s": learn_s}
+           "chunk_env_alone_s": env_s, "chunk_learn_alone_s": learn_s,
+           "chunk_env_alone_cpu_s": env_cpu, "chunk_learn_alone_cpu_s": learn_cpu,
+           "chunk_network_only_s": floor_s, "chunk_network_only_cpu_s": floor_cpu,
+           "gradient_step_s": learn_s / grad_steps, "gradient_step_network_only_s": floor_s / grad_steps,
+           "network_flops_per_gradient_step": flops, "network_only_gflops_per_s": flops * grad_steps / floor_s / 1e9,
+           "bound_control_steps_per_s": trainer.steps_per_chunk * config.num_seeds * config.agent_period_steps
+           / best_chunk_s}
     if profile_dir:
         _, row["profile_top_ops"] = profile_chunk(trainer, state, profile_dir)
     return row
@@ -138,6 +197,13 @@ def main():
               f"{row['gradient_steps_per_s']:7,.0f} grad-steps/s  chunk {row['chunk_s']:.3f} s "
               f"(env alone {row['chunk_env_alone_s']:.3f} s, learning alone {row['chunk_learn_alone_s']:.3f} s)  "
               f"compile+first {row['compile_plus_first_chunk_s']:.1f} s", flush=True)
+        print(f"    CPU s per chunk: env {row['chunk_env_alone_cpu_s']:.3f}, learning {row['chunk_learn_alone_cpu_s']:.3f}, "
+              f"its network arithmetic alone {row['chunk_network_only_cpu_s']:.3f} -> at most "
+              f"{row['bound_control_steps_per_s']:,.0f} control-steps/s on {os.cpu_count()} cores; "
+              f"gradient step {row['gradient_step_s'] * 1e6:.0f} us, its network arithmetic alone "
+              f"{row['gradient_step_network_only_s'] * 1e6:.0f} us "
+              f"({row['network_flops_per_gradient_step'] / 1e6:.1f} MFLOP, {row['network_only_gflops_per_s']:.1f} GFLOP/s)",
+              flush=True)
     out = {"machine": f"{platform.machine()} {os.cpu_count()} cores", "device": str(jax.devices()[0]),
            "jax": jax.__version__, "config": base.to_json(), "results": rows}
     if args.json:
