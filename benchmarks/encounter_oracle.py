@@ -65,6 +65,8 @@ class Perception(NamedTuple):
     inflate: bool = False
     fit: bool = False
     edges: bool = False
+    filtered: int = 0
+    shapes: bool = False
 
 
 def scan_points(env, params, state, beams: int = 0):
@@ -110,6 +112,7 @@ def scan_clusters(points, valid):
 
 
 FIT_MAX_RADIUS_M = 1.5  # a fitted circle wider than this is a flat face: its centroid stands in
+FIT_MAX_RESIDUAL_M = None  # --fit-residual: a fit some return lies farther than this from is no circle
 
 
 def cluster_centres(points, valid):
@@ -117,6 +120,13 @@ def cluster_centres(points, valid):
     its returns (Kasa's algebraic least squares, about the centroid), where it has three
     returns or more and the fit is a circle at most ``FIT_MAX_RADIUS_M`` wide (a moving
     buoy's centre moves with it, whichever arc of it is seen); else the centroid."""
+    cluster, centre, present, edge, _, _ = cluster_circles(points, valid)
+    return cluster, centre, present, edge
+
+
+def cluster_circles(points, valid):
+    """``cluster_centres``, and each cluster's fitted radius (B,) m and whether it was
+    fitted (B,) bool (three returns or more, a circle at most ``FIT_MAX_RADIUS_M``)."""
     cluster, centroid, present, edge = scan_clusters(points, valid)
     beams = points.shape[0]
     rel = jnp.where(valid[:, None], points - centroid[cluster], 0.0)
@@ -134,7 +144,12 @@ def cluster_centres(points, valid):
     solution = jnp.linalg.solve(jnp.where(well_posed[:, None, None], normal, jnp.eye(3)), rhs[..., None])[..., 0]
     radius = jnp.sqrt(jnp.maximum(solution[:, 2] + solution[:, 0] ** 2 + solution[:, 1] ** 2, 0.0))
     fitted = well_posed & (radius <= FIT_MAX_RADIUS_M)
-    return cluster, jnp.where(fitted[:, None], centroid + solution[:, :2], centroid), present, edge
+    if FIT_MAX_RESIDUAL_M is not None:
+        # A box's corner fits some circle too: keep only fits its returns lie on.
+        off = jnp.abs(jnp.linalg.norm(rel - solution[cluster, :2], axis=-1) - radius[cluster])
+        worst = jax.ops.segment_max(jnp.where(valid, off, 0.0), cluster, beams)
+        fitted = fitted & (worst <= FIT_MAX_RESIDUAL_M)
+    return cluster, jnp.where(fitted[:, None], centroid + solution[:, :2], centroid), present, edge, radius, fitted
 
 
 def tracked_velocity(points, valid, previous, previous_valid, period_s: float, max_speed: float,
@@ -155,6 +170,82 @@ def tracked_velocity(points, valid, previous, previous_valid, period_s: float, m
         matched = matched & ~edge & ~old_edge[nearest]
     velocity = jnp.where(matched[:, None], gap[jnp.arange(points.shape[0]), nearest] / period_s, 0.0)
     return velocity[cluster]
+
+
+class Tracks(NamedTuple):
+    """Per track slot (K,): a constant-velocity track of one cluster's centre in ENU."""
+
+    position: jax.Array  # (K, 2) m, at the last decision
+    velocity: jax.Array  # (K, 2) m/s
+    count: jax.Array  # (K,) int32 measurements taken (0: a free slot)
+    missed: jax.Array  # (K,) int32 decisions since the last
+
+
+def empty_tracks(slots: int, dtype=jnp.float32) -> Tracks:
+    return Tracks(jnp.zeros((slots, 2), dtype), jnp.zeros((slots, 2), dtype), jnp.zeros(slots, jnp.int32),
+                  jnp.zeros(slots, jnp.int32))
+
+
+TRACK_GATE_M = 0.25  # beyond the prediction: the fit's jitter on a 0.1-0.5 m buoy seen by 24 beams
+TRACK_COAST = 2  # decisions a track survives unseen (an occlusion, a flicker)
+
+
+def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float, max_count: int):
+    """One decision of the tracker: predict every track one period ahead, match each
+    cluster's fitted centre (``cluster_centres``) to the nearest predicted track within
+    ``TRACK_GATE_M`` (one cluster per track, the nearest keeps it), correct matched tracks
+    with the constant-velocity least-squares filter's gains for their count of
+    measurements (alpha = 2(2k-1)/(k(k+1)), beta = 6/(k(k+1)), k capped at ``max_count``:
+    the two-point velocity at k = 2, averaging over up to ``max_count`` decisions), start a
+    track at each unmatched cluster, drop tracks unseen for more than ``TRACK_COAST``.
+    -> (new tracks, each return's velocity (B, 2) m/s: its cluster's track's, 0 until it has
+    two measurements; and per cluster id (B,): that velocity (B, 2), the fitted centre
+    (B, 2), radius (B,) and whether it is a fitted circle (B,))."""
+    cluster, centre, present, _, radius, fitted = cluster_circles(points, valid)
+    beams, slots = points.shape[0], tracks.count.shape[0]
+    alive = tracks.count > 0
+    predicted = tracks.position + period_s * tracks.velocity
+    distance = jnp.linalg.norm(centre[:, None, :] - predicted[None, :, :], axis=-1)
+    distance = jnp.where(present[:, None] & alive[None, :], distance, jnp.inf)
+    nearest = jnp.argmin(distance, axis=1)
+    best = jnp.min(distance, axis=1)
+    candidate = best <= TRACK_GATE_M + max_speed * period_s
+    # One cluster per track: the nearest of those that chose it.
+    claim = jax.ops.segment_min(jnp.where(candidate, best, jnp.inf), nearest, slots)
+    matched = candidate & (best <= claim[nearest])
+    track_of = jnp.where(matched, nearest, slots)  # slots: none
+    # The matched corrections.
+    k = jnp.minimum(tracks.count + 1, max_count).astype(points.dtype)
+    alpha = 2 * (2 * k - 1) / (k * (k + 1))
+    beta = 6 / (k * (k + 1))
+    residual = jnp.zeros((slots, 2), points.dtype).at[track_of].set(centre - predicted[jnp.minimum(track_of, slots - 1)],
+                                                                     mode="drop")
+    hit = jnp.zeros(slots, bool).at[track_of].set(True, mode="drop")
+    position = jnp.where(hit[:, None], predicted + alpha[:, None] * residual, predicted)
+    velocity = jnp.where(hit[:, None], tracks.velocity + (beta / period_s)[:, None] * residual, tracks.velocity)
+    speed = jnp.linalg.norm(velocity, axis=-1, keepdims=True)
+    velocity = velocity * jnp.minimum(1.0, max_speed / jnp.maximum(speed, 1e-9))
+    count = jnp.where(hit, tracks.count + 1, tracks.count)
+    missed = jnp.where(hit, 0, tracks.missed + 1)
+    keep = (count > 0) & (missed <= TRACK_COAST)
+    count, missed = jnp.where(keep, count, 0), jnp.where(keep, missed, 0)
+    # New tracks at the unmatched clusters, in the free slots in order.
+    fresh = present & ~matched
+    free = count == 0
+    slot_of_rank = jnp.full(slots, slots, jnp.int32).at[jnp.where(free, jnp.cumsum(free) - 1, slots)].set(
+        jnp.arange(slots, dtype=jnp.int32), mode="drop")
+    rank = jnp.cumsum(fresh) - 1
+    new_slot = jnp.where(fresh & (rank < slots), slot_of_rank[jnp.minimum(rank, slots - 1)], slots)
+    position = position.at[new_slot].set(centre, mode="drop")
+    velocity = velocity.at[new_slot].set(0.0, mode="drop")
+    count = count.at[new_slot].set(1, mode="drop")
+    missed = missed.at[new_slot].set(0, mode="drop")
+    track_of = jnp.where(matched, track_of, new_slot)
+    cluster_velocity = jnp.where(((track_of < slots) & (count[jnp.minimum(track_of, slots - 1)] >= 2))[:, None],
+                                 velocity[jnp.minimum(track_of, slots - 1)], 0.0)
+    del beams
+    return (Tracks(position, velocity, count, missed), cluster_velocity[cluster],
+            (cluster_velocity, centre, radius, fitted & present))
 
 
 def _primitive_under(world: World, points):
@@ -228,6 +319,35 @@ def perceived_world(points, valid, velocity, origin, depth: float = 0.0, connect
                  circle_height=jnp.full((count,), TALL, points.dtype), **segments)
 
 
+def fitted_circles_moving(points, valid, velocity):
+    """Per cluster id (B,): its returns' mean ``velocity`` (B, 2), fitted centre, radius, and
+    whether it is a fitted circle (``with_fitted_circles``' ``circles``)."""
+    cluster, centre, present, _, radius, fitted = cluster_circles(points, valid)
+    beams = points.shape[0]
+    w = valid.astype(points.dtype)
+    count = jax.ops.segment_sum(w, cluster, beams)
+    mean = jax.ops.segment_sum(velocity * w[:, None], cluster, beams) / jnp.maximum(count, 1.0)[:, None]
+    return mean, centre, radius, fitted & present
+
+
+def with_fitted_circles(world: World, valid, circles):
+    """A perceived world whose current returns (the first B discs, ``valid`` (B,)) on a
+    fitted circle are replaced by that circle, whole: ``circles`` = per cluster id (B,)
+    (velocity (B, 2), centre (B, 2), radius (B,), fitted (B,)) from ``track_step``."""
+    velocity, centre, radius, fitted = circles
+    beams = valid.shape[0]
+    cluster = scan_clusters(world.circle_center[:beams], valid)[0]
+    on_fitted = fitted[cluster]
+    keep = world.circle_valid.at[:beams].set(world.circle_valid[:beams] & ~on_fitted)
+    dtype = world.circle_center.dtype
+    return world._replace(
+        circle_center=jnp.concatenate([world.circle_center, centre.astype(dtype)]),
+        circle_radius=jnp.concatenate([world.circle_radius, radius.astype(dtype)]),
+        circle_velocity=jnp.concatenate([world.circle_velocity, velocity.astype(dtype)]),
+        circle_valid=jnp.concatenate([keep, fitted]),
+        circle_height=jnp.concatenate([world.circle_height, jnp.full((beams,), TALL, dtype)]))
+
+
 def plans(horizon: int) -> jnp.ndarray:
     """(P, horizon) int32 action sequences: each action held 1, 2 or ``horizon`` decisions, then S."""
     rows = []
@@ -282,14 +402,17 @@ def make_oracle(env, params, horizon: int, safe_clearance: float, rule_tolerance
 
 
 def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: float,
-                  perception: Perception = Perception()):
+                  perception: Perception = Perception(), circles_only: bool = False):
     # The suite's own episodes; {} arms the gate as an agent does.
+    overrides = dict(cond.overrides)
+    if circles_only:
+        overrides["generator"] = overrides["generator"]._replace(box_prob=0.0, triangle_prob=0.0)
     batch = shared_evaluator(cond.vehicle, episodes).procedural_batch(
-        {}, seed, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise, S.SUITE_SIZES, **cond.overrides)
+        {}, seed, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise, S.SUITE_SIZES, **overrides)
     env, params, decisions, key, layout = batch.env, batch.params, batch.decisions, batch.key, batch.layout
     act = make_oracle(env, params, horizon, safe_clearance)
     period_s = env.agent_period_steps * float(params.dt)
-    world_kind, max_speed, depth, memory, connect, baseline, beams, inflate, fit, edges = perception
+    world_kind, max_speed, depth, memory, connect, baseline, beams, inflate, fit, edges, filtered, shapes = perception
 
     @jax.jit
     def run(key, layout):
@@ -304,12 +427,14 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
                  jnp.zeros((episodes, rows) + points.shape[1:], points.dtype),
                  jnp.zeros((episodes, rows) + valid.shape[1:], bool))
 
+        tracks0 = jax.vmap(lambda _: empty_tracks(points.shape[1], points.dtype))(jnp.arange(episodes))
+
         def cond_fn(carry):
-            _, done, t, _, _, _ = carry
+            _, done, t, _, _, _, _, _ = carry
             return (~jnp.all(done)) & (t < decisions)
 
         def body(carry):
-            state, done, t, key, (past, past_valid), seen = carry
+            state, done, t, key, (past, past_valid), seen, tracks, errors = carry
             key, k_step, k_plan = jax.random.split(key, 3)
             points, valid = jax.vmap(scan_points, (None, None, 0, None))(env, params, state, beams)
             if world_kind == "true":
@@ -325,6 +450,11 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
             else:
                 if world_kind == "perceived-true-velocity":
                     velocity = jax.vmap(true_velocity)(state.sim.world, points)
+                    if shapes:  # each fitted circle at its returns' mean true velocity
+                        circles = jax.vmap(fitted_circles_moving)(points, valid, velocity)
+                elif world_kind == "perceived-tracked" and filtered:
+                    tracks, velocity, circles = jax.vmap(track_step, (0, 0, 0, None, None, None))(
+                        tracks, points, valid, period_s, max_speed, filtered)
                 elif world_kind == "perceived-tracked":
                     # Against the scan ``baseline`` decisions back: a longer baseline, less jitter.
                     velocity = jax.vmap(tracked_velocity, (0, 0, 0, 0, None, None, None, None))(
@@ -334,6 +464,13 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
                         points, valid, past[:, 0], past_valid[:, 0], period_s, max_speed)
                 else:
                     velocity = jnp.zeros_like(points)
+                # How far the estimate is from the truth, over the returns on moving obstacles.
+                truth = jax.vmap(true_velocity)(state.sim.world, points)
+                moving = valid & (jnp.linalg.norm(truth, axis=-1) > 1e-3) & ~done[:, None]
+                miss = jnp.linalg.norm(velocity - truth, axis=-1)
+                errors = errors + jnp.stack([jnp.sum(moving), jnp.sum(jnp.where(moving, miss, 0.0)),
+                                             jnp.sum(moving & (jnp.linalg.norm(velocity, axis=-1) == 0)),
+                                             jnp.sum(jnp.where(moving, jnp.linalg.norm(truth, axis=-1), 0.0))])
                 origin = jax.vmap(env.estimated_pose)(state)[:, :2]
                 now = (points, velocity, valid)
                 planned = now
@@ -345,6 +482,9 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
                 spread = params.vehicle.lidar.fov / points.shape[1] if inflate else 0.0
                 world = jax.vmap(perceived_world, (0, 0, 0, 0, None, None, None, None))(
                     planned[0], planned[2], planned[1], origin, depth, connect, points.shape[1], spread)
+                if shapes:
+                    # The fitted circles whole, at their tracks' velocities, in place of their returns.
+                    world = jax.vmap(with_fitted_circles)(world, valid, circles)
                 if memory > 1:
                     seen = tuple(jnp.concatenate([a[:, None], b], axis=1)[:, :-1] for a, b in zip(now, seen))
                     seen = (seen[0] + period_s * seen[1],) + seen[1:]
@@ -355,16 +495,21 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
             past = jnp.concatenate([points[:, None], past], axis=1)[:, :-1]
             past_valid = jnp.concatenate([valid[:, None], past_valid], axis=1)[:, :-1]
             return (jax.tree.map(keep, state, new_state), done | terminated | truncated, t + 1, key,
-                    (past, past_valid), seen)
+                    (past, past_valid), seen, tracks, errors)
 
         # The first decision has no previous returns: everything reads as still.
-        state, _, _, _, _, _ = jax.lax.while_loop(
+        state, _, _, _, _, _, _, errors = jax.lax.while_loop(
             cond_fn, body, (state, jnp.zeros(episodes, bool), jnp.int32(0), k_loop,
                             (jnp.repeat(points[:, None], baseline, 1), jnp.zeros((episodes, baseline) + valid.shape[1:],
-                                                                                  bool)), seen0))
-        return state.metrics
+                                                                                  bool)), seen0, tracks0,
+                            jnp.zeros(4)))
+        return state.metrics, errors
 
-    return jax.device_get(run(key, layout))
+    metrics, errors = jax.device_get(run(key, layout))
+    count, miss, still, speed = (float(x) for x in errors)
+    velocity_error = {"returns_on_moving_obstacles": int(count), "mean_velocity_error_m_s": miss / max(count, 1),
+                      "share_read_as_still": still / max(count, 1), "mean_true_speed_m_s": speed / max(count, 1)}
+    return metrics, velocity_error
 
 
 def main(argv=None):
@@ -393,21 +538,37 @@ def main(argv=None):
                     help="perceived-tracked: follow circles fitted to the clusters, not their centroids")
     ap.add_argument("--edges", action="store_true",
                     help="perceived-tracked: track clusters at the field of view's edge too")
+    ap.add_argument("--filtered", type=int, default=0, metavar="K",
+                    help="perceived-tracked: a tracker over decisions (fitted centres, constant-velocity "
+                         "least-squares gains over up to K measurements) instead of two scans")
+    ap.add_argument("--shapes", action="store_true",
+                    help="perceived-tracked --filtered and perceived-true-velocity: the fitted circles whole "
+                         "instead of their returns")
+    ap.add_argument("--circles-only", action="store_true",
+                    help="the conditions' layouts with circles only (no boxes or triangles): other episodes")
+    ap.add_argument("--fit-residual", type=float, default=None, metavar="M",
+                    help="a fitted circle that some return of its cluster lies farther than M from is no circle")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
+    global FIT_MAX_RESIDUAL_M
+    FIT_MAX_RESIDUAL_M = args.fit_residual
     perception = Perception(*(getattr(args, name) for name in Perception._fields))
     rows = []
     for cond in S.select("agv", [c for c in args.conditions.split(",") if c]):
         if cond.kind != "procedural":
             continue
         start = time.perf_counter()
-        metrics = run_condition(cond, args.episodes, args.seed, args.horizon, args.safe_clearance, perception)
+        metrics, velocity_error = run_condition(cond, args.episodes, args.seed, args.horizon, args.safe_clearance,
+                                                perception, args.circles_only)
         row = {"condition": f"{cond.domain}:{cond.name}", "vehicle": cond.vehicle, "policy": "oracle",
-               **perception._asdict(), "horizon": args.horizon, "safe_clearance": args.safe_clearance,
+               **perception._asdict(), "circles_only": args.circles_only, "fit_residual": args.fit_residual, "horizon": args.horizon, "safe_clearance": args.safe_clearance,
                **summarize(metrics, CONTROL_DT_S), "wall_s": round(time.perf_counter() - start, 1)}
+        if velocity_error["returns_on_moving_obstacles"]:
+            row["velocity_error"] = velocity_error
         rows.append(row)
         print(json.dumps({k: row[k] for k in ("condition", "episodes", "collisions", "collision_ci95",
-                                              "success", "timeout_rate", "mean_xte_m", "wall_s")}), flush=True)
+                                              "success", "timeout_rate", "mean_xte_m", "wall_s", "velocity_error")
+                          if k in row}), flush=True)
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"command": "python -m benchmarks.encounter_oracle", "args": vars(args), "rows": rows}, f,

@@ -9,3 +9,24 @@ for world in ${WORLDS:-perceived perceived-still frozen}; do
   python -m benchmarks.encounter_oracle --conditions $conds --episodes ${EPISODES:-200} --horizon 10 \
     --world $world --json $out/agv_h10_${world}.json > $out/agv_h10_${world}.log 2>&1
 done
+
+# Session 19: a tracker over decisions (--filtered K), the fitted circles whole (--shapes),
+# layouts of circles only (--circles-only, other episodes), a 120-beam scan (--beams 120),
+# and a residual gate on the circle fits (--fit-residual). Each run's arguments are in its JSON.
+run() { tag=$1; shift; python -m benchmarks.encounter_oracle --conditions $conds --episodes ${EPISODES:-200} \
+  --horizon 10 "$@" --json $out/agv_h10_$tag.json > $out/agv_h10_$tag.log 2>&1; }
+if [ -n "$SESSION19" ]; then
+  for k in 3 6 12; do run perceived-tracked_filtered$k --world perceived-tracked --filtered $k; done
+  run perceived-tracked_filtered12_shapes --world perceived-tracked --filtered 12 --shapes
+  run perceived-true-velocity_shapes --world perceived-true-velocity --shapes
+  run circles_seen --circles-only --world seen
+  run circles_perceived-true-velocity --circles-only --world perceived-true-velocity
+  run circles_perceived-true-velocity_shapes --circles-only --world perceived-true-velocity --shapes
+  run circles_perceived-tracked_filtered12_shapes --circles-only --world perceived-tracked --filtered 12 --shapes
+  run circles_perceived-tracked_filtered12_shapes_beams120 --circles-only --world perceived-tracked --filtered 12 \
+    --shapes --beams 120
+  run perceived-tracked_filtered12_shapes_beams120 --world perceived-tracked --filtered 12 --shapes --beams 120
+  run perceived-tracked_filtered12_shapes_beams120_residual0.01 --world perceived-tracked --filtered 12 --shapes \
+    --beams 120 --fit-residual 0.01
+  run perceived-true-velocity_shapes_beams120 --world perceived-true-velocity --shapes --beams 120
+fi
