@@ -33,9 +33,11 @@ import jax.numpy as jnp
 
 from jaxnav import CONTROL_DT_S
 from jaxnav import suite as S
-from jaxnav.autonomy import objective_waypoint
+from jaxnav.autonomy import gate_open, objective_waypoint
 from jaxnav.evaluator import shared_evaluator, summarize
 from jaxnav.lidar import beam_angles, scan
+from jaxnav.policy_file import agent_period_steps, load_policy
+from jaxnav.qnet import q_values
 from jaxnav.vehicles import VESSEL
 from jaxnav.world import TALL, World, footprint_clearance, point_segment_distance
 
@@ -388,10 +390,15 @@ def make_oracle(env, params, horizon: int, safe_clearance: float, rule_tolerance
         safe = jnp.minimum(jnp.min(gap), safe_clearance)
         return jnp.where(hit, -1e3 + 10.0 * first_hit, 10.0 * safe + 0.01 * progress)
 
-    def act(key, state, world=None):
+    def act(key, state, world=None, proposal=None):
         if world is not None:  # plans simulated against another world than the true one
             state = state.replace(sim=state.sim._replace(world=world))
         scores = jax.vmap(score, (None, None, 0))(key, state, candidates)
+        if proposal is not None:
+            # A check of another policy's action: kept while some plan starting with it
+            # collides with nothing over the horizon, else the best plan's first action.
+            safe = jnp.any((candidates[:, 0] == proposal) & (scores > -500.0))
+            return jnp.where(safe, proposal, candidates[jnp.argmax(scores), 0])
         if rule_tolerance is None:
             return candidates[jnp.argmax(scores), 0]
         near = scores >= jnp.max(scores) - rule_tolerance
@@ -402,13 +409,17 @@ def make_oracle(env, params, horizon: int, safe_clearance: float, rule_tolerance
 
 
 def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: float,
-                  perception: Perception = Perception(), circles_only: bool = False):
+                  perception: Perception = Perception(), circles_only: bool = False, agent=None):
+    """agent: (weights, agent period in control steps) of a policy whose greedy actions the
+    search checks (``make_oracle``'s ``proposal``) instead of choosing every action itself."""
     # The suite's own episodes; {} arms the gate as an agent does.
     overrides = dict(cond.overrides)
     if circles_only:
         overrides["generator"] = overrides["generator"]._replace(box_prob=0.0, triangle_prob=0.0)
-    batch = shared_evaluator(cond.vehicle, episodes).procedural_batch(
-        {}, seed, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise, S.SUITE_SIZES, **overrides)
+    weights, period = agent if agent is not None else ({}, 5)
+    batch = shared_evaluator(cond.vehicle, episodes, agent_period_steps=period).procedural_batch(
+        weights, seed, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise, S.SUITE_SIZES, **overrides)
+    network = jax.tree.map(jnp.asarray, weights) if agent is not None else None
     env, params, decisions, key, layout = batch.env, batch.params, batch.decisions, batch.key, batch.layout
     act = make_oracle(env, params, horizon, safe_clearance)
     period_s = env.agent_period_steps * float(params.dt)
@@ -418,7 +429,7 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
     def run(key, layout):
         k_reset, k_loop = jax.random.split(key)
         reset = jax.vmap(env.reset_to, (0, None, 0, 0, 0, 0, 0))
-        _, state = reset(jax.random.split(k_reset, episodes), params, *layout)
+        obs, state = reset(jax.random.split(k_reset, episodes), params, *layout)
 
         points, valid = jax.vmap(scan_points, (None, None, 0, None))(env, params, state, beams)
 
@@ -430,11 +441,11 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
         tracks0 = jax.vmap(lambda _: empty_tracks(points.shape[1], points.dtype))(jnp.arange(episodes))
 
         def cond_fn(carry):
-            _, done, t, _, _, _, _, _ = carry
+            _, done, t, _, _, _, _, _, _ = carry
             return (~jnp.all(done)) & (t < decisions)
 
         def body(carry):
-            state, done, t, key, (past, past_valid), seen, tracks, errors = carry
+            state, done, t, key, (past, past_valid), seen, tracks, errors, obs = carry
             key, k_step, k_plan = jax.random.split(key, 3)
             points, valid = jax.vmap(scan_points, (None, None, 0, None))(env, params, state, beams)
             if world_kind == "true":
@@ -468,9 +479,10 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
                 truth = jax.vmap(true_velocity)(state.sim.world, points)
                 moving = valid & (jnp.linalg.norm(truth, axis=-1) > 1e-3) & ~done[:, None]
                 miss = jnp.linalg.norm(velocity - truth, axis=-1)
-                errors = errors + jnp.stack([jnp.sum(moving), jnp.sum(jnp.where(moving, miss, 0.0)),
-                                             jnp.sum(moving & (jnp.linalg.norm(velocity, axis=-1) == 0)),
-                                             jnp.sum(jnp.where(moving, jnp.linalg.norm(truth, axis=-1), 0.0))])
+                errors = errors.at[:4].add(jnp.stack([
+                    jnp.sum(moving), jnp.sum(jnp.where(moving, miss, 0.0)),
+                    jnp.sum(moving & (jnp.linalg.norm(velocity, axis=-1) == 0)),
+                    jnp.sum(jnp.where(moving, jnp.linalg.norm(truth, axis=-1), 0.0))]).astype(errors.dtype))
                 origin = jax.vmap(env.estimated_pose)(state)[:, :2]
                 now = (points, velocity, valid)
                 planned = now
@@ -488,27 +500,37 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
                 if memory > 1:
                     seen = tuple(jnp.concatenate([a[:, None], b], axis=1)[:, :-1] for a, b in zip(now, seen))
                     seen = (seen[0] + period_s * seen[1],) + seen[1:]
-            action = jax.vmap(act)(jax.random.split(k_plan, episodes), state, world)
-            _, new_state, _, terminated, truncated, _ = jax.vmap(env.step_env, (0, 0, 0, None))(
+            if network is None:
+                action = jax.vmap(act)(jax.random.split(k_plan, episodes), state, world)
+            else:
+                proposal = jnp.argmax(q_values(network, obs, jnp), axis=-1).astype(jnp.int32)
+                action = jax.vmap(act)(jax.random.split(k_plan, episodes), state, world, proposal)
+                consulted = jax.vmap(lambda r: gate_open(params.vehicle.autonomy, r))(state.ranges) & ~done
+                errors = errors.at[4:].add(jnp.stack([jnp.sum(consulted & (action != proposal)),
+                                                      jnp.sum(consulted)]).astype(errors.dtype))
+            obs, new_state, _, terminated, truncated, _ = jax.vmap(env.step_env, (0, 0, 0, None))(
                 jax.random.split(k_step, episodes), state, action, params)
             keep = lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b)
             past = jnp.concatenate([points[:, None], past], axis=1)[:, :-1]
             past_valid = jnp.concatenate([valid[:, None], past_valid], axis=1)[:, :-1]
             return (jax.tree.map(keep, state, new_state), done | terminated | truncated, t + 1, key,
-                    (past, past_valid), seen, tracks, errors)
+                    (past, past_valid), seen, tracks, errors, obs)
 
         # The first decision has no previous returns: everything reads as still.
-        state, _, _, _, _, _, _, errors = jax.lax.while_loop(
+        state, _, _, _, _, _, _, errors, _ = jax.lax.while_loop(
             cond_fn, body, (state, jnp.zeros(episodes, bool), jnp.int32(0), k_loop,
                             (jnp.repeat(points[:, None], baseline, 1), jnp.zeros((episodes, baseline) + valid.shape[1:],
                                                                                   bool)), seen0, tracks0,
-                            jnp.zeros(4)))
+                            jnp.zeros(6), obs))
         return state.metrics, errors
 
     metrics, errors = jax.device_get(run(key, layout))
-    count, miss, still, speed = (float(x) for x in errors)
+    count, miss, still, speed, overridden, checked = (float(x) for x in errors)
     velocity_error = {"returns_on_moving_obstacles": int(count), "mean_velocity_error_m_s": miss / max(count, 1),
                       "share_read_as_still": still / max(count, 1), "mean_true_speed_m_s": speed / max(count, 1)}
+    if agent is not None:
+        velocity_error["checked_decisions"] = int(checked)
+        velocity_error["share_overridden"] = overridden / max(checked, 1)
     return metrics, velocity_error
 
 
@@ -548,8 +570,15 @@ def main(argv=None):
                     help="the conditions' layouts with circles only (no boxes or triangles): other episodes")
     ap.add_argument("--fit-residual", type=float, default=None, metavar="M",
                     help="a fitted circle that some return of its cluster lies farther than M from is no circle")
+    ap.add_argument("--agent", default=None, metavar="POLICY",
+                    help="a policy file whose greedy actions the search only checks: kept unless every plan "
+                         "starting with one collides over the horizon (a model-predictive safety check)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
+    agent = None
+    if args.agent:
+        weights, manifest = load_policy(args.agent)
+        agent = (weights, agent_period_steps(manifest))
     global FIT_MAX_RESIDUAL_M
     FIT_MAX_RESIDUAL_M = args.fit_residual
     perception = Perception(*(getattr(args, name) for name in Perception._fields))
@@ -559,11 +588,12 @@ def main(argv=None):
             continue
         start = time.perf_counter()
         metrics, velocity_error = run_condition(cond, args.episodes, args.seed, args.horizon, args.safe_clearance,
-                                                perception, args.circles_only)
-        row = {"condition": f"{cond.domain}:{cond.name}", "vehicle": cond.vehicle, "policy": "oracle",
+                                                perception, args.circles_only, agent)
+        row = {"condition": f"{cond.domain}:{cond.name}", "vehicle": cond.vehicle,
+               "policy": f"{args.agent} checked by the oracle" if args.agent else "oracle",
                **perception._asdict(), "circles_only": args.circles_only, "fit_residual": args.fit_residual, "horizon": args.horizon, "safe_clearance": args.safe_clearance,
                **summarize(metrics, CONTROL_DT_S), "wall_s": round(time.perf_counter() - start, 1)}
-        if velocity_error["returns_on_moving_obstacles"]:
+        if velocity_error["returns_on_moving_obstacles"] or args.agent:
             row["velocity_error"] = velocity_error
         rows.append(row)
         print(json.dumps({k: row[k] for k in ("condition", "episodes", "collisions", "collision_ci95",

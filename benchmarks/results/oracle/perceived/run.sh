@@ -30,3 +30,15 @@ if [ -n "$SESSION19" ]; then
     --beams 120 --fit-residual 0.01
   run perceived-true-velocity_shapes_beams120 --world perceived-true-velocity --shapes --beams 120
 fi
+
+# Session 19: the search as a model-predictive check of the default agent's greedy actions
+# (--agent: kept unless every plan starting with one collides over the 5 s), against the
+# true world and the tracked one; and the agent alone on the same 200 episodes.
+if [ -n "$SESSION19_AGENT" ]; then
+  P=benchmarks/results/sensors/default_agent_s0_policy.npz
+  python -m jaxnav.evaluate --policy $P --suite robustness --episodes ${EPISODES:-200} --conditions $conds \
+    --json $out/agv_default_agent_alone_200.json
+  run agent_default_true --world true --agent $P
+  run agent_default_tracked12_shapes_beams120 --world perceived-tracked --filtered 12 --shapes --beams 120 --agent $P
+  run agent_default_tracked12_shapes --world perceived-tracked --filtered 12 --shapes --agent $P
+fi
