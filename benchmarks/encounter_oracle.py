@@ -69,6 +69,7 @@ class Perception(NamedTuple):
     edges: bool = False
     filtered: int = 0
     shapes: bool = False
+    fit_residual: float | None = None
 
 
 def scan_points(env, params, state, beams: int = 0):
@@ -114,7 +115,6 @@ def scan_clusters(points, valid):
 
 
 FIT_MAX_RADIUS_M = 1.5  # a fitted circle wider than this is a flat face: its centroid stands in
-FIT_MAX_RESIDUAL_M = None  # --fit-residual: a fit some return lies farther than this from is no circle
 
 
 def cluster_centres(points, valid):
@@ -126,9 +126,10 @@ def cluster_centres(points, valid):
     return cluster, centre, present, edge
 
 
-def cluster_circles(points, valid):
+def cluster_circles(points, valid, max_residual: float | None = None):
     """``cluster_centres``, and each cluster's fitted radius (B,) m and whether it was
-    fitted (B,) bool (three returns or more, a circle at most ``FIT_MAX_RADIUS_M``)."""
+    fitted (B,) bool (three returns or more, a circle at most ``FIT_MAX_RADIUS_M``, and
+    with ``max_residual`` (m) none of its returns farther than that from the circle)."""
     cluster, centroid, present, edge = scan_clusters(points, valid)
     beams = points.shape[0]
     rel = jnp.where(valid[:, None], points - centroid[cluster], 0.0)
@@ -146,11 +147,11 @@ def cluster_circles(points, valid):
     solution = jnp.linalg.solve(jnp.where(well_posed[:, None, None], normal, jnp.eye(3)), rhs[..., None])[..., 0]
     radius = jnp.sqrt(jnp.maximum(solution[:, 2] + solution[:, 0] ** 2 + solution[:, 1] ** 2, 0.0))
     fitted = well_posed & (radius <= FIT_MAX_RADIUS_M)
-    if FIT_MAX_RESIDUAL_M is not None:
+    if max_residual is not None:
         # A box's corner fits some circle too: keep only fits its returns lie on.
         off = jnp.abs(jnp.linalg.norm(rel - solution[cluster, :2], axis=-1) - radius[cluster])
         worst = jax.ops.segment_max(jnp.where(valid, off, 0.0), cluster, beams)
-        fitted = fitted & (worst <= FIT_MAX_RESIDUAL_M)
+        fitted = fitted & (worst <= max_residual)
     return cluster, jnp.where(fitted[:, None], centroid + solution[:, :2], centroid), present, edge, radius, fitted
 
 
@@ -192,7 +193,8 @@ TRACK_GATE_M = 0.25  # beyond the prediction: the fit's jitter on a 0.1-0.5 m bu
 TRACK_COAST = 2  # decisions a track survives unseen (an occlusion, a flicker)
 
 
-def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float, max_count: int):
+def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float, max_count: int,
+               max_residual: float | None = None):
     """One decision of the tracker: predict every track one period ahead, match each
     cluster's fitted centre (``cluster_centres``) to the nearest predicted track within
     ``TRACK_GATE_M`` (one cluster per track, the nearest keeps it), correct matched tracks
@@ -202,8 +204,9 @@ def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float,
     track at each unmatched cluster, drop tracks unseen for more than ``TRACK_COAST``.
     -> (new tracks, each return's velocity (B, 2) m/s: its cluster's track's, 0 until it has
     two measurements; and per cluster id (B,): that velocity (B, 2), the fitted centre
-    (B, 2), radius (B,) and whether it is a fitted circle (B,))."""
-    cluster, centre, present, _, radius, fitted = cluster_circles(points, valid)
+    (B, 2), radius (B,) and whether it is a fitted circle (B,)). ``max_residual``:
+    ``cluster_circles``'."""
+    cluster, centre, present, _, radius, fitted = cluster_circles(points, valid, max_residual)
     beams, slots = points.shape[0], tracks.count.shape[0]
     alive = tracks.count > 0
     predicted = tracks.position + period_s * tracks.velocity
@@ -321,10 +324,10 @@ def perceived_world(points, valid, velocity, origin, depth: float = 0.0, connect
                  circle_height=jnp.full((count,), TALL, points.dtype), **segments)
 
 
-def fitted_circles_moving(points, valid, velocity):
+def fitted_circles_moving(points, valid, velocity, max_residual: float | None = None):
     """Per cluster id (B,): its returns' mean ``velocity`` (B, 2), fitted centre, radius, and
     whether it is a fitted circle (``with_fitted_circles``' ``circles``)."""
-    cluster, centre, present, _, radius, fitted = cluster_circles(points, valid)
+    cluster, centre, present, _, radius, fitted = cluster_circles(points, valid, max_residual)
     beams = points.shape[0]
     w = valid.astype(points.dtype)
     count = jax.ops.segment_sum(w, cluster, beams)
@@ -366,11 +369,14 @@ def plans(horizon: int) -> jnp.ndarray:
 RULE_RANK = jnp.asarray([4, 3, 0, 1, 2], jnp.float32)  # by action index (offsets +80 ... -80 deg)
 
 
-def make_oracle(env, params, horizon: int, safe_clearance: float, rule_tolerance: float | None = None):
+def make_oracle(env, params, horizon: int, safe_clearance: float, rule_tolerance: float | None = None,
+                check_margin: float = 0.0):
     """-> act(key, state) -> the first action of the best plan. ``rule_tolerance``: among
     the plans within it of the best score, the first action ``RULE_RANK`` prefers (then
     the better score), so that alike states get alike decisions (labels that are a
-    function of the state for ``oracle_imitation.py``)."""
+    function of the state for ``oracle_imitation.py``). ``check_margin`` (m): a checked
+    proposal (``act``'s ``proposal``) stands only if a plan starting with it keeps at least
+    that clearance, not merely no collision."""
     candidates = plans(horizon)
     half_length = params.vehicle.dynamics.half_length if env.kind == VESSEL else 0.0
     radius = params.vehicle.dynamics.radius
@@ -388,16 +394,17 @@ def make_oracle(env, params, horizon: int, safe_clearance: float, rule_tolerance
         goal = objective_waypoint(final.path, final.sim.autonomy.guidance, jnp)
         progress = -jnp.linalg.norm(goal - final.sim.vehicle.pose[:2])
         safe = jnp.minimum(jnp.min(gap), safe_clearance)
-        return jnp.where(hit, -1e3 + 10.0 * first_hit, 10.0 * safe + 0.01 * progress)
+        return jnp.where(hit, -1e3 + 10.0 * first_hit, 10.0 * safe + 0.01 * progress), ~hit & (jnp.min(gap) >= check_margin)
 
     def act(key, state, world=None, proposal=None):
         if world is not None:  # plans simulated against another world than the true one
             state = state.replace(sim=state.sim._replace(world=world))
-        scores = jax.vmap(score, (None, None, 0))(key, state, candidates)
+        scores, clear = jax.vmap(score, (None, None, 0))(key, state, candidates)
         if proposal is not None:
             # A check of another policy's action: kept while some plan starting with it
-            # collides with nothing over the horizon, else the best plan's first action.
-            safe = jnp.any((candidates[:, 0] == proposal) & (scores > -500.0))
+            # collides with nothing over the horizon (keeping ``check_margin``), else the
+            # best plan's first action.
+            safe = jnp.any((candidates[:, 0] == proposal) & clear)
             return jnp.where(safe, proposal, candidates[jnp.argmax(scores), 0])
         if rule_tolerance is None:
             return candidates[jnp.argmax(scores), 0]
@@ -409,7 +416,8 @@ def make_oracle(env, params, horizon: int, safe_clearance: float, rule_tolerance
 
 
 def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: float,
-                  perception: Perception = Perception(), circles_only: bool = False, agent=None):
+                  perception: Perception = Perception(), circles_only: bool = False, agent=None,
+                  check_margin: float = 0.0):
     """agent: (weights, agent period in control steps) of a policy whose greedy actions the
     search checks (``make_oracle``'s ``proposal``) instead of choosing every action itself."""
     # The suite's own episodes; {} arms the gate as an agent does.
@@ -421,9 +429,10 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
         weights, seed, S.PROCEDURAL_CONTROL_STEPS, cond.lidar_noise, S.SUITE_SIZES, **overrides)
     network = jax.tree.map(jnp.asarray, weights) if agent is not None else None
     env, params, decisions, key, layout = batch.env, batch.params, batch.decisions, batch.key, batch.layout
-    act = make_oracle(env, params, horizon, safe_clearance)
+    act = make_oracle(env, params, horizon, safe_clearance, check_margin=check_margin)
     period_s = env.agent_period_steps * float(params.dt)
-    world_kind, max_speed, depth, memory, connect, baseline, beams, inflate, fit, edges, filtered, shapes = perception
+    (world_kind, max_speed, depth, memory, connect, baseline, beams, inflate, fit, edges, filtered, shapes,
+     fit_residual) = perception
 
     @jax.jit
     def run(key, layout):
@@ -462,10 +471,11 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
                 if world_kind == "perceived-true-velocity":
                     velocity = jax.vmap(true_velocity)(state.sim.world, points)
                     if shapes:  # each fitted circle at its returns' mean true velocity
-                        circles = jax.vmap(fitted_circles_moving)(points, valid, velocity)
+                        circles = jax.vmap(fitted_circles_moving, (0, 0, 0, None))(points, valid, velocity,
+                                                                                  fit_residual)
                 elif world_kind == "perceived-tracked" and filtered:
-                    tracks, velocity, circles = jax.vmap(track_step, (0, 0, 0, None, None, None))(
-                        tracks, points, valid, period_s, max_speed, filtered)
+                    tracks, velocity, circles = jax.vmap(track_step, (0, 0, 0, None, None, None, None))(
+                        tracks, points, valid, period_s, max_speed, filtered, fit_residual)
                 elif world_kind == "perceived-tracked":
                     # Against the scan ``baseline`` decisions back: a longer baseline, less jitter.
                     velocity = jax.vmap(tracked_velocity, (0, 0, 0, 0, None, None, None, None))(
@@ -526,12 +536,12 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
 
     metrics, errors = jax.device_get(run(key, layout))
     count, miss, still, speed, overridden, checked = (float(x) for x in errors)
-    velocity_error = {"returns_on_moving_obstacles": int(count), "mean_velocity_error_m_s": miss / max(count, 1),
-                      "share_read_as_still": still / max(count, 1), "mean_true_speed_m_s": speed / max(count, 1)}
+    diagnostics = {"returns_on_moving_obstacles": int(count), "mean_velocity_error_m_s": miss / max(count, 1),
+                   "share_read_as_still": still / max(count, 1), "mean_true_speed_m_s": speed / max(count, 1)}
     if agent is not None:
-        velocity_error["checked_decisions"] = int(checked)
-        velocity_error["share_overridden"] = overridden / max(checked, 1)
-    return metrics, velocity_error
+        diagnostics["checked_decisions"] = int(checked)
+        diagnostics["share_overridden"] = overridden / max(checked, 1)
+    return metrics, diagnostics
 
 
 def main(argv=None):
@@ -573,31 +583,32 @@ def main(argv=None):
     ap.add_argument("--agent", default=None, metavar="POLICY",
                     help="a policy file whose greedy actions the search only checks: kept unless every plan "
                          "starting with one collides over the horizon (a model-predictive safety check)")
+    ap.add_argument("--check-margin", type=float, default=0.0, metavar="M",
+                    help="--agent: the action stands only if a plan starting with it keeps M m of clearance")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     agent = None
     if args.agent:
         weights, manifest = load_policy(args.agent)
         agent = (weights, agent_period_steps(manifest))
-    global FIT_MAX_RESIDUAL_M
-    FIT_MAX_RESIDUAL_M = args.fit_residual
     perception = Perception(*(getattr(args, name) for name in Perception._fields))
     rows = []
     for cond in S.select("agv", [c for c in args.conditions.split(",") if c]):
         if cond.kind != "procedural":
             continue
         start = time.perf_counter()
-        metrics, velocity_error = run_condition(cond, args.episodes, args.seed, args.horizon, args.safe_clearance,
-                                                perception, args.circles_only, agent)
+        metrics, diagnostics = run_condition(cond, args.episodes, args.seed, args.horizon, args.safe_clearance,
+                                                perception, args.circles_only, agent, args.check_margin)
         row = {"condition": f"{cond.domain}:{cond.name}", "vehicle": cond.vehicle,
                "policy": f"{args.agent} checked by the oracle" if args.agent else "oracle",
-               **perception._asdict(), "circles_only": args.circles_only, "fit_residual": args.fit_residual, "horizon": args.horizon, "safe_clearance": args.safe_clearance,
+               **perception._asdict(), "circles_only": args.circles_only,
+               "check_margin": args.check_margin, "horizon": args.horizon, "safe_clearance": args.safe_clearance,
                **summarize(metrics, CONTROL_DT_S), "wall_s": round(time.perf_counter() - start, 1)}
-        if velocity_error["returns_on_moving_obstacles"] or args.agent:
-            row["velocity_error"] = velocity_error
+        if diagnostics["returns_on_moving_obstacles"] or args.agent:
+            row["diagnostics"] = diagnostics
         rows.append(row)
         print(json.dumps({k: row[k] for k in ("condition", "episodes", "collisions", "collision_ci95",
-                                              "success", "timeout_rate", "mean_xte_m", "wall_s", "velocity_error")
+                                              "success", "timeout_rate", "mean_xte_m", "wall_s", "diagnostics")
                           if k in row}), flush=True)
     if args.json:
         with open(args.json, "w") as f:

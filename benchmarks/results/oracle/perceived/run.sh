@@ -5,15 +5,15 @@
 set -e
 out=benchmarks/results/oracle/perceived
 conds=${CONDS:-agv:crossing,agv:head_on}
-for world in ${WORLDS:-perceived perceived-still frozen}; do
+for world in ${WORLDS-perceived perceived-still frozen}; do
   python -m benchmarks.encounter_oracle --conditions $conds --episodes ${EPISODES:-200} --horizon 10 \
     --world $world --json $out/agv_h10_${world}.json > $out/agv_h10_${world}.log 2>&1
 done
 
-# Session 19: a tracker over decisions (--filtered K), the fitted circles whole (--shapes),
+# Session 19 (WORLDS= to skip the loop above): a tracker over decisions (--filtered K), the fitted circles whole (--shapes),
 # layouts of circles only (--circles-only, other episodes), a 120-beam scan (--beams 120),
 # and a residual gate on the circle fits (--fit-residual). Each run's arguments are in its JSON.
-run() { tag=$1; shift; python -m benchmarks.encounter_oracle --conditions $conds --episodes ${EPISODES:-200} \
+run() { tag=$1; shift; python -m benchmarks.encounter_oracle --conditions ${conds} --episodes ${EPISODES:-200} \
   --horizon 10 "$@" --json $out/agv_h10_$tag.json > $out/agv_h10_$tag.log 2>&1; }
 if [ -n "$SESSION19" ]; then
   for k in 3 6 12; do run perceived-tracked_filtered$k --world perceived-tracked --filtered $k; done
@@ -41,4 +41,20 @@ if [ -n "$SESSION19_AGENT" ]; then
   run agent_default_true --world true --agent $P
   run agent_default_tracked12_shapes_beams120 --world perceived-tracked --filtered 12 --shapes --beams 120 --agent $P
   run agent_default_tracked12_shapes --world perceived-tracked --filtered 12 --shapes --agent $P
+fi
+if [ -n "$SESSION19_MARGIN" ]; then
+  P=benchmarks/results/sensors/default_agent_s0_policy.npz
+  run agent_default_tracked12_shapes_beams120_margin0.2 --world perceived-tracked --filtered 12 --shapes --beams 120 \
+    --agent $P --check-margin 0.2
+  run agent_default_true_margin0.2 --world true --agent $P --check-margin 0.2
+fi
+if [ -n "$SESSION19_MARGIN" ]; then
+  run agent_default_tracked12_shapes_beams120_margin0.4 --world perceived-tracked --filtered 12 --shapes --beams 120 \
+    --agent $P --check-margin 0.4
+  conds=agv:static run agent_default_static_tracked12_shapes_beams120_margin0.2 --world perceived-tracked --filtered 12 \
+    --shapes --beams 120 --agent $P --check-margin 0.2
+fi
+if [ -n "$SESSION19_MARGIN" ]; then
+  python -m jaxnav.evaluate --policy $P --suite robustness --episodes ${EPISODES:-200} --conditions agv:static \
+    --json $out/agv_default_agent_alone_static_200.json
 fi
