@@ -16,9 +16,13 @@ unavoidability, the rest is the agent's to learn.
 ``--world`` swaps what the plans are simulated against (the vehicle's stack stays the
 true one): the true world frozen or cut to the LiDAR's range, or worlds perceived from
 the scans (below), to measure what a model-predictive check on a vehicle would need.
+``--agent POLICY`` makes the search that check: the policy's greedy action stands unless
+every plan starting with it collides (or, with ``--check-margin``, comes nearer than that).
 
     python -m benchmarks.encounter_oracle --conditions agv:crossing,agv:head_on --episodes 1000 --json OUT
     python -m benchmarks.encounter_oracle --conditions agv:crossing --episodes 200 --horizon 10 --world perceived
+    python -m benchmarks.encounter_oracle --conditions agv:crossing --episodes 200 --horizon 10 \
+        --world perceived-tracked --filtered 12 --shapes --beams 120 --agent P.npz --check-margin 0.2
 """
 
 from __future__ import annotations
@@ -203,11 +207,12 @@ def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float,
     the two-point velocity at k = 2, averaging over up to ``max_count`` decisions), start a
     track at each unmatched cluster, drop tracks unseen for more than ``TRACK_COAST``.
     -> (new tracks, each return's velocity (B, 2) m/s: its cluster's track's, 0 until it has
-    two measurements; and per cluster id (B,): that velocity (B, 2), the fitted centre
-    (B, 2), radius (B,) and whether it is a fitted circle (B,)). ``max_residual``:
+    two measurements; and each return's cluster id (B,) with, per cluster id (B,), that
+    velocity (B, 2), the fitted centre (B, 2), radius (B,) and whether it is a fitted circle
+    (B,)). ``max_residual``:
     ``cluster_circles``'."""
     cluster, centre, present, _, radius, fitted = cluster_circles(points, valid, max_residual)
-    beams, slots = points.shape[0], tracks.count.shape[0]
+    slots = tracks.count.shape[0]
     alive = tracks.count > 0
     predicted = tracks.position + period_s * tracks.velocity
     distance = jnp.linalg.norm(centre[:, None, :] - predicted[None, :, :], axis=-1)
@@ -248,9 +253,8 @@ def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float,
     track_of = jnp.where(matched, track_of, new_slot)
     cluster_velocity = jnp.where(((track_of < slots) & (count[jnp.minimum(track_of, slots - 1)] >= 2))[:, None],
                                  velocity[jnp.minimum(track_of, slots - 1)], 0.0)
-    del beams
     return (Tracks(position, velocity, count, missed), cluster_velocity[cluster],
-            (cluster_velocity, centre, radius, fitted & present))
+            (cluster, cluster_velocity, centre, radius, fitted & present))
 
 
 def _primitive_under(world: World, points):
@@ -325,23 +329,24 @@ def perceived_world(points, valid, velocity, origin, depth: float = 0.0, connect
 
 
 def fitted_circles_moving(points, valid, velocity, max_residual: float | None = None):
-    """Per cluster id (B,): its returns' mean ``velocity`` (B, 2), fitted centre, radius, and
-    whether it is a fitted circle (``with_fitted_circles``' ``circles``)."""
+    """Each return's cluster id (B,), and per cluster id (B,): its returns' mean ``velocity``
+    (B, 2), fitted centre, radius, and whether it is a fitted circle (``with_fitted_circles``'
+    ``circles``)."""
     cluster, centre, present, _, radius, fitted = cluster_circles(points, valid, max_residual)
     beams = points.shape[0]
     w = valid.astype(points.dtype)
     count = jax.ops.segment_sum(w, cluster, beams)
     mean = jax.ops.segment_sum(velocity * w[:, None], cluster, beams) / jnp.maximum(count, 1.0)[:, None]
-    return mean, centre, radius, fitted & present
+    return cluster, mean, centre, radius, fitted & present
 
 
 def with_fitted_circles(world: World, valid, circles):
     """A perceived world whose current returns (the first B discs, ``valid`` (B,)) on a
-    fitted circle are replaced by that circle, whole: ``circles`` = per cluster id (B,)
-    (velocity (B, 2), centre (B, 2), radius (B,), fitted (B,)) from ``track_step``."""
-    velocity, centre, radius, fitted = circles
+    fitted circle are replaced by that circle, whole: ``circles`` = each return's cluster id
+    (B,) and per cluster id (B,) (velocity (B, 2), centre (B, 2), radius (B,), fitted (B,)),
+    from ``track_step`` or ``fitted_circles_moving``."""
+    cluster, velocity, centre, radius, fitted = circles
     beams = valid.shape[0]
-    cluster = scan_clusters(world.circle_center[:beams], valid)[0]
     on_fitted = fitted[cluster]
     keep = world.circle_valid.at[:beams].set(world.circle_valid[:beams] & ~on_fitted)
     dtype = world.circle_center.dtype
