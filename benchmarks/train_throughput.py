@@ -12,6 +12,11 @@ learning (replay insert + ``updates_per_iteration`` gradient steps), each throug
 Trainer's own ``act`` / ``learn``, so the split says
 where the time goes. ``--profile DIR`` also writes a ``jax.profiler`` trace of one chunk
 (open with Perfetto) and prints the slowest XLA ops.
+
+Also printed: each half's CPU seconds, the gradient step's network arithmetic alone (the
+TD loss's value and gradient on one fixed minibatch, plain SGD) with its FLOP count, and a
+bound: the env half as it is plus that arithmetic, spread over every core with none idle,
+as control steps/s of one seed (``benchmarks/results/trainer/README.md``).
 """
 
 import collections
@@ -158,10 +163,10 @@ def bench(config, chunks: int, profile_dir=None) -> dict:
     grad_steps = config.iterations_per_chunk * config.updates_per_iteration
     floor_s, floor_cpu = arithmetic_floor(trainer, state, grad_steps)
     flops = network_flops(trainer, jax.tree.map(lambda x: x[0], state.params))
-    cores = os.cpu_count()
     # The environment half as it is, the learning half reduced to its network arithmetic,
-    # the two side by side with every core busy: no chunk of this config can take less.
-    best_chunk_s = (env_cpu + floor_cpu) / cores
+    # the two side by side with every core busy: with today's env half, no chunk of this
+    # config can take less. One seed's (the halves are timed on seed 0 alone).
+    best_chunk_s = (env_cpu + floor_cpu) / os.cpu_count()
     row = {"num_envs": config.num_envs, "num_seeds": config.num_seeds,
            "updates_per_iteration": config.updates_per_iteration, "batch_size": config.batch_size,
            "control_steps_per_s": decisions * config.agent_period_steps / run_s, "decisions_per_s": decisions / run_s,
@@ -173,8 +178,7 @@ def bench(config, chunks: int, profile_dir=None) -> dict:
            "chunk_network_only_s": floor_s, "chunk_network_only_cpu_s": floor_cpu,
            "gradient_step_s": learn_s / grad_steps, "gradient_step_network_only_s": floor_s / grad_steps,
            "network_flops_per_gradient_step": flops, "network_only_gflops_per_s": flops * grad_steps / floor_s / 1e9,
-           "bound_control_steps_per_s": trainer.steps_per_chunk * config.num_seeds * config.agent_period_steps
-           / best_chunk_s}
+           "bound_control_steps_per_s": trainer.steps_per_chunk * config.agent_period_steps / best_chunk_s}
     if profile_dir:
         _, row["profile_top_ops"] = profile_chunk(trainer, state, profile_dir)
     return row
