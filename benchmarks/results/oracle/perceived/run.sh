@@ -58,3 +58,8 @@ if [ -n "$SESSION19_MARGIN" ]; then
   python -m jaxnav.evaluate --policy $P --suite robustness --episodes ${EPISODES:-200} --conditions agv:static \
     --json $out/agv_default_agent_alone_static_200.json
 fi
+if [ -n "$SESSION19_MARGIN" ]; then
+  conds=agv:static run agent_default_static_true_margin0.2 --world true --agent $P --check-margin 0.2
+  conds=agv:static,agv:crossing,agv:head_on run agent_default_3cond_tracked12_shapes_beams120_connect0.3_margin0.2 \
+    --world perceived-tracked --filtered 12 --shapes --beams 120 --connect 0.3 --agent $P --check-margin 0.2
+fi
