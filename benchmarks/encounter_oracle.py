@@ -74,6 +74,7 @@ class Perception(NamedTuple):
     filtered: int = 0
     shapes: bool = False
     fit_residual: float | None = None
+    hulls: bool = False
 
 
 def scan_points(env, params, state, beams: int = 0):
@@ -340,13 +341,21 @@ def fitted_circles_moving(points, valid, velocity, max_residual: float | None = 
     return cluster, mean, centre, radius, fitted & present
 
 
-def with_fitted_circles(world: World, valid, circles):
+def with_fitted_circles(world: World, valid, circles, hulls: bool = False):
     """A perceived world whose current returns (the first B discs, ``valid`` (B,)) on a
     fitted circle are replaced by that circle, whole: ``circles`` = each return's cluster id
     (B,) and per cluster id (B,) (velocity (B, 2), centre (B, 2), radius (B,), fitted (B,)),
-    from ``track_step`` or ``fitted_circles_moving``."""
+    from ``track_step`` or ``fitted_circles_moving``. ``hulls``: every other cluster too, as
+    the disc about its centroid that holds all its returns."""
     cluster, velocity, centre, radius, fitted = circles
     beams = valid.shape[0]
+    if hulls:
+        points = world.circle_center[:beams]
+        reach = jnp.linalg.norm(points - centre[cluster], axis=-1)
+        extent = jax.ops.segment_max(jnp.where(valid, reach, 0.0), cluster, beams) + POINT_RADIUS_M
+        present = jnp.zeros(beams, bool).at[cluster].max(valid)
+        radius = jnp.where(fitted, radius, extent)
+        fitted = present
     on_fitted = fitted[cluster]
     keep = world.circle_valid.at[:beams].set(world.circle_valid[:beams] & ~on_fitted)
     dtype = world.circle_center.dtype
@@ -437,7 +446,7 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
     act = make_oracle(env, params, horizon, safe_clearance, check_margin=check_margin)
     period_s = env.agent_period_steps * float(params.dt)
     (world_kind, max_speed, depth, memory, connect, baseline, beams, inflate, fit, edges, filtered, shapes,
-     fit_residual) = perception
+     fit_residual, hulls) = perception
 
     @jax.jit
     def run(key, layout):
@@ -511,7 +520,7 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
                     planned[0], planned[2], planned[1], origin, depth, connect, points.shape[1], spread)
                 if shapes:
                     # The fitted circles whole, at their tracks' velocities, in place of their returns.
-                    world = jax.vmap(with_fitted_circles)(world, valid, circles)
+                    world = jax.vmap(with_fitted_circles, (0, 0, 0, None))(world, valid, circles, hulls)
                 if memory > 1:
                     seen = tuple(jnp.concatenate([a[:, None], b], axis=1)[:, :-1] for a, b in zip(now, seen))
                     seen = (seen[0] + period_s * seen[1],) + seen[1:]
@@ -581,6 +590,9 @@ def main(argv=None):
     ap.add_argument("--shapes", action="store_true",
                     help="perceived-tracked --filtered and perceived-true-velocity: the fitted circles whole "
                          "instead of their returns")
+    ap.add_argument("--hulls", action="store_true",
+                    help="--shapes: clusters that are no circle (boxes' faces and corners) as the disc about "
+                         "their centroid that holds all their returns")
     ap.add_argument("--circles-only", action="store_true",
                     help="the conditions' layouts with circles only (no boxes or triangles): other episodes")
     ap.add_argument("--fit-residual", type=float, default=None, metavar="M",

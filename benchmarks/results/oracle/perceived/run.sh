@@ -63,3 +63,6 @@ if [ -n "$SESSION19_MARGIN" ]; then
   conds=agv:static,agv:crossing,agv:head_on run agent_default_3cond_tracked12_shapes_beams120_connect0.3_margin0.2 \
     --world perceived-tracked --filtered 12 --shapes --beams 120 --connect 0.3 --agent $P --check-margin 0.2
 fi
+if [ -n "$SESSION19" ]; then
+  run perceived-true-velocity_shapes_hulls_beams120 --world perceived-true-velocity --shapes --hulls --beams 120
+fi
