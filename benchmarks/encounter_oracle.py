@@ -482,8 +482,9 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
             elif world_kind == "seen":
                 world = jax.vmap(seen_primitives)(state.sim.world, points, valid)
             else:
+                truth = jax.vmap(true_velocity)(state.sim.world, points)
                 if world_kind == "perceived-true-velocity":
-                    velocity = jax.vmap(true_velocity)(state.sim.world, points)
+                    velocity = truth
                     if shapes:  # each fitted circle at its returns' mean true velocity
                         circles = jax.vmap(fitted_circles_moving, (0, 0, 0, None))(points, valid, velocity,
                                                                                   fit_residual)
@@ -500,7 +501,6 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
                 else:
                     velocity = jnp.zeros_like(points)
                 # How far the estimate is from the truth, over the returns on moving obstacles.
-                truth = jax.vmap(true_velocity)(state.sim.world, points)
                 moving = valid & (jnp.linalg.norm(truth, axis=-1) > 1e-3) & ~done[:, None]
                 miss = jnp.linalg.norm(velocity - truth, axis=-1)
                 errors = errors.at[:4].add(jnp.stack([
@@ -604,6 +604,11 @@ def main(argv=None):
                     help="--agent: the action stands only if a plan starting with it keeps M m of clearance")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
+    if args.shapes and not (args.world == "perceived-true-velocity" or (args.world == "perceived-tracked"
+                                                                        and args.filtered)):
+        ap.error("--shapes needs --world perceived-true-velocity, or perceived-tracked with --filtered K")
+    if args.hulls and not args.shapes:
+        ap.error("--hulls needs --shapes")
     agent = None
     if args.agent:
         weights, manifest = load_policy(args.agent)
