@@ -2,7 +2,7 @@
 
     python benchmarks/env_throughput.py [--vehicles agv wamv] [--envs 1 256 1024 4096 16384]
         [--reset-fraction 0.0625] [--scan-history H] [--encounter-prob P] [--drifting-prob P]
-        [--sensor-model] [--scan-memory K] [--json OUT]
+        [--sensor-model] [--scan-memory K] [--profile DIR] [--json OUT]
 
 Full stack per control step: 24-beam LiDAR against the padded world (16 circle + 40
 segment slots = 56 primitives including the 4 walls; from 256 envs ``VecEnv``'s broad
@@ -20,6 +20,8 @@ the preset's mount height in a random sea up to 4 / 2 degrees of pitch / roll, h
 circles 0.35 m buoys, water rejection from an IMU with 0.1 degree noise, LiDAR noise
 0.03 m and 2 % dropout, GPS sigma 1.5 m and compass sigma 2 degrees. ``--scan-memory K``
 sets the scan memory (default: the preset's, 2 for the vessels, 0 for the ground robot).
+``--profile DIR`` writes a ``jax.profiler`` trace of one timed run per row (open with
+Perfetto) and prints and records its slowest XLA ops.
 """
 
 import argparse
@@ -27,21 +29,25 @@ import json
 import math
 import os
 import platform
+import sys
 import time
 
 import jax
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 FULL_SENSORS = dict(gps_noise_std=1.5, compass_noise_std=math.radians(2.0), imu_noise_std=math.radians(0.1),
                     max_pitch_amplitude=math.radians(4.0), max_roll_amplitude=math.radians(2.0),
                     low_obstacle_prob=0.5)
 
-from jaxnav.config import preset
-from jaxnav.dqn import with_moving_obstacles
-from jaxnav.vec import VecEnv
+from benchmarks._profile import traced  # noqa: E402
+from jaxnav.config import preset  # noqa: E402
+from jaxnav.dqn import with_moving_obstacles  # noqa: E402
+from jaxnav.vec import VecEnv  # noqa: E402
 
 
 def bench(vehicle, num_envs, decisions=20, repeats=3, reset_fraction=1.0, scan_history=0, encounter_prob=0.0,
-          drifting_prob=None, sensor_model=False, scan_memory=None):
+          drifting_prob=None, sensor_model=False, scan_memory=None, profile_dir=None):
     env = VecEnv.make(vehicle, scan_history=scan_history, sensor_model=sensor_model, scan_memory=scan_memory)
     params = with_moving_obstacles(env.default_params, preset("fast", encounter_prob=encounter_prob,
                                                                drifting_prob=drifting_prob))
@@ -75,6 +81,10 @@ def bench(vehicle, num_envs, decisions=20, repeats=3, reset_fraction=1.0, scan_h
         t0 = time.perf_counter()
         state, _ = jax.block_until_ready(fn(keys, state))
         best = min(best, time.perf_counter() - t0)
+    top_ops = None
+    if profile_dir:
+        keys = jax.random.split(jax.random.key(2 + repeats), decisions)
+        (state, _), top_ops = traced(lambda: fn(keys, state), os.path.join(profile_dir, f"{vehicle}_{num_envs}"))
     control_steps = num_envs * decisions * env.agent_period_steps
     state_bytes = sum(x.nbytes for x in jax.tree.leaves(state))
     return {"vehicle": vehicle, "num_envs": num_envs, "sensor_model": sensor_model,
@@ -82,7 +92,7 @@ def bench(vehicle, num_envs, decisions=20, repeats=3, reset_fraction=1.0, scan_h
             "encounter_prob": encounter_prob,
             "drifting_prob": drifting_prob, "resets_per_decision": num_resets, "control_steps_per_s": control_steps / best,
             "decisions_per_s": num_envs * decisions / best, "compile_plus_first_run_s": compile_s,
-            "run_s": best, "state_bytes_per_env": state_bytes / num_envs,
+            "run_s": best, "state_bytes_per_env": state_bytes / num_envs, "profile_top_ops": top_ops,
             # XLA's own account of the compiled program: inputs + outputs + temporaries.
             "peak_bytes_per_env": None if memory is None else (
                 memory.argument_size_in_bytes + memory.output_size_in_bytes + memory.temp_size_in_bytes
@@ -100,6 +110,7 @@ def main():
     parser.add_argument("--drifting-prob", type=float, default=None)
     parser.add_argument("--sensor-model", action="store_true")
     parser.add_argument("--scan-memory", type=int, default=None)
+    parser.add_argument("--profile", default=None, metavar="DIR")
     parser.add_argument("--json")
     args = parser.parse_args()
     rows = []
@@ -107,7 +118,8 @@ def main():
         for n in args.envs:
             r = bench(v, n, args.decisions, reset_fraction=args.reset_fraction, scan_history=args.scan_history,
                       encounter_prob=args.encounter_prob, drifting_prob=args.drifting_prob,
-                      sensor_model=args.sensor_model, scan_memory=args.scan_memory)
+                      sensor_model=args.sensor_model, scan_memory=args.scan_memory,
+                      profile_dir=args.profile)
             rows.append(r)
             print(f"{v:5s} envs={n:6d} {r['control_steps_per_s']:12,.0f} control-steps/s  "
                   f"compile+first={r['compile_plus_first_run_s']:.1f}s  state={r['state_bytes_per_env']:.0f} B/env  "

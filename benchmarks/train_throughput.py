@@ -19,11 +19,8 @@ bound: the env half as it is plus that arithmetic, spread over every core with n
 as control steps/s of one seed (``benchmarks/results/trainer/README.md``).
 """
 
-import collections
 import dataclasses
 import functools
-import glob
-import gzip
 import json
 import os
 import platform
@@ -35,6 +32,7 @@ import jax.numpy as jnp
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from benchmarks._profile import traced  # noqa: E402
 from jaxnav import replay as R  # noqa: E402
 from jaxnav.dqn import Trainer, td_loss  # noqa: E402
 from jaxnav.env import NUM_ACTIONS  # noqa: E402
@@ -130,20 +128,7 @@ def arithmetic_floor(trainer: Trainer, state, steps: int):
 
 
 def profile_chunk(trainer: Trainer, state, out_dir: str, top: int = 15):
-    jax.profiler.start_trace(out_dir, create_perfetto_trace=True)
-    state, _ = trainer.run_chunk(state)
-    jax.block_until_ready(state)
-    jax.profiler.stop_trace()
-    traces = sorted(glob.glob(os.path.join(out_dir, "**", "*.trace.json.gz"), recursive=True))
-    events = [e for e in json.load(gzip.open(traces[-1]))["traceEvents"] if e.get("ph") == "X"]
-    total = collections.Counter()
-    for e in events:
-        if not e["name"].startswith(("ThunkExecutor", "$", "Pjit", "Slinky")):
-            total[e["name"]] += e["dur"]
-    ops = [{"op": name, "ms": us / 1e3} for name, us in total.most_common(top)]
-    for row in ops:
-        print(f"    {row['ms']:9.2f} ms  {row['op']}")
-    return state, ops
+    return traced(lambda: trainer.run_chunk(state)[0], out_dir, top)
 
 
 def bench(config, chunks: int, profile_dir=None) -> dict:

@@ -63,7 +63,10 @@ def near_world(world: World, point, radius, horizon_s, max_circles: int, max_seg
     (2,) during the next ``horizon_s`` seconds (moving circles drift at their velocity),
     packed into a World of ``max_circles`` + ``max_segments`` slots (the others masked).
 
-    Returns (small world, complete () bool: every such primitive got a slot).
+    Returns (small world, complete () bool: every such primitive got a slot, source: the
+    full world's slot of each small-world slot, ((max_circles,), (max_segments,)) int32),
+    so per-slot draws over the full world (the scan's obstacle flicker) reach the same
+    primitives in the small one.
     """
     offset = world.circle_center - point
     drift = jnp.sqrt(dot2(world.circle_velocity, world.circle_velocity)) * horizon_s
@@ -79,4 +82,4 @@ def near_world(world: World, point, radius, horizon_s, max_circles: int, max_seg
         seg_start=world.seg_start[is_], seg_end=world.seg_end[is_], seg_valid=world.seg_valid[is_] & used_s,
         seg_velocity=world.seg_velocity[is_], circle_height=world.circle_height[ic],
         seg_height=world.seg_height[is_])
-    return small, ~(over_c | over_s)
+    return small, ~(over_c | over_s), (ic, is_)

@@ -324,16 +324,21 @@ class NavEnv:
 
     # ---------------------------------------------------------------- sensing
 
-    def scan(self, key, sim: SimState, params: EnvParams, env: Environment, time):
+    def scan(self, key, sim: SimState, params: EnvParams, env: Environment, time, source=None):
         """The agent-resolution scan (B,) m at the vehicle's pose, with the LiDAR's noise;
         with the sensor model, wave-pitched at ``time`` (control steps) and cleared of the
-        returns the water rejection reads as the water's."""
+        returns the water rejection reads as the water's.
+
+        source: where ``sim.world`` is the broad phase's near world, the full world's slot of
+        each of its slots (``broadphase.near_world``), so the flicker hides the same
+        obstacles as in the full world."""
         lidar_params = params.vehicle.lidar
         attitude, world = None, sim.world
         if self.sensor_model:
             key, k_imu, k_hide, k_blind = jax.random.split(key, 4)
             attitude = lidar.attitude(env.waves, lidar_params.tilt, time * params.dt, jnp)
-            world = _flicker(k_hide, world, params.obstacle_flicker)
+            world = _flicker(k_hide, world, params.obstacle_flicker, (self.max_circles, self.max_segments),
+                             source)
         clean = lidar.scan(world, sim.vehicle.pose[:2], sim.vehicle.pose[2], lidar_params, self.num_beams,
                            attitude)
         if self.sensor_model:
@@ -434,9 +439,10 @@ class NavEnv:
             near_end, sim = sim.world, sim._replace(world=world)
         return sim, metrics, consulted, excursion, near_end
 
-    def decide(self, key, state: EnvState, action, params: EnvParams, near_world: World | None = None):
-        """``step_env`` with an optional ``near_world`` (see ``control_steps``)
-        -> ((obs, state, reward, terminated, truncated, info), excursion m)."""
+    def decide(self, key, state: EnvState, action, params: EnvParams, near_world: World | None = None,
+               near_source=None):
+        """``step_env`` with an optional ``near_world`` (see ``control_steps``) and its
+        ``near_source`` (see ``scan``) -> ((obs, state, reward, terminated, truncated, info), excursion m)."""
         sim, metrics, consulted, excursion, near_end = self.control_steps(state, action, params, near_world)
         time = state.time + (metrics.length - state.metrics.length)
         nav_error = None
@@ -446,10 +452,9 @@ class NavEnv:
         # The closing scan against the near primitives too: all it can hit lies within the
         # LiDAR range of the end pose, which the broad phase's reach covers while the
         # vehicle stays within its margin (the same ranges; the full world's 56 primitives
-        # cost most of a decision). Not with the sensor model, whose per-obstacle flicker
-        # draws follow the full world's slots.
-        scanned = sim if near_end is None or self.sensor_model else sim._replace(world=near_end)
-        ranges = self.scan(key, scanned, params, state.env, time)
+        # cost most of a decision).
+        scanned = sim if near_end is None else sim._replace(world=near_end)
+        ranges = self.scan(key, scanned, params, state.env, time, None if near_end is None else near_source)
         memory = state.memory
         if memory is not None:
             position, heading = self._odometry(sim, nav_error)
@@ -536,12 +541,18 @@ class Box(NamedTuple):
         return jnp.all(jnp.logical_and(x >= self.low, x <= self.high))
 
 
-def _flicker(key, world: World, probability):
-    """``world`` with each obstacle hidden from this scan with ``probability``."""
+def _flicker(key, world: World, probability, full_slots, source=None):
+    """``world`` with each obstacle hidden from this scan with ``probability``: one draw per
+    slot of the full world, whose (circle, segment) slot counts are ``full_slots`` where
+    ``world`` holds only the ``source`` slots of it (the broad phase's near world)."""
     k_c, k_s = jax.random.split(key)
-    return world._replace(
-        circle_valid=world.circle_valid & (jax.random.uniform(k_c, world.circle_valid.shape) >= probability),
-        seg_valid=world.seg_valid & (jax.random.uniform(k_s, world.seg_valid.shape) >= probability))
+    if source is None:
+        full_slots = (world.max_circles, world.max_segments)
+    keep_c = jax.random.uniform(k_c, (full_slots[0],)) >= probability
+    keep_s = jax.random.uniform(k_s, (full_slots[1],)) >= probability
+    if source is not None:
+        keep_c, keep_s = keep_c[source[0]], keep_s[source[1]]
+    return world._replace(circle_valid=world.circle_valid & keep_c, seg_valid=world.seg_valid & keep_s)
 
 
 def _blind_and_spurious(key, ranges, params: EnvParams, max_range):

@@ -99,9 +99,9 @@ class VecEnv:
         # stays within the margin, which is checked on the way out.
         reach = (jnp.maximum(params.vehicle.lidar.max_range, dynamics.radius + dynamics.half_length)
                  + self.broadphase_margin)
-        near, exact = broadphase_near_world(state.sim.world, state.sim.vehicle.pose[:2], reach,
-                                            self.env.agent_period_steps * params.dt, *self.broadphase_slots)
-        out, excursion = self.env.decide(key, state, action, params, near_world=near)
+        near, exact, source = broadphase_near_world(state.sim.world, state.sim.vehicle.pose[:2], reach,
+                                                    self.env.agent_period_steps * params.dt, *self.broadphase_slots)
+        out, excursion = self.env.decide(key, state, action, params, near_world=near, near_source=source)
         return out, exact & (excursion <= self.broadphase_margin)
 
     def batch_step(self, key, state: EnvState, action, params: EnvParams, num_resets: int | None = None,

@@ -31,7 +31,7 @@ def test_near_world_holds_every_primitive_within_reach():
     _, state = jax.jit(jax.vmap(env.reset, (0, None)))(jax.random.split(jax.random.key(3), 64), params)
     world, points = state.sim.world, state.sim.vehicle.pose[:, :2]
     reach, horizon = 4.0, 0.5
-    near, complete = jax.jit(jax.vmap(lambda w, p: near_world(w, p, reach, horizon, 4, 16)))(world, points)
+    near, complete, source = jax.jit(jax.vmap(lambda w, p: near_world(w, p, reach, horizon, 4, 16)))(world, points)
     for i in range(64):
         w = jax.tree.map(lambda x: np.asarray(x[i]), world)
         p = np.asarray(points[i])
@@ -47,3 +47,8 @@ def test_near_world_holds_every_primitive_within_reach():
         assert bool(complete[i]) == (len(want_c) <= 4 and len(want_s) <= 16)
         if complete[i]:
             assert got_c == want_c and got_s == want_s
+        # Each used slot is the full world's slot its source names.
+        ic, is_ = np.asarray(source[0][i]), np.asarray(source[1][i])
+        used_c, used_s = np.asarray(near.circle_valid[i]), np.asarray(near.seg_valid[i])
+        np.testing.assert_array_equal(np.asarray(near.circle_center[i])[used_c], w.circle_center[ic[used_c]])
+        np.testing.assert_array_equal(np.asarray(near.seg_start[i])[used_s], w.seg_start[is_[used_s]])

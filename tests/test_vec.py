@@ -15,14 +15,26 @@ VEC = VecEnv(ENV)
 PARAMS = ENV.default_params
 
 
-@pytest.mark.parametrize("vehicle,slots", [("agv", (4, 16)), ("agv", (1, 1)), ("wamv", (4, 16))])
-def test_batch_decisions_through_the_broad_phase_equal_the_full_world(vehicle, slots):
+# The boat's sensors with every random effect on, the obstacle flicker among them: its
+# per-slot draws must hide the same obstacles in the near world as in the full one.
+SENSORS = dict(obstacle_flicker=0.3, spurious_echo_prob=0.05, short_sight_prob=0.2, gps_noise_std=1.5,
+               compass_noise_std=0.035, imu_noise_std=0.002, max_pitch_amplitude=0.07, max_roll_amplitude=0.035,
+               low_obstacle_prob=0.5)
+
+
+@pytest.mark.parametrize("vehicle,slots,sensors", [("agv", (4, 16), False), ("agv", (1, 1), False),
+                                                   ("wamv", (4, 16), False), ("wamv", (4, 16), True)])
+def test_batch_decisions_through_the_broad_phase_equal_the_full_world(vehicle, slots, sensors):
     """12 decisions of 32 envs with random actions: every output of ``batch_step_env``
     equals vmapped ``step_env`` exactly. (1, 1) slots overflow in some env at most
     decisions, so the batch fallback is what runs there."""
-    vec = VecEnv.make(vehicle, broadphase_slots=slots, broadphase_min_envs=1)
+    vec = VecEnv.make(vehicle, broadphase_slots=slots, broadphase_min_envs=1, sensor_model=sensors)
     env = vec.env
     params = env.default_params
+    if sensors:
+        lidar = params.vehicle.lidar._replace(noise_std=0.03, dropout_prob=0.02)
+        params = params.replace(vehicle=params.vehicle._replace(lidar=lidar),
+                                **{k: jnp.float32(v) for k, v in SENSORS.items()})
     n = 32
     _, state = jax.jit(jax.vmap(env.reset, (0, None)))(jax.random.split(jax.random.key(0), n), params)
 
