@@ -43,6 +43,7 @@ from jaxnav.lidar import beam_angles, scan
 from jaxnav.policy_file import agent_period_steps, load_policy
 from jaxnav.qnet import q_values
 from jaxnav.vehicles import VESSEL
+from jaxnav.tracking import cluster_circles, empty_tracks, scan_clusters, track_step
 from jaxnav.world import TALL, World, footprint_clearance, point_segment_distance
 
 # What the plans are simulated against (``--world``): ``true``; ``frozen`` (every obstacle
@@ -101,63 +102,10 @@ def within_range(world: World, position, max_range):
                           seg_valid=world.seg_valid & (to_segment <= max_range))
 
 
-CLUSTER_GAP_M = 0.3  # neighbouring returns nearer than this belong to one object
-
-
-def scan_clusters(points, valid):
-    """Runs of neighbouring returns (B, 2) closer than ``CLUSTER_GAP_M``: each beam's cluster
-    id (B,), the clusters' centroids (B, 2), which hold a return (B,), and which touch the
-    field of view's edge (B,) (an object cut by the edge: its centroid moves as it
-    enters the view, not as it moves)."""
-    beams = points.shape[0]
-    joined = valid[1:] & valid[:-1] & (jnp.linalg.norm(points[1:] - points[:-1], axis=-1) < CLUSTER_GAP_M)
-    cluster = jnp.cumsum(jnp.concatenate([jnp.ones(1, bool), ~joined]).astype(jnp.int32)) - 1
-    count = jax.ops.segment_sum(valid.astype(points.dtype), cluster, beams)
-    total = jax.ops.segment_sum(jnp.where(valid[:, None], points, 0.0), cluster, beams)
-    centroid = total / jnp.maximum(count, 1.0)[:, None]
-    edge = jnp.zeros(beams, bool).at[cluster[0]].set(True).at[cluster[-1]].set(True)
-    return cluster, centroid, count > 0, edge
-
-
-FIT_MAX_RADIUS_M = 1.5  # a fitted circle wider than this is a flat face: its centroid stands in
-
-
 def cluster_centres(points, valid):
-    """Each cluster's (``scan_clusters``) centre (B, 2): the centre of the circle fitted to
-    its returns (Kasa's algebraic least squares, about the centroid), where it has three
-    returns or more and the fit is a circle at most ``FIT_MAX_RADIUS_M`` wide (a moving
-    buoy's centre moves with it, whichever arc of it is seen); else the centroid."""
+    """``jaxnav.tracking.cluster_circles`` less the radii: (cluster id, centre, present, edge)."""
     cluster, centre, present, edge, _, _ = cluster_circles(points, valid)
     return cluster, centre, present, edge
-
-
-def cluster_circles(points, valid, max_residual: float | None = None):
-    """``cluster_centres``, and each cluster's fitted radius (B,) m and whether it was
-    fitted (B,) bool (three returns or more, a circle at most ``FIT_MAX_RADIUS_M``, and
-    with ``max_residual`` (m) none of its returns farther than that from the circle)."""
-    cluster, centroid, present, edge = scan_clusters(points, valid)
-    beams = points.shape[0]
-    rel = jnp.where(valid[:, None], points - centroid[cluster], 0.0)
-    x, y = rel[:, 0], rel[:, 1]
-    z = x * x + y * y
-    w = valid.astype(points.dtype)
-    total = lambda v: jax.ops.segment_sum(v * w, cluster, beams)
-    # Normal equations of z = 2 a x + 2 b y + c in (a, b, c), per cluster.
-    sxx, sxy, syy, sx, sy, n = total(x * x), total(x * y), total(y * y), total(x), total(y), total(jnp.ones_like(x))
-    sxz, syz, sz = total(x * z), total(y * z), total(z)
-    normal = jnp.stack([jnp.stack([2 * sxx, 2 * sxy, sx], -1), jnp.stack([2 * sxy, 2 * syy, sy], -1),
-                        jnp.stack([2 * sx, 2 * sy, n], -1)], -2)
-    rhs = jnp.stack([sxz, syz, sz], -1)
-    well_posed = (n >= 3) & (jnp.abs(jnp.linalg.det(normal)) > 1e-9)
-    solution = jnp.linalg.solve(jnp.where(well_posed[:, None, None], normal, jnp.eye(3)), rhs[..., None])[..., 0]
-    radius = jnp.sqrt(jnp.maximum(solution[:, 2] + solution[:, 0] ** 2 + solution[:, 1] ** 2, 0.0))
-    fitted = well_posed & (radius <= FIT_MAX_RADIUS_M)
-    if max_residual is not None:
-        # A box's corner fits some circle too: keep only fits its returns lie on.
-        off = jnp.abs(jnp.linalg.norm(rel - solution[cluster, :2], axis=-1) - radius[cluster])
-        worst = jax.ops.segment_max(jnp.where(valid, off, 0.0), cluster, beams)
-        fitted = fitted & (worst <= max_residual)
-    return cluster, jnp.where(fitted[:, None], centroid + solution[:, :2], centroid), present, edge, radius, fitted
 
 
 def tracked_velocity(points, valid, previous, previous_valid, period_s: float, max_speed: float,
@@ -178,84 +126,6 @@ def tracked_velocity(points, valid, previous, previous_valid, period_s: float, m
         matched = matched & ~edge & ~old_edge[nearest]
     velocity = jnp.where(matched[:, None], gap[jnp.arange(points.shape[0]), nearest] / period_s, 0.0)
     return velocity[cluster]
-
-
-class Tracks(NamedTuple):
-    """Per track slot (K,): a constant-velocity track of one cluster's centre in ENU."""
-
-    position: jax.Array  # (K, 2) m, at the last decision
-    velocity: jax.Array  # (K, 2) m/s
-    count: jax.Array  # (K,) int32 measurements taken (0: a free slot)
-    missed: jax.Array  # (K,) int32 decisions since the last
-
-
-def empty_tracks(slots: int, dtype=jnp.float32) -> Tracks:
-    return Tracks(jnp.zeros((slots, 2), dtype), jnp.zeros((slots, 2), dtype), jnp.zeros(slots, jnp.int32),
-                  jnp.zeros(slots, jnp.int32))
-
-
-TRACK_GATE_M = 0.25  # beyond the prediction: the fit's jitter on a 0.1-0.5 m buoy seen by 24 beams
-TRACK_COAST = 2  # decisions a track survives unseen (an occlusion, a flicker)
-
-
-def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float, max_count: int,
-               max_residual: float | None = None):
-    """One decision of the tracker: predict every track one period ahead, match each
-    cluster's fitted centre (``cluster_centres``) to the nearest predicted track within
-    ``TRACK_GATE_M`` (one cluster per track, the nearest keeps it), correct matched tracks
-    with the constant-velocity least-squares filter's gains for their count of
-    measurements (alpha = 2(2k-1)/(k(k+1)), beta = 6/(k(k+1)), k capped at ``max_count``:
-    the two-point velocity at k = 2, averaging over up to ``max_count`` decisions), start a
-    track at each unmatched cluster, drop tracks unseen for more than ``TRACK_COAST``.
-    -> (new tracks, each return's velocity (B, 2) m/s: its cluster's track's, 0 until it has
-    two measurements; and each return's cluster id (B,) with, per cluster id (B,), that
-    velocity (B, 2), the fitted centre (B, 2), radius (B,) and whether it is a fitted circle
-    (B,)). ``max_residual``:
-    ``cluster_circles``'."""
-    cluster, centre, present, _, radius, fitted = cluster_circles(points, valid, max_residual)
-    slots = tracks.count.shape[0]
-    alive = tracks.count > 0
-    predicted = tracks.position + period_s * tracks.velocity
-    distance = jnp.linalg.norm(centre[:, None, :] - predicted[None, :, :], axis=-1)
-    distance = jnp.where(present[:, None] & alive[None, :], distance, jnp.inf)
-    nearest = jnp.argmin(distance, axis=1)
-    best = jnp.min(distance, axis=1)
-    candidate = best <= TRACK_GATE_M + max_speed * period_s
-    # One cluster per track: the nearest of those that chose it.
-    claim = jax.ops.segment_min(jnp.where(candidate, best, jnp.inf), nearest, slots)
-    matched = candidate & (best <= claim[nearest])
-    track_of = jnp.where(matched, nearest, slots)  # slots: none
-    # The matched corrections.
-    k = jnp.minimum(tracks.count + 1, max_count).astype(points.dtype)
-    alpha = 2 * (2 * k - 1) / (k * (k + 1))
-    beta = 6 / (k * (k + 1))
-    residual = jnp.zeros((slots, 2), points.dtype).at[track_of].set(centre - predicted[jnp.minimum(track_of, slots - 1)],
-                                                                     mode="drop")
-    hit = jnp.zeros(slots, bool).at[track_of].set(True, mode="drop")
-    position = jnp.where(hit[:, None], predicted + alpha[:, None] * residual, predicted)
-    velocity = jnp.where(hit[:, None], tracks.velocity + (beta / period_s)[:, None] * residual, tracks.velocity)
-    speed = jnp.linalg.norm(velocity, axis=-1, keepdims=True)
-    velocity = velocity * jnp.minimum(1.0, max_speed / jnp.maximum(speed, 1e-9))
-    count = jnp.where(hit, tracks.count + 1, tracks.count)
-    missed = jnp.where(hit, 0, tracks.missed + 1)
-    keep = (count > 0) & (missed <= TRACK_COAST)
-    count, missed = jnp.where(keep, count, 0), jnp.where(keep, missed, 0)
-    # New tracks at the unmatched clusters, in the free slots in order.
-    fresh = present & ~matched
-    free = count == 0
-    slot_of_rank = jnp.full(slots, slots, jnp.int32).at[jnp.where(free, jnp.cumsum(free) - 1, slots)].set(
-        jnp.arange(slots, dtype=jnp.int32), mode="drop")
-    rank = jnp.cumsum(fresh) - 1
-    new_slot = jnp.where(fresh & (rank < slots), slot_of_rank[jnp.minimum(rank, slots - 1)], slots)
-    position = position.at[new_slot].set(centre, mode="drop")
-    velocity = velocity.at[new_slot].set(0.0, mode="drop")
-    count = count.at[new_slot].set(1, mode="drop")
-    missed = missed.at[new_slot].set(0, mode="drop")
-    track_of = jnp.where(matched, track_of, new_slot)
-    cluster_velocity = jnp.where(((track_of < slots) & (count[jnp.minimum(track_of, slots - 1)] >= 2))[:, None],
-                                 velocity[jnp.minimum(track_of, slots - 1)], 0.0)
-    return (Tracks(position, velocity, count, missed), cluster_velocity[cluster],
-            (cluster, cluster_velocity, centre, radius, fitted & present))
 
 
 def _primitive_under(world: World, points):
@@ -461,7 +331,7 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
                  jnp.zeros((episodes, rows) + points.shape[1:], points.dtype),
                  jnp.zeros((episodes, rows) + valid.shape[1:], bool))
 
-        tracks0 = jax.vmap(lambda _: empty_tracks(points.shape[1], points.dtype))(jnp.arange(episodes))
+        tracks0 = jax.vmap(lambda _: empty_tracks(points.shape[1], jnp, points.dtype))(jnp.arange(episodes))
 
         def cond_fn(carry):
             _, done, t, _, _, _, _, _, _ = carry

@@ -1,0 +1,223 @@
+"""Obstacles tracked from the LiDAR's returns: clusters, fitted circles, constant-velocity tracks.
+
+The agent's observation holds scans, not motion; a check of its choice against moving
+obstacles (``benchmarks/encounter_oracle.py --agent``) needs their velocities, which this
+module estimates from the returns of successive decisions, as the vehicle would:
+
+- ``return_points``: a scan's returns as ENU points from the pose the autonomy sees;
+- ``scan_clusters``: runs of neighbouring returns closer than ``CLUSTER_GAP_M``;
+- ``cluster_circles``: each cluster's circle by Kasa's algebraic least squares (a buoy's
+  centre moves with it, whichever arc of it is seen), or its centroid where no circle fits;
+- ``track_step``: one decision of a gated nearest-neighbour tracker whose tracks are the
+  constant-velocity least-squares (expanding-memory) filter of those centres.
+
+Written once over an array namespace, like the rest of the autonomy tier: the simulator
+runs it under ``jax.numpy`` (jit and vmap friendly: fixed shapes, masks), the vehicle
+under NumPy. Shapes: B returns per scan (any B), K track slots.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from ._xp import is_traced, namespace
+
+CLUSTER_GAP_M = 0.3  # neighbouring returns nearer than this belong to one object
+FIT_MAX_RADIUS_M = 1.5  # a fitted circle wider than this is a flat face: its centroid stands in
+TRACK_GATE_M = 0.25  # beyond the prediction: the fit's jitter on a 0.1-0.5 m buoy seen by 24 beams
+TRACK_COAST = 2  # decisions a track survives unseen (an occlusion, a flicker)
+
+
+# ------------------------------------------------------------------ namespace helpers
+# Segment reductions and scatters with dropped out-of-range indices: XLA's own ops under
+# JAX (bit-identical to ``jax.ops``), their NumPy equivalents on the vehicle.
+
+def _segment_sum(values, ids, count: int, xp):
+    if is_traced(xp):
+        import jax  # only reached under JAX: the vehicle never imports it
+        return jax.ops.segment_sum(values, ids, count)
+    out = xp.zeros((count,) + values.shape[1:], values.dtype)
+    xp.add.at(out, ids, values)
+    return out
+
+
+def _segment_extreme(values, ids, count: int, xp, smallest: bool):
+    if is_traced(xp):
+        import jax
+        return (jax.ops.segment_min if smallest else jax.ops.segment_max)(values, ids, count)
+    fill = xp.inf if smallest else -xp.inf
+    if xp.issubdtype(values.dtype, xp.integer):
+        fill = xp.iinfo(values.dtype).max if smallest else xp.iinfo(values.dtype).min
+    out = xp.full((count,) + values.shape[1:], fill, values.dtype)
+    (xp.minimum if smallest else xp.maximum).at(out, ids, values)
+    return out
+
+
+def _set(array, index, values, xp):
+    """``array`` with ``array[index] = values``, indices past the end dropped (a copy)."""
+    if is_traced(xp):
+        return array.at[index].set(values, mode="drop")
+    out = array.copy()
+    keep = index < array.shape[0]
+    values = xp.broadcast_to(xp.asarray(values, array.dtype), index.shape + array.shape[1:])
+    out[index[keep]] = values[keep]
+    return out
+
+
+def _norm(v, xp):
+    return xp.linalg.norm(v, axis=-1)
+
+
+# ------------------------------------------------------------------ clusters and circles
+
+def return_points(ranges, position, heading, offsets, max_range, xp=None):
+    """A scan's returns as ENU points (B, 2) m and which are returns (B,) bool (nearer than
+    ``max_range``; NaN, no echo, is none). ranges (B,) m; position (2,) m and heading rad,
+    the pose the autonomy sees; offsets (B,) rad, the beams' bearings from the bow."""
+    xp = xp or namespace(ranges)
+    bearing = heading + offsets
+    points = position + ranges[:, None] * xp.stack([xp.cos(bearing), xp.sin(bearing)], -1)
+    return points, ranges < max_range
+
+
+def scan_clusters(points, valid, xp=None):
+    """Runs of neighbouring returns (B, 2) closer than ``CLUSTER_GAP_M``, in beam order:
+    each beam's cluster id (B,) int, the clusters' centroids (B, 2) m (indexed by id),
+    which hold a return (B,) bool, and which touch the field of view's edge (B,) bool (an
+    object cut by the edge: its centroid moves as it enters the view, not as it moves)."""
+    xp = xp or namespace(points, valid)
+    beams = points.shape[0]
+    joined = valid[1:] & valid[:-1] & (_norm(points[1:] - points[:-1], xp) < CLUSTER_GAP_M)
+    cluster = xp.cumsum(xp.concatenate([xp.ones(1, bool), ~joined]).astype(xp.int32)) - 1
+    count = _segment_sum(valid.astype(points.dtype), cluster, beams, xp)
+    total = _segment_sum(xp.where(valid[:, None], points, 0.0), cluster, beams, xp)
+    centroid = total / xp.maximum(count, 1.0)[:, None]
+    edge = _set(_set(xp.zeros(beams, bool), cluster[:1], True, xp), cluster[-1:], True, xp)
+    return cluster, centroid, count > 0, edge
+
+
+def cluster_circles(points, valid, max_residual: float | None = None, xp=None):
+    """``scan_clusters`` with each cluster's circle: (cluster id (B,), centre (B, 2) m,
+    present (B,), edge (B,), radius (B,) m, fitted (B,) bool), all but the first indexed
+    by cluster id.
+
+    The circle is Kasa's: the least-squares solution of x^2 + y^2 = 2 a x + 2 b y + c over
+    the cluster's returns (about its centroid, for conditioning), centre (a, b) and radius
+    sqrt(c + a^2 + b^2). It stands where the cluster has three returns or more, the
+    normal equations are well posed, the radius is at most ``FIT_MAX_RADIUS_M`` and, with
+    ``max_residual`` (m), no return lies farther than that from the circle (a box's corner
+    fits some circle too); elsewhere the centre is the centroid.
+    """
+    xp = xp or namespace(points, valid)
+    cluster, centroid, present, edge = scan_clusters(points, valid, xp)
+    beams = points.shape[0]
+    rel = xp.where(valid[:, None], points - centroid[cluster], 0.0)
+    x, y = rel[:, 0], rel[:, 1]
+    z = x * x + y * y
+    w = valid.astype(points.dtype)
+    total = lambda v: _segment_sum(v * w, cluster, beams, xp)  # noqa: E731
+    # Normal equations of z = 2 a x + 2 b y + c in (a, b, c), per cluster.
+    sxx, sxy, syy, sx, sy, n = total(x * x), total(x * y), total(y * y), total(x), total(y), total(xp.ones_like(x))
+    sxz, syz, sz = total(x * z), total(y * z), total(z)
+    normal = xp.stack([xp.stack([2 * sxx, 2 * sxy, sx], -1), xp.stack([2 * sxy, 2 * syy, sy], -1),
+                       xp.stack([2 * sx, 2 * sy, n], -1)], -2)
+    rhs = xp.stack([sxz, syz, sz], -1)
+    well_posed = (n >= 3) & (xp.abs(xp.linalg.det(normal)) > 1e-9)
+    eye = xp.eye(3, dtype=normal.dtype)
+    solution = xp.linalg.solve(xp.where(well_posed[:, None, None], normal, eye), rhs[..., None])[..., 0]
+    radius = xp.sqrt(xp.maximum(solution[:, 2] + solution[:, 0] ** 2 + solution[:, 1] ** 2, 0.0))
+    fitted = well_posed & (radius <= FIT_MAX_RADIUS_M)
+    if max_residual is not None:
+        off = xp.abs(_norm(rel - solution[cluster, :2], xp) - radius[cluster])
+        worst = _segment_extreme(xp.where(valid, off, 0.0), cluster, beams, xp, smallest=False)
+        fitted = fitted & (worst <= max_residual)
+    centre = xp.where(fitted[:, None], centroid + solution[:, :2], centroid)
+    return cluster, centre, present, edge, radius, fitted
+
+
+# ------------------------------------------------------------------ tracks
+
+class Tracks(NamedTuple):
+    """Per track slot (K,): a constant-velocity track of one cluster's centre in ENU. A
+    NamedTuple is a JAX pytree without importing JAX."""
+
+    position: object  # (K, 2) m, at the last decision
+    velocity: object  # (K, 2) m/s
+    count: object  # (K,) int32 measurements taken (0: a free slot)
+    missed: object  # (K,) int32 decisions since the last
+
+
+def empty_tracks(slots: int, xp, dtype=None) -> Tracks:
+    """``slots`` free track slots of float ``dtype`` (default float32)."""
+    dtype = dtype or xp.float32
+    return Tracks(xp.zeros((slots, 2), dtype), xp.zeros((slots, 2), dtype), xp.zeros(slots, xp.int32),
+                  xp.zeros(slots, xp.int32))
+
+
+def filter_gains(count, max_count: int, xp, dtype=None):
+    """(alpha, beta) of the constant-velocity least-squares filter for a track's k-th
+    measurement, k = min(count, max_count): alpha = 2(2k-1)/(k(k+1)), beta = 6/(k(k+1))
+    (Kalata's expanding-memory gains; at k <= max_count the filter's estimate equals the
+    least-squares line through all k measurements, beyond it a fading memory of about
+    ``max_count`` decisions). count (K,) int -> two (K,) of ``dtype`` (default float32)."""
+    k = xp.minimum(count, max_count).astype(dtype or xp.float32)
+    return 2 * (2 * k - 1) / (k * (k + 1)), 6 / (k * (k + 1))
+
+
+def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float, max_count: int,
+               max_residual: float | None = None, xp=None):
+    """One decision of the tracker over this decision's returns (B, 2) and their validity (B,).
+
+    Every track is predicted ``period_s`` ahead; each cluster's centre (``cluster_circles``)
+    is matched to the nearest prediction within ``TRACK_GATE_M + max_speed * period_s``, one
+    cluster per track (the nearest keeps it); matched tracks are corrected with
+    ``filter_gains`` and their speed capped at ``max_speed`` (m/s); each unmatched cluster
+    starts a track in the first free slot; tracks unseen for more than ``TRACK_COAST``
+    decisions are dropped.
+
+    -> (new tracks, each return's velocity (B, 2) m/s: its cluster's track's, 0 until that
+    track has two measurements; and per cluster, ``(cluster id (B,), velocity (B, 2), centre
+    (B, 2), radius (B,), fitted circle (B,) bool)``, the last four indexed by cluster id).
+    """
+    xp = xp or namespace(points, valid, tracks.position)
+    cluster, centre, present, _, radius, fitted = cluster_circles(points, valid, max_residual, xp)
+    dtype = points.dtype
+    slots = tracks.count.shape[0]
+    alive = tracks.count > 0
+    predicted = tracks.position + period_s * tracks.velocity
+    distance = _norm(centre[:, None, :] - predicted[None, :, :], xp)
+    distance = xp.where(present[:, None] & alive[None, :], distance, xp.inf)
+    nearest = xp.argmin(distance, axis=1)
+    best = xp.min(distance, axis=1)
+    candidate = best <= TRACK_GATE_M + max_speed * period_s
+    # One cluster per track: the nearest of those that chose it.
+    claim = _segment_extreme(xp.where(candidate, best, xp.inf), nearest, slots, xp, smallest=True)
+    matched = candidate & (best <= claim[nearest])
+    track_of = xp.where(matched, nearest, slots)  # slots: none
+    alpha, beta = filter_gains(tracks.count + 1, max_count, xp, dtype)
+    residual = _set(xp.zeros((slots, 2), dtype), track_of, centre - predicted[xp.minimum(track_of, slots - 1)], xp)
+    hit = _set(xp.zeros(slots, bool), track_of, True, xp)
+    position = xp.where(hit[:, None], predicted + alpha[:, None] * residual, predicted)
+    velocity = xp.where(hit[:, None], tracks.velocity + (beta / period_s)[:, None] * residual, tracks.velocity)
+    speed = xp.linalg.norm(velocity, axis=-1, keepdims=True)
+    velocity = velocity * xp.minimum(1.0, max_speed / xp.maximum(speed, 1e-9))
+    count = xp.where(hit, tracks.count + 1, tracks.count)
+    missed = xp.where(hit, 0, tracks.missed + 1)
+    keep = (count > 0) & (missed <= TRACK_COAST)
+    count, missed = xp.where(keep, count, 0), xp.where(keep, missed, 0)
+    # New tracks at the unmatched clusters, in the free slots in order.
+    fresh = present & ~matched
+    free = count == 0
+    slot_of_rank = _set(xp.full(slots, slots, xp.int32), xp.where(free, xp.cumsum(free) - 1, slots),
+                        xp.arange(slots, dtype=xp.int32), xp)
+    rank = xp.cumsum(fresh) - 1
+    new_slot = xp.where(fresh & (rank < slots), slot_of_rank[xp.minimum(rank, slots - 1)], slots)
+    position = _set(position, new_slot, centre, xp)
+    velocity = _set(velocity, new_slot, 0.0, xp)
+    count = _set(count, new_slot, 1, xp).astype(xp.int32)
+    missed = _set(missed, new_slot, 0, xp).astype(xp.int32)
+    track_of = xp.where(matched, track_of, new_slot)
+    own = xp.minimum(track_of, slots - 1)
+    cluster_velocity = xp.where(((track_of < slots) & (count[own] >= 2))[:, None], velocity[own], 0.0)
+    return (Tracks(position, velocity.astype(dtype), count, missed), cluster_velocity[cluster],
+            (cluster, cluster_velocity, centre, radius, fitted & present))
