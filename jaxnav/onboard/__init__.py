@@ -34,6 +34,14 @@ the scan the agent and the gate read at a tick also holds the returns of the K p
 ticks, moved by dead reckoning (speed along the compass heading) into the present
 (``autonomy.recall``, as the simulator's ``NavEnv(scan_memory=K)``; kept in place by
 ``onboard.memory.ScanMemoryBuffer``, the same arithmetic in fewer NumPy calls).
+
+With ``track_obstacles=K`` (default 0: off) the runtime also tracks the obstacles in the
+raw scan (after the water rejection) at every agent tick, with the shared tracker
+(``jaxnav.tracking``: clusters, Kasa circles, a gated constant-velocity least-squares
+filter over up to 12 ticks) in K track slots, in the dead-reckoned frame (free of GPS
+noise), and reports them as ``out["tracks"]``: each live track's position (m, the
+mission's ENU frame), velocity (m/s ENU, None until its second measurement) and count of
+measurements. They are not yet fed to the agent or a check of its choice.
 """
 
 from __future__ import annotations
@@ -51,8 +59,12 @@ from ..ilos import ILOS, Path
 from ..policy_file import agent_period_steps, check_observation, load_policy
 from ..presets import get_preset
 from ..qnet import layers, q_values
+from ..tracking import empty_tracks, return_points, track_step
 from .fused import decision_path
 from .memory import ScanMemoryBuffer
+
+
+TRACK_MEMORY = 12  # ticks the tracks' filter averages over: the oracle's best of 3, 6, 12 (README)
 
 
 class Agent:
@@ -111,14 +123,17 @@ class Autonomy:
     robot's is infinite: a level plane, no water rejection);
     fused: decide with ``onboard.fused`` (the default); False runs the simulator's own
     functions, over the ``_scalar`` namespace (Python floats, ``Vec2`` positions) and
-    NumPy (beams, network): the same numbers, several times slower.
+    NumPy (beams, network): the same numbers, several times slower;
+    track_obstacles: track slots for ``out["tracks"]`` (0: no tracking);
+    track_max_speed_mps: the fastest obstacle the tracker follows (default twice the
+    preset's cruise speed): it widens the association gate and caps the estimates.
     """
 
     def __init__(self, agent: Agent | None, vehicle: str, mission, loop: bool = False, laps: int = 1,
                  frame: str = "geodetic", origin=None, agent_period_s: float | None = None, law: str = ILOS,
                  max_scan_age_s: float = 1.0, max_fix_speed_mps: float = 15.0, max_fix_rejects: int = 5,
                  dt: float = CONTROL_DT_S, lidar_height_m: float | None = None, scan_memory: int | None = None,
-                 fused: bool = True):
+                 fused: bool = True, track_obstacles: int = 0, track_max_speed_mps: float | None = None):
         self.preset = get_preset(vehicle)
         self.fused = bool(fused)
         self.agent = agent
@@ -154,6 +169,16 @@ class Autonomy:
         self.memory = ScanMemoryBuffer(int(scan_memory), AGENT_BEAMS, self.params.autonomy.fov,
                                        self.params.lidar.max_range) if scan_memory else None
         self.odometry = Vec2(0.0, 0.0)
+        if int(track_obstacles) < 0:
+            raise ValueError(f"track_obstacles must be >= 0, got {track_obstacles}")
+        cruise = float(self.params.frontseat.cruise_speed)
+        self.track_max_speed = 2.0 * cruise if track_max_speed_mps is None else track_max_speed_mps
+        if not (_finite(self.track_max_speed) and float(self.track_max_speed) > 0.0):
+            raise ValueError(f"track_max_speed_mps must be a finite number > 0, got {track_max_speed_mps!r}")
+        self.track_max_speed = float(self.track_max_speed)
+        self.tracks = empty_tracks(int(track_obstacles), np, np.float64) if track_obstacles else None
+        self.last_track_time = None
+        self.fresh_raw_scan = None  # this call's accepted raw scan (m, inf: no return), for the tracker
         points = np.asarray(mission, np.float64)
         if points.ndim != 2 or points.shape[1] != 2 or len(points) < 2 or not np.all(np.isfinite(points)):
             raise ValueError("mission must be at least two finite (lat, lon) or (x, y) points")
@@ -253,6 +278,7 @@ class Autonomy:
                                                        p.autonomy.fov, np), self.num_beams)
                 self.raw_angles = geometry[1] + geometry[2] * np.arange(ranges.size)
             ranges = self._reject_water(ranges, pitch_deg, roll_deg, diag)
+            self.fresh_raw_scan = ranges
             sectors, d = resample_scan(ranges, angle_min, angle_increment, self.num_beams, p.autonomy.fov,
                                        p.lidar.max_range, sector=self.sector)
             self.last_scan, self.last_scan_time = sectors, stamp
@@ -275,6 +301,7 @@ class Autonomy:
         waypoint, action and diagnostics."""
         diag = dict(_CLEAN)
         t = float(t)
+        self.fresh_raw_scan = None
         if not _finite(compass_deg):
             diag["heading_invalid"] = True
             yaw = self.heading
@@ -284,8 +311,9 @@ class Autonomy:
                 diag["heading_wrapped"] = True
             yaw = self.compass_to_yaw(compass_deg % 360.0)
         speed = float(speed) if _finite(speed) else 0.0
-        # Dead reckoning, the scan memory's frame: exact over a few ticks, free of GPS noise.
-        if self.memory is not None:
+        # Dead reckoning, the scan memory's and the tracker's frame: exact over a few ticks,
+        # free of GPS noise.
+        if self.memory is not None or self.tracks is not None:
             step = speed * self.dt
             self.odometry = self.odometry + Vec2(step * math.cos(yaw), step * math.sin(yaw))
         self._position(t, lat_or_x, lon_or_y, speed, diag)
@@ -298,7 +326,7 @@ class Autonomy:
         if sectors is None:
             # No trustworthy picture of the surroundings: stop, hold the state.
             return {"mode": "stale_scan", "command": [0.0, 0.0], "desired_heading_deg": None, "action": None,
-                    "temp_waypoint": None, "mission_done": bool(control.done), "diagnostics": diag}
+                    "temp_waypoint": None, "mission_done": bool(control.done), "tracks": None, "diagnostics": diag}
         tick = (t - self.last_tick) >= self.agent_period_s - 1e-9
         if tick:
             self.last_tick = t
@@ -307,6 +335,8 @@ class Autonomy:
             seen = sectors
             sectors = self.memory.recall(seen, self.odometry, yaw)
             self.memory.remember(seen, self.odometry, yaw)
+        if tick and self.tracks is not None and self.fresh_raw_scan is not None:
+            self._track(t, yaw)
         if tick and self.history is None:
             self.history = initial_history(sectors, self.scan_history, np)
         nearest = int(sectors.argmin())
@@ -326,4 +356,28 @@ class Autonomy:
                 "desired_heading_deg": self.yaw_to_compass(desired), "cruise_speed": float(
                     self.params.frontseat.cruise_speed), "action": self.action if active else None,
                 "q_values": None if q is None else q.tolist(), "temp_waypoint": temp,
-                "xte_m": xte, "mission_done": bool(control.done), "diagnostics": diag}
+                "xte_m": xte, "mission_done": bool(control.done), "tracks": self._reported_tracks(),
+                "diagnostics": diag}
+
+    # ------------------------------------------------------------------ obstacle tracks
+
+    def _track(self, t, yaw):
+        """One tracker step on this call's raw scan, in the dead-reckoned frame."""
+        raw = self.fresh_raw_scan
+        raw = np.where(np.isfinite(raw) & (raw > 0.0), raw, np.inf)
+        points, valid = return_points(raw, np.array(self.odometry, np.float64), yaw, self.raw_angles,
+                                      self.params.lidar.max_range, np)
+        # The first tick only starts tracks; its period is never used (no track to predict).
+        period = self.agent_period_s if self.last_track_time is None else max(t - self.last_track_time, 1e-3)
+        self.tracks, _, _ = track_step(self.tracks, points, valid, period, self.track_max_speed, TRACK_MEMORY,
+                                       xp=np)
+        self.last_track_time = t
+
+    def _reported_tracks(self):
+        if self.tracks is None:
+            return None
+        to_mission = np.array(self.position, np.float64) - np.array(self.odometry, np.float64)
+        return [{"position_m": (self.tracks.position[i] + to_mission).tolist(),
+                 "velocity_mps": self.tracks.velocity[i].tolist() if self.tracks.count[i] >= 2 else None,
+                 "measurements": int(self.tracks.count[i])}
+                for i in np.flatnonzero(self.tracks.count > 0)]
