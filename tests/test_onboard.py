@@ -128,11 +128,14 @@ def test_onboard_rejects_the_water_echo_with_the_imu_attitude():
         Autonomy(None, "bream", [(0.0, 0.0), (5.0, 0.0)], frame="enu", lidar_height_m=-1.0)
 
 
-def test_onboard_tracks_a_drifting_buoy_free_of_gps_noise():
-    """A BREAM driving east at 1 m/s on noisy GPS fixes (sigma 0.5 m) sees a buoy drift
-    south at 0.5 m/s in a raw 181-beam scan: from the second agent tick on, one track
-    with the buoy's velocity (to 1e-6 m/s: the tracker runs in the dead-reckoned frame)
-    at its position (within the GPS error). Without ``track_obstacles`` no tracks."""
+@pytest.mark.parametrize("leeway", [0.0, 0.3])
+def test_onboard_tracks_a_drifting_buoy_free_of_gps_noise(leeway):
+    """A BREAM heading east at 1 m/s through the water on noisy GPS fixes (sigma 0.5 m),
+    set north by ``leeway`` m/s (a vessel's sway), sees a buoy drift south at 0.5 m/s in
+    a raw 181-beam scan: from the second agent tick on, one track with the buoy's velocity
+    (to 1e-6 m/s: the tracker runs in the frame dead-reckoned from the GPS's velocity over
+    ground) at its position (within the GPS error). Dead-reckoned on the heading alone, the
+    leeway is the error. Without ``track_obstacles`` no tracks."""
     from jaxnav import lidar
     from jaxnav.onboard import Autonomy
     from jaxnav.world import advance, pack_world
@@ -142,14 +145,17 @@ def test_onboard_tracks_a_drifting_buoy_free_of_gps_noise():
     rng = np.random.default_rng(0)
     world = pack_world([(8.0, 3.0, 0.4, 0.0, -0.5)], [], 1, 1, np.float64)
     auto = Autonomy(None, "bream", [(0.0, 0.0), (50.0, 0.0)], frame="enu", track_obstacles=8)
+    on_heading = Autonomy(None, "bream", [(0.0, 0.0), (50.0, 0.0)], frame="enu", track_obstacles=8)
     plain = Autonomy(None, "bream", [(0.0, 0.0), (50.0, 0.0)], frame="enu")
     ticks = 0
     for k in range(31):
         t = 0.1 * k
-        position = np.array([t, 0.0])
+        position = np.array([t, leeway * t])
         scan = lidar.scan(world, position, 0.0, params, 181)
         fix = position + rng.normal(0.0, 0.5, 2)
-        out = auto.step(t, fix[0], fix[1], 90.0, 1.0, scan, angles[0], angles[1] - angles[0])
+        out = auto.step(t, fix[0], fix[1], 90.0, 1.0, scan, angles[0], angles[1] - angles[0],
+                        ground_velocity=(1.0, leeway))
+        drifted = on_heading.step(t, fix[0], fix[1], 90.0, 1.0, scan, angles[0], angles[1] - angles[0])
         assert plain.step(t, fix[0], fix[1], 90.0, 1.0, scan, angles[0], angles[1] - angles[0])["tracks"] is None
         if k % 5 == 0:
             ticks += 1
@@ -161,6 +167,7 @@ def test_onboard_tracks_a_drifting_buoy_free_of_gps_noise():
                 assert tracks[0]["velocity_mps"] is None
             else:
                 np.testing.assert_allclose(tracks[0]["velocity_mps"], [0.0, -0.5], atol=1e-6)
+                np.testing.assert_allclose(drifted["tracks"][0]["velocity_mps"], [0.0, -0.5 - leeway], atol=1e-6)
         world = advance(world, 0.1)
     assert ticks == 7
     for bad in (dict(track_obstacles=-1), dict(track_obstacles=4, track_max_speed_mps=0.0)):

@@ -293,12 +293,15 @@ class Autonomy:
     # ------------------------------------------------------------------ one call
 
     def step(self, t, lat_or_x, lon_or_y, compass_deg, speed, ranges, angle_min, angle_increment,
-             scan_time=None, pitch_deg=None, roll_deg=None) -> dict:
+             scan_time=None, pitch_deg=None, roll_deg=None, ground_velocity=None) -> dict:
         """t: seconds; fix in the mission frame; compass_deg clockwise from north; speed m/s
         along the heading; ranges (N,) metres with beam i at angle_min + i * angle_increment
         (rad, CCW from the bow); pitch_deg, roll_deg: the IMU's hull attitude (REP-103),
-        for the water rejection (None: not known). Returns mode, command, desired heading/speed, temporary
-        waypoint, action and diagnostics."""
+        for the water rejection (None: not known); ground_velocity: (east, north) m/s over
+        ground (a GPS's Doppler velocity), for the dead reckoning that places the scan
+        memory's and the tracker's returns (None: ``speed`` along the heading, which misses
+        a vessel's leeway and its sway in turns). Returns mode, command, desired
+        heading/speed, temporary waypoint, action, tracks and diagnostics."""
         diag = dict(_CLEAN)
         t = float(t)
         self.fresh_raw_scan = None
@@ -314,8 +317,12 @@ class Autonomy:
         # Dead reckoning, the scan memory's and the tracker's frame: exact over a few ticks,
         # free of GPS noise.
         if self.memory is not None or self.tracks is not None:
-            step = speed * self.dt
-            self.odometry = self.odometry + Vec2(step * math.cos(yaw), step * math.sin(yaw))
+            if ground_velocity is not None and len(ground_velocity) == 2 and all(map(_finite, ground_velocity)):
+                self.odometry = self.odometry + Vec2(float(ground_velocity[0]) * self.dt,
+                                                     float(ground_velocity[1]) * self.dt)
+            else:
+                step = speed * self.dt
+                self.odometry = self.odometry + Vec2(step * math.cos(yaw), step * math.sin(yaw))
         self._position(t, lat_or_x, lon_or_y, speed, diag)
         self.heading = yaw
         position = self.position

@@ -2,6 +2,7 @@
 
     python -m jaxnav.onboard --policy P.npz --replay LOG.jsonl
     python -m jaxnav.onboard --policy P.npz|none --selftest [--scenario builtin:NAME] [--vehicle NAME]
+    add --track-obstacles K to either: the runtime's obstacle tracks (``out["tracks"]``)
 
 Replay log format (JSON lines). Line 1, the header:
     {"vehicle": "wamv", "mission": [[lat, lon], ...], "loop": false, "laps": 1,
@@ -9,16 +10,24 @@ Replay log format (JSON lines). Line 1, the header:
 then one line per control step (10 Hz):
     {"t": s, "lat": deg, "lon": deg, "heading_deg": compass deg, "speed": m/s,
      "ranges": [m, ...], "angle_min": rad, "angle_increment": rad, "scan_time": s (optional),
-     "pitch_deg": deg, "roll_deg": deg (optional: the IMU, bow down / starboard down +)}
+     "pitch_deg": deg, "roll_deg": deg (optional: the IMU, bow down / starboard down +),
+     "ground_velocity": [east, north] m/s (optional: the GPS's velocity over ground, for
+     the dead reckoning of the scan memory and the tracks; without it, speed along the heading)}
 Prints one JSON line of commands per input line.
 
 ``--selftest`` flies the mission of a scenario (default builtin:asv_course_clear for
 vessels, builtin:agv_square_clear for the ground robot) in a NumPy simulation of the
 vehicle and LiDAR (wave-pitched, with the IMU's attitude, when the scenario has a sea
-state: ``sensors.waves`` and ``lidar_height_m``), feeding the runtime geodetic fixes and compass headings, and prints
-a summary (completed, collided, steps); then, under ``drifting``, the same mission with
-one obstacle crossing its first leg at 40 % of the vehicle's cruise speed, timed to
-meet it (a moving obstacle, what the scan history is for).
+state: ``sensors.waves`` and ``lidar_height_m``), feeding the runtime geodetic fixes and
+compass headings (and, for a vessel, its velocity over ground), and prints a summary
+(completed, collided, steps); then, under ``drifting``, the same mission with one
+obstacle crossing its first leg at 40 % of the vehicle's cruise speed, timed to meet it
+(a moving obstacle, what the scan history is for). The simulated LiDAR casts the agent's
+24 beams at its sectors' centres, or with ``--lidar-beams N`` N beams over its field of
+view, which the runtime resamples, as a real LiDAR's. With ``--track-obstacles K``,
+``drifting`` also says how well the runtime's tracks followed the crossing obstacle:
+the agent ticks at which a track with a velocity lay within 1 m of its centre, and the
+mean and largest error of that track's velocity (m/s).
 """
 
 from __future__ import annotations
@@ -39,32 +48,40 @@ from ..scenarios import Obstacle, ScenarioError, load_scenario, size_bucket
 from ..world import advance, footprint_clearance
 
 
-def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool = True, waves=None) -> dict:
+def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool = True, waves=None,
+             raw_beams: int | None = None) -> dict:
     """Closed loop in NumPy (float64): simulated vehicle + noise-free LiDAR -> ``auto`` ->
     commands -> vehicle dynamics, on ``scenario`` for ``steps`` control steps (default its
-    time limit). Feeds ``auto`` geodetic fixes (origin: ``auto.origin``) or ENU metres.
+    time limit). Feeds ``auto`` geodetic fixes (origin: ``auto.origin``) or ENU metres, and
+    a vessel's true velocity over ground (its GPS's).
     waves: a ``lidar.Waves`` sea: the scan is wave-pitched (the preset's mount height and
     the obstacles' heights) and ``auto`` gets the true pitch and roll as its IMU's.
+    raw_beams: the LiDAR's beams over its field of view (default the agent's 24, at the
+    sectors' centres, as the simulator casts them; a real LiDAR has about 1 degree, which
+    the runtime resamples into the agent's sectors).
 
     Returns completed, collided, steps and ``poses`` (T, 3): the vehicle pose (x, y m, yaw
-    rad ENU) after each control step that was taken, and ``active`` (T,) bool.
+    rad ENU) after each control step that was taken, ``active`` (T,) bool, and
+    ``track_errors``: for each output whose tracks (``Autonomy(track_obstacles=K)``) hold a
+    velocity within 1 m of a moving circle's centre, the error of the nearest one's (m/s).
     """
     kind, params = auto.preset.kind, auto.params
     circles, segments, _ = size_bucket(scenario)
     world = scenario.world(circles, segments)
     state = vehicles.initial_state(np.asarray(scenario.start_position, np.float64),
                                    np.float64(math.radians(scenario.start_heading_deg)), np)
-    # The simulated scan has the agent's own beams at the sector centres.
-    step_angle = params.lidar.fov / AGENT_BEAMS
+    # By default the simulated scan has the agent's own beams at the sector centres.
+    beams = AGENT_BEAMS if raw_beams is None else int(raw_beams)
+    step_angle = params.lidar.fov / beams
     angle_min = -params.lidar.fov / 2 + step_angle / 2
     wind, current = np.asarray(scenario.wind, float), np.asarray(scenario.current, float)
     steps = int(round(scenario.time_limit_s / auto.dt)) if steps is None else int(steps)
-    collided, out, poses, active = False, {}, [], []
+    collided, out, poses, active, track_errors = False, {}, [], [], []
     for k in range(steps):
         t = k * auto.dt
         pose = state.pose
         attitude = None if waves is None else lidar.attitude(waves, params.lidar.tilt, t, np)
-        ranges = lidar.scan(world, pose[:2], pose[2], params.lidar, AGENT_BEAMS, attitude)
+        ranges = lidar.scan(world, pose[:2], pose[2], params.lidar, beams, attitude)
         imu = (None, None) if attitude is None else (math.degrees(attitude[0] - params.lidar.tilt),
                                                       math.degrees(attitude[1]))
         fix = geo.enu_to_geodetic(pose[0], pose[1], *auto.origin) if geodetic else (pose[0], pose[1])
@@ -73,8 +90,10 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
         else:
             g = vehicles.ground_velocity(state, current, np)
             speed = math.cos(pose[2]) * g[0] + math.sin(pose[2]) * g[1]
+        ground = vehicles.ground_velocity(state, current, np) if kind != vehicles.DIFF_DRIVE else None
         out = auto.step(t, fix[0], fix[1], geo.yaw_to_compass(pose[2]), speed, ranges, angle_min, step_angle, None,
-                        *imu)
+                        *imu, ground_velocity=None if ground is None else tuple(map(float, ground)))
+        track_errors += _track_errors(out.get("tracks"), world, auto, geodetic)
         if out["mission_done"]:
             break
         state = vehicles.step(kind, params.dynamics, state, np.asarray(out["command"]), wind, current, auto.dt)
@@ -85,10 +104,27 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
             collided = True
             break
     return {"completed": bool(out.get("mission_done")), "collided": collided, "steps": len(poses),
-            "poses": np.array(poses).reshape(-1, 3), "active": np.array(active, bool)}
+            "poses": np.array(poses).reshape(-1, 3), "active": np.array(active, bool), "track_errors": track_errors}
 
 
-def selftest(agent, scenario_spec: str | None, vehicle: str | None) -> dict:
+def _track_errors(tracks, world, auto: Autonomy, geodetic: bool):
+    """Velocity errors (m/s) of the tracks nearest each moving circle, within 1 m of it."""
+    measured = [(np.asarray(tr["position_m"]), np.asarray(tr["velocity_mps"])) for tr in tracks or ()
+                if tr["velocity_mps"] is not None]
+    errors = []
+    for centre, velocity, valid in zip(world.circle_center, world.circle_velocity, world.circle_valid):
+        if not valid or not np.any(velocity) or not measured:
+            continue
+        if geodetic:  # the reported positions are in the runtime's ENU frame about its origin
+            centre = np.asarray(auto.geodesy.to_enu(*geo.enu_to_geodetic(centre[0], centre[1], *auto.origin)))
+        gap, nearest = min((float(np.linalg.norm(p - centre)), v) for p, v in measured)
+        if gap <= 1.0:
+            errors.append(float(np.linalg.norm(nearest - velocity)))
+    return errors
+
+
+def selftest(agent, scenario_spec: str | None, vehicle: str | None, track_obstacles: int = 0,
+             lidar_beams: int | None = None) -> dict:
     """Closed loop in NumPy: simulated vehicle + LiDAR -> Autonomy (geodetic) -> commands."""
     default = "builtin:agv_square_clear" if vehicle in (None, "agv") else "builtin:asv_course_clear"
     scenario = load_scenario(scenario_spec or default)
@@ -101,14 +137,21 @@ def selftest(agent, scenario_spec: str | None, vehicle: str | None) -> dict:
     waves = None if not sensors.waves else lidar.Waves(math.radians(sensors.waves[0]), math.radians(sensors.waves[1]),
                                                        sensors.waves[2], 0.0, 0.0)
 
-    def fly(mission):
-        auto = Autonomy(agent, vehicle, np.stack([lat, lon], 1), origin=origin, lidar_height_m=sensors.lidar_height_m)
-        result = simulate(auto, mission, waves=waves)
-        return {"completed": result["completed"], "collided": result["collided"], "steps": result["steps"],
-                "sim_time_s": round(result["steps"] * auto.dt, 1)}
+    def fly(mission, tracking=False):
+        auto = Autonomy(agent, vehicle, np.stack([lat, lon], 1), origin=origin, lidar_height_m=sensors.lidar_height_m,
+                        track_obstacles=track_obstacles)
+        result = simulate(auto, mission, waves=waves, raw_beams=lidar_beams)
+        summary = {"completed": result["completed"], "collided": result["collided"], "steps": result["steps"],
+                   "sim_time_s": round(result["steps"] * auto.dt, 1)}
+        if tracking:
+            errors = result["track_errors"]
+            summary["tracking"] = {"tracked_outputs": len(errors),
+                                   "mean_velocity_error_mps": round(float(np.mean(errors)), 4) if errors else None,
+                                   "max_velocity_error_mps": round(float(np.max(errors)), 4) if errors else None}
+        return summary
 
     return {"scenario": scenario.name, "vehicle": vehicle, **fly(scenario),
-            "drifting": fly(crossing_encounter(scenario, vehicle))}
+            "drifting": fly(crossing_encounter(scenario, vehicle), tracking=track_obstacles > 0)}
 
 
 def crossing_encounter(scenario, vehicle: str):
@@ -136,7 +179,7 @@ def crossing_encounter(scenario, vehicle: str):
     return dataclasses.replace(scenario, name=scenario.name + "+crossing", obstacles=(*scenario.obstacles, obstacle))
 
 
-def replay(agent, path: str):
+def replay(agent, path: str, track_obstacles: int = 0):
     with open(path) as f:
         lines = [line for line in f if line.strip()]
     if not lines:
@@ -144,7 +187,8 @@ def replay(agent, path: str):
     try:
         header = json.loads(lines[0])
         auto = Autonomy(agent, header.get("vehicle", "wamv"), header["mission"], loop=header.get("loop", False),
-                        laps=header.get("laps", 1), lidar_height_m=header.get("lidar_height_m"))
+                        laps=header.get("laps", 1), lidar_height_m=header.get("lidar_height_m"),
+                        track_obstacles=track_obstacles)
     except (json.JSONDecodeError, KeyError, TypeError) as err:
         raise ValueError(f"{path}:1: bad header ({err}); expected {{\"vehicle\", \"mission\": [[lat, lon], ...]}}")
     for number, line in enumerate(lines[1:], start=2):
@@ -152,7 +196,7 @@ def replay(agent, path: str):
             r = json.loads(line)
             out = auto.step(r["t"], r["lat"], r["lon"], r["heading_deg"], r.get("speed", 0.0), r.get("ranges"),
                             r.get("angle_min", 0.0), r.get("angle_increment", 0.0), r.get("scan_time"),
-                            r.get("pitch_deg"), r.get("roll_deg"))
+                            r.get("pitch_deg"), r.get("roll_deg"), r.get("ground_velocity"))
         except (json.JSONDecodeError, KeyError, TypeError) as err:
             out = {"mode": "bad_record", "error": f"line {number}: {type(err).__name__}: {err}"}
         print(json.dumps(dict(out, t=r.get("t") if isinstance(r, dict) else None)), flush=True)
@@ -165,13 +209,20 @@ def main(argv=None) -> int:
     parser.add_argument("--selftest", action="store_true")
     parser.add_argument("--scenario", default=None)
     parser.add_argument("--vehicle", default=None)
+    parser.add_argument("--track-obstacles", type=int, default=0, metavar="K",
+                        help="track the scan's obstacles in K slots and report them (default 0: off)")
+    parser.add_argument("--lidar-beams", type=int, default=None, metavar="N",
+                        help="--selftest: the simulated LiDAR's beams over its field of view (default: the agent's "
+                             "24 at its sectors' centres; tracking wants a real LiDAR's ~1 degree)")
     args = parser.parse_args(argv)
     try:
         agent = None if args.policy == "none" else Agent(args.policy)
         if args.selftest:
-            print(json.dumps(selftest(agent, args.scenario, args.vehicle)))
+            if args.lidar_beams is not None and args.lidar_beams < 1:
+                raise ValueError(f"--lidar-beams must be >= 1, got {args.lidar_beams}")
+            print(json.dumps(selftest(agent, args.scenario, args.vehicle, args.track_obstacles, args.lidar_beams)))
         elif args.replay:
-            replay(agent, args.replay)
+            replay(agent, args.replay, args.track_obstacles)
         else:
             raise ValueError("give --replay LOG.jsonl or --selftest")
     except (PolicyError, ScenarioError, ValueError, OSError) as err:
