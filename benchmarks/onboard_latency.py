@@ -10,12 +10,15 @@ the figure is the median over repeats of each repeat's median (this VM's timings
 by a few percent from run to run).
 
     python benchmarks/onboard_latency.py --policy runs/NAME/policy.npz [--calls 5000] [--json OUT]
-        [--imu] [--scan-memory K]
+        [--imu] [--scan-memory K] [--track-obstacles K]
 
 ``--imu`` feeds the IMU's pitch and roll (1 and -0.5 degrees) so that every call runs the
 water rejection over the 360 raw beams; ``--scan-memory K`` folds in the returns of the K
 previous ticks (``Autonomy(scan_memory=K)``); ``--shared`` times the simulator's own
 functions (``Autonomy(fused=False)``) instead of the vehicle's fused path, the same numbers.
+``--track-obstacles K`` tracks the raw scan's obstacles in K slots (``Autonomy(track_obstacles=K)``):
+on these random scans every return is its own cluster, 360 (land) or about 72 (water) a
+tick, and the tracks churn, the tracker's worst case.
 """
 
 import argparse
@@ -40,11 +43,11 @@ from jaxnav.onboard import Agent, Autonomy  # noqa: E402
 JETSON_NANO_FACTOR = (4.0, 6.0)
 
 
-def time_calls(agent, scans, warmup=100, imu=False, scan_memory=None, fused=True):
+def time_calls(agent, scans, warmup=100, imu=False, scan_memory=None, fused=True, track_obstacles=0):
     # Every call is an agent tick: the clock advances one agent period per call (the
     # policy's own, which a scan-history policy requires), the fix a little.
     auto = Autonomy(agent, "wamv", [(40.43, -86.86), (40.431, -86.86)], max_scan_age_s=math.inf,
-                    scan_memory=scan_memory, fused=fused)
+                    scan_memory=scan_memory, fused=fused, track_obstacles=track_obstacles)
     period = auto.agent_period_s
     attitude = (1.0, -0.5) if imu else (None, None)
     times = []
@@ -64,6 +67,7 @@ def main():
     parser.add_argument("--imu", action="store_true", help="feed pitch and roll: the water rejection runs")
     parser.add_argument("--scan-memory", type=int, default=None, help="default: the WAM-V preset's (2)")
     parser.add_argument("--shared", action="store_true", help="time Autonomy(fused=False): the simulator's functions")
+    parser.add_argument("--track-obstacles", type=int, default=0, metavar="K", help="Autonomy(track_obstacles=K)")
     args = parser.parse_args()
     if args.calls <= 100 or args.repeats < 1:
         parser.error("--calls must be over 100 (the first 100 are warm-up) and --repeats at least 1")
@@ -79,9 +83,10 @@ def main():
     result = {"benchmark": "onboard_latency", "machine": f"{platform.machine()} {os.cpu_count()} CPU",
               "python": platform.python_version(), "numpy": np.__version__, "calls": args.calls - 100,
               "repeats": args.repeats, "imu": args.imu, "scan_memory": args.scan_memory,
-              "path": "shared" if args.shared else "fused"}
+              "path": "shared" if args.shared else "fused", "track_obstacles": args.track_obstacles}
     for name, scans in (("land", land), ("water", water)):
-        runs = [time_calls(agent, scans, imu=args.imu, scan_memory=args.scan_memory, fused=not args.shared)
+        runs = [time_calls(agent, scans, imu=args.imu, scan_memory=args.scan_memory, fused=not args.shared,
+                           track_obstacles=args.track_obstacles)
                 for _ in range(args.repeats)]
         p50 = [float(np.percentile(us, 50)) for us in runs]
         p99 = [float(np.percentile(us, 99)) for us in runs]
