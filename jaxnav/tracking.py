@@ -86,15 +86,17 @@ def scan_clusters(points, valid, xp=None):
     """Runs of neighbouring returns (B, 2) closer than ``CLUSTER_GAP_M``, in beam order:
     each beam's cluster id (B,) int, the clusters' centroids (B, 2) m (indexed by id),
     which hold a return (B,) bool, and which touch the field of view's edge (B,) bool (an
-    object cut by the edge: its centroid moves as it enters the view, not as it moves)."""
+    object cut by the edge: its centroid moves as it enters the view, not as it moves).
+    Under NumPy the per-cluster arrays hold only the clusters there are (<= B)."""
     xp = xp or namespace(points, valid)
-    beams = points.shape[0]
     joined = valid[1:] & valid[:-1] & (_norm(points[1:] - points[:-1], xp) < CLUSTER_GAP_M)
     cluster = xp.cumsum(xp.concatenate([xp.ones(1, bool), ~joined]).astype(xp.int32)) - 1
-    count = _segment_sum(valid.astype(points.dtype), cluster, beams, xp)
-    total = _segment_sum(xp.where(valid[:, None], points, 0.0), cluster, beams, xp)
+    # Under JAX one slot per beam (static shapes); under NumPy only the runs there are.
+    runs = points.shape[0] if is_traced(xp) else int(cluster[-1]) + 1
+    count = _segment_sum(valid.astype(points.dtype), cluster, runs, xp)
+    total = _segment_sum(xp.where(valid[:, None], points, 0.0), cluster, runs, xp)
     centroid = total / xp.maximum(count, 1.0)[:, None]
-    edge = _set(_set(xp.zeros(beams, bool), cluster[:1], True, xp), cluster[-1:], True, xp)
+    edge = _set(_set(xp.zeros(runs, bool), cluster[:1], True, xp), cluster[-1:], True, xp)
     return cluster, centroid, count > 0, edge
 
 
@@ -112,12 +114,12 @@ def cluster_circles(points, valid, max_residual: float | None = None, xp=None):
     """
     xp = xp or namespace(points, valid)
     cluster, centroid, present, edge = scan_clusters(points, valid, xp)
-    beams = points.shape[0]
+    runs = centroid.shape[0]
     rel = xp.where(valid[:, None], points - centroid[cluster], 0.0)
     x, y = rel[:, 0], rel[:, 1]
     z = x * x + y * y
     w = valid.astype(points.dtype)
-    total = lambda v: _segment_sum(v * w, cluster, beams, xp)  # noqa: E731
+    total = lambda v: _segment_sum(v * w, cluster, runs, xp)  # noqa: E731
     # Normal equations of z = 2 a x + 2 b y + c in (a, b, c), per cluster.
     sxx, sxy, syy, sx, sy, n = total(x * x), total(x * y), total(y * y), total(x), total(y), total(xp.ones_like(x))
     sxz, syz, sz = total(x * z), total(y * z), total(z)
@@ -131,7 +133,7 @@ def cluster_circles(points, valid, max_residual: float | None = None, xp=None):
     fitted = well_posed & (radius <= FIT_MAX_RADIUS_M)
     if max_residual is not None:
         off = xp.abs(_norm(rel - solution[cluster, :2], xp) - radius[cluster])
-        worst = _segment_extreme(xp.where(valid, off, 0.0), cluster, beams, xp, smallest=False)
+        worst = _segment_extreme(xp.where(valid, off, 0.0), cluster, runs, xp, smallest=False)
         fitted = fitted & (worst <= max_residual)
     centre = xp.where(fitted[:, None], centroid + solution[:, :2], centroid)
     return cluster, centre, present, edge, radius, fitted
