@@ -49,12 +49,13 @@ from jaxnav.world import TALL, World, footprint_clearance, point_segment_distanc
 # What the plans are simulated against (``--world``): ``true``; ``frozen`` (every obstacle
 # still where it is); ``in-range`` (less what lies beyond the LiDAR's range at the decision:
 # whole shapes, true velocities); ``seen`` (only the primitives the decision's scan hit,
-# whole, true velocities); or the decision's own returns, each a small disc: still
+# whole, true velocities); ``seen-clipped`` (the same with each face cut to the stretch
+# its returns span); or the decision's own returns, each a small disc: still
 # (``perceived-still``), at the velocity to its nearest return of the previous decision
 # (``perceived``), at its cluster's centroid velocity (``perceived-tracked``), or at the true
 # velocity of the obstacle it lies on (``perceived-true-velocity``: what is seen, perfectly
 # tracked). The perceived worlds are what a model-predictive check on a vehicle could use.
-WORLDS = ("true", "frozen", "in-range", "seen", "perceived", "perceived-still", "perceived-tracked",
+WORLDS = ("true", "frozen", "in-range", "seen", "seen-clipped", "perceived", "perceived-still", "perceived-tracked",
           "perceived-true-velocity")
 POINT_RADIUS_M = 0.05  # a return's disc: beams 5 deg apart leave gaps no footprint passes
 
@@ -76,6 +77,7 @@ class Perception(NamedTuple):
     shapes: bool = False
     fit_residual: float | None = None
     hulls: bool = False
+    faces: bool = False
 
 
 def scan_points(env, params, state, beams: int = 0):
@@ -155,6 +157,25 @@ def seen_primitives(world: World, points, valid):
     return world._replace(circle_valid=world.circle_valid & circles, seg_valid=world.seg_valid & segments)
 
 
+def seen_clipped(world: World, points, valid):
+    """``seen_primitives`` with every segment cut to the stretch its returns span (the
+    projections of its returns onto it): a face only as far as the scan saw it, whole
+    circles. What the returns' chain lacks against the whole face is its ends."""
+    seen = seen_primitives(world, points, valid)
+    on_circle, _, segment = _primitive_under(world, points)
+    on_segment = valid & ~on_circle
+    direction = world.seg_end - world.seg_start
+    length2 = jnp.maximum(jnp.sum(direction * direction, axis=-1), 1e-12)
+    t = jnp.sum((points - world.seg_start[segment]) * direction[segment], axis=-1) / length2[segment]
+    slots = world.seg_valid.shape[0]
+    lo = jax.ops.segment_min(jnp.where(on_segment, t, jnp.inf), segment, slots)
+    hi = jax.ops.segment_max(jnp.where(on_segment, t, -jnp.inf), segment, slots)
+    lo, hi = jnp.clip(jnp.where(jnp.isfinite(lo), lo, 0.0), 0.0, 1.0), jnp.clip(jnp.where(jnp.isfinite(hi), hi, 1.0),
+                                                                                  0.0, 1.0)
+    return seen._replace(seg_start=world.seg_start + lo[:, None] * direction,
+                         seg_end=world.seg_start + hi[:, None] * direction)
+
+
 def nearest_return_velocity(points, valid, previous, previous_valid, period_s: float, max_speed: float):
     """(B, 2) m/s: each return at the velocity from its nearest return of the previous
     decision, if one lies within ``max_speed * period_s``; still otherwise."""
@@ -211,14 +232,57 @@ def fitted_circles_moving(points, valid, velocity, max_residual: float | None = 
     return cluster, mean, centre, radius, fitted & present
 
 
-def with_fitted_circles(world: World, valid, circles, hulls: bool = False):
+FACE_CORNER_M = 0.02  # a return this far off its cluster's chord makes the chord two faces
+
+
+def cluster_faces(points, valid, cluster):
+    """Each cluster (runs of neighbouring returns ``points`` (B, 2), ``valid`` (B,), ids
+    ``cluster`` (B,)) as at most two faces (a convex polygon shows at most two): the chord
+    from its first to its last return, split at the return farthest from it where that
+    lies more than ``FACE_CORNER_M`` off. -> per cluster id (B,): (first face start, end,
+    second face start, end (B, 2) each, whether each face is there (B,), (B,))."""
+    beams = points.shape[0]
+    index = jnp.arange(beams)
+    first = jnp.clip(jax.ops.segment_min(jnp.where(valid, index, beams), cluster, beams), 0, beams - 1)
+    last = jnp.clip(jax.ops.segment_max(jnp.where(valid, index, -1), cluster, beams), 0, beams - 1)
+    count = jax.ops.segment_sum(valid.astype(jnp.int32), cluster, beams)
+    a, b = points[first], points[last]
+    chord = b[cluster] - a[cluster]
+    rel = points - a[cluster]
+    off = jnp.abs(chord[:, 0] * rel[:, 1] - chord[:, 1] * rel[:, 0]) / jnp.maximum(
+        jnp.linalg.norm(chord, axis=-1), 1e-9)
+    off = jnp.where(valid, off, -1.0)
+    worst = jax.ops.segment_max(off, cluster, beams)
+    corner = jnp.clip(jax.ops.segment_min(jnp.where(valid & (off >= worst[cluster]), index, beams), cluster, beams),
+                      0, beams - 1)
+    c = points[corner]
+    split = worst > FACE_CORNER_M
+    usable = count >= 2
+    return a, jnp.where(split[:, None], c, b), c, b, usable, usable & split
+
+
+def with_fitted_circles(world: World, valid, circles, hulls: bool = False, faces: bool = False):
     """A perceived world whose current returns (the first B discs, ``valid`` (B,)) on a
     fitted circle are replaced by that circle, whole: ``circles`` = each return's cluster id
     (B,) and per cluster id (B,) (velocity (B, 2), centre (B, 2), radius (B,), fitted (B,)),
     from ``track_step`` or ``fitted_circles_moving``. ``hulls``: every other cluster too, as
-    the disc about its centroid that holds all its returns."""
+    the disc about its centroid that holds all its returns. ``faces``: every other cluster
+    of two returns or more as its faces (``cluster_faces``), at the cluster's velocity."""
     cluster, velocity, centre, radius, fitted = circles
     beams = valid.shape[0]
+    if faces:
+        points = world.circle_center[:beams]
+        a, b, c, d, one, two = cluster_faces(points, valid, cluster)
+        one, two = one & ~fitted, two & ~fitted
+        on_face = one[cluster] & valid
+        dtype = world.seg_start.dtype
+        world = world._replace(
+            circle_valid=world.circle_valid.at[:beams].set(world.circle_valid[:beams] & ~on_face),
+            seg_start=jnp.concatenate([world.seg_start, a.astype(dtype), c.astype(dtype)]),
+            seg_end=jnp.concatenate([world.seg_end, b.astype(dtype), d.astype(dtype)]),
+            seg_valid=jnp.concatenate([world.seg_valid, one, two]),
+            seg_velocity=jnp.concatenate([world.seg_velocity, velocity.astype(dtype), velocity.astype(dtype)]),
+            seg_height=jnp.concatenate([world.seg_height, jnp.full((2 * beams,), TALL, dtype)]))
     if hulls:
         points = world.circle_center[:beams]
         reach = jnp.linalg.norm(points - centre[cluster], axis=-1)
@@ -316,7 +380,7 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
     act = make_oracle(env, params, horizon, safe_clearance, check_margin=check_margin)
     period_s = env.agent_period_steps * float(params.dt)
     (world_kind, max_speed, depth, memory, connect, baseline, beams, inflate, fit, edges, filtered, shapes,
-     fit_residual, hulls) = perception
+     fit_residual, hulls, faces) = perception
 
     @jax.jit
     def run(key, layout):
@@ -351,6 +415,8 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
                                                             params.vehicle.lidar.max_range)
             elif world_kind == "seen":
                 world = jax.vmap(seen_primitives)(state.sim.world, points, valid)
+            elif world_kind == "seen-clipped":
+                world = jax.vmap(seen_clipped)(state.sim.world, points, valid)
             else:
                 truth = jax.vmap(true_velocity)(state.sim.world, points)
                 if world_kind == "perceived-true-velocity":
@@ -390,7 +456,7 @@ def run_condition(cond, episodes: int, seed: int, horizon: int, safe_clearance: 
                     planned[0], planned[2], planned[1], origin, depth, connect, points.shape[1], spread)
                 if shapes:
                     # The fitted circles whole, at their tracks' velocities, in place of their returns.
-                    world = jax.vmap(with_fitted_circles, (0, 0, 0, None))(world, valid, circles, hulls)
+                    world = jax.vmap(with_fitted_circles, (0, 0, 0, None, None))(world, valid, circles, hulls, faces)
                 if memory > 1:
                     seen = tuple(jnp.concatenate([a[:, None], b], axis=1)[:, :-1] for a, b in zip(now, seen))
                     seen = (seen[0] + period_s * seen[1],) + seen[1:]
@@ -463,6 +529,9 @@ def main(argv=None):
     ap.add_argument("--hulls", action="store_true",
                     help="--shapes: clusters that are no circle (boxes' faces and corners) as the disc about "
                          "their centroid that holds all their returns")
+    ap.add_argument("--faces", action="store_true",
+                    help="--shapes: clusters that are no circle as their faces, at most two segments through "
+                         "their first, farthest-off and last returns, in place of their returns")
     ap.add_argument("--circles-only", action="store_true",
                     help="the conditions' layouts with circles only (no boxes or triangles): other episodes")
     ap.add_argument("--fit-residual", type=float, default=None, metavar="M",
@@ -477,8 +546,10 @@ def main(argv=None):
     if args.shapes and not (args.world == "perceived-true-velocity" or (args.world == "perceived-tracked"
                                                                         and args.filtered)):
         ap.error("--shapes needs --world perceived-true-velocity, or perceived-tracked with --filtered K")
-    if args.hulls and not args.shapes:
-        ap.error("--hulls needs --shapes")
+    if (args.hulls or args.faces) and not args.shapes:
+        ap.error("--hulls and --faces need --shapes")
+    if args.hulls and args.faces:
+        ap.error("--hulls and --faces are two ways to draw the same clusters: give one")
     agent = None
     if args.agent:
         weights, manifest = load_policy(args.agent)

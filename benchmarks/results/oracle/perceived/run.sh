@@ -66,3 +66,21 @@ fi
 if [ -n "$SESSION19" ]; then
   run perceived-true-velocity_shapes_hulls_beams120 --world perceived-true-velocity --shapes --hulls --beams 120
 fi
+
+# Session 20: every hit face cut to the stretch its returns span (--world seen-clipped), at the
+# agent's 24 beams and at 120: does the returns' chain lack the faces' ends?
+if [ -n "$SESSION20" ]; then
+  run seen-clipped --world seen-clipped
+  run seen-clipped_beams120 --world seen-clipped --beams 120
+fi
+# Session 20: clusters that are no circle as their faces (--faces: at most two segments
+# through their first, farthest-off and last returns), at true and at tracked velocities,
+# and as the check of the default agent.
+if [ -n "$SESSION20_FACES" ]; then
+  run perceived-true-velocity_shapes_faces_beams120 --world perceived-true-velocity --shapes --faces --beams 120
+  run perceived-tracked_filtered12_shapes_faces_beams120 --world perceived-tracked --filtered 12 --shapes --faces \
+    --beams 120
+  P=benchmarks/results/sensors/default_agent_s0_policy.npz
+  run agent_default_tracked12_shapes_faces_beams120_margin0.2 --world perceived-tracked --filtered 12 --shapes \
+    --faces --beams 120 --agent $P --check-margin 0.2
+fi
