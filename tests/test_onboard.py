@@ -170,6 +170,10 @@ def test_onboard_tracks_a_drifting_buoy_free_of_gps_noise(leeway):
                 np.testing.assert_allclose(drifted["tracks"][0]["velocity_mps"], [0.0, -0.5 - leeway], atol=1e-6)
         world = advance(world, 0.1)
     assert ticks == 7
+    for bad in ((math.nan, 0.0), (1.0,), "east", 3.0):
+        out = auto.step(3.1, 3.1, 0.0, 90.0, 1.0, lidar.scan(world, np.array([3.1, 0.0]), 0.0, params, 181),
+                        angles[0], angles[1] - angles[0], ground_velocity=bad)
+        assert out["diagnostics"]["velocity_invalid"], bad
     for bad in (dict(track_obstacles=-1), dict(track_obstacles=4, track_max_speed_mps=0.0)):
         with pytest.raises(ValueError, match="track_"):
             Autonomy(None, "bream", [(0.0, 0.0), (5.0, 0.0)], frame="enu", **bad)

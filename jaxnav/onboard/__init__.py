@@ -23,6 +23,8 @@ Defined behaviour on bad sensor data (every case is counted in ``out["diagnostic
   dead-reckoned from the last one; ``max_fix_rejects`` rejections in a row accept the
   new fix (the vehicle really is there). Non-finite fixes are always rejected.
 - heading outside [0, 360): wrapped; a non-finite heading reuses the last one.
+- a ``ground_velocity`` that is not two finite numbers: the dead reckoning falls back to
+  the speed along the heading for that call (``velocity_invalid``).
 - water rejection (a LiDAR at a finite ``lidar_height_m``): with the IMU's ``pitch_deg``
   and ``roll_deg`` (REP-103: bow down, starboard down positive) a raw return within the
   window of the water's predicted echo for its beam reads as no return (counted in
@@ -31,7 +33,8 @@ Defined behaviour on bad sensor data (every case is counted in ``out["diagnostic
 
 With ``scan_memory=K`` (default: the preset's, 2 for the vessels, 0 for the ground robot)
 the scan the agent and the gate read at a tick also holds the returns of the K previous
-ticks, moved by dead reckoning (speed along the compass heading) into the present
+ticks, moved by dead reckoning (the GPS's velocity over ground where ``step`` is given
+one, else the speed along the compass heading) into the present
 (``autonomy.recall``, as the simulator's ``NavEnv(scan_memory=K)``; kept in place by
 ``onboard.memory.ScanMemoryBuffer``, the same arithmetic in fewer NumPy calls).
 
@@ -100,6 +103,7 @@ class Diagnostics(NamedTuple):
     heading_invalid: bool = False
     water_rejected: int = 0
     no_attitude: bool = False
+    velocity_invalid: bool = False
 
 
 _CLEAN = Diagnostics()._asdict()
@@ -316,10 +320,16 @@ class Autonomy:
         speed = float(speed) if _finite(speed) else 0.0
         # Dead reckoning, the scan memory's and the tracker's frame: exact over a few ticks,
         # free of GPS noise.
+        if ground_velocity is not None:
+            try:
+                east, north = ground_velocity
+                ground_velocity = (float(east), float(north)) if _finite(east) and _finite(north) else None
+            except (TypeError, ValueError):
+                ground_velocity = None
+            diag["velocity_invalid"] = ground_velocity is None
         if self.memory is not None or self.tracks is not None:
-            if ground_velocity is not None and len(ground_velocity) == 2 and all(map(_finite, ground_velocity)):
-                self.odometry = self.odometry + Vec2(float(ground_velocity[0]) * self.dt,
-                                                     float(ground_velocity[1]) * self.dt)
+            if ground_velocity is not None:
+                self.odometry = self.odometry + Vec2(ground_velocity[0] * self.dt, ground_velocity[1] * self.dt)
             else:
                 step = speed * self.dt
                 self.odometry = self.odometry + Vec2(step * math.cos(yaw), step * math.sin(yaw))
@@ -333,7 +343,8 @@ class Autonomy:
         if sectors is None:
             # No trustworthy picture of the surroundings: stop, hold the state.
             return {"mode": "stale_scan", "command": [0.0, 0.0], "desired_heading_deg": None, "action": None,
-                    "temp_waypoint": None, "mission_done": bool(control.done), "tracks": None, "diagnostics": diag}
+                    "temp_waypoint": None, "mission_done": bool(control.done), "tracks": self._reported_tracks(),
+                    "diagnostics": diag}
         tick = (t - self.last_tick) >= self.agent_period_s - 1e-9
         if tick:
             self.last_tick = t

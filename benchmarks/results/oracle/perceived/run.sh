@@ -75,12 +75,19 @@ if [ -n "$SESSION20" ]; then
 fi
 # Session 20: clusters that are no circle as their faces (--faces: at most two segments
 # through their first, farthest-off and last returns), at true and at tracked velocities,
-# and as the check of the default agent.
+# with and without the residual gate on the circle fits (a box's corner fits a circle), and
+# as the check of the default agent.
 if [ -n "$SESSION20_FACES" ]; then
+  P=benchmarks/results/sensors/default_agent_s0_policy.npz
   run perceived-true-velocity_shapes_faces_beams120 --world perceived-true-velocity --shapes --faces --beams 120
+  conds=agv:head_on run perceived-true-velocity_shapes_faces_beams120_residual0.01_headon \
+    --world perceived-true-velocity --shapes --faces --beams 120 --fit-residual 0.01
+  conds=agv:crossing run perceived-true-velocity_shapes_faces_beams120_residual0.01_crossing \
+    --world perceived-true-velocity --shapes --faces --beams 120 --fit-residual 0.01
   run perceived-tracked_filtered12_shapes_faces_beams120 --world perceived-tracked --filtered 12 --shapes --faces \
     --beams 120
-  P=benchmarks/results/sensors/default_agent_s0_policy.npz
-  run agent_default_tracked12_shapes_faces_beams120_margin0.2 --world perceived-tracked --filtered 12 --shapes \
-    --faces --beams 120 --agent $P --check-margin 0.2
+  run perceived-tracked_filtered12_shapes_faces_beams120_residual0.01 --world perceived-tracked --filtered 12 \
+    --shapes --faces --beams 120 --fit-residual 0.01
+  conds=agv:crossing,agv:head_on,agv:static run agent_default_3cond_tracked12_shapes_faces_beams120_residual0.01_margin0.2 \
+    --world perceived-tracked --filtered 12 --shapes --faces --beams 120 --fit-residual 0.01 --agent $P --check-margin 0.2
 fi
