@@ -148,10 +148,11 @@ def true_velocity(world: World, points):
     return jnp.where(on_circle[:, None], world.circle_velocity[circle], world.seg_velocity[segment])
 
 
-def seen_primitives(world: World, points, valid):
+def seen_primitives(world: World, points, valid, under=None):
     """The world less every primitive no return (``points`` (B, 2), ``valid`` (B,)) lies on:
-    whole shapes, true velocities, of exactly what the scan saw."""
-    on_circle, circle, segment = _primitive_under(world, points)
+    whole shapes, true velocities, of exactly what the scan saw. ``under``: the points'
+    ``_primitive_under``, where the caller has it."""
+    on_circle, circle, segment = _primitive_under(world, points) if under is None else under
     circles = jnp.zeros(world.circle_valid.shape, bool).at[circle].max(valid & on_circle)
     segments = jnp.zeros(world.seg_valid.shape, bool).at[segment].max(valid & ~on_circle)
     return world._replace(circle_valid=world.circle_valid & circles, seg_valid=world.seg_valid & segments)
@@ -161,8 +162,9 @@ def seen_clipped(world: World, points, valid):
     """``seen_primitives`` with every segment cut to the stretch its returns span (the
     projections of its returns onto it): a face only as far as the scan saw it, whole
     circles. What the returns' chain lacks against the whole face is its ends."""
-    seen = seen_primitives(world, points, valid)
-    on_circle, _, segment = _primitive_under(world, points)
+    under = _primitive_under(world, points)
+    seen = seen_primitives(world, points, valid, under)
+    on_circle, _, segment = under
     on_segment = valid & ~on_circle
     direction = world.seg_end - world.seg_start
     length2 = jnp.maximum(jnp.sum(direction * direction, axis=-1), 1e-12)
