@@ -43,7 +43,7 @@ from jaxnav.lidar import beam_angles, scan
 from jaxnav.policy_file import agent_period_steps, load_policy
 from jaxnav.qnet import q_values
 from jaxnav.vehicles import VESSEL
-from jaxnav.tracking import cluster_circles, empty_tracks, scan_clusters, track_step
+from jaxnav.tracking import cluster_circles, cluster_faces, empty_tracks, scan_clusters, track_step
 from jaxnav.world import TALL, World, footprint_clearance, point_segment_distance
 
 # What the plans are simulated against (``--world``): ``true``; ``frozen`` (every obstacle
@@ -234,42 +234,13 @@ def fitted_circles_moving(points, valid, velocity, max_residual: float | None = 
     return cluster, mean, centre, radius, fitted & present
 
 
-FACE_CORNER_M = 0.02  # a return this far off its cluster's chord makes the chord two faces
-
-
-def cluster_faces(points, valid, cluster):
-    """Each cluster (runs of neighbouring returns ``points`` (B, 2), ``valid`` (B,), ids
-    ``cluster`` (B,)) as at most two faces (a convex polygon shows at most two): the chord
-    from its first to its last return, split at the return farthest from it where that
-    lies more than ``FACE_CORNER_M`` off. -> per cluster id (B,): (first face start, end,
-    second face start, end (B, 2) each, whether each face is there (B,), (B,))."""
-    beams = points.shape[0]
-    index = jnp.arange(beams)
-    first = jnp.clip(jax.ops.segment_min(jnp.where(valid, index, beams), cluster, beams), 0, beams - 1)
-    last = jnp.clip(jax.ops.segment_max(jnp.where(valid, index, -1), cluster, beams), 0, beams - 1)
-    count = jax.ops.segment_sum(valid.astype(jnp.int32), cluster, beams)
-    a, b = points[first], points[last]
-    chord = b[cluster] - a[cluster]
-    rel = points - a[cluster]
-    off = jnp.abs(chord[:, 0] * rel[:, 1] - chord[:, 1] * rel[:, 0]) / jnp.maximum(
-        jnp.linalg.norm(chord, axis=-1), 1e-9)
-    off = jnp.where(valid, off, -1.0)
-    worst = jax.ops.segment_max(off, cluster, beams)
-    corner = jnp.clip(jax.ops.segment_min(jnp.where(valid & (off >= worst[cluster]), index, beams), cluster, beams),
-                      0, beams - 1)
-    c = points[corner]
-    split = worst > FACE_CORNER_M
-    usable = count >= 2
-    return a, jnp.where(split[:, None], c, b), c, b, usable, usable & split
-
-
 def with_fitted_circles(world: World, valid, circles, hulls: bool = False, faces: bool = False):
     """A perceived world whose current returns (the first B discs, ``valid`` (B,)) on a
     fitted circle are replaced by that circle, whole: ``circles`` = each return's cluster id
     (B,) and per cluster id (B,) (velocity (B, 2), centre (B, 2), radius (B,), fitted (B,)),
     from ``track_step`` or ``fitted_circles_moving``. ``hulls``: every other cluster too, as
     the disc about its centroid that holds all its returns. ``faces``: every other cluster
-    of two returns or more as its faces (``cluster_faces``), at the cluster's velocity."""
+    of two returns or more as its faces (``jaxnav.tracking.cluster_faces``), at the cluster's velocity."""
     cluster, velocity, centre, radius, fitted = circles
     beams = valid.shape[0]
     if faces:

@@ -8,6 +8,7 @@ module estimates from the returns of successive decisions, as the vehicle would:
 - ``scan_clusters``: runs of neighbouring returns closer than ``CLUSTER_GAP_M``;
 - ``cluster_circles``: each cluster's circle by Kasa's algebraic least squares (a buoy's
   centre moves with it, whichever arc of it is seen), or its centroid where no circle fits;
+- ``cluster_faces``: each cluster as at most two straight faces (a box or a triangle);
 - ``track_step``: one decision of a gated nearest-neighbour tracker whose tracks are the
   constant-velocity least-squares (expanding-memory) filter of those centres.
 
@@ -137,6 +138,40 @@ def cluster_circles(points, valid, max_residual: float | None = None, xp=None):
         fitted = fitted & (worst <= max_residual)
     centre = xp.where(fitted[:, None], centroid + solution[:, :2], centroid)
     return cluster, centre, present, edge, radius, fitted
+
+
+FACE_CORNER_M = 0.02  # a return this far off its cluster's chord makes the chord two faces
+
+
+def cluster_faces(points, valid, cluster, xp=None):
+    """Each cluster (``scan_clusters``' ids ``cluster`` (B,) over returns ``points`` (B, 2),
+    ``valid`` (B,)) as at most two faces, a convex polygon's most from one viewpoint: the
+    chord from its first to its last return, split at the return farthest from it where
+    that lies more than ``FACE_CORNER_M`` off (the corner between two faces).
+
+    -> per cluster id (B,; under NumPy the clusters there are): (first face's start and
+    end, second face's start and end, (B, 2) m each; whether each face is there (B,) bool:
+    the first where the cluster has two returns or more, the second where it is split).
+    """
+    xp = xp or namespace(points, valid)
+    beams = points.shape[0]
+    runs = beams if is_traced(xp) else int(cluster[-1]) + 1
+    index = xp.arange(beams)
+    first = xp.clip(_segment_extreme(xp.where(valid, index, beams), cluster, runs, xp, smallest=True), 0, beams - 1)
+    last = xp.clip(_segment_extreme(xp.where(valid, index, -1), cluster, runs, xp, smallest=False), 0, beams - 1)
+    count = _segment_sum(valid.astype(points.dtype), cluster, runs, xp)
+    a, b = points[first], points[last]
+    chord = b[cluster] - a[cluster]
+    rel = points - a[cluster]
+    off = xp.abs(chord[:, 0] * rel[:, 1] - chord[:, 1] * rel[:, 0]) / xp.maximum(_norm(chord, xp), 1e-9)
+    off = xp.where(valid, off, -1.0)
+    worst = _segment_extreme(off, cluster, runs, xp, smallest=False)
+    corner = xp.clip(_segment_extreme(xp.where(valid & (off >= worst[cluster]), index, beams), cluster, runs, xp,
+                                      smallest=True), 0, beams - 1)
+    c = points[corner]
+    split = worst > FACE_CORNER_M
+    usable = count >= 2
+    return a, xp.where(split[:, None], c, b), c, b, usable, usable & split
 
 
 # ------------------------------------------------------------------ tracks

@@ -119,6 +119,60 @@ def test_clusters_split_at_the_gap_and_mark_the_field_of_views_edges():
     assert edge[ids[0]] and not edge[ids[1]] and not edge[ids[2]]
 
 
+def cast_box(centre, half, yaw):
+    """Ranges (BEAMS,) from the origin to a square box (its four edges), ray-segment
+    intersections solved in closed form; and the box's corners (4, 2)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    corners = np.asarray(centre) + np.array([[c * x - s * y, s * x + c * y]
+                                             for x, y in ((half, half), (-half, half), (-half, -half), (half, -half))])
+    ranges = np.full(BEAMS, MAX_RANGE)
+    for i, a in enumerate(OFFSETS):
+        d = np.array([math.cos(a), math.sin(a)])
+        for p0, p1 in zip(corners, np.roll(corners, -1, axis=0)):
+            e = p1 - p0
+            den = d[0] * -e[1] - d[1] * -e[0]
+            if abs(den) < 1e-12:
+                continue
+            t = (p0[0] * -e[1] - p0[1] * -e[0]) / den  # along the beam
+            u = (d[0] * p0[1] - d[1] * p0[0]) / den  # along the edge
+            if t > 0 and 0 <= u <= 1:
+                ranges[i] = min(ranges[i], t)
+    return ranges, corners
+
+
+def distance_to_edges(point, corners):
+    best = np.inf
+    for p0, p1 in zip(corners, np.roll(corners, -1, axis=0)):
+        e = p1 - p0
+        u = np.clip((point - p0) @ e / (e @ e), 0.0, 1.0)
+        best = min(best, np.linalg.norm(point - (p0 + u * e)))
+    return best
+
+
+@pytest.mark.parametrize("xp", [np, jnp])
+def test_a_box_is_one_face_seen_square_on_and_two_at_a_corner(xp):
+    """A 1 m box 5 m ahead: square on, its returns make one face; turned 30 degrees, two
+    faces meeting at the return nearest its corner (within one beam's spacing). Every
+    face end lies on the box's edges."""
+    for yaw, faces in ((0.0, 1), (math.radians(30.0), 2)):
+        ranges, corners = cast_box([5.0, 0.3], 0.5, yaw)
+        points, valid = points_of(ranges, xp=xp)
+        if xp is jnp:
+            points = points.astype(jnp.float32)
+        cluster = T.scan_clusters(points, valid)[0]
+        a, b, c, d, one, two = map(np.asarray, T.cluster_faces(points, valid, cluster))
+        k = int(np.asarray(cluster)[np.flatnonzero(np.asarray(valid))[0]])
+        assert len({int(x) for x, v in zip(np.asarray(cluster), np.asarray(valid)) if v}) == 1
+        assert one[k] and two[k] == (faces == 2)
+        ends = [a[k], b[k]] + ([c[k], d[k]] if faces == 2 else [])
+        tol = 1e-9 if xp is np else 1e-5
+        assert max(distance_to_edges(e, corners) for e in ends) < tol
+        if faces == 2:
+            nearest_corner = corners[np.argmin(np.linalg.norm(corners, axis=1))]
+            assert np.linalg.norm(b[k] - nearest_corner) < 5.0 * math.radians(1.0) * 1.5
+            np.testing.assert_array_equal(b[k], c[k])
+
+
 def buoy_scans(decisions, velocity, start=(5.0, 1.0), radius=0.4, period=0.5, noise=0.0, seed=0):
     """The returns of a buoy drifting at ``velocity`` over ``decisions`` decisions."""
     rng = np.random.default_rng(seed)
