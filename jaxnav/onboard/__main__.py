@@ -139,7 +139,7 @@ def selftest(agent, scenario_spec: str | None, vehicle: str | None, track_obstac
 
     def fly(mission, tracking=False):
         auto = Autonomy(agent, vehicle, np.stack([lat, lon], 1), origin=origin, lidar_height_m=sensors.lidar_height_m,
-                        track_obstacles=track_obstacles)
+                        track_obstacles=track_obstacles if tracking else 0)
         result = simulate(auto, mission, waves=waves, raw_beams=lidar_beams)
         summary = {"completed": result["completed"], "collided": result["collided"], "steps": result["steps"],
                    "sim_time_s": round(result["steps"] * auto.dt, 1)}
