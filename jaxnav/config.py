@@ -98,6 +98,7 @@ class TrainConfig:
     obstacle_speed_fraction: float = _field(0.4, "speed of moving obstacles as a share of the vehicle's cruise speed")
     generator_prob: float = _field(0.75, "share of resets drawing a procedural layout instead of a fixed one")
     scan_memory: int | None = _field(None, "agent ticks of returns the scan keeps (null: the vehicle preset's, 2 vessels, 0 ground)")
+    dynamics_spread: float = _field(0.0, "the vehicle's mass, damping and thrust each scaled by U(1-s, 1+s) per fresh layout (0: the model's)")
     # The boat's sensors (NavEnv(sensor_model=True)) and what they look like to the agent.
     sensor_model: bool = _field(False, "train with the boat's sensors: pitched LiDAR (vessels), water rejection, the noise fields below")
     gps_noise: float = _field(0.0, "sensor_model: GPS sigma per axis per decision, share of the LiDAR range (1 m of 15 m: 0.067)")
@@ -161,7 +162,7 @@ class TrainConfig:
                  if isinstance(getattr(self, name), (int, float)) and getattr(self, name) != 0]
         if asked and self.sensor_model is not True:
             problems.append(f"{', '.join(asked)} need sensor_model true")
-        ranges = sensor_fields + [("dropout", 0.0, 0.95), ("generator_prob", 0.0, 1.0),
+        ranges = sensor_fields + [("dropout", 0.0, 0.95), ("generator_prob", 0.0, 1.0), ("dynamics_spread", 0.0, 0.5),
                   ("encounter_prob", 0.0, 1.0), ("obstacle_speed_fraction", 0.0, 0.9), ("reset_fraction", 1e-9, 1.0),
                   ("gamma", 0.0, 1.0), ("tau", 1e-6, 1.0), ("epsilon_start", 0.0, 1.0),
                   ("epsilon_end", 0.0, 1.0), ("epsilon_fraction", 1e-9, 1.0), ("epsilon_decay", 0.0, 1.0),

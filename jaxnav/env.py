@@ -59,6 +59,9 @@ class EnvParams:
     goal_replaces_shaping: float = 0.0  # 1: a decision that reaches a waypoint earns the goal reward alone (Eq. 1)
     max_wind: float = 0.0  # m/s, uniform magnitude and direction per episode
     max_current: float = 0.0  # m/s
+    # The vehicle's mass, damping and thrust each scaled by U(1 - s, 1 + s) per fresh
+    # layout (``vehicles.with_dynamics_scale``); the autonomy stack keeps the model's numbers.
+    dynamics_spread: float = 0.0
     ask_always: float = 1.0  # 1: the agent commands at every decision; 0: only when the gate is open
     generator_prob: float = 0.75  # share of resets drawing a procedural layout (else a built-in)
     # The sensor model (``NavEnv(sensor_model=True)``): white noise on each GPS fix (m per
@@ -170,13 +173,17 @@ class NavEnv:
     ``Environment.waves``); False: a level, ideal plane and the true pose (the paper's sim);
     scan_memory: decisions whose returns the scan keeps (``autonomy.recall``), motion-
     compensated by odometry (the true displacement, the compass heading); 0: none; None:
-    the vehicle preset's (2 for the vessels, 0 for the ground robot).
+    the vehicle preset's (2 for the vessels, 0 for the ground robot);
+    random_dynamics: each fresh layout scales the vehicle's mass, damping and thrust within
+    ``EnvParams.dynamics_spread`` (``vehicles.with_dynamics_scale``); False: the model's own
+    numbers, and a program without the scaling.
     """
 
     def __init__(self, vehicle: str = "agv", num_beams: int = AGENT_BEAMS, agent_period_steps: int = 5,
                  num_legs: int = 4, slots_per_leg: int = 2, law: str = ILOS, builtins=None, max_circles: int = 16,
                  max_segments: int = 40, max_waypoints: int = 10, scan_history: int = 0, sensor_model: bool = False,
-                 scan_memory: int | None = None):
+                 scan_memory: int | None = None, random_dynamics: bool = False):
+        self.random_dynamics = bool(random_dynamics)
         if int(scan_history) < 0:
             raise ValueError(f"scan_history must be >= 0, got {scan_history}")
         self.scan_history = int(scan_history)
@@ -261,7 +268,8 @@ class NavEnv:
     def random_layout(self, key, params: EnvParams):
         """-> (world, path, env, start position, start heading) of one fresh layout: a
         procedural one with probability ``generator_prob``, else a built-in; random wind
-        and current up to ``max_wind`` and ``max_current`` on top of its own."""
+        and current up to ``max_wind`` and ``max_current`` on top of its own, and the
+        vehicle's dynamics scaled within ``dynamics_spread``."""
         k_gen, k_pick, k_which, k_wind, k_wdir, k_cur, k_cdir = jax.random.split(key, 7)
         lay = G.generate(k_gen, params.generator, self.num_legs, self.slots_per_leg, self.max_circles,
                          self.max_segments)
@@ -279,6 +287,9 @@ class NavEnv:
         wind = env.wind + _random_vector(k_wind, k_wdir, params.max_wind)
         current = env.current + _random_vector(k_cur, k_cdir, params.max_current)
         env = env._replace(wind=wind, current=current)
+        if self.random_dynamics:
+            env = env._replace(dynamics_scale=1.0 + params.dynamics_spread * jax.random.uniform(
+                jax.random.fold_in(key, 2), (3,), minval=-1.0, maxval=1.0))
         if self.sensor_model:
             world, env = self._random_sea(jax.random.fold_in(key, 1), params, world, env)
         return world, path, env, pos, heading

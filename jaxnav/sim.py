@@ -31,6 +31,10 @@ class Environment(NamedTuple):
     wind: object
     current: object
     waves: lidar.Waves = lidar.calm()
+    # (3,) multipliers of the true vehicle's mass, damping and thrust over the model the
+    # autonomy stack is tuned on (``vehicles.with_dynamics_scale``); None: the model itself
+    # (a program without the multiplications, bit for bit the one before they existed).
+    dynamics_scale: object = None
 
 
 def speed_over_ground(kind, state: vehicles.VehicleState, current, xp):
@@ -68,7 +72,9 @@ def sim_step(kind: str, params: VehicleParams, state: SimState, path: Path, env:
         start, end = active_leg(path, auto.guidance.leg, xp)
         xte = xp.abs(leg_geometry(start, end, pose[:2], xp)[1])
     command, auto, desired = materialize((command, auto, desired), xp)
-    vehicle = materialize(vehicles.step(kind, params.dynamics, state.vehicle, command, env.wind, env.current, dt), xp)
+    dynamics = params.dynamics if env.dynamics_scale is None else vehicles.with_dynamics_scale(
+        kind, params.dynamics, env.dynamics_scale)
+    vehicle = materialize(vehicles.step(kind, dynamics, state.vehicle, command, env.wind, env.current, dt), xp)
     world = advance(state.world, dt)
     half_length = params.dynamics.half_length if kind == vehicles.VESSEL else 0.0
     gap = footprint_clearance(world, vehicle.pose, half_length, xp)

@@ -14,8 +14,9 @@ with Wilson 95 % intervals, the timeout rate and the mean |XTE|:
   lake's buoys and smaller); drifting obstacles (every circle at 40 % of cruise speed in
   a random direction); crossing, head-on and overtaking encounters (every obstacle, any
   shape, that can be timed to meet the vehicle on its leg at 40 % of cruise speed after
-  at most two LiDAR ranges of travel; ``generator``); on the water,
-  wind up to 10 m/s plus current up to 0.5 m/s;
+  at most two LiDAR ranges of travel; ``generator``); static layouts with the vehicle's
+  mass, damping and thrust each off the model by up to 20 % (the autonomy stack keeps
+  the model's numbers); on the water, wind up to 10 m/s plus current up to 0.5 m/s;
 - scenario conditions: a long mission (a built-in looped three times) and each built-in
   mission, randomised with the domain's default disturbances (``disturb``);
 - on the water, the boat's sensors (the sensor-model issue's targets, ``SEA_STATE``):
@@ -50,6 +51,8 @@ SUITE_SIZES = (16, 40, 20)
 BREAM_SEA = Sensors(lidar_height_m=0.3, gps_noise_std_m=1.0, compass_noise_std_deg=2.0, waves=(2.0, 1.5, 2.5))
 BREAM_BUOY_HEIGHT_M = 0.35
 WAMV_SENSORS = Sensors(gps_noise_std_m=1.5, compass_noise_std_deg=2.0)
+# The moving-obstacle issue's "mass, damping, thrust within about +-20 %".
+DYNAMICS_SPREAD = 0.2
 
 
 def sea_state_conditions() -> list:
@@ -132,6 +135,8 @@ def conditions(domain: str) -> list:
         procedural("head_on", f"obstacles come head-on at {moving:.2f} m/s", encounter(head_on_prob=1.0)),
         procedural("overtaking", f"obstacles moving ahead at {moving:.2f} m/s, overtaken",
                    encounter(overtaking_prob=1.0)),
+        procedural("dynamics", f"static, the vehicle's mass, damping and thrust each x U({1 - DYNAMICS_SPREAD:g}, "
+                   f"{1 + DYNAMICS_SPREAD:g})", dynamics_spread=DYNAMICS_SPREAD),
     ]
     if domain == "asv":
         rows.append(procedural("wind_current", "static, wind up to 10 m/s and current up to 0.5 m/s",

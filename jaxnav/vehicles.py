@@ -69,6 +69,9 @@ class VesselParams(NamedTuple):
     # its width, so a vessel passing an obstacle abeam "collided" at twice the real gap.
     radius: float  # m, half the beam
     half_length: float = 0.0  # m
+    # Force delivered per newton commanded (and of each limit): 1 is the model's thrusters;
+    # domain randomisation (``with_dynamics_scale``) draws others.
+    thrust_gain: float = 1.0
 
 
 # WAM-V 16 numbers of the Virtual RobotX Gazebo-classic plugin (DESIGN.md). Added mass is
@@ -193,7 +196,7 @@ def mass_matrix(params: VesselParams, xp=np):
 def thrust_forces(params: VesselParams, command, xp=None):
     """Saturated thrusts (T_left, T_right) -> generalised force tau (3,) = (X, Y, N)."""
     xp = xp or namespace(command)
-    thrust = xp.clip(command, -params.max_reverse_thrust, params.max_thrust)
+    thrust = params.thrust_gain * xp.clip(command, -params.max_reverse_thrust, params.max_thrust)
     surge = thrust[0] + thrust[1]
     # Yaw moment N = x F_y - y F_x with the left thruster at +y: right-minus-left turns CCW.
     yaw = params.thruster_y * (thrust[1] - thrust[0])
@@ -274,6 +277,31 @@ def ground_velocity(state: VehicleState, current_enu, xp=None):
     c, s = xp.cos(state.pose[2]), xp.sin(state.pose[2])
     u, v = state.velocity[0], state.velocity[1]
     return xp.stack([c * u - s * v + current_enu[0], s * u + c * v + current_enu[1]])
+
+
+def with_dynamics_scale(kind: str, params, scale):
+    """The vehicle's numbers with its mass, damping and thrust each scaled: ``scale`` (3,)
+    = (mass, damping, thrust) multipliers, 1 the model itself (domain randomisation, the
+    moving-obstacle issue's +-20 %; what the autonomy stack's own numbers, tuned on the
+    model, do not know).
+
+    Vessel: mass, inertia and added mass x mass; linear and quadratic damping x damping;
+    the force per newton commanded (and so each thruster's limit) x thrust. Ground robot
+    (its speeds are commanded, so it has no damping to scale): the motor lags' time
+    constants x mass, the acceleration limits x thrust / mass.
+    """
+    mass, damping, thrust = scale[0], scale[1], scale[2]
+    if kind == DIFF_DRIVE:
+        return params._replace(tau_speed=params.tau_speed * mass, tau_yaw=params.tau_yaw * mass,
+                               max_accel=params.max_accel * thrust / mass,
+                               max_yaw_accel=params.max_yaw_accel * thrust / mass)
+    if kind == VESSEL:
+        return params._replace(mass=params.mass * mass, inertia_z=params.inertia_z * mass,
+                               added_mass=tuple(a * mass for a in params.added_mass),
+                               damping_linear=tuple(d * damping for d in params.damping_linear),
+                               damping_quadratic=tuple(d * damping for d in params.damping_quadratic),
+                               thrust_gain=params.thrust_gain * thrust)
+    raise ValueError(f"unknown vehicle kind {kind!r}")
 
 
 def step(kind: str, params, state: VehicleState, command, wind_enu, current_enu, dt) -> VehicleState:

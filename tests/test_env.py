@@ -2,6 +2,7 @@
 collisions, and one scan per decision equal to scanning every control step."""
 
 import functools
+import math
 
 import chex
 import jax
@@ -9,8 +10,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from jaxnav import vehicles as V
 from jaxnav.env import NavEnv
 from jaxnav.scenarios import load_scenario
+from jaxnav.sim import sim_step
 
 ENV = NavEnv("agv")
 PARAMS = ENV.default_params
@@ -360,3 +363,38 @@ def test_fresh_layouts_draw_a_sea_state_and_low_buoys():
     np.testing.assert_allclose(state.sim.world.circle_height, 0.35)
     _, calm = jax.jit(jax.vmap(env.reset, (0, None)))(jax.random.split(jax.random.key(4), 8), env.default_params)
     assert float(jnp.abs(calm.env.waves.pitch_amplitude).max()) == 0.0 and float(calm.sim.world.circle_height.min()) > 1e5
+
+
+def test_fresh_layouts_draw_the_vehicles_dynamics_and_the_vehicle_obeys_them():
+    """random_dynamics: each fresh layout draws mass, damping and thrust multipliers
+    uniform within the spread (independent, mean 1); the vehicle then moves as the
+    scaled model does, the layout and the first scan staying the same. Without it the
+    state holds no scale (the paper's sim, its program unchanged)."""
+    env = NavEnv("bream", builtins=[], random_dynamics=True)
+    params = env.default_params.replace(dynamics_spread=jnp.float32(0.2))
+    keys = jax.random.split(jax.random.key(5), 2048)
+    obs, state = jax.jit(jax.vmap(env.reset, (0, None)))(keys, params)
+    scale = np.asarray(state.env.dynamics_scale)
+    assert scale.shape == (2048, 3) and scale.min() >= 0.8 and scale.max() <= 1.2
+    np.testing.assert_allclose(scale.mean(0), 1.0, atol=0.01)
+    np.testing.assert_allclose(scale.std(0), 0.4 / math.sqrt(12), rtol=0.08)
+    assert abs(np.corrcoef(scale.T)[0, 1]) < 0.08
+    plain = NavEnv("bream", builtins=[])
+    obs_plain, state_plain = jax.jit(jax.vmap(plain.reset, (0, None)))(keys[:8], plain.default_params)
+    assert state_plain.env.dynamics_scale is None
+    np.testing.assert_array_equal(obs[:8], obs_plain)  # the same layouts and scans
+    # One control step: the env's scale drives the model scaled by hand (the frontseat's
+    # numbers unchanged in both), and differs from the model itself.
+    one = jax.tree.map(lambda x: x[0], state)
+
+    def control_step(vehicle, environment):
+        return jax.jit(lambda s: sim_step(env.kind, vehicle, s, one.path, environment, jnp.int32(2),
+                                          jnp.bool_(False), params.dt)[0].vehicle)(one.sim)
+
+    scaled_by_hand = params.vehicle._replace(dynamics=V.with_dynamics_scale(
+        V.VESSEL, params.vehicle.dynamics, one.env.dynamics_scale))
+    drawn = control_step(params.vehicle, one.env)
+    chex.assert_trees_all_close(drawn, control_step(scaled_by_hand, one.env._replace(dynamics_scale=None)),
+                                rtol=1e-6, atol=1e-7)
+    nominal = control_step(params.vehicle, one.env._replace(dynamics_scale=None))
+    assert np.abs(np.asarray(drawn.velocity - nominal.velocity)).max() > 1e-4

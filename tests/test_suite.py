@@ -8,11 +8,11 @@ from jaxnav import suite
 
 def test_conditions_per_domain_and_the_policy_domain_first():
     agv, asv = suite.conditions("agv"), suite.conditions("asv")
-    assert len(agv) == 13 and len(asv) == 23
-    assert {"static", "drifting", "crossing", "head_on", "overtaking"} <= {c.name for c in agv}
+    assert len(agv) == 14 and len(asv) == 24
+    assert {"static", "drifting", "crossing", "head_on", "overtaking", "dynamics"} <= {c.name for c in agv}
     assert "wind_current" in {c.name for c in asv} and "wind_current" not in {c.name for c in agv}
     rows = suite.select("asv")
-    assert [c.domain for c in rows] == ["asv"] * 23 + ["agv"] * 13
+    assert [c.domain for c in rows] == ["asv"] * 24 + ["agv"] * 14
     picked = suite.select("agv", ["agv:crossing", "wind_current"])
     assert [(c.domain, c.name) for c in picked] == [("agv", "crossing"), ("asv", "wind_current")]
     sea = {c.name: c.scenario for c in asv if c.name.startswith("sea_")}

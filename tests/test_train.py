@@ -36,6 +36,7 @@ TINY_ARGS = ["--num-envs", "8", "--iterations-per-chunk", "5", "--total-steps", 
      "sensors.waves.period_s: must be > 0"),
     (["--total-steps", "10"], "total_steps 10 is not a whole number of chunks"),
     (["--gamma", "2"], "gamma must be in [0.0, 1.0], got 2"),
+    (["--dynamics-spread", "0.7"], "dynamics_spread must be in [0.0, 0.5], got 0.7"),
     (["--hidden", "[0]"], "hidden must be a non-empty tuple of positive layer widths"),
 ])
 def test_train_cli_refuses_bad_input(argv, message, capsys):

@@ -156,3 +156,58 @@ def test_jax_matches_numpy():
     for _ in range(50):
         sj, sn = f(sj), V.vessel_step(V.WAMV, sn, cmd, wind, cur, DT)
     np.testing.assert_allclose(sj.pose, sn.pose, atol=1e-3)
+
+
+def test_dynamics_scale_multiplies_mass_damping_and_thrust_only():
+    s = (1.2, 0.85, 0.9)
+    p = V.with_dynamics_scale(V.VESSEL, V.BREAM, s)
+    assert (p.mass, p.inertia_z) == (V.BREAM.mass * 1.2, V.BREAM.inertia_z * 1.2)
+    assert p.added_mass == tuple(a * 1.2 for a in V.BREAM.added_mass)
+    assert p.damping_linear == tuple(d * 0.85 for d in V.BREAM.damping_linear)
+    assert p.damping_quadratic == tuple(d * 0.85 for d in V.BREAM.damping_quadratic)
+    assert p.thrust_gain == 0.9
+    unchanged = ("x_g", "thruster_x", "thruster_y", "max_thrust", "max_reverse_thrust", "wind_coefficients", "radius",
+                 "half_length")
+    assert all(getattr(p, f) == getattr(V.BREAM, f) for f in unchanged)
+    g = V.with_dynamics_scale(V.DIFF_DRIVE, V.AGV, s)
+    assert (g.tau_speed, g.tau_yaw) == (V.AGV.tau_speed * 1.2, V.AGV.tau_yaw * 1.2)
+    assert g.max_accel == V.AGV.max_accel * 0.9 / 1.2 and g.max_yaw_accel == V.AGV.max_yaw_accel * 0.9 / 1.2
+    assert (g.max_speed, g.max_yaw_rate, g.radius) == (V.AGV.max_speed, V.AGV.max_yaw_rate, V.AGV.radius)
+    with pytest.raises(ValueError, match="unknown vehicle kind"):
+        V.with_dynamics_scale("hovercraft", V.AGV, s)
+
+
+@pytest.mark.parametrize("scale", [(1.0, 1.0, 1.0), (1.2, 0.8, 0.9), (0.8, 1.2, 1.2)])
+def test_scaled_vessel_surge_follows_the_closed_form_first_order_response(scale):
+    # Linear surge damping only, still air: (k_m (m + A11)) u' = k_t T - k_d Xu u, so
+    # u(t) = k_t T / (k_d Xu) (1 - exp(-k_d Xu t / (k_m (m + A11)))). RK4 at 0.05 s: 1e-7 m/s.
+    k_m, k_d, k_t = scale
+    base = V.BREAM._replace(damping_quadratic=(0.0, 0.0, 0.0), wind_coefficients=(0.0, 0.0, 0.0))
+    params = V.with_dynamics_scale(V.VESSEL, base, scale)
+    thrust = 0.5 * base.max_thrust
+    state = V.initial_state(np.zeros(2), 0.0)
+    t = DT * np.arange(1, 41)
+    speeds = []
+    for _ in t:
+        state = V.vessel_step(params, state, np.array([thrust, thrust]), np.zeros(2), np.zeros(2), DT)
+        speeds.append(state.velocity[0])
+    xu, m11 = base.damping_linear[0], base.mass + base.added_mass[0]
+    closed = k_t * 2 * thrust / (k_d * xu) * (1 - np.exp(-k_d * xu * t / (k_m * m11)))
+    np.testing.assert_allclose(speeds, closed, atol=1e-7)
+
+
+def test_scaled_ground_robot_lag_and_acceleration_limit():
+    # Time constants x k_m: the exact first-order response of the slower motor.
+    k_m, k_t = 1.2, 0.9
+    p = V.with_dynamics_scale(V.DIFF_DRIVE, V.AGV._replace(max_accel=100.0, max_yaw_accel=100.0), (k_m, 1.0, k_t))
+    state = V.initial_state(np.zeros(2), 0.0)
+    speeds = []
+    for _ in range(20):
+        state = V.diff_drive_step(p, state, np.array([0.5, 0.0]), DT)
+        speeds.append(state.velocity[0])
+    t = DT * np.arange(1, 21)
+    np.testing.assert_allclose(speeds, 0.5 * (1 - np.exp(-t / (k_m * V.AGV.tau_speed))), atol=1e-12)
+    # The acceleration limit x k_t / k_m caps the first step's rate.
+    p = V.with_dynamics_scale(V.DIFF_DRIVE, V.AGV, (k_m, 1.0, k_t))
+    state = V.diff_drive_step(p, V.initial_state(np.zeros(2), 0.0), np.array([1.0, 0.0]), DT)
+    assert abs(state.velocity[0] - V.AGV.max_accel * k_t / k_m * DT) < 1e-12
