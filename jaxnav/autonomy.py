@@ -94,6 +94,12 @@ class AutonomyParams(NamedTuple):
     # an obstacle being passed leaves the scan while abeam, and the mission leg's LOS then
     # turns the vehicle back across it.
     release_ticks: float = 0.0
+    # A longer release where the obstacle is moving: ``closing_release_ticks`` instead of
+    # ``release_ticks`` once, at a tick with the gate open, the nearest return closed on the
+    # vehicle faster than its own motion explains by more than ``closing_speed`` (m/s;
+    # ``closing_speed_estimate``); held until that release ends. inf: off.
+    closing_speed: float = math.inf
+    closing_release_ticks: float = 0.0
     # Water rejection (the wave-pitched LiDAR): with the IMU's pitch and roll, a return
     # within ``water_tolerance`` of the water's predicted range for its beam reads as no
     # echo; 0 turns it off. attitude_std: the IMU's 1-sigma error (rad) the tolerance allows for.
@@ -109,6 +115,12 @@ class AutonomyState(NamedTuple):
     has_temp: object  # () bool
     active: object  # () bool, agent in command at the last control step
     closed_ticks: object  # () float: agent ticks since the gate was last open (0 while open)
+    # The nearest return at the last agent tick: range m (NO_RETURN_M before the first) and
+    # bearing rad (ENU); seconds since that tick; the closing obstacle latched for the release.
+    nearest_m: object
+    nearest_bearing: object
+    since_tick_s: object
+    closing: object
 
 
 def autonomy_init(position, heading, xp=None) -> AutonomyState:
@@ -123,6 +135,10 @@ def autonomy_init(position, heading, xp=None) -> AutonomyState:
         has_temp=xp.asarray(False),
         active=xp.asarray(False),
         closed_ticks=xp.zeros((), dtype),
+        nearest_m=xp.asarray(NO_RETURN_M, dtype),
+        nearest_bearing=xp.zeros((), dtype),
+        since_tick_s=xp.zeros((), dtype),
+        closing=xp.asarray(False),
     )
 
 
@@ -137,6 +153,29 @@ def temporary_waypoint(position, heading, action, distance, xp=None):
 def temporary_waypoint_geodetic(lat_deg, lon_deg, compass_heading_deg, action, distance):
     """Geodetic twin (paper Eq. 8-10): (lat, lon) of the temporary waypoint."""
     return destination_point(lat_deg, lon_deg, action_bearing(compass_heading_deg, action), distance)
+
+
+# The nearest range before any tick: beyond every LiDAR, so no closing speed is estimated.
+NO_RETURN_M = 1e9
+# Two ticks' nearest returns are one obstacle only within this many radians of each other
+# (ENU bearing): a nearer obstacle coming into view is no closing speed.
+SAME_OBSTACLE_RAD = math.radians(15.0)
+
+
+def closing_speed_estimate(previous_m, previous_bearing, nearest_m, nearest_bearing, elapsed_s, speed, heading,
+                           max_range, xp=None):
+    """How much faster than the vehicle's own motion the nearest return closed between two
+    agent ticks, m/s: (r_prev - r) / elapsed - speed cos(bearing relative to heading). A
+    return on a still obstacle's nearest point closes at exactly the speed's component
+    towards it, so 0 there; an obstacle coming at the vehicle adds its own speed along the
+    line of sight. 0 where either tick saw nothing within ``max_range`` or the two returns
+    lie more than ``SAME_OBSTACLE_RAD`` apart. Bearings ENU rad, ranges m."""
+    xp = xp or namespace(previous_m, nearest_m, speed)
+    relative = wrap_angle(nearest_bearing - heading, xp)
+    rate = (previous_m - nearest_m) / xp.maximum(elapsed_s, 1e-3) - speed * xp.cos(relative)
+    same = xp.abs(wrap_angle(nearest_bearing - previous_bearing, xp)) < SAME_OBSTACLE_RAD
+    seen = (previous_m < max_range) & (nearest_m < max_range) & same
+    return xp.where(seen, rate, 0.0)
 
 
 def gate_open(params: AutonomyParams, ranges, xp=None):
@@ -357,7 +396,17 @@ def control_step(kind: str, params, state: AutonomyState, ranges, position, head
     temp_wp = xp.where(set_now, new_temp, state.temp_waypoint)
     temp_start = xp.where(set_now, position, state.temp_start)
     closed_ticks = xp.where(tick, xp.where(gate, 0.0, state.closed_ticks + 1.0), state.closed_ticks)
-    held = state.has_temp & (closed_ticks <= autonomy.release_ticks)
+    nearest = smallest(ranges)
+    beams = ranges.shape[-1]  # ``lidar.beam_angles``' sector centre of the nearest beam:
+    nearest_bearing = heading - autonomy.fov / 2.0 + (ranges.argmin() + 0.5) * (autonomy.fov / beams)
+    since = state.since_tick_s + dt
+    fast = closing_speed_estimate(state.nearest_m, state.nearest_bearing, nearest, nearest_bearing, since, speed,
+                                  heading, autonomy.max_range, xp) > autonomy.closing_speed
+    # Latched at open-gate ticks, kept through the (longer) release, cleared after it.
+    closing = xp.where(tick, xp.where(gate, state.closing | fast,
+                                      state.closing & (closed_ticks <= autonomy.closing_release_ticks)), state.closing)
+    release = xp.where(closing, autonomy.closing_release_ticks, autonomy.release_ticks)
+    held = state.has_temp & (closed_ticks <= release)
     has_temp = xp.where(tick, gate | held, state.has_temp)
     active = has_temp
 
@@ -366,5 +415,8 @@ def control_step(kind: str, params, state: AutonomyState, ranges, position, head
     psi_temp = los_heading(temp_start, temp_wp, position, autonomy.temp_lookahead, xp)
     desired = xp.where(active, psi_temp, psi_mission)
     command, fs = frontseat_step(kind, params.frontseat, state.frontseat, desired, heading, speed, dt, active, xp=xp)
-    new_state = AutonomyState(guidance, fs, temp_start, temp_wp, has_temp, active, closed_ticks)
+    new_state = AutonomyState(guidance, fs, temp_start, temp_wp, has_temp, active, closed_ticks,
+                              xp.where(tick, nearest, state.nearest_m),
+                              xp.where(tick, nearest_bearing, state.nearest_bearing),
+                              xp.where(tick, 0.0, since), closing)
     return command, new_state, (desired, xp.abs(y_e), active)

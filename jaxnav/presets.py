@@ -93,8 +93,12 @@ AGV = VehiclePreset(name="agv", kind=V.DIFF_DRIVE, params=VehicleParams(
     # 3 seeds (the triangle leaves the 120 deg scan while abeam, the leg's LOS turns the
     # robot back into its corner); with it, 0 collisions in 39 checkpoints x 4 missions.
     # The vessels keep 0: they did not collide without it and their XTE grew with it.
+    # Where the nearest return closed 0.2 m/s (0.4 cruise) faster than the robot's own motion
+    # explains, 3 ticks instead: the default agent's head-on collisions 110 -> 7 of 1,000,
+    # static layouts' XTE unchanged (README, "A release for obstacles that close"). The
+    # vessels keep it off: on the WAM-V it cut crossing 541 -> 286 but raised the XTE.
     autonomy=AutonomyParams(safety_threshold=1.25, waypoint_distance=2.0, max_range=3.0, temp_lookahead=0.8,
-                            release_ticks=1.0),
+                            release_ticks=1.0, closing_speed=0.2, closing_release_ticks=3.0),
 ))
 
 _W = V.WAMV

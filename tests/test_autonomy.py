@@ -186,3 +186,82 @@ def test_scan_memory_moves_remembered_returns_with_the_vehicle():
     for _ in range(2):
         memory = autonomy.remember(memory, clear, position, heading, fov, max_range)
     np.testing.assert_array_equal(autonomy.recall(memory, clear, position, heading, fov, max_range), clear)
+
+
+def test_the_closing_speed_is_what_the_vehicles_own_motion_does_not_explain():
+    # A still point 1.2 m away at 30 deg off the bow, the vehicle at 0.5 m/s for 0.5 s:
+    # the range shrinks by 0.5 x 0.5 x cos 30 deg (to first order), so nothing is left;
+    # the same point coming at the vehicle at 0.3 m/s adds 0.3 m/s.
+    heading, bearing, speed, dt = 0.4, 0.4 + math.radians(30.0), 0.5, 0.5
+    own = speed * dt * math.cos(math.radians(30.0))
+    estimate = lambda prev, now, b_prev=bearing: autonomy.closing_speed_estimate(prev, b_prev, now, bearing, dt, speed,
+                                                                                 heading, 3.0, np)
+    assert abs(estimate(1.2 + own, 1.2)) < 1e-12
+    assert abs(estimate(1.2 + own + 0.3 * dt, 1.2) - 0.3) < 1e-12
+    # The same geometry cast exactly: a point target (tiny circle) at 30 deg, the vehicle
+    # driven 0.25 m along its heading: the closing speed is the second-order remainder only.
+    target = np.array([1.2 * math.cos(bearing), 1.2 * math.sin(bearing)])
+    moved = speed * dt * np.array([math.cos(heading), math.sin(heading)])
+    before, after = 1.2, float(np.linalg.norm(target - moved))
+    b_after = math.atan2(*(target - moved)[::-1])
+    rate = autonomy.closing_speed_estimate(before, bearing, after, b_after, dt, speed, heading, 3.0, np)
+    assert abs(rate) < 0.03  # (1 - cos) terms of a 6 deg bearing change
+    # Nothing seen at either tick, or two returns 20 deg apart (another obstacle): no estimate.
+    assert estimate(1e9, 1.2) == 0.0 and estimate(1.5, 3.0) == 0.0
+    assert estimate(1.9, 1.2, bearing + math.radians(20.0)) == 0.0
+
+
+def _ticks(params, scans, speed=0.5):
+    """Agent ticks (every control step a tick) on the given clean scans (24,), the vehicle
+    still at the origin heading east: -> list of (has_temp, closing) after each."""
+    path = Path(points=np.array([[0.0, 0.0], [20.0, 0.0]]), count=np.int32(2))
+    state, out = autonomy.autonomy_init(np.zeros(2), 0.0), []
+    for ranges in scans:
+        _, state, _ = autonomy.control_step(presets.AGV.kind, params, state, ranges, np.zeros(2), 0.0, speed, path, 0,
+                                            True, 0.5)
+        out.append((bool(state.has_temp), bool(state.closing)))
+    return out
+
+
+def _scan(centre_range):
+    ranges = np.full(24, 3.0)
+    ranges[12] = centre_range
+    return ranges
+
+
+def test_an_obstacle_closing_holds_the_waypoint_for_the_closing_release():
+    """The ground robot's preset: release 1 tick, 3 for an obstacle closing 0.2 m/s faster
+    than the robot's own motion. Ticks 0.5 s apart, the robot reports 0.5 m/s."""
+    params = presets.AGV.params
+    assert params.autonomy.closing_speed == 0.2 and params.autonomy.closing_release_ticks == 3.0
+    far = np.full(24, 3.0)
+    # Dead ahead, closing 0.5 m/s faster than the robot (1.0 m/s over 0.5 s: 0.5 m a tick),
+    # then out of view: the waypoint is kept for 3 ticks, then handed back.
+    coming = _ticks(params, [_scan(1.2), _scan(0.7)] + [far] * 5)
+    assert coming[1] == (True, True)
+    assert [held for held, _ in coming[2:]] == [True, True, True, False, False]
+    assert not coming[-1][1]  # cleared after its release
+    # A still obstacle (closing at the robot's own 0.25 m a tick): the usual 1 tick.
+    still = _ticks(params, [_scan(1.2), _scan(0.95)] + [far] * 5)
+    assert not any(closing for _, closing in still)
+    assert [held for held, _ in still[2:]] == [True, False, False, False, False]
+    # inf (the vessels' presets): never latched.
+    vessel_like = params._replace(autonomy=params.autonomy._replace(closing_speed=math.inf))
+    assert not any(closing for _, closing in _ticks(vessel_like, [_scan(1.2), _scan(0.2)] + [far] * 3))
+    assert math.isinf(presets.get_preset("wamv").params.autonomy.closing_speed)
+
+
+def test_the_closing_release_is_the_same_under_jax():
+    import jax
+    import jax.numpy as jnp
+
+    params = presets.AGV.params
+    path = Path(points=jnp.array([[0.0, 0.0], [20.0, 0.0]]), count=jnp.int32(2))
+    step = jax.jit(lambda s, r: autonomy.control_step(presets.AGV.kind, params, s, r, jnp.zeros(2), 0.0, 0.5, path, 0,
+                                                      True, 0.5)[1])
+    state = autonomy.autonomy_init(jnp.zeros(2), 0.0)
+    held = []
+    for ranges in [_scan(1.2), _scan(0.7)] + [np.full(24, 3.0)] * 5:
+        state = step(state, jnp.asarray(ranges, jnp.float32))
+        held.append(bool(state.has_temp))
+    assert held == [True, True, True, True, True, False, False]

@@ -115,3 +115,26 @@ def test_the_fused_geodesy_is_geo_exactly():
         angle = float(angle)
         assert FusedGeodesy.compass_to_yaw(angle % 360.0) == geo.compass_to_yaw(angle % 360.0, xp=_scalar)
         assert FusedGeodesy.yaw_to_compass(math.radians(angle)) == geo.yaw_to_compass(math.radians(angle), xp=_scalar)
+
+
+def test_the_fused_closing_release_is_the_shared_one(tmp_path):
+    """A box-free head-on approach: the ground robot drives east at 0.5 m/s along its leg,
+    an obstacle comes at it along the leg at 0.4 m/s (returns on a 20-beam arc ahead),
+    then leaves the view. The closing release latches, both stacks the same."""
+    agent = Agent(_policy(tmp_path / "p.npz", False, scan_history=0))
+    mission = [geo.enu_to_geodetic(e, n, *ORIGIN) for e, n in [(0.0, 0.0), (30.0, 0.0)]]
+    stacks = [Autonomy(agent, "agv", mission, origin=ORIGIN, fused=fused) for fused in (True, False)]
+    angles = -math.pi + np.arange(360) * math.pi / 180
+    latched = 0
+    for k in range(80):
+        t, east = 0.1 * k, 0.05 * k
+        gap = 2.6 - 0.09 * k  # 0.5 m/s of the robot plus 0.4 of the obstacle, 0.1 s a step
+        ranges = np.full(360, np.inf)
+        if 0.3 < gap < 2.6 and k < 25:
+            ranges[np.abs(angles) < math.radians(10)] = gap
+        lat, lon = geo.enu_to_geodetic(east, 0.0, *ORIGIN)
+        fast, shared = (stack.step(t, lat, lon, 90.0, 0.5, ranges, -math.pi, math.pi / 180) for stack in stacks)
+        assert fast == shared, (t, fast, shared)
+        assert stacks[0].state == stacks[1].state
+        latched += bool(stacks[0].state.closing)
+    assert latched >= 5

@@ -27,8 +27,9 @@ import math
 import numpy as np
 
 from .. import _scalar, geo
-from ..autonomy import (ACTION_OFFSETS_RAD, DISTANCE_SCALE, OBS_HEADER, AutonomyState, autonomy_init,
-                        build_observation, control_step, objective_waypoint, observation_size)
+from ..autonomy import (ACTION_OFFSETS_RAD, DISTANCE_SCALE, NO_RETURN_M, OBS_HEADER, SAME_OBSTACLE_RAD,
+                        AutonomyState, autonomy_init, build_observation, control_step, objective_waypoint,
+                        observation_size)
 from ..geo import EARTH_RADIUS_M
 from ..ilos import ILOS, LAWS, LOS, WORLD_ILOS, GuidanceState, Path
 from ..pid import FrontseatState, PIDState
@@ -82,6 +83,8 @@ class FusedControl:
         self.kind, self.law, self.dt = kind, law, float(dt)
         self.threshold, self.distance = a.safety_threshold, a.waypoint_distance
         self.release, self.temp_lookahead = a.release_ticks, a.temp_lookahead
+        self.closing_speed, self.closing_release = a.closing_speed, a.closing_release_ticks
+        self.fov, self.max_range = a.fov, a.max_range
         self.lookahead, self.lookahead_min, self.decay = g.lookahead, g.lookahead_min, g.lookahead_decay
         self.kappa, self.gamma, self.switch_radius = g.kappa, g.gamma, g.switch_radius
         self.max_integral, self.max_sideslip, self.band = g.max_integral, g.max_sideslip, g.integral_band
@@ -111,6 +114,7 @@ class FusedControl:
         self.s_integral, self.s_prev, self.s_out = 0.0, 0.0, 0.0
         self.start_x, self.start_y, self.temp_x, self.temp_y = x, y, x, y
         self.has_temp, self.active, self.closed = False, False, 0.0
+        self.nearest, self.nearest_bearing, self.since_tick, self.closing = NO_RETURN_M, 0.0, 0.0, False
         self.started = True
 
     def objective(self):
@@ -125,7 +129,8 @@ class FusedControl:
         frontseat = FrontseatState(PIDState(self.h_integral, self.h_prev, self.h_out),
                                    PIDState(self.s_integral, self.s_prev, self.s_out))
         return AutonomyState(guidance, frontseat, Vec2(self.start_x, self.start_y), Vec2(self.temp_x, self.temp_y),
-                             self.has_temp, self.active, self.closed)
+                             self.has_temp, self.active, self.closed, self.nearest, self.nearest_bearing,
+                             self.since_tick, self.closing)
 
     def _guidance(self, x, y, integrate):
         """``ilos.guidance_step`` -> (psi_d rad, y_e m); the state advanced in place."""
@@ -184,6 +189,7 @@ class FusedControl:
     def step(self, ranges, closest: float, position, heading: float, speed: float, action: int, tick: bool):
         x, y = position
         gate = closest <= self.threshold
+        self.since_tick += self.dt
         if tick:
             if gate:
                 bearing = heading + ACTION_OFFSETS_RAD[action]
@@ -192,7 +198,21 @@ class FusedControl:
                 self.closed = 0.0
             else:
                 self.closed = self.closed + 1.0
-            self.has_temp = gate or (self.has_temp and self.closed <= self.release)
+            # ``autonomy.closing_speed_estimate`` and the closing release
+            nearest = float(closest)
+            nearest_bearing = heading - 0.5 * self.fov + (int(ranges.argmin()) + 0.5) * (self.fov / len(ranges))
+            rate = 0.0
+            if (self.nearest < self.max_range and nearest < self.max_range
+                    and abs(_wrap(nearest_bearing - self.nearest_bearing)) < SAME_OBSTACLE_RAD):
+                rate = ((self.nearest - nearest) / max(self.since_tick, 1e-3)
+                        - speed * _cos(_wrap(nearest_bearing - heading)))
+            if gate:
+                self.closing = self.closing or rate > self.closing_speed
+            else:
+                self.closing = self.closing and self.closed <= self.closing_release
+            self.nearest, self.nearest_bearing, self.since_tick = nearest, nearest_bearing, 0.0
+            release = self.closing_release if self.closing else self.release
+            self.has_temp = gate or (self.has_temp and self.closed <= release)
         active = self.active = self.has_temp
         psi_mission, y_e = self._guidance(x, y, not active)
         if active:  # ``ilos.los_heading`` along (start -> temporary waypoint)
