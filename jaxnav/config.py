@@ -98,6 +98,7 @@ class TrainConfig:
     obstacle_speed_fraction: float = _field(0.4, "speed of moving obstacles as a share of the vehicle's cruise speed")
     generator_prob: float = _field(0.75, "share of resets drawing a procedural layout instead of a fixed one")
     scan_memory: int | None = _field(None, "agent ticks of returns the scan keeps (null: the vehicle preset's, 2 vessels, 0 ground)")
+    closing_release: bool = _field(False, "train with Algorithm 1's longer release for closing obstacles (evaluation and the vehicle always use the preset's)")
     dynamics_spread: float = _field(0.0, "the vehicle's mass, damping and thrust each scaled by U(1-s, 1+s) per fresh layout (0: the model's)")
     # The boat's sensors (NavEnv(sensor_model=True)) and what they look like to the agent.
     sensor_model: bool = _field(False, "train with the boat's sensors: pitched LiDAR (vessels), water rejection, the noise fields below")

@@ -312,6 +312,18 @@ def with_sensor_model(params, config: TrainConfig):
         max_roll_amplitude=f(math.radians(config.max_roll_deg)), low_obstacle_prob=f(config.low_obstacle_prob))
 
 
+def with_release(params, config: TrainConfig):
+    """The env's params without Algorithm 1's closing release unless ``closing_release``:
+    trained with it (ground robot, seed 0), the default config's agent collided in 12-19 %
+    of its last training episodes against 1-4 %, and did worse on the suite
+    (``benchmarks/results/release``); the release is a runtime rule around the agent, used
+    by evaluation and the vehicle as the preset sets it."""
+    if config.closing_release:
+        return params
+    autonomy = params.vehicle.autonomy._replace(closing_speed=jnp.asarray(math.inf, jnp.float32))
+    return params.replace(vehicle=params.vehicle._replace(autonomy=autonomy))
+
+
 class Trainer:
     """Builds the env, network, optimiser, buffer and the jitted chunk of one config."""
 
@@ -332,9 +344,10 @@ class Trainer:
                                       dynamics_spread=float(config.dynamics_spread),
                                       goal_replaces_shaping=1.0 if config.goal_replaces_shaping else 0.0)
         if isinstance(self.env, MixedEnv):
-            self.env_params = tuple(with_sensor_model(with_moving_obstacles(p, config), config) for p in params)
+            self.env_params = tuple(with_release(with_sensor_model(with_moving_obstacles(p, config), config), config)
+                                    for p in params)
         else:
-            self.env_params = with_sensor_model(with_moving_obstacles(params, config), config)
+            self.env_params = with_release(with_sensor_model(with_moving_obstacles(params, config), config), config)
         self.network = make_network(config)
         self.optimizer = make_optimizer(config)
         self.obs_size = self.env.observation_size

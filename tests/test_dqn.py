@@ -216,6 +216,21 @@ def test_moving_obstacles_in_training_follow_the_config_per_vehicle():
         assert gen.min_radius == params.generator.min_radius  # the rest of the layout is the vehicle's
 
 
+def test_training_runs_without_the_closing_release_unless_asked():
+    import math
+
+    from jaxnav.config import preset
+    from jaxnav.dqn import with_release
+    from jaxnav.env import NavEnv
+
+    params = NavEnv("agv", builtins=[]).default_params
+    assert abs(float(params.vehicle.autonomy.closing_speed) - 0.2) < 1e-7  # the preset's, as evaluation runs it
+    trained = with_release(params, preset("fast"))
+    assert math.isinf(float(trained.vehicle.autonomy.closing_speed))
+    assert trained.vehicle.autonomy.release_ticks == params.vehicle.autonomy.release_ticks
+    assert with_release(params, preset("fast", closing_release=True)) is params
+
+
 def test_the_sensor_randomisation_follows_the_config_per_vehicle():
     import math
 

@@ -1,9 +1,9 @@
-"""Print the dynamics-randomisation table of the README from this folder's suite JSON files.
+"""Print a suite table of the README from a folder's suite JSON files (this one by default).
 
-    python benchmarks/results/dynamics/summary.py [NAME ...]
+    python benchmarks/results/dynamics/summary.py [--dir benchmarks/results/release] [NAME ...]
 
-One column per run (NAME.json, default: every JSON here but the *.train.json); rows are
-the first run's conditions; each cell: collisions of the episodes (Wilson 95 %) / mean XTE m.
+One column per run (NAME.json, default: every suite JSON there); rows are the first run's
+conditions; each cell: collisions of the episodes (Wilson 95 %) / mean XTE m.
 """
 
 import glob
@@ -14,10 +14,18 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
+def _is_suite(data) -> bool:
+    return isinstance(data, dict) and bool(data.get("rows")) and "domain" in data["rows"][0]
+
+
 def main():
-    names = sys.argv[1:] or sorted(os.path.basename(p)[:-5] for p in glob.glob(os.path.join(HERE, "*.json"))
-                                   if not p.endswith(".train.json"))
-    runs = {n: {f"{r['domain']}:{r['condition']}": r for r in json.load(open(os.path.join(HERE, n + ".json")))["rows"]}
+    args = sys.argv[1:]
+    folder = HERE
+    if args[:1] == ["--dir"]:
+        folder, args = args[1], args[2:]
+    names = args or sorted(os.path.basename(p)[:-5] for p in glob.glob(os.path.join(folder, "*.json"))
+                           if _is_suite(json.load(open(p))))
+    runs = {n: {f"{r['domain']}:{r['condition']}": r for r in json.load(open(os.path.join(folder, n + ".json")))["rows"]}
             for n in names}
     print("| condition | " + " | ".join(names) + " |")
     print("|---" * (len(names) + 1) + "|")
