@@ -41,7 +41,9 @@ class DisturbanceParams(NamedTuple):
     start_jitter: () m; start_heading_jitter: () rad; obstacle_jitter: () m;
     obstacle_speed_jitter, wind_jitter, current_jitter: () m/s;
     seg_group: (S,) int32, the box or polygon each segment slot belongs to (-1: a wall
-    or an empty slot, never moved).
+    or an empty slot, never moved);
+    dynamics_spread: () the vehicle's mass, damping and thrust multipliers' spread; None
+    where the scenario asks for none (its episodes then run the model itself).
     """
 
     start_jitter: object
@@ -51,6 +53,7 @@ class DisturbanceParams(NamedTuple):
     wind_jitter: object
     current_jitter: object
     seg_group: object
+    dynamics_spread: object = None
 
 
 def disturbance_params(scenario: Scenario, max_segments: int, disturbances: Disturbances | None = None):
@@ -61,7 +64,8 @@ def disturbance_params(scenario: Scenario, max_segments: int, disturbances: Dist
         start_jitter=f(d.start_jitter_m), start_heading_jitter=f(math.radians(d.start_heading_jitter_deg)),
         obstacle_jitter=f(d.obstacle_jitter_m), obstacle_speed_jitter=f(d.obstacle_speed_jitter),
         wind_jitter=f(d.wind_jitter), current_jitter=f(d.current_jitter),
-        seg_group=scenario.obstacle_groups(max_segments))
+        seg_group=scenario.obstacle_groups(max_segments),
+        dynamics_spread=f(d.dynamics_spread) if d.dynamics_spread else None)
 
 
 def uniform_disc(key, radius, shape=()):
@@ -79,7 +83,7 @@ def perturb_layout(key, d: DisturbanceParams, world: World, env: Environment, po
     ``obstacle_jitter`` within a disc; moving ones (non-zero velocity) get a velocity
     jitter within ``obstacle_speed_jitter``; walls never move. The start moves within a
     disc, its heading uniformly within +-``start_heading_jitter``; the waves' pitch and roll
-    phases are drawn uniformly.
+    phases are drawn uniformly; with a ``dynamics_spread``, the vehicle's dynamics multipliers.
     """
     keys = jax.random.split(key, 8)
     num_c, num_s = world.circle_radius.shape[-1], world.seg_valid.shape[-1]
@@ -104,6 +108,9 @@ def perturb_layout(key, d: DisturbanceParams, world: World, env: Environment, po
                        current=env.current + uniform_disc(keys[5], d.current_jitter),
                        waves=env.waves._replace(pitch_phase=phases[0].astype(env.waves.period.dtype),
                                                 roll_phase=phases[1].astype(env.waves.period.dtype)))
+    if d.dynamics_spread is not None:
+        scale = 1.0 + d.dynamics_spread * jax.random.uniform(jax.random.fold_in(key, 9), (3,), minval=-1.0, maxval=1.0)
+        env = env._replace(dynamics_scale=scale.astype(env.wind.dtype))
     position = position + uniform_disc(keys[6], d.start_jitter)
     heading = wrap_angle(heading + jax.random.uniform(keys[7], (), minval=-1.0, maxval=1.0) * d.start_heading_jitter,
                          jnp)

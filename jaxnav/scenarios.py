@@ -36,7 +36,7 @@ _SENSOR_KEYS = {"lidar_noise_std_m", "lidar_dropout", "lidar_height_m", "lidar_t
                 "compass_noise_std_deg", "imu_noise_std_deg", "water_rejection", "waves"}
 _WAVE_KEYS = {"pitch_amplitude_deg", "roll_amplitude_deg", "period_s"}
 _DISTURBANCE_KEYS = ("start_jitter_m", "start_heading_jitter_deg", "obstacle_jitter_m", "obstacle_speed_jitter",
-                     "wind_jitter", "current_jitter")
+                     "wind_jitter", "current_jitter", "dynamics_spread")
 
 
 # Padded sizes a scenario is rounded up to (circles, segments, waypoints): the smallest
@@ -98,7 +98,8 @@ class Disturbances:
     uniform +-; obstacle_jitter_m: each obstacle's centre uniform in a disc (a box or
     polygon moves as one); obstacle_speed_jitter: m/s, a vector uniform in a disc added
     to each moving obstacle; wind_jitter, current_jitter: m/s, uniform in a disc, added
-    to the scenario's wind and current.
+    to the scenario's wind and current; dynamics_spread: the vehicle's mass, damping and
+    thrust each x U(1 - s, 1 + s), s < 1 (``vehicles.with_dynamics_scale``).
     """
 
     start_jitter_m: float = 0.0
@@ -107,6 +108,7 @@ class Disturbances:
     obstacle_speed_jitter: float = 0.0
     wind_jitter: float = 0.0
     current_jitter: float = 0.0
+    dynamics_spread: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -369,7 +371,11 @@ def _parse_sensors(raw) -> Sensors:
 def _parse_disturbances(raw) -> Disturbances:
     raw = _block(raw, "disturbances")
     _check_keys(raw, set(_DISTURBANCE_KEYS), "disturbances")
-    return Disturbances(**{k: _number(raw[k], f"disturbances.{k}", non_negative=True) for k in raw})
+    values = {k: _number(raw[k], f"disturbances.{k}", non_negative=True) for k in raw}
+    if values.get("dynamics_spread", 0.0) >= 1.0:
+        raise ScenarioError(f"disturbances.dynamics_spread: must be < 1 (a multiplier 1 - s stays positive), "
+                            f"got {values['dynamics_spread']}")
+    return Disturbances(**values)
 
 
 def parse_scenario(raw: dict[str, Any], source: str = "scenario") -> Scenario:

@@ -95,3 +95,13 @@ def test_uniform_disc_is_uniform_in_area():
     # P(r < 2 q) = q^2 for a uniform disc; binomial sd at 20k draws is under 0.004.
     for q in (0.25, 0.5, 0.75):
         assert abs(np.mean(r < 2 * q) - q * q) < 0.015
+
+
+def test_a_dynamics_spread_draws_each_episodes_vehicle_and_none_leaves_the_model():
+    _, (_, e, _, _) = _draw(dynamics_spread=0.2)
+    scale = np.asarray(e.dynamics_scale)
+    assert scale.shape == (N, 3) and scale.min() >= 0.8 and scale.max() <= 1.2
+    np.testing.assert_allclose(scale.mean(0), 1.0, atol=0.025)
+    assert len(np.unique(scale[:, 0])) == N  # every episode its own
+    _, (_, calm, _, _) = _draw(wind_jitter=1.0)
+    assert calm.dynamics_scale is None  # no multiplication at all: the model's own program

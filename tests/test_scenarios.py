@@ -71,6 +71,7 @@ def with_(**kw):
     (with_(disturbances={"start_jitter": 1.0}), "disturbances: unknown key 'start_jitter'"),
     (with_(disturbances={"wind_jitter": -1.0}), "disturbances.wind_jitter: must be >= 0"),
     (with_(disturbances={"obstacle_jitter_m": True}), "disturbances.obstacle_jitter_m: expected a number"),
+    (with_(disturbances={"dynamics_spread": 1.0}), "disturbances.dynamics_spread: must be < 1"),
     (with_(obstacles=[{"type": "circle", "center": [1, 1], "radius": 1, "height_m": -0.4}]),
      r"obstacles\[0\].height_m: must be > 0"),
     (with_(obstacles=[{"type": "polygon", "points": [[0, 0], [1, 0], [0, 1]], "velocity": [1]}]),
