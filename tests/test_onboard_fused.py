@@ -117,10 +117,11 @@ def test_the_fused_geodesy_is_geo_exactly():
         assert FusedGeodesy.yaw_to_compass(math.radians(angle)) == geo.yaw_to_compass(math.radians(angle), xp=_scalar)
 
 
-def test_the_fused_closing_release_is_the_shared_one(tmp_path):
-    """A box-free head-on approach: the ground robot drives east at 0.5 m/s along its leg,
-    an obstacle comes at it along the leg at 0.4 m/s (returns on a 20-beam arc ahead),
-    then leaves the view. The closing release latches, both stacks the same."""
+@pytest.mark.parametrize("obstacle_speed", [0.4, 0.0])
+def test_the_fused_closing_release_is_the_shared_one(tmp_path, obstacle_speed):
+    """The ground robot drives east at 0.5 m/s along its leg towards an obstacle (returns on
+    a 20-beam arc ahead) that comes at it at 0.4 m/s or stands still, then leaves the view.
+    The closing release latches for the first only, both stacks the same."""
     agent = Agent(_policy(tmp_path / "p.npz", False, scan_history=0))
     mission = [geo.enu_to_geodetic(e, n, *ORIGIN) for e, n in [(0.0, 0.0), (30.0, 0.0)]]
     stacks = [Autonomy(agent, "agv", mission, origin=ORIGIN, fused=fused) for fused in (True, False)]
@@ -128,13 +129,14 @@ def test_the_fused_closing_release_is_the_shared_one(tmp_path):
     latched = 0
     for k in range(80):
         t, east = 0.1 * k, 0.05 * k
-        gap = 2.6 - 0.09 * k  # 0.5 m/s of the robot plus 0.4 of the obstacle, 0.1 s a step
+        gap = 2.6 - (0.05 + 0.1 * obstacle_speed) * k  # the robot's 0.5 m/s plus the obstacle's, 0.1 s a step
         ranges = np.full(360, np.inf)
-        if 0.3 < gap < 2.6 and k < 25:
+        if 0.6 < gap < 2.6:  # then it has passed out of view
             ranges[np.abs(angles) < math.radians(10)] = gap
         lat, lon = geo.enu_to_geodetic(east, 0.0, *ORIGIN)
         fast, shared = (stack.step(t, lat, lon, 90.0, 0.5, ranges, -math.pi, math.pi / 180) for stack in stacks)
         assert fast == shared, (t, fast, shared)
         assert stacks[0].state == stacks[1].state
         latched += bool(stacks[0].state.closing)
-    assert latched >= 5
+    assert latched >= 5 if obstacle_speed else latched == 0
+    assert stacks[0].state.closed_ticks > 0  # the gate did open and close again

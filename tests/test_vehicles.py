@@ -110,15 +110,19 @@ def test_no_blow_up_at_max_thrust_and_wind(name):
     assert np.all(np.abs(state.velocity) < 20.0)
 
 
+def _ground_speeds(params, steps=20):
+    """Surge speeds (steps,) of the ground robot from rest under a 0.5 m/s command."""
+    state, speeds = V.initial_state(np.zeros(2), 0.0), []
+    for _ in range(steps):
+        state = V.diff_drive_step(params, state, np.array([0.5, 0.0]), DT)
+        speeds.append(state.velocity[0])
+    return speeds
+
+
 def test_ground_robot_tracks_commands_with_first_order_lag():
     p = V.AGV._replace(max_accel=100.0, max_yaw_accel=100.0)
-    state = V.initial_state(np.zeros(2), 0.0)
-    speeds = []
-    for _ in range(20):
-        state = V.diff_drive_step(p, state, np.array([0.5, 0.0]), DT)
-        speeds.append(state.velocity[0])
     t = DT * np.arange(1, 21)
-    np.testing.assert_allclose(speeds, 0.5 * (1 - np.exp(-t / p.tau_speed)), atol=1e-12)
+    np.testing.assert_allclose(_ground_speeds(p), 0.5 * (1 - np.exp(-t / p.tau_speed)), atol=1e-12)
     # Acceleration limit caps the rate.
     state = V.diff_drive_step(V.AGV, V.initial_state(np.zeros(2), 0.0), np.array([1.0, 0.0]), DT)
     assert abs(state.velocity[0] - V.AGV.max_accel * DT) < 1e-12
@@ -200,13 +204,8 @@ def test_scaled_ground_robot_lag_and_acceleration_limit():
     # Time constants x k_m: the exact first-order response of the slower motor.
     k_m, k_t = 1.2, 0.9
     p = V.with_dynamics_scale(V.DIFF_DRIVE, V.AGV._replace(max_accel=100.0, max_yaw_accel=100.0), (k_m, 1.0, k_t))
-    state = V.initial_state(np.zeros(2), 0.0)
-    speeds = []
-    for _ in range(20):
-        state = V.diff_drive_step(p, state, np.array([0.5, 0.0]), DT)
-        speeds.append(state.velocity[0])
     t = DT * np.arange(1, 21)
-    np.testing.assert_allclose(speeds, 0.5 * (1 - np.exp(-t / (k_m * V.AGV.tau_speed))), atol=1e-12)
+    np.testing.assert_allclose(_ground_speeds(p), 0.5 * (1 - np.exp(-t / (k_m * V.AGV.tau_speed))), atol=1e-12)
     # The acceleration limit x k_t / k_m caps the first step's rate.
     p = V.with_dynamics_scale(V.DIFF_DRIVE, V.AGV, (k_m, 1.0, k_t))
     state = V.diff_drive_step(p, V.initial_state(np.zeros(2), 0.0), np.array([1.0, 0.0]), DT)
