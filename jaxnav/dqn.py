@@ -332,16 +332,15 @@ class Trainer:
         if len(config.vehicles) > 1:
             self.env = MixedEnv(config.vehicles, agent_period_steps=config.agent_period_steps,
                                 scan_history=config.scan_history, sensor_model=config.sensor_model,
-                                scan_memory=config.scan_memory, random_dynamics=config.dynamics_spread > 0)
+                                scan_memory=config.scan_memory)
         else:
             self.env = VecEnv.make(config.vehicle, agent_period_steps=config.agent_period_steps,
                                    builtins=list(config.scenarios) or None, scan_history=config.scan_history,
-                                   sensor_model=config.sensor_model, scan_memory=config.scan_memory,
-                                   random_dynamics=config.dynamics_spread > 0)
+                                   sensor_model=config.sensor_model, scan_memory=config.scan_memory)
         params = self.env.make_params(ask_always=1.0 if config.ask_always else 0.0,
                                       max_control_steps=config.max_control_steps,
                                       generator_prob=float(config.generator_prob),
-                                      dynamics_spread=float(config.dynamics_spread),
+                                      dynamics_spread=float(config.dynamics_spread) or None,
                                       goal_replaces_shaping=1.0 if config.goal_replaces_shaping else 0.0)
         if isinstance(self.env, MixedEnv):
             self.env_params = tuple(with_release(with_sensor_model(with_moving_obstacles(p, config), config), config)

@@ -61,7 +61,8 @@ class EnvParams:
     max_current: float = 0.0  # m/s
     # The vehicle's mass, damping and thrust each scaled by U(1 - s, 1 + s) per fresh
     # layout (``vehicles.with_dynamics_scale``); the autonomy stack keeps the model's numbers.
-    dynamics_spread: float = 0.0
+    # None: the model itself, and a program without the scaling (bit for bit the one before).
+    dynamics_spread: float | None = None
     ask_always: float = 1.0  # 1: the agent commands at every decision; 0: only when the gate is open
     generator_prob: float = 0.75  # share of resets drawing a procedural layout (else a built-in)
     # The sensor model (``NavEnv(sensor_model=True)``): white noise on each GPS fix (m per
@@ -173,17 +174,13 @@ class NavEnv:
     ``Environment.waves``); False: a level, ideal plane and the true pose (the paper's sim);
     scan_memory: decisions whose returns the scan keeps (``autonomy.recall``), motion-
     compensated by odometry (the true displacement, the compass heading); 0: none; None:
-    the vehicle preset's (2 for the vessels, 0 for the ground robot);
-    random_dynamics: each fresh layout scales the vehicle's mass, damping and thrust within
-    ``EnvParams.dynamics_spread`` (``vehicles.with_dynamics_scale``); False: the model's own
-    numbers, and a program without the scaling.
+    the vehicle preset's (2 for the vessels, 0 for the ground robot).
     """
 
     def __init__(self, vehicle: str = "agv", num_beams: int = AGENT_BEAMS, agent_period_steps: int = 5,
                  num_legs: int = 4, slots_per_leg: int = 2, law: str = ILOS, builtins=None, max_circles: int = 16,
                  max_segments: int = 40, max_waypoints: int = 10, scan_history: int = 0, sensor_model: bool = False,
-                 scan_memory: int | None = None, random_dynamics: bool = False):
-        self.random_dynamics = bool(random_dynamics)
+                 scan_memory: int | None = None):
         if int(scan_history) < 0:
             raise ValueError(f"scan_history must be >= 0, got {scan_history}")
         self.scan_history = int(scan_history)
@@ -287,7 +284,7 @@ class NavEnv:
         wind = env.wind + _random_vector(k_wind, k_wdir, params.max_wind)
         current = env.current + _random_vector(k_cur, k_cdir, params.max_current)
         env = env._replace(wind=wind, current=current)
-        if self.random_dynamics:
+        if params.dynamics_spread is not None:
             env = env._replace(dynamics_scale=1.0 + params.dynamics_spread * jax.random.uniform(
                 jax.random.fold_in(key, 2), (3,), minval=-1.0, maxval=1.0))
         if self.sensor_model:

@@ -192,18 +192,17 @@ class Evaluator:
         self._sized = {}
         self.env, self._run = self._for_sizes(BASE_SIZES)
 
-    def _for_sizes(self, sizes, weights=None, sensor_model=False, random_dynamics=False):
+    def _for_sizes(self, sizes, weights=None, sensor_model=False):
         """-> (env, run) padded to ``sizes`` (circles, segments, waypoints), observing as
         ``weights`` read (the scan history their input width implies), with or without the
-        boat's sensor model and the vehicle's randomised dynamics, built once."""
+        boat's sensor model, built once."""
         history = 0 if weights is None else history_for_width(input_width(weights), self.num_beams)
-        key = (sizes, history, bool(sensor_model), bool(random_dynamics))
+        key = (sizes, history, bool(sensor_model))
         if key not in self._sized:
             circles, segments, waypoints = sizes
             env = NavEnv(self.vehicle, num_beams=self.num_beams, agent_period_steps=self.agent_period_steps,
                          builtins=[], max_circles=circles, max_segments=segments, max_waypoints=waypoints,
-                         scan_history=history, sensor_model=sensor_model, scan_memory=self.scan_memory,
-                         random_dynamics=random_dynamics)
+                         scan_history=history, sensor_model=sensor_model, scan_memory=self.scan_memory)
             self._sized[key] = (env, make_evaluator(
                 VecEnv(env, broadphase_min_envs=BROADPHASE_MIN_EPISODES), self.episodes))
         return self._sized[key]
@@ -290,8 +289,7 @@ class Evaluator:
         policy (``benchmarks/encounter_oracle.py``, ``benchmarks/collision_anatomy.py``):
         the same env, params, key and layouts. ``weights`` {} arms the gate as an agent
         does, without a network (the observation then has no scan history)."""
-        env, run = self._for_sizes(BASE_SIZES if sizes is None else tuple(sizes), weights or None,
-                                   random_dynamics=float(overrides.get("dynamics_spread", 0.0)) > 0)
+        env, run = self._for_sizes(BASE_SIZES if sizes is None else tuple(sizes), weights or None)
         params, decisions = self._params(env, weights, int(max_control_steps), lidar_noise,
                                          generator_prob=1.0, **overrides)
         key = jax.random.key(seed)

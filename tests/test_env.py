@@ -366,11 +366,11 @@ def test_fresh_layouts_draw_a_sea_state_and_low_buoys():
 
 
 def test_fresh_layouts_draw_the_vehicles_dynamics_and_the_vehicle_obeys_them():
-    """random_dynamics: each fresh layout draws mass, damping and thrust multipliers
-    uniform within the spread (independent, mean 1); the vehicle then moves as the
-    scaled model does, the layout and the first scan staying the same. Without it the
-    state holds no scale (the paper's sim, its program unchanged)."""
-    env = NavEnv("bream", builtins=[], random_dynamics=True)
+    """A dynamics spread: each fresh layout draws mass, damping and thrust multipliers
+    uniform within it (independent, mean 1); the vehicle then moves as the scaled model
+    does, the layout and the first scan staying the same. Without one (None, the default)
+    the state holds no scale (the paper's sim, its program unchanged)."""
+    env = NavEnv("bream", builtins=[])
     params = env.default_params.replace(dynamics_spread=jnp.float32(0.2))
     keys = jax.random.split(jax.random.key(5), 2048)
     obs, state = jax.jit(jax.vmap(env.reset, (0, None)))(keys, params)
@@ -379,8 +379,7 @@ def test_fresh_layouts_draw_the_vehicles_dynamics_and_the_vehicle_obeys_them():
     np.testing.assert_allclose(scale.mean(0), 1.0, atol=0.01)
     np.testing.assert_allclose(scale.std(0), 0.4 / math.sqrt(12), rtol=0.08)
     assert abs(np.corrcoef(scale.T)[0, 1]) < 0.08
-    plain = NavEnv("bream", builtins=[])
-    obs_plain, state_plain = jax.jit(jax.vmap(plain.reset, (0, None)))(keys[:8], plain.default_params)
+    obs_plain, state_plain = jax.jit(jax.vmap(env.reset, (0, None)))(keys[:8], env.default_params)
     assert state_plain.env.dynamics_scale is None
     np.testing.assert_array_equal(obs[:8], obs_plain)  # the same layouts and scans
     # One control step: the env's scale drives the model scaled by hand (the frontseat's
