@@ -119,7 +119,10 @@ class TrainConfig:
     # With none colliding, the Wilson 95 % upper bound on the collision rate is 3.7 % at 100.
     eval_episodes: int = _field(100, "randomised episodes per built-in mission in eval.json (0: no evaluation)")
     validate_every: int = _field(2, "chunks between validations on procedural layouts (0: off, export the last)")
-    validation_layouts: int = _field(32, "procedural layouts of each validation (the same every time)")
+    # 256, not 32: 32 layouts (success 1.0 at most checkpoints) let selection pick a checkpoint
+    # that collided on 3.5 % of the suite's static layouts (seed 0); 256 picked ones at 0 % for
+    # seeds 0-2 (README, "Today's default run").
+    validation_layouts: int = _field(256, "procedural layouts of each validation (the same every time)")
     devices: int = _field(0, "devices the env batch is split over (0: all, of every process under jax.distributed)")
 
     @property
