@@ -83,6 +83,12 @@ def return_points(ranges, position, heading, offsets, max_range, xp=None):
     return points, valid
 
 
+def _cluster_slots(cluster, xp) -> int:
+    """Per-cluster array length for beam-ordered cluster ids (B,): under JAX one slot per
+    beam (static shapes); under NumPy only the runs there are."""
+    return cluster.shape[0] if is_traced(xp) else int(cluster[-1]) + 1
+
+
 def scan_clusters(points, valid, xp=None):
     """Runs of neighbouring returns (B, 2) closer than ``CLUSTER_GAP_M``, in beam order:
     each beam's cluster id (B,) int, the clusters' centroids (B, 2) m (indexed by id),
@@ -92,8 +98,7 @@ def scan_clusters(points, valid, xp=None):
     xp = xp or namespace(points, valid)
     joined = valid[1:] & valid[:-1] & (_norm(points[1:] - points[:-1], xp) < CLUSTER_GAP_M)
     cluster = xp.cumsum(xp.concatenate([xp.ones(1, bool), ~joined]).astype(xp.int32)) - 1
-    # Under JAX one slot per beam (static shapes); under NumPy only the runs there are.
-    runs = points.shape[0] if is_traced(xp) else int(cluster[-1]) + 1
+    runs = _cluster_slots(cluster, xp)
     count = _segment_sum(valid.astype(points.dtype), cluster, runs, xp)
     total = _segment_sum(xp.where(valid[:, None], points, 0.0), cluster, runs, xp)
     centroid = total / xp.maximum(count, 1.0)[:, None]
@@ -155,7 +160,7 @@ def cluster_faces(points, valid, cluster, xp=None):
     """
     xp = xp or namespace(points, valid)
     beams = points.shape[0]
-    runs = beams if is_traced(xp) else int(cluster[-1]) + 1
+    runs = _cluster_slots(cluster, xp)
     index = xp.arange(beams)
     first = xp.clip(_segment_extreme(xp.where(valid, index, beams), cluster, runs, xp, smallest=True), 0, beams - 1)
     last = xp.clip(_segment_extreme(xp.where(valid, index, -1), cluster, runs, xp, smallest=False), 0, beams - 1)
