@@ -31,6 +31,7 @@ steps.
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import math
 from typing import NamedTuple, Sequence
@@ -165,6 +166,20 @@ class TrainState:
     # per env: the n-step transitions still open (``Chains``); None for one-step DQN, whose
     # compiled program is then the one it was before n-step returns existed
     chains: object = None
+    # ``overlap`` only: the actors' last chunk, which the learner takes next (``Inflight``,
+    # leading axis = iteration); None otherwise, so that run folders of before still resume
+    inflight: object = None
+
+
+class Inflight(NamedTuple):
+    """What one iteration's actors hand the learner (per seed; stacked over a chunk's
+    iterations under ``overlap``)."""
+
+    rows: dict  # field -> (R, ...) transitions closed at this decision (R = 2N, or 2N n_step)
+    valid: jax.Array  # (R,) bool, the row is a transition
+    any_done: jax.Array  # () bool, an env's episode ended (target_sync "episode")
+    env_steps: jax.Array  # () int32 decisions so far, this iteration's included
+    key: jax.Array  # the iteration's key for its minibatches and dropout
 
 
 class Pending(NamedTuple):
@@ -369,6 +384,12 @@ class Trainer:
             raise ValueError(f"num_envs={config.num_envs} must be divisible by the {count} devices used")
         self.mesh = (jax.make_mesh((count,), ("envs",), axis_types=(jax.sharding.AxisType.Auto,),
                                    devices=devices[:count]) if count > 1 else None)
+        if config.overlap and self.mesh is not None:
+            raise ValueError(f"overlap=true runs on one device, not {count} (set devices=1)")
+        if config.overlap:
+            self._actor_chunk = jax.jit(self._actor_chunk_impl, donate_argnums=1)
+            self._learner_chunk = jax.jit(self._learner_chunk_impl, donate_argnums=1)
+            self._learner_thread = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="jaxnav-learner")
         init = jax.vmap(self._init_one)
         if self.mesh is None:
             self._init = jax.jit(init)
@@ -430,7 +451,8 @@ class Trainer:
                           buffer=R.init(item, self.buffer_capacity), env_state=env_state, obs=obs,
                           episodes=jnp.zeros(self.config.num_envs, jnp.int32), pending=pending, key=k_loop,
                           env_steps=jnp.int32(0), updates=jnp.int32(0),
-                          chains=empty_chains(n, self.config.n_step, self.obs_size) if self.config.n_step > 1 else None)
+                          chains=empty_chains(n, self.config.n_step, self.obs_size) if self.config.n_step > 1 else None,
+                          inflight=self._empty_inflight(obs) if self.config.overlap else None)
 
     def init(self, key) -> TrainState:
         """All seeds' initial states (leading axis = seed) from one key."""
@@ -479,7 +501,9 @@ class Trainer:
 
         return jax.lax.scan(update, learner, (batches, keys[:, 1]))
 
-    def _iteration(self, state: TrainState):
+    def _act_iteration(self, state: TrainState):
+        """The actors' half of an iteration: one decision of every env and the transitions it
+        closes. -> (state with its env fields, key and env_steps advanced, Inflight, metrics)."""
         c = self.config
         key, k_explore, k_random, k_step, k_update = jax.random.split(state.key, 5)
         q, eps, actions = self.act(state, k_explore, k_random)
@@ -498,18 +522,7 @@ class Trainer:
             rows2, valid2, chains = chain_transitions(chains, second, valid[n:], done)
             rows = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), rows1, rows2)
             valid = jnp.concatenate([valid1, valid2])
-        buffer = R.add_masked(state.buffer, rows, valid)
         env_steps = state.env_steps + c.num_envs
-        learn = (env_steps >= max(c.learning_starts, c.batch_size)) & (buffer.size >= c.batch_size)
-        (params, target_params, opt_state, updates), losses = self.learn(
-            buffer, (state.params, state.target_params, state.opt_state, state.updates), k_update, learn)
-        if c.target_sync == "episode":
-            # ROBOTIS copies its one env's target at each episode end. Here any env's end
-            # copies it: with N envs ending episodes N times as often and N gradient steps
-            # per iteration (the paper preset's replay ratio), a copy still comes about
-            # once per episode length of gradient steps, as there.
-            sync = learn & jnp.any(done)
-            target_params = jax.tree.map(lambda t, p: jnp.where(sync, p, t), target_params, params)
         episode = info["episode"]
         success = episode.completed & ~episode.collided
         metrics = {
@@ -517,13 +530,37 @@ class Trainer:
             "successes": jnp.sum(done & success), "collisions": jnp.sum(done & episode.collided),
             "waypoints": jnp.sum(jnp.where(done, episode.waypoints, 0)),
             "length_sum": jnp.sum(jnp.where(done, episode.length, 0)),
-            "loss": jnp.where(learn, jnp.mean(losses), 0.0), "max_q": jnp.mean(jnp.max(q, axis=1)),
-            "epsilon": jnp.mean(eps), "updates_done": learn.astype(jnp.int32) * c.updates_per_iteration,
+            "max_q": jnp.mean(jnp.max(q, axis=1)), "epsilon": jnp.mean(eps),
         }
-        new_state = TrainState(params=params, target_params=target_params, opt_state=opt_state, buffer=buffer,
-                               env_state=env_state, obs=obs, episodes=state.episodes + done.astype(jnp.int32),
-                               pending=pending, key=key, env_steps=env_steps, updates=updates, chains=chains)
-        return new_state, metrics
+        handed = Inflight(rows=rows, valid=valid, any_done=jnp.any(done), env_steps=env_steps, key=k_update)
+        new_state = state.replace(env_state=env_state, obs=obs, episodes=state.episodes + done.astype(jnp.int32),
+                                  pending=pending, key=key, env_steps=env_steps, chains=chains)
+        return new_state, handed, metrics
+
+    def _learn_iteration(self, state: TrainState, handed: Inflight):
+        """The learner's half: the transitions into the replay, then the gradient steps.
+        -> (state with its learner fields and buffer advanced, metrics)."""
+        c = self.config
+        buffer = R.add_masked(state.buffer, handed.rows, handed.valid)
+        learn = (handed.env_steps >= max(c.learning_starts, c.batch_size)) & (buffer.size >= c.batch_size)
+        (params, target_params, opt_state, updates), losses = self.learn(
+            buffer, (state.params, state.target_params, state.opt_state, state.updates), handed.key, learn)
+        if c.target_sync == "episode":
+            # ROBOTIS copies its one env's target at each episode end. Here any env's end
+            # copies it: with N envs ending episodes N times as often and N gradient steps
+            # per iteration (the paper preset's replay ratio), a copy still comes about
+            # once per episode length of gradient steps, as there.
+            sync = learn & handed.any_done
+            target_params = jax.tree.map(lambda t, p: jnp.where(sync, p, t), target_params, params)
+        metrics = {"loss": jnp.where(learn, jnp.mean(losses), 0.0),
+                   "updates_done": learn.astype(jnp.int32) * c.updates_per_iteration}
+        return state.replace(params=params, target_params=target_params, opt_state=opt_state, buffer=buffer,
+                             updates=updates), metrics
+
+    def _iteration(self, state: TrainState):
+        state, handed, metrics = self._act_iteration(state)
+        state, learned = self._learn_iteration(state, handed)
+        return state, {**metrics, **learned}
 
     def _chunk_impl(self, state: TrainState):
         def body(s, _):
@@ -531,18 +568,81 @@ class Trainer:
             return self._constrain(s), m
 
         state, per_iteration = jax.lax.scan(body, self._constrain(state), None, self.config.iterations_per_chunk)
-        summed = {k: per_iteration[k].sum(0) for k in ("episodes", "return_sum", "successes", "collisions",
-                                                        "waypoints", "length_sum", "updates_done")}
-        learned = jnp.maximum((per_iteration["loss"] != 0).sum(0), 1)
-        summed["loss"] = per_iteration["loss"].sum(0) / learned
-        summed["max_q"] = per_iteration["max_q"].mean(0)
-        summed["epsilon"] = per_iteration["epsilon"][-1]
-        return state, summed
+        return state, _chunk_summary(per_iteration)
+
+    # ------------------------------------------------------------------ overlap
+
+    # Under ``overlap`` a chunk is two programs, run side by side: the actors take the
+    # weights the chunk starts with, the learner the transitions of the chunk before.
+    ACTOR_FIELDS = ("env_state", "obs", "episodes", "pending", "key", "env_steps", "chains")
+    LEARNER_FIELDS = ("target_params", "opt_state", "buffer", "updates")
+
+    def _empty_inflight(self, obs):
+        """Inflight of a chunk with no transitions (per seed, leading axis = iteration), so
+        that the first chunk's learner has nothing to learn from."""
+        c = self.config
+        rows = 2 * c.num_envs * c.n_step  # agent_transitions' 2N rows, each chain's n_step
+        zeros = lambda shape, dtype: jnp.zeros((c.iterations_per_chunk,) + shape, dtype)  # noqa: E731
+        d = obs.shape[-1]
+        return Inflight(rows={"obs": zeros((rows, d), jnp.float32), "action": zeros((rows,), jnp.int32),
+                              "reward": zeros((rows,), jnp.float32), "next_obs": zeros((rows, d), jnp.float32),
+                              "discount": zeros((rows,), jnp.float32)},
+                        valid=zeros((rows,), bool), any_done=zeros((), bool), env_steps=zeros((), jnp.int32),
+                        # Learning is off on them (env_steps 0): these keys draw minibatches whose
+                        # steps are discarded, so they need not be the seed's (whose stream then
+                        # stays the sequential trainer's, step for step).
+                        key=jax.random.split(jax.random.key(0), c.iterations_per_chunk))
+
+    def _actor_chunk_impl(self, params, part: TrainState):
+        """part: the state's actor fields (the rest None) -> (them a chunk on, Inflight with
+        leading axes (seed, iteration), per-iteration metrics (iteration, seed))."""
+        def body(s, _):
+            s, handed, m = jax.vmap(self._act_iteration, axis_name=SEED_AXIS)(s)
+            return s, (handed, m)
+
+        part, (handed, per_iteration) = jax.lax.scan(body, part.replace(params=params), None,
+                                                     self.config.iterations_per_chunk)
+        return part.replace(params=None), jax.tree.map(lambda x: jnp.swapaxes(x, 0, 1), handed), per_iteration
+
+    def _learner_chunk_impl(self, params, part: TrainState, inflight: Inflight):
+        """part: the state's learner fields (the rest None); inflight (seed, iteration, ...)
+        -> (them a chunk on, per-iteration metrics (iteration, seed))."""
+        def one_seed(s, handed):
+            return jax.lax.scan(self._learn_iteration, s, handed)
+
+        part, per_seed = jax.vmap(one_seed)(part.replace(params=params), inflight)
+        return part, jax.tree.map(lambda x: jnp.swapaxes(x, 0, 1), per_seed)
+
+    def _run_overlapped(self, state: TrainState):
+        empty = {f: None for f in self.ACTOR_FIELDS + self.LEARNER_FIELDS + ("params", "inflight")}
+        actor_part = state.replace(**{**empty, **{f: getattr(state, f) for f in self.ACTOR_FIELDS}})
+        learner_part = state.replace(**{**empty, **{f: getattr(state, f) for f in self.LEARNER_FIELDS}})
+        # XLA:CPU runs one caller's programs one after the other; from two threads they
+        # share the cores. Neither donates the weights both read.
+        learned = self._learner_thread.submit(
+            lambda: jax.block_until_ready(self._learner_chunk(state.params, learner_part, state.inflight)))
+        actor_part, inflight, acted = jax.block_until_ready(self._actor_chunk(state.params, actor_part))
+        learner_part, learned = learned.result()
+        merged = learner_part.replace(inflight=inflight, **{f: getattr(actor_part, f) for f in self.ACTOR_FIELDS})
+        return merged, _chunk_summary({**acted, **learned})
 
     def run_chunk(self, state: TrainState):
-        """One jitted chunk (``iterations_per_chunk`` iterations of every seed). The input
-        state is donated: do not reuse it."""
+        """One chunk (``iterations_per_chunk`` iterations of every seed). The input state is
+        donated: do not reuse it."""
+        if self.config.overlap:
+            return self._run_overlapped(state)
         return self._chunk(state)
+
+
+def _chunk_summary(per_iteration: dict) -> dict:
+    """Per-iteration metrics (iteration, seed) -> the chunk's, per seed."""
+    summed = {k: per_iteration[k].sum(0) for k in ("episodes", "return_sum", "successes", "collisions",
+                                                    "waypoints", "length_sum", "updates_done")}
+    learned = jnp.maximum((per_iteration["loss"] != 0).sum(0), 1)
+    summed["loss"] = per_iteration["loss"].sum(0) / learned
+    summed["max_q"] = per_iteration["max_q"].mean(0)
+    summed["epsilon"] = per_iteration["epsilon"][-1]
+    return summed
 
 
 _TRAINERS: dict = {}

@@ -310,3 +310,38 @@ def test_episode_ends_copy_the_target_network():
             assert same(target, before) and not same(target, params)  # no episode ended: held
             holds += 1
     assert copies and holds, (copies, holds)  # episodes of two decisions: both cases occur
+
+
+def test_overlap_learns_the_sequential_trainers_transitions_one_chunk_later():
+    # Random actions (epsilon 1) make the transitions independent of the weights. Then the
+    # overlapped actors must step the envs exactly as the sequential trainer does, and its
+    # learner, taking each chunk's transitions one chunk late, must reach the sequential
+    # learner's weights, optimiser state and replay one chunk late.
+    settings = dict(num_envs=8, iterations_per_chunk=4, total_steps=8 * 4 * 3, learning_starts=16, batch_size=16,
+                    buffer_size=256, updates_per_iteration=2, target_update_every=3, scenarios=(TURN_RIGHT,),
+                    generator_prob=0.0, max_control_steps=60, eval_episodes=0, ask_always=True, epsilon_start=1.0,
+                    epsilon_end=1.0)
+    sequential = Trainer(preset("fast", **settings))
+    overlapped = Trainer(preset("fast", **dict(settings, overlap=True)))
+    seq_state, ov_state = sequential.init(jax.random.PRNGKey(3)), overlapped.init(jax.random.PRNGKey(3))
+    learner_fields = ("params", "target_params", "opt_state", "buffer", "updates")
+    learner_of = lambda s: jax.device_get({f: getattr(s, f) for f in learner_fields})  # noqa: E731
+    actors_of = lambda s: jax.device_get({f: getattr(s, f) for f in Trainer.ACTOR_FIELDS if f != "key"})  # noqa: E731
+    expected = learner_of(seq_state)  # after chunk -1: nothing learned
+    for _ in range(3):
+        seq_state, _ = sequential.run_chunk(seq_state)
+        ov_state, ov_metrics = overlapped.run_chunk(ov_state)
+        assert_trees_equal(actors_of(ov_state), actors_of(seq_state))
+        assert_trees_equal(learner_of(ov_state), expected)
+        expected = learner_of(seq_state)
+    assert int(ov_state.updates[0]) > 0 and float(ov_metrics["loss"][0]) > 0.0
+    with pytest.raises(ValueError, match="overlap runs on one device"):
+        preset("fast", **dict(settings, overlap=True, devices=2)).validate()
+
+
+def assert_trees_equal(a, b):
+    flat_a, tree_a = jax.tree.flatten(a)
+    flat_b, tree_b = jax.tree.flatten(b)
+    assert tree_a == tree_b
+    for x, y in zip(flat_a, flat_b):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))

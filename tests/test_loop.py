@@ -58,6 +58,21 @@ def test_resume_after_a_kill_is_bit_identical_even_past_a_corrupt_checkpoint(tmp
     assert [line["env_steps"] for line in lines] == [40, 80, 120, 160]
 
 
+def test_an_overlapped_run_resumes_bit_identically_with_its_transitions_in_flight(tmp_path):
+    whole, cut = str(tmp_path / "whole"), str(tmp_path / "cut")
+    config = dataclasses.replace(TINY, overlap=True)
+    loop.run(config, whole, progress=False, finish=False)
+    loop.run(config, cut, progress=False, finish=False, stop_after_chunks=2)
+    loop.run(config, cut, resume=True, progress=False, finish=False)
+    (step_a, a), (step_b, b) = _final_params(whole), _final_params(cut)
+    inflight_a, inflight_b = (runs.restore_for_export(run)[1].inflight for run in (whole, cut))
+    assert step_a == step_b == config.total_steps
+    for x, y in zip(jax.tree.leaves((a, inflight_a)), jax.tree.leaves((b, inflight_b))):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    # the last chunk's transitions, not learned yet, are in the state saved
+    assert np.asarray(inflight_b.env_steps).max() == config.total_steps
+
+
 def test_model_selection_prefers_success_then_lower_xte():
     best = {"score": 0.9, "mean_xte_m": 0.2, "env_steps": 10}
     assert loop.better_validation({"score": 1.0, "mean_xte_m": 0.5}, best)
