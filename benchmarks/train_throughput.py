@@ -3,6 +3,7 @@ the time of a chunk goes.
 
     python benchmarks/train_throughput.py [--preset fast] [--set NAME=VALUE ...]
         [--sweep-envs 256 1024] [--chunks 2] [--profile DIR] [--json OUT]
+    python benchmarks/train_throughput.py --compare-overlap ROUNDS [--chunks K] [--json OUT]
 
 For each config (the CLI's config, or one per ``--sweep-envs`` value), builds the Trainer
 exactly as ``python -m jaxnav.train`` does, compiles a chunk (reported separately), then
@@ -169,14 +170,51 @@ def bench(config, chunks: int, profile_dir=None) -> dict:
     return row
 
 
+def compare_overlap(config, rounds: int, chunks: int) -> dict:
+    """The config's trainer with ``overlap`` off and on, in one process, ``chunks`` chunks
+    of each in turn for ``rounds`` rounds: the machine's drift hits both alike. -> the
+    control steps/s of every round of each, their medians and the median paired ratio."""
+    trainers = {on: Trainer(dataclasses.replace(config, overlap=on)) for on in (False, True)}
+    states = {}
+    for on, trainer in trainers.items():
+        states[on], _ = trainer.run_chunk(trainer.init(jax.random.key(config.seed)))
+        jax.block_until_ready(states[on])
+    rates = {False: [], True: []}
+    for _ in range(rounds):
+        for on, trainer in trainers.items():
+            t0 = time.perf_counter()
+            for _ in range(chunks):
+                states[on], _ = trainer.run_chunk(states[on])
+            jax.block_until_ready(states[on])
+            rates[on].append(chunks * trainer.steps_per_chunk * config.agent_period_steps * config.num_seeds
+                             / (time.perf_counter() - t0))
+    median = lambda xs: float(sorted(xs)[len(xs) // 2])  # noqa: E731
+    return {"sequential_control_steps_per_s": rates[False], "overlap_control_steps_per_s": rates[True],
+            "sequential_median": median(rates[False]), "overlap_median": median(rates[True]),
+            "median_paired_ratio": median([b / a for a, b in zip(rates[False], rates[True])])}
+
+
 def main():
     parser = build_parser()
     parser.add_argument("--sweep-envs", nargs="+", type=int, default=None)
     parser.add_argument("--chunks", type=int, default=2)
     parser.add_argument("--profile", default=None, metavar="DIR")
     parser.add_argument("--json", default=None)
+    parser.add_argument("--compare-overlap", type=int, default=0, metavar="ROUNDS",
+                        help="time the config with overlap off and on in turn, ROUNDS rounds of --chunks chunks each")
     args = parser.parse_args()
     base = config_from_args(args)
+    if args.compare_overlap:
+        row = compare_overlap(base, args.compare_overlap, args.chunks)
+        for name in ("sequential", "overlap"):
+            print(f"{name:10s} " + " ".join(f"{r / 1e6:.2f}" for r in row[f"{name}_control_steps_per_s"])
+                  + f"  median {row[f'{name}_median'] / 1e6:.2f} M control steps/s", flush=True)
+        print(f"median paired ratio (overlap / sequential): {row['median_paired_ratio']:.2f}")
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump({"machine": f"{platform.machine()} {os.cpu_count()} cores", "device": str(jax.devices()[0]),
+                           "jax": jax.__version__, "config": base.to_json(), "compare_overlap": row}, fh, indent=2)
+        return
     configs = [base] if not args.sweep_envs else [dataclasses.replace(base, num_envs=n) for n in args.sweep_envs]
     rows = []
     for config in configs:

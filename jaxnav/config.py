@@ -113,10 +113,9 @@ class TrainConfig:
     # A reset costs about a decision; 1/16 still exceeds the envs that finish per decision.
     reset_fraction: float = _field(0.0625, "fresh layouts drawn per decision as a share of num_envs (optimistic resets)")
     # loop
-    # The two halves of an iteration barely use the second core one after the other (session 22,
-    # README "Trainer speed"); run side by side, the learner trails the actors by one chunk.
-    overlap: bool = _field(False, "actors and learner as two programs run side by side: the actors act on the weights of the "
-                                   "last chunk, the learner learns from the last chunk's transitions (one device)")
+    # The two halves of an iteration run one after the other leave a core mostly idle
+    # (README, "Trainer speed"); side by side, the learner trails the actors.
+    overlap: int = _field(0, "K: actors and learner side by side, the learner K iterations behind (K divides the chunk); 0: in step")
     iterations_per_chunk: int = _field(100, "decisions of every env per jitted chunk (one log line, one progress tick)")
     checkpoint_every: int = _field(250_000, "decisions between checkpoints (fired when a chunk crosses the boundary)")
     keep_checkpoints: int = _field(3, "checkpoints kept in the run folder")
@@ -151,11 +150,15 @@ class TrainConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 problems.append(f"{name} must be a non-negative integer, got {value!r}")
-        for name in ("dueling", "double", "ask_always", "goal_replaces_shaping", "sensor_model", "overlap",
+        for name in ("dueling", "double", "ask_always", "goal_replaces_shaping", "sensor_model",
                      "closing_release"):
             if not isinstance(getattr(self, name), bool):
                 problems.append(f"{name} must be true or false, got {getattr(self, name)!r}")
-        if self.overlap is True and isinstance(self.devices, int) and self.devices > 1:
+        if not isinstance(self.overlap, int) or isinstance(self.overlap, bool) or self.overlap < 0:
+            problems.append(f"overlap must be a non-negative integer, got {self.overlap!r}")
+        elif self.overlap and isinstance(self.iterations_per_chunk, int) and self.iterations_per_chunk % self.overlap:
+            problems.append(f"overlap={self.overlap} must divide iterations_per_chunk={self.iterations_per_chunk}")
+        elif self.overlap and isinstance(self.devices, int) and self.devices > 1:
             problems.append(f"overlap runs on one device, not devices={self.devices}")
         if not isinstance(self.init_policy, str):
             problems.append(f"init_policy must be a policy file path or '', got {self.init_policy!r}")

@@ -24,6 +24,13 @@ With ``n_step`` n > 1, n such transitions in a row become one (``chain_transitio
 reward r_1 + d_1 r_2 + ... + d_1 ... d_{n-1} r_n, discount d_1 ... d_n, bootstrapped
 from the n-th one's next observation; an episode end closes every open chain there.
 
+With ``overlap`` K > 0 the two halves of an iteration (acting and stepping the envs;
+replay insert and gradient steps) become two programs that run side by side from two
+threads, K iterations at a time: the actors act on the weights the K iterations start
+with, while the learner takes the transitions of the K iterations before. Its learning is
+the in-step trainer's, K iterations late (tested), and a chunk of the default config
+takes about two thirds of the time (README, "Trainer speed").
+
 Counters: ``env_steps`` counts agent decisions summed over the envs of one seed (one
 decision = ``agent_period_steps`` control steps of 0.1 s); ``updates`` counts gradient
 steps.
@@ -166,8 +173,8 @@ class TrainState:
     # per env: the n-step transitions still open (``Chains``); None for one-step DQN, whose
     # compiled program is then the one it was before n-step returns existed
     chains: object = None
-    # ``overlap`` only: the actors' last chunk, which the learner takes next (``Inflight``,
-    # leading axis = iteration); None otherwise, so that run folders of before still resume
+    # ``overlap`` only: the actors' last ``overlap`` iterations, which the learner takes next
+    # (``Inflight``, leading axis = iteration); None otherwise, so that run folders of before still resume
     inflight: object = None
 
 
@@ -385,10 +392,10 @@ class Trainer:
         self.mesh = (jax.make_mesh((count,), ("envs",), axis_types=(jax.sharding.AxisType.Auto,),
                                    devices=devices[:count]) if count > 1 else None)
         if config.overlap and self.mesh is not None:
-            raise ValueError(f"overlap=true runs on one device, not {count} (set devices=1)")
+            raise ValueError(f"overlap={config.overlap} runs on one device, not {count} (set devices=1)")
         if config.overlap:
-            self._actor_chunk = jax.jit(self._actor_chunk_impl, donate_argnums=1)
-            self._learner_chunk = jax.jit(self._learner_chunk_impl, donate_argnums=1)
+            self._actor_segment = jax.jit(self._actor_segment_impl, donate_argnums=1)
+            self._learner_segment = jax.jit(self._learner_segment_impl, donate_argnums=1)
             self._learner_thread = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="jaxnav-learner")
         init = jax.vmap(self._init_one)
         if self.mesh is None:
@@ -572,17 +579,18 @@ class Trainer:
 
     # ------------------------------------------------------------------ overlap
 
-    # Under ``overlap`` a chunk is two programs, run side by side: the actors take the
-    # weights the chunk starts with, the learner the transitions of the chunk before.
+    # Under ``overlap`` (K) a chunk is I / K segments of K iterations, each two programs run
+    # side by side: the actors on the weights the segment starts with, the learner on the
+    # transitions of the segment before.
     ACTOR_FIELDS = ("env_state", "obs", "episodes", "pending", "key", "env_steps", "chains")
     LEARNER_FIELDS = ("target_params", "opt_state", "buffer", "updates")
 
     def _empty_inflight(self, obs):
-        """Inflight of a chunk with no transitions (per seed, leading axis = iteration), so
-        that the first chunk's learner has nothing to learn from."""
+        """Inflight of a segment with no transitions (per seed, leading axis = iteration), so
+        that the first segment's learner has nothing to learn from."""
         c = self.config
         rows = 2 * c.num_envs * c.n_step  # agent_transitions' 2N rows, each chain's n_step
-        zeros = lambda shape, dtype: jnp.zeros((c.iterations_per_chunk,) + shape, dtype)  # noqa: E731
+        zeros = lambda shape, dtype: jnp.zeros((c.overlap,) + shape, dtype)  # noqa: E731
         d = obs.shape[-1]
         return Inflight(rows={"obs": zeros((rows, d), jnp.float32), "action": zeros((rows,), jnp.int32),
                               "reward": zeros((rows,), jnp.float32), "next_obs": zeros((rows, d), jnp.float32),
@@ -591,22 +599,21 @@ class Trainer:
                         # Learning is off on them (env_steps 0): these keys draw minibatches whose
                         # steps are discarded, so they need not be the seed's (whose stream then
                         # stays the sequential trainer's, step for step).
-                        key=jax.random.split(jax.random.key(0), c.iterations_per_chunk))
+                        key=jax.random.split(jax.random.key(0), c.overlap))
 
-    def _actor_chunk_impl(self, params, part: TrainState):
-        """part: the state's actor fields (the rest None) -> (them a chunk on, Inflight with
-        leading axes (seed, iteration), per-iteration metrics (iteration, seed))."""
+    def _actor_segment_impl(self, params, part: TrainState):
+        """part: the state's actor fields (the rest None) -> (them K iterations on, Inflight
+        with leading axes (seed, iteration), per-iteration metrics (iteration, seed))."""
         def body(s, _):
             s, handed, m = jax.vmap(self._act_iteration, axis_name=SEED_AXIS)(s)
             return s, (handed, m)
 
-        part, (handed, per_iteration) = jax.lax.scan(body, part.replace(params=params), None,
-                                                     self.config.iterations_per_chunk)
+        part, (handed, per_iteration) = jax.lax.scan(body, part.replace(params=params), None, self.config.overlap)
         return part.replace(params=None), jax.tree.map(lambda x: jnp.swapaxes(x, 0, 1), handed), per_iteration
 
-    def _learner_chunk_impl(self, params, part: TrainState, inflight: Inflight):
+    def _learner_segment_impl(self, params, part: TrainState, inflight: Inflight):
         """part: the state's learner fields (the rest None); inflight (seed, iteration, ...)
-        -> (them a chunk on, per-iteration metrics (iteration, seed))."""
+        -> (them K iterations on, per-iteration metrics (iteration, seed))."""
         def one_seed(s, handed):
             return jax.lax.scan(self._learn_iteration, s, handed)
 
@@ -615,16 +622,20 @@ class Trainer:
 
     def _run_overlapped(self, state: TrainState):
         empty = {f: None for f in self.ACTOR_FIELDS + self.LEARNER_FIELDS + ("params", "inflight")}
-        actor_part = state.replace(**{**empty, **{f: getattr(state, f) for f in self.ACTOR_FIELDS}})
-        learner_part = state.replace(**{**empty, **{f: getattr(state, f) for f in self.LEARNER_FIELDS}})
-        # XLA:CPU runs one caller's programs one after the other; from two threads they
-        # share the cores. Neither donates the weights both read.
-        learned = self._learner_thread.submit(
-            lambda: jax.block_until_ready(self._learner_chunk(state.params, learner_part, state.inflight)))
-        actor_part, inflight, acted = jax.block_until_ready(self._actor_chunk(state.params, actor_part))
-        learner_part, learned = learned.result()
-        merged = learner_part.replace(inflight=inflight, **{f: getattr(actor_part, f) for f in self.ACTOR_FIELDS})
-        return merged, _chunk_summary({**acted, **learned})
+        segments = []
+        for _ in range(self.config.iterations_per_chunk // self.config.overlap):
+            actor_part = state.replace(**{**empty, **{f: getattr(state, f) for f in self.ACTOR_FIELDS}})
+            learner_part = state.replace(**{**empty, **{f: getattr(state, f) for f in self.LEARNER_FIELDS}})
+            # XLA:CPU runs one caller's programs one after the other; from two threads they
+            # share the cores. Neither donates the weights both read.
+            learned = self._learner_thread.submit(
+                lambda p=learner_part, s=state: jax.block_until_ready(self._learner_segment(s.params, p, s.inflight)))
+            actor_part, inflight, acted = jax.block_until_ready(self._actor_segment(state.params, actor_part))
+            learner_part, learned = learned.result()
+            state = learner_part.replace(inflight=inflight, **{f: getattr(actor_part, f) for f in self.ACTOR_FIELDS})
+            segments.append({**acted, **learned})
+        per_iteration = jax.tree.map(lambda *xs: jnp.concatenate(xs), *segments)
+        return state, _chunk_summary(per_iteration)
 
     def run_chunk(self, state: TrainState):
         """One chunk (``iterations_per_chunk`` iterations of every seed). The input state is

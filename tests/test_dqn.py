@@ -312,31 +312,46 @@ def test_episode_ends_copy_the_target_network():
     assert copies and holds, (copies, holds)  # episodes of two decisions: both cases occur
 
 
-def test_overlap_learns_the_sequential_trainers_transitions_one_chunk_later():
+def test_overlap_learns_the_sequential_trainers_transitions_one_segment_later():
     # Random actions (epsilon 1) make the transitions independent of the weights. Then the
     # overlapped actors must step the envs exactly as the sequential trainer does, and its
-    # learner, taking each chunk's transitions one chunk late, must reach the sequential
-    # learner's weights, optimiser state and replay one chunk late.
+    # learner, taking each segment's transitions one segment late, must reach the
+    # sequential learner's weights, optimiser state and replay one segment late.
     settings = dict(num_envs=8, iterations_per_chunk=4, total_steps=8 * 4 * 3, learning_starts=16, batch_size=16,
                     buffer_size=256, updates_per_iteration=2, target_update_every=3, scenarios=(TURN_RIGHT,),
                     generator_prob=0.0, max_control_steps=60, eval_episodes=0, ask_always=True, epsilon_start=1.0,
                     epsilon_end=1.0)
     sequential = Trainer(preset("fast", **settings))
-    overlapped = Trainer(preset("fast", **dict(settings, overlap=True)))
+    overlapped = Trainer(preset("fast", **dict(settings, overlap=4)))  # one segment a chunk
     seq_state, ov_state = sequential.init(jax.random.PRNGKey(3)), overlapped.init(jax.random.PRNGKey(3))
-    learner_fields = ("params", "target_params", "opt_state", "buffer", "updates")
-    learner_of = lambda s: jax.device_get({f: getattr(s, f) for f in learner_fields})  # noqa: E731
-    actors_of = lambda s: jax.device_get({f: getattr(s, f) for f in Trainer.ACTOR_FIELDS if f != "key"})  # noqa: E731
-    expected = learner_of(seq_state)  # after chunk -1: nothing learned
+    expected = _learner_of(seq_state)  # after chunk -1: nothing learned
     for _ in range(3):
         seq_state, _ = sequential.run_chunk(seq_state)
         ov_state, ov_metrics = overlapped.run_chunk(ov_state)
-        assert_trees_equal(actors_of(ov_state), actors_of(seq_state))
-        assert_trees_equal(learner_of(ov_state), expected)
-        expected = learner_of(seq_state)
+        assert_trees_equal(_actors_of(ov_state), _actors_of(seq_state))
+        assert_trees_equal(_learner_of(ov_state), expected)
+        expected = _learner_of(seq_state)
     assert int(ov_state.updates[0]) > 0 and float(ov_metrics["loss"][0]) > 0.0
-    with pytest.raises(ValueError, match="overlap runs on one device"):
-        preset("fast", **dict(settings, overlap=True, devices=2)).validate()
+    # Segments of 2 in chunks of 4 are segments of 2 in chunks of 2, two chunks at a time.
+    greedy = dict(settings, epsilon_start=0.5, epsilon_end=0.5)
+    fours, twos = (Trainer(preset("fast", **dict(greedy, overlap=2, iterations_per_chunk=i))) for i in (4, 2))
+    a, b = fours.init(jax.random.PRNGKey(4)), twos.init(jax.random.PRNGKey(4))
+    for _ in range(2):
+        a, _ = fours.run_chunk(a)
+        b, _ = twos.run_chunk(twos.run_chunk(b)[0])
+    assert_trees_equal((_actors_of(a), _learner_of(a)), (_actors_of(b), _learner_of(b)))
+    for bad, message in ((dict(overlap=3), "must divide iterations_per_chunk"),
+                         (dict(overlap=2, devices=2), "overlap runs on one device")):
+        with pytest.raises(ValueError, match=message):
+            preset("fast", **dict(settings, **bad))
+
+
+def _learner_of(state):
+    return jax.device_get({f: getattr(state, f) for f in ("params", "target_params", "opt_state", "buffer", "updates")})
+
+
+def _actors_of(state):
+    return jax.device_get({f: getattr(state, f) for f in Trainer.ACTOR_FIELDS if f != "key"})
 
 
 def assert_trees_equal(a, b):

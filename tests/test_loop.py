@@ -60,7 +60,7 @@ def test_resume_after_a_kill_is_bit_identical_even_past_a_corrupt_checkpoint(tmp
 
 def test_an_overlapped_run_resumes_bit_identically_with_its_transitions_in_flight(tmp_path):
     whole, cut = str(tmp_path / "whole"), str(tmp_path / "cut")
-    config = dataclasses.replace(TINY, overlap=True)
+    config = dataclasses.replace(TINY, overlap=5)
     loop.run(config, whole, progress=False, finish=False)
     loop.run(config, cut, progress=False, finish=False, stop_after_chunks=2)
     loop.run(config, cut, resume=True, progress=False, finish=False)

@@ -2,8 +2,9 @@
 
     python benchmarks/results/dynamics/summary.py [--dir benchmarks/results/release] [NAME ...]
 
-One column per run (NAME.json, default: every suite JSON there); rows are the first run's
-conditions; each cell: collisions of the episodes (Wilson 95 %) / mean XTE m.
+One column per run (NAME.json, default: every suite JSON there; a NAME with a slash is a
+path without its .json, from the working folder); rows are the first run's conditions;
+each cell: collisions of the episodes (Wilson 95 %) / mean XTE m.
 """
 
 import glob
@@ -25,9 +26,9 @@ def main():
         folder, args = args[1], args[2:]
     names = args or sorted(os.path.basename(p)[:-5] for p in glob.glob(os.path.join(folder, "*.json"))
                            if _is_suite(json.load(open(p))))
-    runs = {n: {f"{r['domain']}:{r['condition']}": r for r in json.load(open(os.path.join(folder, n + ".json")))["rows"]}
-            for n in names}
-    print("| condition | " + " | ".join(names) + " |")
+    path = lambda n: (n if "/" in n else os.path.join(folder, n)) + ".json"  # noqa: E731
+    runs = {n: {f"{r['domain']}:{r['condition']}": r for r in json.load(open(path(n)))["rows"]} for n in names}
+    print("| condition | " + " | ".join(os.path.basename(n) for n in names) + " |")
     print("|---" * (len(names) + 1) + "|")
     for key in runs[names[0]]:
         cells = []

@@ -3,6 +3,7 @@
 # on): the full robustness suite at 1,000 episodes for
 #   bash benchmarks/results/release/run.sh agent NAME POLICY.npz   a given policy
 #   bash benchmarks/results/release/run.sh train NAME [TRAIN FLAGS...]   the default config retrained
+# RESULTS=DIR writes there instead of beside this script; CONDITIONS=a,b runs only those.
 # Run it from a checkout of the code to measure (a worktree of the commit before the
 # closing release gives the "before" column).
 set -euo pipefail
@@ -23,5 +24,5 @@ if [ "$what" = train ]; then
 fi
 start=$(date +%s)
 python -m jaxnav.evaluate --policy "$policy" --suite robustness --episodes 1000 \
-  --json "$out/$name.json" --markdown "$out/$name.md" > /dev/null
+  ${CONDITIONS:+--conditions "$CONDITIONS"} --json "$out/$name.json" --markdown "$out/$name.md" > /dev/null
 echo "suite wall: $(( $(date +%s) - start )) s" >&2
