@@ -3,7 +3,7 @@ the time of a chunk goes.
 
     python benchmarks/train_throughput.py [--preset fast] [--set NAME=VALUE ...]
         [--sweep-envs 256 1024] [--chunks 2] [--profile DIR] [--json OUT]
-    python benchmarks/train_throughput.py --compare-overlap ROUNDS [--chunks K] [--json OUT]
+    python benchmarks/train_throughput.py --compare-overlap ROUNDS [--overlap K] [--chunks C] [--json OUT]
 
 For each config (the CLI's config, or one per ``--sweep-envs`` value), builds the Trainer
 exactly as ``python -m jaxnav.train`` does, compiles a chunk (reported separately), then
@@ -170,11 +170,12 @@ def bench(config, chunks: int, profile_dir=None) -> dict:
     return row
 
 
-def compare_overlap(config, rounds: int, chunks: int) -> dict:
-    """The config's trainer with ``overlap`` off and on, in one process, ``chunks`` chunks
-    of each in turn for ``rounds`` rounds: the machine's drift hits both alike. -> the
-    control steps/s of every round of each, their medians and the median paired ratio."""
-    trainers = {on: Trainer(dataclasses.replace(config, overlap=on)) for on in (False, True)}
+def compare_overlap(config, rounds: int, chunks: int, overlap: int) -> dict:
+    """The config's trainer in step (``overlap`` 0) and with ``overlap``, in one process,
+    ``chunks`` chunks of each in turn for ``rounds`` rounds: the machine's drift hits both
+    alike. -> the control steps/s of every round of each, their medians and the median
+    paired ratio."""
+    trainers = {on: Trainer(dataclasses.replace(config, overlap=k)) for on, k in ((False, 0), (True, overlap))}
     states = {}
     for on, trainer in trainers.items():
         states[on], _ = trainer.run_chunk(trainer.init(jax.random.key(config.seed)))
@@ -205,7 +206,9 @@ def main():
     args = parser.parse_args()
     base = config_from_args(args)
     if args.compare_overlap:
-        row = compare_overlap(base, args.compare_overlap, args.chunks)
+        # --overlap K picks the K compared (20 if the config runs in step).
+        row = compare_overlap(base, args.compare_overlap, args.chunks, base.overlap or 20)
+        row["overlap"] = base.overlap or 20
         for name in ("sequential", "overlap"):
             print(f"{name:10s} " + " ".join(f"{r / 1e6:.2f}" for r in row[f"{name}_control_steps_per_s"])
                   + f"  median {row[f'{name}_median'] / 1e6:.2f} M control steps/s", flush=True)

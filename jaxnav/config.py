@@ -113,9 +113,9 @@ class TrainConfig:
     # A reset costs about a decision; 1/16 still exceeds the envs that finish per decision.
     reset_fraction: float = _field(0.0625, "fresh layouts drawn per decision as a share of num_envs (optimistic resets)")
     # loop
-    # The two halves of an iteration run one after the other leave a core mostly idle
-    # (README, "Trainer speed"); side by side, the learner trails the actors.
-    overlap: int = _field(0, "K: actors and learner side by side, the learner K iterations behind (K divides the chunk); 0: in step")
+    # In step, the two halves of an iteration leave a core of XLA:CPU mostly idle; side by
+    # side a default chunk took 0.65x the time, six seeds learned alike (README, "Trainer speed").
+    overlap: int = _field(20, "K: actors and learner side by side on one CPU device, the learner K iterations behind; 0: in step")
     iterations_per_chunk: int = _field(100, "decisions of every env per jitted chunk (one log line, one progress tick)")
     checkpoint_every: int = _field(250_000, "decisions between checkpoints (fired when a chunk crosses the boundary)")
     keep_checkpoints: int = _field(3, "checkpoints kept in the run folder")
@@ -156,10 +156,6 @@ class TrainConfig:
                 problems.append(f"{name} must be true or false, got {getattr(self, name)!r}")
         if not isinstance(self.overlap, int) or isinstance(self.overlap, bool) or self.overlap < 0:
             problems.append(f"overlap must be a non-negative integer, got {self.overlap!r}")
-        elif self.overlap and isinstance(self.iterations_per_chunk, int) and self.iterations_per_chunk % self.overlap:
-            problems.append(f"overlap={self.overlap} must divide iterations_per_chunk={self.iterations_per_chunk}")
-        elif self.overlap and isinstance(self.devices, int) and self.devices > 1:
-            problems.append(f"overlap runs on one device, not devices={self.devices}")
         if not isinstance(self.init_policy, str):
             problems.append(f"init_policy must be a policy file path or '', got {self.init_policy!r}")
         if not self.hidden or any(not isinstance(w, int) or w < 1 for w in self.hidden):
@@ -244,12 +240,14 @@ TRAIN_PRESETS = {
     # ROBOTIS's regime (DESIGN.md): the target copied at episode ends (any env's: see
     # dqn's target_sync), the online network bootstrapping itself for the first 2,000
     # gradient steps, one gradient step of 64 per transition (16 envs, 16 steps per
-    # iteration: ROBOTIS's replay ratio), the goal reward replacing the shaping term.
+    # iteration: ROBOTIS's replay ratio), the goal reward replacing the shaping term, the
+    # learner in step with the actor.
     "paper": TrainConfig(hidden=(64, 64, 64), dropout=0.2, double=False, loss="mse", optimizer="rmsprop",
                          learning_rate=2.5e-4, lr_schedule="constant", batch_size=64, num_envs=16,
                          updates_per_iteration=16, total_steps=480_000, target_sync="episode",
                          online_bootstrap_steps=2000, goal_replaces_shaping=True,
-                         epsilon_schedule="per_episode", max_control_steps=6000, learning_starts=64),
+                         epsilon_schedule="per_episode", max_control_steps=6000, learning_starts=64,
+                         overlap=0),
 }
 
 

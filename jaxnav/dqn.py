@@ -24,9 +24,10 @@ With ``n_step`` n > 1, n such transitions in a row become one (``chain_transitio
 reward r_1 + d_1 r_2 + ... + d_1 ... d_{n-1} r_n, discount d_1 ... d_n, bootstrapped
 from the n-th one's next observation; an episode end closes every open chain there.
 
-With ``overlap`` K > 0 the two halves of an iteration (acting and stepping the envs;
-replay insert and gradient steps) become two programs that run side by side from two
-threads, K iterations at a time: the actors act on the weights the K iterations start
+With ``overlap`` K > 0 (the default, 20) on one CPU device, the two halves of an
+iteration (acting and stepping the envs; replay insert and gradient steps) become two
+programs that run side by side from two threads, gcd(K, iterations_per_chunk) iterations
+at a time (several devices or a GPU: in step): the actors act on the weights the K iterations start
 with, while the learner takes the transitions of the K iterations before. Its learning is
 the in-step trainer's, K iterations late (tested), and a chunk of the default config
 takes about two thirds of the time (README, "Trainer speed").
@@ -391,9 +392,13 @@ class Trainer:
             raise ValueError(f"num_envs={config.num_envs} must be divisible by the {count} devices used")
         self.mesh = (jax.make_mesh((count,), ("envs",), axis_types=(jax.sharding.AxisType.Auto,),
                                    devices=devices[:count]) if count > 1 else None)
-        if config.overlap and self.mesh is not None:
-            raise ValueError(f"overlap={config.overlap} runs on one device, not {count} (set devices=1)")
-        if config.overlap:
+        # Two threads share XLA:CPU's cores; one program over several devices (or a GPU's
+        # stream) has no idle core to fill. The segment must divide the chunk.
+        # The state's layout follows the config alone (a run's checkpoints restore on any
+        # device count); run in step, its Inflight stays as it is.
+        self.segment = math.gcd(config.overlap, config.iterations_per_chunk) if config.overlap else 0
+        self.overlap = self.segment if self.mesh is None and devices[0].platform == "cpu" else 0
+        if self.overlap:
             self._actor_segment = jax.jit(self._actor_segment_impl, donate_argnums=1)
             self._learner_segment = jax.jit(self._learner_segment_impl, donate_argnums=1)
             self._learner_thread = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="jaxnav-learner")
@@ -459,7 +464,7 @@ class Trainer:
                           episodes=jnp.zeros(self.config.num_envs, jnp.int32), pending=pending, key=k_loop,
                           env_steps=jnp.int32(0), updates=jnp.int32(0),
                           chains=empty_chains(n, self.config.n_step, self.obs_size) if self.config.n_step > 1 else None,
-                          inflight=self._empty_inflight(obs) if self.config.overlap else None)
+                          inflight=self._empty_inflight(obs) if self.segment else None)
 
     def init(self, key) -> TrainState:
         """All seeds' initial states (leading axis = seed) from one key."""
@@ -579,7 +584,7 @@ class Trainer:
 
     # ------------------------------------------------------------------ overlap
 
-    # Under ``overlap`` (K) a chunk is I / K segments of K iterations, each two programs run
+    # With ``self.overlap`` K a chunk is I / K segments of K iterations, each two programs run
     # side by side: the actors on the weights the segment starts with, the learner on the
     # transitions of the segment before.
     ACTOR_FIELDS = ("env_state", "obs", "episodes", "pending", "key", "env_steps", "chains")
@@ -590,7 +595,7 @@ class Trainer:
         that the first segment's learner has nothing to learn from."""
         c = self.config
         rows = 2 * c.num_envs * c.n_step  # agent_transitions' 2N rows, each chain's n_step
-        zeros = lambda shape, dtype: jnp.zeros((c.overlap,) + shape, dtype)  # noqa: E731
+        zeros = lambda shape, dtype: jnp.zeros((self.segment,) + shape, dtype)  # noqa: E731
         d = obs.shape[-1]
         return Inflight(rows={"obs": zeros((rows, d), jnp.float32), "action": zeros((rows,), jnp.int32),
                               "reward": zeros((rows,), jnp.float32), "next_obs": zeros((rows, d), jnp.float32),
@@ -599,7 +604,7 @@ class Trainer:
                         # Learning is off on them (env_steps 0): these keys draw minibatches whose
                         # steps are discarded, so they need not be the seed's (whose stream then
                         # stays the sequential trainer's, step for step).
-                        key=jax.random.split(jax.random.key(0), c.overlap))
+                        key=jax.random.split(jax.random.key(0), self.segment))
 
     def _actor_segment_impl(self, params, part: TrainState):
         """part: the state's actor fields (the rest None) -> (them K iterations on, Inflight
@@ -608,7 +613,7 @@ class Trainer:
             s, handed, m = jax.vmap(self._act_iteration, axis_name=SEED_AXIS)(s)
             return s, (handed, m)
 
-        part, (handed, per_iteration) = jax.lax.scan(body, part.replace(params=params), None, self.config.overlap)
+        part, (handed, per_iteration) = jax.lax.scan(body, part.replace(params=params), None, self.overlap)
         return part.replace(params=None), jax.tree.map(lambda x: jnp.swapaxes(x, 0, 1), handed), per_iteration
 
     def _learner_segment_impl(self, params, part: TrainState, inflight: Inflight):
@@ -623,7 +628,7 @@ class Trainer:
     def _run_overlapped(self, state: TrainState):
         empty = {f: None for f in self.ACTOR_FIELDS + self.LEARNER_FIELDS + ("params", "inflight")}
         segments = []
-        for _ in range(self.config.iterations_per_chunk // self.config.overlap):
+        for _ in range(self.config.iterations_per_chunk // self.overlap):
             actor_part = state.replace(**{**empty, **{f: getattr(state, f) for f in self.ACTOR_FIELDS}})
             learner_part = state.replace(**{**empty, **{f: getattr(state, f) for f in self.LEARNER_FIELDS}})
             # XLA:CPU runs one caller's programs one after the other; from two threads they
@@ -640,7 +645,7 @@ class Trainer:
     def run_chunk(self, state: TrainState):
         """One chunk (``iterations_per_chunk`` iterations of every seed). The input state is
         donated: do not reuse it."""
-        if self.config.overlap:
+        if self.overlap:
             return self._run_overlapped(state)
         return self._chunk(state)
 

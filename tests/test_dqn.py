@@ -74,7 +74,9 @@ def test_probe_mdp_learns_the_known_q_values(name):
 TINY = dict(num_envs=32, total_steps=32 * 50 * 6, iterations_per_chunk=50, learning_starts=500, batch_size=64,
             buffer_size=8192, scenarios=(TURN_RIGHT,), generator_prob=0.0, max_control_steps=400,
             epsilon_fraction=0.5, target_update_every=100, eval_episodes=0, learning_rate=1e-3,
-            ask_always=True)  # no obstacles: the agent must be asked to act at all
+            ask_always=True,  # no obstacles: the agent must be asked to act at all
+            # The in-step learner; overlap's is the same one segment late (test_overlap_...).
+            overlap=0)
 
 
 @pytest.fixture(scope="module")
@@ -321,7 +323,7 @@ def test_overlap_learns_the_sequential_trainers_transitions_one_segment_later():
                     buffer_size=256, updates_per_iteration=2, target_update_every=3, scenarios=(TURN_RIGHT,),
                     generator_prob=0.0, max_control_steps=60, eval_episodes=0, ask_always=True, epsilon_start=1.0,
                     epsilon_end=1.0)
-    sequential = Trainer(preset("fast", **settings))
+    sequential = Trainer(preset("fast", **dict(settings, overlap=0)))
     overlapped = Trainer(preset("fast", **dict(settings, overlap=4)))  # one segment a chunk
     seq_state, ov_state = sequential.init(jax.random.PRNGKey(3)), overlapped.init(jax.random.PRNGKey(3))
     expected = _learner_of(seq_state)  # after chunk -1: nothing learned
@@ -340,10 +342,10 @@ def test_overlap_learns_the_sequential_trainers_transitions_one_segment_later():
         a, _ = fours.run_chunk(a)
         b, _ = twos.run_chunk(twos.run_chunk(b)[0])
     assert_trees_equal((_actors_of(a), _learner_of(a)), (_actors_of(b), _learner_of(b)))
-    for bad, message in ((dict(overlap=3), "must divide iterations_per_chunk"),
-                         (dict(overlap=2, devices=2), "overlap runs on one device")):
-        with pytest.raises(ValueError, match=message):
-            preset("fast", **dict(settings, **bad))
+    # The segment divides the chunk: the greatest common divisor of the two.
+    assert Trainer(preset("fast", **dict(settings, overlap=6))).overlap == 2
+    with pytest.raises(ValueError, match="overlap must be a non-negative integer"):
+        preset("fast", overlap=-1)
 
 
 def _learner_of(state):

@@ -154,7 +154,7 @@ from jaxnav.runs import policy_weights
 assert len(jax.devices()) == 2
 cfg = preset("fast", num_envs=8, iterations_per_chunk=5, total_steps=8 * 5 * 3, learning_starts=16,
              batch_size=16, buffer_size=64, updates_per_iteration=2, max_control_steps=60,
-             scenarios=({scenario!r},), generator_prob=0.5, ask_always=True)
+             scenarios=({scenario!r},), generator_prob=0.5, ask_always=True, overlap=0)  # in step on 2 devices
 one, m1 = make_train(dataclasses.replace(cfg, devices=1))(jax.random.PRNGKey(0))
 two, _ = make_train(dataclasses.replace(cfg, devices=2))(jax.random.PRNGKey(0))
 assert len(two.obs.sharding.device_set) == 2, two.obs.sharding
