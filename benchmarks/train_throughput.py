@@ -53,9 +53,12 @@ def _best_time(fn, *args, repeats=3):
     return best, cpu
 
 
-def split_timings(trainer: Trainer, state):
-    """((wall, CPU) seconds of the environment half, (wall, CPU) of the learning half) for
-    one chunk's worth of iterations, each alone."""
+def chunk_halves(trainer: Trainer, state):
+    """Seed 0's chunk split into its halves, each one call over a chunk's iterations:
+    -> (env(), the actors' half: epsilon-greedy act + ``batch_step``; learn(), the
+    learner's: replay insert + ``learn``, its 1 M-row replay donated and threaded from
+    call to call as the trainer does; an undonated one is copied on every call, about
+    100 ms here). Each returns its outputs, not yet waited for."""
     c = trainer.config
     one = jax.tree.map(lambda x: x[0], state)  # seed 0
     iterations = c.iterations_per_chunk
@@ -85,15 +88,22 @@ def split_timings(trainer: Trainer, state):
         learner = (s.params, s.target_params, s.opt_state, s.updates)
         return jax.lax.scan(body, (buffer, learner), jax.random.split(s.key, iterations))[0]
 
-    def learn_threaded(s):
-        # The replay is donated and threaded from call to call, as the trainer does: an
-        # undonated 1 M-row buffer is copied on every call (about 100 ms here).
+    buffer = jax.tree.map(jnp.copy, one.buffer)
+    without_buffer = one.replace(buffer=None)
+
+    def learn():
         nonlocal buffer
-        buffer, learner = learn_part(buffer, s)
+        buffer, learner = learn_part(buffer, without_buffer)
         return learner
 
-    buffer = jax.tree.map(jnp.copy, one.buffer)
-    return _best_time(env_part, one), _best_time(learn_threaded, one.replace(buffer=None))
+    return (lambda: env_part(one)), learn
+
+
+def split_timings(trainer: Trainer, state):
+    """((wall, CPU) seconds of the environment half, (wall, CPU) of the learning half) for
+    one chunk's worth of iterations, each alone."""
+    env, learn = chunk_halves(trainer, state)
+    return _best_time(env), _best_time(learn)
 
 
 def network_flops(trainer: Trainer, params) -> float:
