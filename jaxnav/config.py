@@ -22,6 +22,7 @@ EPSILON_SCHEDULES = ("linear", "per_episode")
 LR_SCHEDULES = ("constant", "linear")
 TRANSITIONS = ("agent", "decision")
 TARGET_SYNCS = ("updates", "episode")
+SELECTIONS = ("xte", "latest")
 # Training domains: the scenario domains, and "both": the batch split between the
 # ground robot and the WAM-V (vec.MixedEnv).
 TRAIN_DOMAINS = ("agv", "asv", "both")
@@ -126,6 +127,7 @@ class TrainConfig:
     # that collided on 3.5 % of the suite's static layouts (seed 0); 256 picked ones at 0 % for
     # seeds 0-2 (README, "Today's default run").
     validation_layouts: int = _field(256, "procedural layouts of each validation (the same every time)")
+    selection: str = _field("xte", "policy.npz: xte, the best validation success, then the lowest mean XTE | latest: the latest within a layout of it")
     devices: int = _field(0, "devices the env batch is split over (0: all, of every process under jax.distributed)")
 
     @property
@@ -161,7 +163,8 @@ class TrainConfig:
         if not self.hidden or any(not isinstance(w, int) or w < 1 for w in self.hidden):
             problems.append(f"hidden must be a non-empty tuple of positive layer widths, got {self.hidden!r}")
         checks = [("loss", LOSSES), ("optimizer", OPTIMIZERS), ("epsilon_schedule", EPSILON_SCHEDULES),
-                  ("lr_schedule", LR_SCHEDULES), ("transitions", TRANSITIONS), ("target_sync", TARGET_SYNCS)]
+                  ("lr_schedule", LR_SCHEDULES), ("transitions", TRANSITIONS), ("target_sync", TARGET_SYNCS),
+                  ("selection", SELECTIONS)]
         for name, allowed in checks:
             if getattr(self, name) not in allowed:
                 problems.append(f"{name} {getattr(self, name)!r} is not one of {allowed}")

@@ -41,6 +41,21 @@ def better_validation(candidate: dict, best: dict) -> bool:
     return candidate["mean_xte_m"] < best.get("mean_xte_m", math.inf)
 
 
+def select(candidate: dict, best: dict, rule: str, layouts: int) -> tuple[bool, dict]:
+    """Does ``candidate`` (``score``, ``mean_xte_m``, ``env_steps``) replace the policy
+    selected so far (``best``)? -> (take it, the candidate as recorded).
+
+    rule "xte": ``better_validation``. Rule "latest": the latest validation whose success
+    is within one of the ``layouts`` of the best seen so far (recorded in the selected one
+    as ``best_score_seen``, so a resumed run goes on as it would have). Checked online
+    this is the latest such validation of the whole run: a new best is itself taken."""
+    if rule == "xte":
+        return better_validation(candidate, best), candidate
+    seen = max(candidate["score"], best.get("best_score_seen", best["score"]))
+    candidate = {**candidate, "best_score_seen": seen}
+    return candidate["score"] >= seen - 1.0 / layouts - 1e-9, candidate
+
+
 # --------------------------------------------------------------------------- the run
 
 
@@ -176,8 +191,9 @@ class ModelSelection:
         xte = sum(r["mean_xte_m"] for r in results) / len(results)
         line["validation_success"] = score
         line["validation_mean_xte_m"] = xte
-        candidate = {"score": score, "mean_xte_m": xte, "env_steps": env_steps}
-        if better_validation(candidate, self.best):
+        take, candidate = select({"score": score, "mean_xte_m": xte, "env_steps": env_steps}, self.best,
+                                 self.config.selection, self.config.validation_layouts)
+        if take:
             self.best = candidate
             if self.primary:
                 export_state(self.config, state, self.path, 0, env_steps, validation=candidate, weights=weights)

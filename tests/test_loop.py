@@ -5,6 +5,7 @@ processes through the CLI) learns the same as one device."""
 
 import dataclasses
 import json
+import math
 import os
 import subprocess
 import sys
@@ -80,6 +81,25 @@ def test_model_selection_prefers_success_then_lower_xte():
     assert loop.better_validation({"score": 0.9, "mean_xte_m": 0.19}, best)
     assert not loop.better_validation({"score": 0.9, "mean_xte_m": 0.2}, best)  # ties keep the earlier
     assert loop.better_validation({"score": 0.0, "mean_xte_m": 9.0}, {"score": -1.0})  # the first one
+
+
+def test_latest_selection_takes_the_latest_validation_within_a_layout_of_the_best():
+    # The default run's seed 0 (benchmarks/results/overlap/selection_correlation.txt), 256 layouts.
+    history = [(102400, 108 / 256), (409600, 245 / 256), (512000, 1.0), (614400, 1.0), (819200, 255 / 256),
+               (1126400, 254 / 256), (1433600, 255 / 256), (1536000, 253 / 256)]
+    picked = {"score": -1.0, "mean_xte_m": math.inf}
+    for step, score in history:
+        take, candidate = loop.select({"score": score, "mean_xte_m": 0.3, "env_steps": step}, picked, "latest", 256)
+        picked = candidate if take else picked
+    # Post hoc: the latest at or above 255 / 256 is 1,433,600.
+    assert picked["env_steps"] == 1433600 and picked["best_score_seen"] == 1.0
+    # A run resumed from that record goes on as it would have: 0.992 stays out.
+    assert not loop.select({"score": 254 / 256, "mean_xte_m": 0.1, "env_steps": 1638400}, picked, "latest", 256)[0]
+    assert loop.select({"score": 255 / 256, "mean_xte_m": 0.9, "env_steps": 1638400}, picked, "latest", 256)[0]
+    # The xte rule on the same history keeps 512,000 (equal success and XTE: the earlier).
+    take, _ = loop.select({"score": 1.0, "mean_xte_m": 0.3, "env_steps": 614400},
+                          {"score": 1.0, "mean_xte_m": 0.3, "env_steps": 512000}, "xte", 256)
+    assert not take
 
 
 def _tensorboard_scalars(folder) -> dict:
