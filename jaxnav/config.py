@@ -127,7 +127,9 @@ class TrainConfig:
     # that collided on 3.5 % of the suite's static layouts (seed 0); 256 picked ones at 0 % for
     # seeds 0-2 (README, "Today's default run").
     validation_layouts: int = _field(256, "procedural layouts of each validation (the same every time)")
-    selection: str = _field("xte", "policy.npz: xte, the best validation success, then the lowest mean XTE | latest: the latest within a layout of it")
+    # latest, not xte: over seeds 0-2 the XTE tie-break picked checkpoints that hit the WAM-V's
+    # small buoys in 228 / 28 / 653 of 1,000 missions, latest 1 / 28 / 548 (README, "Model selection").
+    selection: str = _field("latest", "policy.npz: latest, the latest validation within a layout of the best success | xte: the best, lowest XTE")
     devices: int = _field(0, "devices the env batch is split over (0: all, of every process under jax.distributed)")
 
     @property

@@ -135,7 +135,7 @@ def test_a_finished_run_folder_has_every_output(tmp_path):
         assert f.read(8) == b"\x89PNG\r\n\x1a\n"
     weights, manifest = load_policy(summary["policy"])
     assert manifest["config_sha256"] == config.digest() and manifest["architecture"]["obs_size"] == 28
-    # policy.npz is the validated checkpoint that wins on (success, then lower XTE)
+    # policy.npz is the validated checkpoint the selection rule picks
     lines = [json.loads(line) for line in open(os.path.join(out, "metrics.jsonl"))]
     for key in ("mean_episode_control_steps", "mean_waypoints", "decisions_per_s", "learning_rate", "wall_s"):
         assert key in lines[-1], key
@@ -146,9 +146,10 @@ def test_a_finished_run_folder_has_every_output(tmp_path):
     scored = [{"score": line["validation_success"], "mean_xte_m": line["validation_mean_xte_m"],
                "env_steps": line["env_steps"]} for line in lines]
     assert len(scored) == 4
-    winner = scored[0]
-    for candidate in scored[1:]:
-        winner = candidate if loop.better_validation(candidate, winner) else winner
+    winner = {"score": -1.0, "mean_xte_m": math.inf}
+    for candidate in scored:
+        take, candidate = loop.select(candidate, winner, config.selection, config.validation_layouts)
+        winner = candidate if take else winner
     assert manifest["extra"]["validation"] == winner
     rows = json.load(open(os.path.join(out, "eval.json")))
     keys = {"success", "collisions", "waypoints_reached", "mission_completed", "mean_xte_m", "mean_xte_active_m",
