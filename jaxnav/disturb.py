@@ -20,6 +20,7 @@ import numpy as np
 
 from .scenarios import Disturbances, Scenario
 from .sim import Environment
+from .vehicles import random_dynamics_scale
 from ._xp import wrap_angle
 from .world import World
 
@@ -109,7 +110,7 @@ def perturb_layout(key, d: DisturbanceParams, world: World, env: Environment, po
                        waves=env.waves._replace(pitch_phase=phases[0].astype(env.waves.period.dtype),
                                                 roll_phase=phases[1].astype(env.waves.period.dtype)))
     if d.dynamics_spread is not None:
-        scale = 1.0 + d.dynamics_spread * jax.random.uniform(jax.random.fold_in(key, 9), (3,), minval=-1.0, maxval=1.0)
+        scale = random_dynamics_scale(jax.random.fold_in(key, 9), d.dynamics_spread)
         env = env._replace(dynamics_scale=scale.astype(env.wind.dtype))
     position = position + uniform_disc(keys[6], d.start_jitter)
     heading = wrap_angle(heading + jax.random.uniform(keys[7], (), minval=-1.0, maxval=1.0) * d.start_heading_jitter,

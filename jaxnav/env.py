@@ -40,7 +40,7 @@ from .ilos import ILOS, Path, pad_path
 from .presets import VehicleParams, VehiclePreset, domain_of, get_preset
 from .scenarios import Scenario, builtin_names, load_scenario, size_bucket
 from .sim import Environment, SimState, initial_sim_state, scenario_inputs, sim_step
-from .vehicles import VESSEL
+from .vehicles import VESSEL, random_dynamics_scale
 from .world import World, advance
 
 NUM_ACTIONS = 5
@@ -285,8 +285,7 @@ class NavEnv:
         current = env.current + _random_vector(k_cur, k_cdir, params.max_current)
         env = env._replace(wind=wind, current=current)
         if params.dynamics_spread is not None:
-            env = env._replace(dynamics_scale=1.0 + params.dynamics_spread * jax.random.uniform(
-                jax.random.fold_in(key, 2), (3,), minval=-1.0, maxval=1.0))
+            env = env._replace(dynamics_scale=random_dynamics_scale(jax.random.fold_in(key, 2), params.dynamics_spread))
         if self.sensor_model:
             world, env = self._random_sea(jax.random.fold_in(key, 1), params, world, env)
         return world, path, env, pos, heading

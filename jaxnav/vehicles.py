@@ -279,6 +279,15 @@ def ground_velocity(state: VehicleState, current_enu, xp=None):
     return xp.stack([c * u - s * v + current_enu[0], s * u + c * v + current_enu[1]])
 
 
+def random_dynamics_scale(key, spread):
+    """(3,) multipliers (mass, damping, thrust) for ``with_dynamics_scale``, each uniform in
+    [1 - spread, 1 + spread]: one draw for the trainer's fresh layouts and the evaluation's
+    randomised episodes alike."""
+    import jax  # the vehicle runtime imports this module with NumPy only
+
+    return 1.0 + spread * jax.random.uniform(key, (3,), minval=-1.0, maxval=1.0)
+
+
 def with_dynamics_scale(kind: str, params, scale):
     """The vehicle's numbers with its mass, damping and thrust each scaled: ``scale`` (3,)
     = (mass, damping, thrust) multipliers, 1 the model itself (domain randomisation, the
