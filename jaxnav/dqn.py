@@ -26,11 +26,12 @@ from the n-th one's next observation; an episode end closes every open chain the
 
 With ``overlap`` K > 0 (the default, 20) on one CPU device, the two halves of an
 iteration (acting and stepping the envs; replay insert and gradient steps) become two
-programs that run side by side from two threads, gcd(K, iterations_per_chunk) iterations
-at a time (several devices or a GPU: in step): the actors act on the weights the K iterations start
-with, while the learner takes the transitions of the K iterations before. Its learning is
-the in-step trainer's, K iterations late (tested), and a chunk of the default config
-takes about two thirds of the time (README, "Trainer speed").
+programs that run side by side from two threads, a segment of gcd(K,
+iterations_per_chunk) iterations at a time (several devices or a GPU: in step): the
+actors act on the weights the segment starts with, while the learner takes the
+transitions of the segment before. Its learning is the in-step trainer's one segment
+late (tested), and a chunk of the default config takes about two thirds of the time
+(README, "Trainer speed").
 
 Counters: ``env_steps`` counts agent decisions summed over the envs of one seed (one
 decision = ``agent_period_steps`` control steps of 0.1 s); ``updates`` counts gradient
@@ -174,13 +175,13 @@ class TrainState:
     # per env: the n-step transitions still open (``Chains``); None for one-step DQN, whose
     # compiled program is then the one it was before n-step returns existed
     chains: object = None
-    # ``overlap`` only: the actors' last ``overlap`` iterations, which the learner takes next
-    # (``Inflight``, leading axis = iteration); None otherwise, so that run folders of before still resume
+    # ``overlap`` only: the actors' last segment, which the learner takes next (``Inflight``,
+    # leading axis = iteration); None otherwise, so that run folders of before still resume
     inflight: object = None
 
 
 class Inflight(NamedTuple):
-    """What one iteration's actors hand the learner (per seed; stacked over a chunk's
+    """What one iteration's actors hand the learner (per seed; stacked over a segment's
     iterations under ``overlap``)."""
 
     rows: dict  # field -> (R, ...) transitions closed at this decision (R = 2N, or 2N n_step)
@@ -393,9 +394,9 @@ class Trainer:
         self.mesh = (jax.make_mesh((count,), ("envs",), axis_types=(jax.sharding.AxisType.Auto,),
                                    devices=devices[:count]) if count > 1 else None)
         # Two threads share XLA:CPU's cores; one program over several devices (or a GPU's
-        # stream) has no idle core to fill. The segment must divide the chunk.
-        # The state's layout follows the config alone (a run's checkpoints restore on any
-        # device count); run in step, its Inflight stays as it is.
+        # stream) has no idle core to fill. The segment divides the chunk, and the state's
+        # layout follows the config alone (checkpoints restore on any device count): run in
+        # step, its Inflight stays as it is.
         self.segment = math.gcd(config.overlap, config.iterations_per_chunk) if config.overlap else 0
         self.overlap = self.segment if self.mesh is None and devices[0].platform == "cpu" else 0
         if self.overlap:
