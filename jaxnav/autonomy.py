@@ -70,6 +70,27 @@ def history_for_width(width: int, num_beams: int) -> int:
     return history - 1
 
 
+def fix_weight(elapsed, time_constant, xp=None):
+    """The weight (in (0, 1]) a GPS fix gets ``elapsed`` s after the last one in a
+    complementary filter of time constant ``time_constant`` s; 1 (the fix as it comes)
+    where the time constant is 0."""
+    xp = xp or namespace(elapsed, time_constant)
+    safe = xp.where(time_constant > 0, time_constant, 1.0)
+    return xp.where(time_constant > 0, 1.0 - xp.exp(-elapsed / safe), 1.0)
+
+
+def blend_fix(predicted, fix, elapsed, time_constant, xp=None):
+    """The position estimate after a GPS fix: the dead-reckoned ``predicted`` position
+    (2,) m moved towards ``fix`` (2,) m by ``fix_weight``. With exact dead reckoning
+    and white fix noise of sigma per axis, the estimate's error is a first-order
+    low-pass of the noise: sigma * sqrt(w / (2 - w)) per axis in the steady state
+    (w = ``fix_weight``; 0.35 sigma at a 2 s time constant and 2 Hz fixes). Dead
+    reckoning that is off by a velocity error e adds about e * time_constant."""
+    xp = xp or namespace(predicted, fix)
+    # Off, the fix itself (bit for bit; predicted + 1 * (fix - predicted) need not be).
+    return xp.where(time_constant > 0, predicted + fix_weight(elapsed, time_constant, xp) * (fix - predicted), fix)
+
+
 def initial_history(ranges, scan_history: int, xp=None):
     """The history of a first scan (B,): (H, B), every row that scan."""
     xp = xp or namespace(ranges)
@@ -105,6 +126,10 @@ class AutonomyParams(NamedTuple):
     # echo; 0 turns it off. attitude_std: the IMU's 1-sigma error (rad) the tolerance allows for.
     water_rejection: float = 1.0
     attitude_std: float = math.radians(0.1)
+    # The position the stack steers by: each GPS fix blended into the dead-reckoned
+    # prediction with weight 1 - exp(-elapsed / fix_time_constant) (``blend_fix``), a
+    # complementary filter; 0: every fix taken as it comes (Algorithm 1 as printed).
+    fix_time_constant: float = 0.0
 
 
 class AutonomyState(NamedTuple):

@@ -34,7 +34,7 @@ from . import AGENT_BEAMS, CONTROL_DT_S
 from . import generator as G
 from . import lidar
 from ._xp import norm2, wrap_angle
-from .autonomy import (ScanMemory, build_observation, empty_memory, initial_history, objective_waypoint,
+from .autonomy import (ScanMemory, blend_fix, build_observation, empty_memory, initial_history, objective_waypoint,
                        observation_size, push_history, recall, remember, water_returns)
 from .ilos import ILOS, Path, pad_path
 from .presets import VehicleParams, VehiclePreset, domain_of, get_preset
@@ -383,6 +383,17 @@ class NavEnv:
         sigma = jnp.stack([params.gps_noise_std, params.gps_noise_std, params.compass_noise_std])
         return sigma * jax.random.normal(key, (3,), jnp.float32)
 
+    def filter_nav_error(self, previous, fresh, params: EnvParams):
+        """A decision's navigation error (3,) after the stack's GPS filter
+        (``autonomy.blend_fix``): the fix error ``fresh`` blended into the previous
+        decision's position error. The stack dead-reckons between fixes exactly here
+        (the estimate moves with the true vehicle, as within a decision), so the filtered
+        estimate's error is the blend of the two errors. The compass error stays as read."""
+        autonomy = params.vehicle.autonomy
+        position = blend_fix(previous[:2], fresh[:2], self.agent_period_steps * params.dt,
+                             autonomy.fix_time_constant, jnp)
+        return jnp.concatenate([position, fresh[2:]])
+
     def estimated_pose(self, state: EnvState):
         """The pose (x, y m, yaw rad) the autonomy stack sees: the true one, or with the
         sensor model the GPS fix and compass reading of this decision."""
@@ -455,7 +466,7 @@ class NavEnv:
         nav_error = None
         if self.sensor_model:
             key, k_nav = jax.random.split(key)
-            nav_error = self.draw_nav_error(k_nav, params)
+            nav_error = self.filter_nav_error(state.nav_error, self.draw_nav_error(k_nav, params), params)
         # The closing scan against the near primitives too: all it can hit lies within the
         # LiDAR range of the end pose, which the broad phase's reach covers while the
         # vehicle stays within its margin (the same ranges; the full world's 56 primitives

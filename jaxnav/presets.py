@@ -101,6 +101,12 @@ AGV = VehiclePreset(name="agv", kind=V.DIFF_DRIVE, params=VehicleParams(
                             release_ticks=1.0, closing_speed=0.2, closing_release_ticks=3.0),
 ))
 
+# The vessels' GPS filter (``autonomy.blend_fix``), chosen from the error budget, not a
+# sweep: against white fix noise sigma at 2 Hz the estimate keeps 0.35 sigma per axis
+# (0.5 m of a 1.5 m GPS), while dead reckoning off by e m/s (a GPS Doppler velocity's
+# ~0.1 m/s; the speed along the heading misses a 0.25 m/s current) adds about 2 e m.
+VESSEL_FIX_TIME_CONSTANT_S = 2.0
+
 _W = V.WAMV
 WAMV = VehiclePreset(name="wamv", kind=V.VESSEL, scan_memory=2, params=VehicleParams(
     dynamics=_W,
@@ -128,7 +134,8 @@ WAMV = VehiclePreset(name="wamv", kind=V.VESSEL, scan_memory=2, params=VehiclePa
         heading_avoid=_heading_gains(_W, 3000.0, 10.0, 300.0, 60.0),
         speed=PIDGains(kp=150.0, ki=30.0, kd=0.0, out_min=-200.0, out_max=200.0, integral_limit=100.0),
     ),
-    autonomy=AutonomyParams(safety_threshold=10.0, waypoint_distance=5.0, max_range=15.0, temp_lookahead=4.0),
+    autonomy=AutonomyParams(safety_threshold=10.0, waypoint_distance=5.0, max_range=15.0, temp_lookahead=4.0,
+                            fix_time_constant=VESSEL_FIX_TIME_CONSTANT_S),
 ))
 
 # Small vessels (Otter, BREAM) share guidance, speed loop and autonomy numbers; they differ
@@ -137,7 +144,7 @@ _SMALL_VESSEL_GUIDANCE = GuidanceParams(lookahead=5.0, kappa=0.5, gamma=0.004, s
                                         lookahead_min=3.0)
 _SMALL_VESSEL_SPEED = PIDGains(kp=80.0, ki=20.0, kd=0.0, out_min=-80.0, out_max=80.0, integral_limit=40.0)
 _SMALL_VESSEL_AUTONOMY = AutonomyParams(safety_threshold=7.0, waypoint_distance=3.0, max_range=15.0,
-                                        temp_lookahead=2.5)
+                                        temp_lookahead=2.5, fix_time_constant=VESSEL_FIX_TIME_CONSTANT_S)
 
 _O = V.OTTER
 OTTER = VehiclePreset(name="otter", kind=V.VESSEL, scan_memory=2, params=VehicleParams(

@@ -265,3 +265,38 @@ def test_the_closing_release_is_the_same_under_jax():
         state = step(state, jnp.asarray(ranges, jnp.float32))
         held.append(bool(state.has_temp))
     assert held == [True, True, True, True, True, False, False]
+
+
+def test_the_gps_filter_is_a_first_order_low_pass_of_the_fix_noise():
+    """With exact dead reckoning the estimate's error after each fix is e_k = e_{k-1} +
+    w (n_k - e_{k-1}): scipy's first-order IIR filter of the fix errors (the first fix
+    taken as it comes), to 1e-12 m; its steady-state spread is sigma sqrt(w / (2 - w))
+    (3 % on 200 k fixes). Off (time constant 0), the fix itself, bit for bit."""
+    from scipy.signal import lfilter
+
+    rng = np.random.default_rng(0)
+    noise = rng.normal(0.0, 1.5, (200_000, 2))
+    truth = np.cumsum(np.full((200_000, 2), 0.75), axis=0)  # 1.5 m/s diagonal at 2 Hz
+    elapsed, time_constant = 0.5, 2.0
+    weight = autonomy.fix_weight(elapsed, time_constant)
+    assert weight == pytest.approx(1.0 - math.exp(-0.25), abs=1e-15)
+    estimate = truth[0] + noise[0]
+    errors = [estimate - truth[0]]
+    for k in range(1, 2_000):
+        predicted = estimate + (truth[k] - truth[k - 1])
+        estimate = autonomy.blend_fix(predicted, truth[k] + noise[k], elapsed, time_constant)
+        errors.append(estimate - truth[k])
+    reference, _ = lfilter([weight], [1.0, weight - 1.0], noise[1:2_000], axis=0,
+                           zi=(1.0 - weight) * noise[:1])
+    np.testing.assert_allclose(np.array(errors[1:]), reference, atol=1e-9)
+    steady = lfilter([weight], [1.0, weight - 1.0], noise, axis=0)[1_000:]
+    np.testing.assert_allclose(steady.std(axis=0), 1.5 * math.sqrt(weight / (2.0 - weight)), rtol=0.03)
+    fix = np.array([0.1, 0.7])
+    assert np.array_equal(autonomy.blend_fix(np.array([3.0, -2.0]), fix, elapsed, 0.0), fix)
+    assert autonomy.fix_weight(elapsed, 0.0) == 1.0
+
+
+def test_the_vessels_filter_their_gps_and_the_ground_robot_does_not():
+    for name in ("wamv", "otter", "bream"):
+        assert presets.get_preset(name).params.autonomy.fix_time_constant == presets.VESSEL_FIX_TIME_CONSTANT_S
+    assert presets.get_preset("agv").params.autonomy.fix_time_constant == 0.0

@@ -76,8 +76,11 @@ def test_the_fused_stack_is_the_shared_stack_call_for_call(tmp_path, vehicle, me
     agent = Agent(_policy(tmp_path / "p.npz", dueling))
     side = 12.0 * get_preset(vehicle).params.autonomy.waypoint_distance  # as ``_inputs`` walks it
     mission = [geo.enu_to_geodetic(e, n, *ORIGIN) for e, n in np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0, 0]]) * side]
-    stacks = [Autonomy(agent, vehicle, mission, origin=ORIGIN, law=law, scan_memory=memory, fused=fused)
-              for fused in (True, False)]
+    # The GPS filter off: ``_inputs``' fixes walk the square at a speed its ``speed`` does
+    # not report, which a filter would dead-reckon off the corners (the filter is the
+    # same code either way, ``Autonomy._position``).
+    stacks = [Autonomy(agent, vehicle, mission, origin=ORIGIN, law=law, scan_memory=memory, fused=fused,
+                       fix_time_constant_s=0.0) for fused in (True, False)]
     seen = {"avoid": 0, "mission": 0, "legs": set(), "done": False, "held": 0}
     for inputs in _inputs(vehicle, 900, seed=len(law)):
         fast, shared = (stack.step(*inputs[:6], -math.pi, math.pi / 180, None, *inputs[6:]) for stack in stacks)

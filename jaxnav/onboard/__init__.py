@@ -55,9 +55,9 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import AGENT_BEAMS, CONTROL_DT_S
-from .. import geo
+from .. import _scalar, geo
 from .._scalar import Vec2
-from ..autonomy import initial_history, push_history, resample_scan, scan_sectors, sector_plan, water_returns
+from ..autonomy import blend_fix, initial_history, push_history, resample_scan, scan_sectors, sector_plan, water_returns
 from ..ilos import ILOS, Path
 from ..policy_file import agent_period_steps, check_observation, load_policy
 from ..presets import get_preset
@@ -130,14 +130,19 @@ class Autonomy:
     NumPy (beams, network): the same numbers, several times slower;
     track_obstacles: track slots for ``out["tracks"]`` (0: no tracking);
     track_max_speed_mps: the fastest obstacle the tracker follows (default twice the
-    preset's cruise speed): it widens the association gate and caps the estimates.
+    preset's cruise speed): it widens the association gate and caps the estimates;
+    fix_time_constant_s: the GPS filter's time constant (default: the preset's, 2 s for
+    the vessels, 0 for the ground robot; 0: every fix as it comes). Each accepted fix is
+    blended into the position dead-reckoned since the last one (``ground_velocity``, else
+    ``speed`` along the heading) with weight 1 - exp(-elapsed / time constant).
     """
 
     def __init__(self, agent: Agent | None, vehicle: str, mission, loop: bool = False, laps: int = 1,
                  frame: str = "geodetic", origin=None, agent_period_s: float | None = None, law: str = ILOS,
                  max_scan_age_s: float = 1.0, max_fix_speed_mps: float = 15.0, max_fix_rejects: int = 5,
                  dt: float = CONTROL_DT_S, lidar_height_m: float | None = None, scan_memory: int | None = None,
-                 fused: bool = True, track_obstacles: int = 0, track_max_speed_mps: float | None = None):
+                 fused: bool = True, track_obstacles: int = 0, track_max_speed_mps: float | None = None,
+                 fix_time_constant_s: float | None = None):
         self.preset = get_preset(vehicle)
         self.fused = bool(fused)
         self.agent = agent
@@ -165,6 +170,11 @@ class Autonomy:
             if not (_finite(lidar_height_m) and float(lidar_height_m) > 0.0):
                 raise ValueError(f"lidar_height_m must be a finite number > 0, got {lidar_height_m!r}")
             self.params = self.params._replace(lidar=self.params.lidar._replace(mount_height=float(lidar_height_m)))
+        if fix_time_constant_s is not None:
+            if not (_finite(fix_time_constant_s) and float(fix_time_constant_s) >= 0.0):
+                raise ValueError(f"fix_time_constant_s must be a finite number >= 0, got {fix_time_constant_s!r}")
+            self.params = self.params._replace(
+                autonomy=self.params.autonomy._replace(fix_time_constant=float(fix_time_constant_s)))
         self.water_check = math.isfinite(self.params.lidar.mount_height)
         self.raw_angles = None
         scan_memory = self.preset.scan_memory if scan_memory is None else scan_memory
@@ -227,7 +237,7 @@ class Autonomy:
 
     # ------------------------------------------------------------------ sensors
 
-    def _position(self, t, a, b, speed, diag):
+    def _position(self, t, a, b, speed, velocity, diag):
         finite = _finite(a) and _finite(b)
         if self.frame == "geodetic":
             fix = Vec2(*self.geodesy.to_enu(float(a), float(b))) if finite else None
@@ -250,7 +260,11 @@ class Autonomy:
             diag["rejected_fixes"], diag["dead_reckoned"] = self.rejects, True
             return
         self.rejects = 0
-        self.position, self.last_fix_time = fix, t
+        # The autonomy's GPS filter (``AutonomyParams.fix_time_constant``): the fix blended
+        # into the position dead-reckoned since the last one, as the simulator does.
+        predicted = self.position + Vec2(velocity[0] * elapsed, velocity[1] * elapsed)
+        self.position = blend_fix(predicted, fix, elapsed, self.params.autonomy.fix_time_constant, _scalar)
+        self.last_fix_time = t
 
     def _reject_water(self, ranges, pitch_deg, roll_deg, diag):
         """The raw scan with the water's echoes as no return (inf), from the IMU's attitude."""
@@ -333,7 +347,8 @@ class Autonomy:
             else:
                 step = speed * self.dt
                 self.odometry = self.odometry + Vec2(step * math.cos(yaw), step * math.sin(yaw))
-        self._position(t, lat_or_x, lon_or_y, speed, diag)
+        velocity = ground_velocity if ground_velocity is not None else (speed * math.cos(yaw), speed * math.sin(yaw))
+        self._position(t, lat_or_x, lon_or_y, speed, velocity, diag)
         self.heading = yaw
         position = self.position
         control = self.control
