@@ -81,7 +81,8 @@ def fix_weight(elapsed, time_constant, xp=None):
 
 def blend_fix(predicted, fix, elapsed, time_constant, xp=None):
     """The position estimate after a GPS fix: the dead-reckoned ``predicted`` position
-    (2,) m moved towards ``fix`` (2,) m by ``fix_weight``. With exact dead reckoning
+    (2,) m moved towards ``fix`` (2,) m by ``fix_weight`` (any shape: the simulator
+    blends its (3,) pose errors, the compass's with the GPS's). With exact dead reckoning
     and white fix noise of sigma per axis, the estimate's error is a first-order
     low-pass of the noise: sigma * sqrt(w / (2 - w)) per axis in the steady state
     (w = ``fix_weight``; 0.35 sigma at a 2 s time constant and 2 Hz fixes). Dead
@@ -126,9 +127,10 @@ class AutonomyParams(NamedTuple):
     # echo; 0 turns it off. attitude_std: the IMU's 1-sigma error (rad) the tolerance allows for.
     water_rejection: float = 1.0
     attitude_std: float = math.radians(0.1)
-    # The position the stack steers by: each GPS fix blended into the dead-reckoned
-    # prediction with weight 1 - exp(-elapsed / fix_time_constant) (``blend_fix``), a
-    # complementary filter; 0: every fix taken as it comes (Algorithm 1 as printed).
+    # The pose the stack steers by: each GPS fix (and compass reading) blended into the
+    # position (heading) dead-reckoned since the last one with weight
+    # 1 - exp(-elapsed / fix_time_constant) (``blend_fix``), a complementary filter;
+    # 0: every fix and reading taken as it comes (Algorithm 1 as printed).
     fix_time_constant: float = 0.0
 
 

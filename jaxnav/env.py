@@ -384,15 +384,14 @@ class NavEnv:
         return sigma * jax.random.normal(key, (3,), jnp.float32)
 
     def filter_nav_error(self, previous, fresh, params: EnvParams):
-        """A decision's navigation error (3,) after the stack's GPS filter
-        (``autonomy.blend_fix``): the fix error ``fresh`` blended into the previous
-        decision's position error. The stack dead-reckons between fixes exactly here
-        (the estimate moves with the true vehicle, as within a decision), so the filtered
-        estimate's error is the blend of the two errors. The compass error stays as read."""
-        autonomy = params.vehicle.autonomy
-        position = blend_fix(previous[:2], fresh[:2], self.agent_period_steps * params.dt,
-                             autonomy.fix_time_constant, jnp)
-        return jnp.concatenate([position, fresh[2:]])
+        """A decision's navigation error (3,) after the stack's GPS and compass filter
+        (``autonomy.blend_fix``): the fresh fix and compass errors blended into the
+        previous decision's estimate errors. The stack dead-reckons exactly between fixes
+        here (the estimate moves with the true vehicle, as within a decision; on the
+        vehicle, the GPS's velocity and the IMU's yaw rate), so the estimate's error is
+        the blend of the two errors."""
+        return blend_fix(previous, fresh, self.agent_period_steps * params.dt,
+                         params.vehicle.autonomy.fix_time_constant, jnp)
 
     def estimated_pose(self, state: EnvState):
         """The pose (x, y m, yaw rad) the autonomy stack sees: the true one, or with the

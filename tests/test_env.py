@@ -397,3 +397,38 @@ def test_fresh_layouts_draw_the_vehicles_dynamics_and_the_vehicle_obeys_them():
                                 rtol=1e-6, atol=1e-7)
     nominal = control_step(params.vehicle, one.env._replace(dynamics_scale=None))
     assert np.abs(np.asarray(drawn.velocity - nominal.velocity)).max() > 1e-4
+
+
+def test_the_gps_filter_low_passes_the_navigation_error_over_decisions():
+    """With the sensor model the stack's pose error at each decision is the GPS and
+    compass filter's blend of the reading errors (the stack dead-reckons exactly between
+    fixes): the errors the same keys draw with the filter off, through scipy's
+    first-order IIR filter, to 1e-5 m (rad). The first fix is taken as it comes."""
+    from scipy.signal import lfilter
+
+    env = NavEnv("bream", builtins=[], sensor_model=True)
+    base = env.default_params.replace(gps_noise_std=jnp.float32(1.0), compass_noise_std=jnp.float32(0.035))
+    arrays = env.scenario_arrays(_lake())
+
+    @jax.jit
+    def errors(key, params):
+        _, state = env.reset_to(key, params, *arrays)
+
+        def body(state, k):
+            new = env.step_env(k, state, jnp.int32(2), params)[1]
+            return new, new.nav_error
+
+        return jnp.concatenate([state.nav_error[None], jax.lax.scan(body, state, jax.random.split(key, 40))[1]])
+
+    def with_time_constant(seconds):
+        autonomy = base.vehicle.autonomy._replace(fix_time_constant=jnp.float32(seconds))
+        return base.replace(vehicle=base.vehicle._replace(autonomy=autonomy))
+
+    raw = np.asarray(errors(jax.random.key(5), with_time_constant(0.0)), np.float64)
+    filtered = np.asarray(errors(jax.random.key(5), with_time_constant(2.0)), np.float64)
+    weight = 1.0 - math.exp(-env.agent_period_steps * float(base.dt) / 2.0)
+    reference, _ = lfilter([weight], [1.0, weight - 1.0], raw[1:], axis=0, zi=(1.0 - weight) * raw[:1])
+    np.testing.assert_allclose(filtered[1:], reference, atol=1e-5)
+    np.testing.assert_array_equal(filtered[0], raw[0])
+    assert np.abs(filtered[1:, :2] - raw[1:, :2]).max() > 0.1  # the filter did something
+    assert np.abs(filtered[1:, 2] - raw[1:, 2]).max() > 0.005

@@ -212,6 +212,11 @@ def test_onboard_cli(policy_file, tmp_path):
     lines = [json.loads(x) for x in out.stdout.splitlines()]
     assert len(lines) == 5 and all(x["mode"] == "mission" for x in lines)
     assert [x["diagnostics"]["no_attitude"] for x in lines] == [True, False, True, False, True]
+    records[0]["fix_time_constant_s"] = -2.0
+    log.write_text("\n".join(json.dumps(r) for r in records))
+    out = run("--policy", policy_file[0], "--replay", str(log))
+    assert out.returncode == 2 and "fix_time_constant_s must be a finite number >= 0" in out.stderr
+    assert "Traceback" not in out.stderr
     out = run("--policy", str(tmp_path / "missing.npz"), "--selftest")
     assert out.returncode == 2 and "no such policy file" in out.stderr and "Traceback" not in out.stderr
     malformed = os.path.join(ROOT, "tests", "data", "malformed_sensors.json")
@@ -332,3 +337,71 @@ def test_a_history_policy_refuses_another_agent_period(history_policy_file):
     auto = Autonomy(agent, "agv", mission, frame="enu")
     out = auto.step(0.0, 0.0, 0.0, 90.0, 0.0, np.full(24, 3.0), -math.radians(57.5), math.radians(5.0))
     assert out["mode"] == "mission" and auto.history.shape == (2, 24)
+
+
+def test_onboard_gps_filter_blends_each_fix_into_the_dead_reckoning():
+    """A BREAM steaming east at 1 m/s on 10 Hz GPS fixes with 0.3 m of white noise and its
+    Doppler velocity: the runtime's position error is the recursion e_k = e_{k-1} +
+    w (n_k - e_{k-1}) of the fix errors n_k (w = 1 - exp(-0.1 s / 2 s), the vessels'
+    time constant), to 1e-9 m; with ``fix_time_constant_s=0`` the position is each fix
+    itself; a negative time constant is refused."""
+    from jaxnav import presets
+    from jaxnav.onboard import Autonomy
+
+    rng = np.random.default_rng(1)
+    mission = [(0.0, 0.0), (500.0, 0.0)]
+    filtered = Autonomy(None, "bream", mission, frame="enu")
+    plain = Autonomy(None, "bream", mission, frame="enu", fix_time_constant_s=0.0)
+    weight = 1.0 - math.exp(-0.1 / presets.VESSEL_FIX_TIME_CONSTANT_S)
+    scan, first, step = np.full(24, 15.0), -math.radians(57.5), math.radians(5.0)
+    error, errors, expected = None, [], []
+    for k in range(300):
+        t = 0.1 * k
+        noise = rng.normal(0.0, 0.3, 2)
+        fix = np.array([t, 0.0]) + noise
+        error = noise if error is None else error + weight * (noise - error)
+        for auto in (filtered, plain):
+            auto.step(t, fix[0], fix[1], 90.0, 1.0, scan, first, step, ground_velocity=(1.0, 0.0))
+        assert tuple(plain.position) == tuple(fix)
+        errors.append(np.array(filtered.position) - [t, 0.0])
+        expected.append(error)
+    np.testing.assert_allclose(errors, expected, atol=1e-9)
+    assert np.std(np.array(errors)[100:]) < 0.5 * 0.3
+    with pytest.raises(ValueError, match="fix_time_constant_s must be a finite number >= 0"):
+        Autonomy(None, "bream", mission, frame="enu", fix_time_constant_s=-1.0)
+
+
+def test_onboard_compass_filter_dead_reckons_the_heading_with_the_yaw_rate():
+    """A BREAM turning at 3 deg/s on a compass with 2 degrees of white noise at 10 Hz and
+    the IMU's yaw rate: the runtime's heading error is the same first-order recursion of
+    the reading errors as the GPS filter's, to 1e-9 rad. Without a yaw rate it steers by
+    each reading and says ``no_yaw_rate``; with the filter off, each reading, silently."""
+    from jaxnav import geo, presets
+    from jaxnav.onboard import Autonomy
+
+    rng = np.random.default_rng(2)
+    mission = [(0.0, 0.0), (500.0, 0.0)]
+    filtered = Autonomy(None, "bream", mission, frame="enu")
+    blind = Autonomy(None, "bream", mission, frame="enu")
+    plain = Autonomy(None, "bream", mission, frame="enu", fix_time_constant_s=0.0)
+    weight = 1.0 - math.exp(-0.1 / presets.VESSEL_FIX_TIME_CONSTANT_S)
+    scan, first, step = np.full(24, 15.0), -math.radians(57.5), math.radians(5.0)
+    error, errors, expected = None, [], []
+    for k in range(300):
+        t = 0.1 * k
+        truth = 0.3 + math.radians(3.0) * t
+        noise = rng.normal(0.0, math.radians(2.0))
+        compass = geo.yaw_to_compass(truth + noise)
+        error = noise if error is None else error + weight * (noise - error)
+        out = filtered.step(t, t, 0.0, compass, 1.0, scan, first, step, yaw_rate_dps=3.0)
+        assert not out["diagnostics"]["no_yaw_rate"]
+        assert blind.step(t, t, 0.0, compass, 1.0, scan, first, step)["diagnostics"]["no_yaw_rate"]
+        assert not plain.step(t, t, 0.0, compass, 1.0, scan, first, step, yaw_rate_dps=3.0)["diagnostics"][
+            "no_yaw_rate"]
+        read = math.remainder(geo.compass_to_yaw(compass), math.tau)
+        for auto in (blind, plain):
+            assert math.remainder(auto.heading - read, math.tau) == pytest.approx(0.0, abs=1e-12)
+        errors.append(math.remainder(filtered.heading - truth, math.tau))
+        expected.append(error)
+    np.testing.assert_allclose(errors, expected, atol=1e-9)
+    assert np.std(errors[100:]) < 0.5 * math.radians(2.0)

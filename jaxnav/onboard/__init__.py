@@ -57,7 +57,7 @@ import numpy as np
 from .. import AGENT_BEAMS, CONTROL_DT_S
 from .. import _scalar, geo
 from .._scalar import Vec2
-from ..autonomy import blend_fix, initial_history, push_history, resample_scan, scan_sectors, sector_plan, water_returns
+from ..autonomy import blend_fix, fix_weight, initial_history, push_history, resample_scan, scan_sectors, sector_plan, water_returns
 from ..ilos import ILOS, Path
 from ..policy_file import agent_period_steps, check_observation, load_policy
 from ..presets import get_preset
@@ -104,6 +104,7 @@ class Diagnostics(NamedTuple):
     water_rejected: int = 0
     no_attitude: bool = False
     velocity_invalid: bool = False
+    no_yaw_rate: bool = False
 
 
 _CLEAN = Diagnostics()._asdict()
@@ -222,6 +223,7 @@ class Autonomy:
         self.position = None
         self.last_fix_time = None
         self.heading = 0.0
+        self.last_heading_time = None
         self.rejects = 0
         self.action = 2
         # The agent-resolution scans of the previous agent ticks, newest first (the
@@ -265,6 +267,24 @@ class Autonomy:
         predicted = self.position + Vec2(velocity[0] * elapsed, velocity[1] * elapsed)
         self.position = blend_fix(predicted, fix, elapsed, self.params.autonomy.fix_time_constant, _scalar)
         self.last_fix_time = t
+
+    def _heading(self, t, compass_yaw, yaw_rate_dps, diag):
+        """The heading the stack steers by (rad, ENU): the compass reading blended into
+        the heading dead-reckoned with the IMU's yaw rate since the last reading, as the
+        GPS filter does the position; the reading itself without a yaw rate or a filter."""
+        time_constant = self.params.autonomy.fix_time_constant
+        last, self.last_heading_time = self.last_heading_time, t
+        if not time_constant > 0.0:
+            return compass_yaw
+        if not _finite(yaw_rate_dps):
+            diag["no_yaw_rate"] = True
+            return compass_yaw
+        if last is None:
+            return compass_yaw
+        elapsed = max(t - last, self.dt)
+        predicted = self.heading + math.radians(float(yaw_rate_dps)) * elapsed
+        innovation = math.remainder(compass_yaw - predicted, math.tau)
+        return math.remainder(predicted + fix_weight(elapsed, time_constant, _scalar) * innovation, math.tau)
 
     def _reject_water(self, ranges, pitch_deg, roll_deg, diag):
         """The raw scan with the water's echoes as no return (inf), from the IMU's attitude."""
@@ -311,14 +331,17 @@ class Autonomy:
     # ------------------------------------------------------------------ one call
 
     def step(self, t, lat_or_x, lon_or_y, compass_deg, speed, ranges, angle_min, angle_increment,
-             scan_time=None, pitch_deg=None, roll_deg=None, ground_velocity=None) -> dict:
+             scan_time=None, pitch_deg=None, roll_deg=None, ground_velocity=None, yaw_rate_dps=None) -> dict:
         """t: seconds; fix in the mission frame; compass_deg clockwise from north; speed m/s
         along the heading; ranges (N,) metres with beam i at angle_min + i * angle_increment
         (rad, CCW from the bow); pitch_deg, roll_deg: the IMU's hull attitude (REP-103),
         for the water rejection (None: not known); ground_velocity: (east, north) m/s over
         ground (a GPS's Doppler velocity), for the dead reckoning that places the scan
         memory's and the tracker's returns (None: ``speed`` along the heading, which misses
-        a vessel's leeway and its sway in turns). Returns mode, command, desired
+        a vessel's leeway and its sway in turns); yaw_rate_dps: the IMU's yaw rate
+        (REP-103: counter-clockwise seen from above positive), which the compass filter
+        dead-reckons the heading with (None: each compass reading as it comes, and
+        ``no_yaw_rate`` says so where the filter is on). Returns mode, command, desired
         heading/speed, temporary waypoint, action, tracks and diagnostics."""
         diag = dict(_CLEAN)
         t = float(t)
@@ -330,7 +353,7 @@ class Autonomy:
             compass_deg = float(compass_deg)
             if not 0.0 <= compass_deg < 360.0:
                 diag["heading_wrapped"] = True
-            yaw = self.compass_to_yaw(compass_deg % 360.0)
+            yaw = self._heading(t, self.compass_to_yaw(compass_deg % 360.0), yaw_rate_dps, diag)
         speed = float(speed) if _finite(speed) else 0.0
         # Dead reckoning, the scan memory's and the tracker's frame: exact over a few ticks,
         # free of GPS noise.

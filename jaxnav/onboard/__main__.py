@@ -6,13 +6,17 @@
 
 Replay log format (JSON lines). Line 1, the header:
     {"vehicle": "wamv", "mission": [[lat, lon], ...], "loop": false, "laps": 1,
-     "lidar_height_m": m (optional, default the preset's)}
+     "lidar_height_m": m (optional, default the preset's),
+     "fix_time_constant_s": s (optional: the GPS filter's, default the preset's; 0 off)}
 then one line per control step (10 Hz):
     {"t": s, "lat": deg, "lon": deg, "heading_deg": compass deg, "speed": m/s,
      "ranges": [m, ...], "angle_min": rad, "angle_increment": rad, "scan_time": s (optional),
      "pitch_deg": deg, "roll_deg": deg (optional: the IMU, bow down / starboard down +),
      "ground_velocity": [east, north] m/s (optional: the GPS's velocity over ground, for
-     the dead reckoning of the scan memory and the tracks; without it, speed along the heading)}
+     the dead reckoning of the scan memory, the tracks and the GPS filter; without it,
+     speed along the heading),
+     "yaw_rate_dps": deg/s (optional: the IMU's, REP-103 counter-clockwise +, for the
+     compass filter; without it, each compass reading as it comes)}
 Prints one JSON line of commands per input line.
 
 ``--selftest`` flies the mission of a scenario (default builtin:asv_course_clear for
@@ -92,7 +96,8 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
             speed = math.cos(pose[2]) * g[0] + math.sin(pose[2]) * g[1]
         ground = vehicles.ground_velocity(state, current, np) if kind != vehicles.DIFF_DRIVE else None
         out = auto.step(t, fix[0], fix[1], geo.yaw_to_compass(pose[2]), speed, ranges, angle_min, step_angle, None,
-                        *imu, ground_velocity=None if ground is None else tuple(map(float, ground)))
+                        *imu, ground_velocity=None if ground is None else tuple(map(float, ground)),
+                        yaw_rate_dps=math.degrees(float(state.velocity[2])))
         track_errors += _track_errors(out.get("tracks"), world, auto, geodetic)
         if out["mission_done"]:
             break
@@ -188,7 +193,7 @@ def replay(agent, path: str, track_obstacles: int = 0):
         header = json.loads(lines[0])
         auto = Autonomy(agent, header.get("vehicle", "wamv"), header["mission"], loop=header.get("loop", False),
                         laps=header.get("laps", 1), lidar_height_m=header.get("lidar_height_m"),
-                        track_obstacles=track_obstacles)
+                        track_obstacles=track_obstacles, fix_time_constant_s=header.get("fix_time_constant_s"))
     except (json.JSONDecodeError, KeyError, TypeError) as err:
         raise ValueError(f"{path}:1: bad header ({err}); expected {{\"vehicle\", \"mission\": [[lat, lon], ...]}}")
     for number, line in enumerate(lines[1:], start=2):
@@ -196,7 +201,7 @@ def replay(agent, path: str, track_obstacles: int = 0):
             r = json.loads(line)
             out = auto.step(r["t"], r["lat"], r["lon"], r["heading_deg"], r.get("speed", 0.0), r.get("ranges"),
                             r.get("angle_min", 0.0), r.get("angle_increment", 0.0), r.get("scan_time"),
-                            r.get("pitch_deg"), r.get("roll_deg"), r.get("ground_velocity"))
+                            r.get("pitch_deg"), r.get("roll_deg"), r.get("ground_velocity"), r.get("yaw_rate_dps"))
         except (json.JSONDecodeError, KeyError, TypeError) as err:
             out = {"mode": "bad_record", "error": f"line {number}: {type(err).__name__}: {err}"}
         print(json.dumps(dict(out, t=r.get("t") if isinstance(r, dict) else None)), flush=True)
