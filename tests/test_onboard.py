@@ -339,21 +339,29 @@ def test_a_history_policy_refuses_another_agent_period(history_policy_file):
     assert out["mode"] == "mission" and auto.history.shape == (2, 24)
 
 
+# The filter tests' mission (a BREAM heading east, nothing in view) and the weight of one
+# 10 Hz reading at the vessels' time constant.
+_FILTER_MISSION = [(0.0, 0.0), (500.0, 0.0)]
+_OPEN_SCAN = (np.full(24, 15.0), -math.radians(57.5), math.radians(5.0))
+
+
+def _filter_weight():
+    from jaxnav import presets
+
+    return 1.0 - math.exp(-0.1 / presets.VESSEL_FIX_TIME_CONSTANT_S)
+
 def test_onboard_gps_filter_blends_each_fix_into_the_dead_reckoning():
     """A BREAM steaming east at 1 m/s on 10 Hz GPS fixes with 0.3 m of white noise and its
     Doppler velocity: the runtime's position error is the recursion e_k = e_{k-1} +
     w (n_k - e_{k-1}) of the fix errors n_k (w = 1 - exp(-0.1 s / 2 s), the vessels'
     time constant), to 1e-9 m; with ``fix_time_constant_s=0`` the position is each fix
     itself; a negative time constant is refused."""
-    from jaxnav import presets
     from jaxnav.onboard import Autonomy
 
     rng = np.random.default_rng(1)
-    mission = [(0.0, 0.0), (500.0, 0.0)]
+    mission, weight, (scan, first, step) = _FILTER_MISSION, _filter_weight(), _OPEN_SCAN
     filtered = Autonomy(None, "bream", mission, frame="enu")
     plain = Autonomy(None, "bream", mission, frame="enu", fix_time_constant_s=0.0)
-    weight = 1.0 - math.exp(-0.1 / presets.VESSEL_FIX_TIME_CONSTANT_S)
-    scan, first, step = np.full(24, 15.0), -math.radians(57.5), math.radians(5.0)
     error, errors, expected = None, [], []
     for k in range(300):
         t = 0.1 * k
@@ -376,16 +384,14 @@ def test_onboard_compass_filter_dead_reckons_the_heading_with_the_yaw_rate():
     the IMU's yaw rate: the runtime's heading error is the same first-order recursion of
     the reading errors as the GPS filter's, to 1e-9 rad. Without a yaw rate it steers by
     each reading and says ``no_yaw_rate``; with the filter off, each reading, silently."""
-    from jaxnav import geo, presets
+    from jaxnav import geo
     from jaxnav.onboard import Autonomy
 
     rng = np.random.default_rng(2)
-    mission = [(0.0, 0.0), (500.0, 0.0)]
+    mission, weight, (scan, first, step) = _FILTER_MISSION, _filter_weight(), _OPEN_SCAN
     filtered = Autonomy(None, "bream", mission, frame="enu")
     blind = Autonomy(None, "bream", mission, frame="enu")
     plain = Autonomy(None, "bream", mission, frame="enu", fix_time_constant_s=0.0)
-    weight = 1.0 - math.exp(-0.1 / presets.VESSEL_FIX_TIME_CONSTANT_S)
-    scan, first, step = np.full(24, 15.0), -math.radians(57.5), math.radians(5.0)
     error, errors, expected = None, [], []
     for k in range(300):
         t = 0.1 * k
