@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import time
@@ -67,6 +68,9 @@ def _parser():
                         help="the scan keeps the returns of the K previous agent ticks, moved by odometry "
                              "(as onboard.Autonomy(scan_memory=K)); default: the vehicle preset's (vessels 2, "
                              "ground robot 0)")
+    parser.add_argument("--fix-time-constant", type=float, default=None, metavar="S",
+                        help="the GPS and compass filter's time constant, s (as onboard.Autonomy("
+                             "fix_time_constant_s=S); default: the vehicle preset's (vessels 2, ground robot 0); 0: off)")
     parser.add_argument("--nominal", action="store_true",
                         help="no random draws: every episode the scenario as written, noise-free")
     parser.add_argument("--json", default=None, help="also write the results as JSON to this file")
@@ -84,6 +88,9 @@ def _check(args):
         raise EvalError(f"unknown vehicle {args.vehicle!r}; choose one of {', '.join(VEHICLES)}")
     if args.scan_memory is not None and args.scan_memory < 0:
         raise EvalError(f"--scan-memory must be >= 0, got {args.scan_memory}")
+    if args.fix_time_constant is not None and not (math.isfinite(args.fix_time_constant)
+                                                   and args.fix_time_constant >= 0):
+        raise EvalError(f"--fix-time-constant must be a finite number >= 0, got {args.fix_time_constant}")
     if args.episodes is not None and args.episodes < 1:
         raise EvalError(f"--episodes must be at least 1, got {args.episodes}")
     if args.vehicle and args.domain and (args.vehicle == "agv") != (args.domain == "agv"):
@@ -122,7 +129,8 @@ def _run_scenarios(args, weights, manifest) -> None:
     for scenario in scenarios:
         vehicle = args.vehicle or (scenario.vehicle if args.domain in (None, scenario.domain)
                                    else DEFAULT_VEHICLE[domain])
-        evaluator = shared_evaluator(vehicle, episodes, agent_period_steps=period, scan_memory=args.scan_memory)
+        evaluator = shared_evaluator(vehicle, episodes, agent_period_steps=period, scan_memory=args.scan_memory,
+                                     fix_time_constant=args.fix_time_constant)
         metrics = evaluator.rollout(weights, scenario, args.seed, nominal=args.nominal)
         result = evaluator.result(scenario, metrics, args.seed, args.nominal)
         print(json.dumps(result), flush=True)
@@ -154,7 +162,8 @@ def _run_suite(args, weights, manifest) -> None:
     except ValueError as err:
         raise EvalError(str(err)) from None
     rows = suite.run_suite(weights, policy_domain, episodes, args.seed, progress=progress, only=only,
-                           scan_memory=args.scan_memory, agent_period_steps=agent_period_steps(manifest))
+                           scan_memory=args.scan_memory, agent_period_steps=agent_period_steps(manifest),
+                           fix_time_constant=args.fix_time_constant)
     table = suite.markdown(rows)
     print(table, flush=True)
     meta = {"suite": args.suite, "policy": args.policy, "policy_domain": policy_domain, "episodes": episodes,

@@ -180,11 +180,15 @@ class Evaluator:
     (``size_bucket``); reuse it across scenarios and policies."""
 
     def __init__(self, vehicle: str, episodes: int = 4, num_beams: int = AGENT_BEAMS, agent_period_steps: int = 5,
-                 agent_always: bool = False, scan_memory: int | None = None):
+                 agent_always: bool = False, scan_memory: int | None = None,
+                 fix_time_constant: float | None = None):
         """agent_always: the agent commands at every decision (as in training with
         ``ask_always``) instead of only while the gate is open; scan_memory: agent ticks
-        of returns the scan keeps (``NavEnv(scan_memory=K)``; None: the preset's)."""
+        of returns the scan keeps (``NavEnv(scan_memory=K)``; None: the preset's);
+        fix_time_constant: the GPS and compass filter's, s (``AutonomyParams``; None: the
+        preset's, 0: off)."""
         self.scan_memory = None if scan_memory is None else int(scan_memory)
+        self.fix_time_constant = None if fix_time_constant is None else float(fix_time_constant)
         self.vehicle = vehicle
         self.agent_always = bool(agent_always)
         self.episodes = int(episodes)
@@ -217,6 +221,8 @@ class Evaluator:
         compass, IMU, water rejection); None keeps the preset's and no pose noise."""
         vehicle = env.preset.params
         autonomy = vehicle.autonomy
+        if self.fix_time_constant is not None:
+            autonomy = autonomy._replace(fix_time_constant=self.fix_time_constant)
         if weights is None:
             # No agent: the gate can never open.
             autonomy = autonomy._replace(safety_threshold=-1.0)
@@ -350,10 +356,11 @@ def _device_weights(weights):
 
 @functools.cache
 def shared_evaluator(vehicle: str, episodes: int, num_beams: int = AGENT_BEAMS, agent_period_steps: int = 5,
-                     agent_always: bool = False, scan_memory: int | None = None) -> Evaluator:
+                     agent_always: bool = False, scan_memory: int | None = None,
+                     fix_time_constant: float | None = None) -> Evaluator:
     """One ``Evaluator`` per configuration in this process, so that every caller (CLI,
     suite, trainer, tests) reuses its compiled programs."""
-    return Evaluator(vehicle, episodes, num_beams, agent_period_steps, agent_always, scan_memory)
+    return Evaluator(vehicle, episodes, num_beams, agent_period_steps, agent_always, scan_memory, fix_time_constant)
 
 
 # Key streams of the evaluation's disturbance and procedural-layout draws, apart from the

@@ -89,6 +89,8 @@ def test_bad_command_lines_are_refused(tmp_path, capsys):
                           (["--policy", "none", "--scenario", str(bad_scenario)], "waypoints"),
                           (["--policy", "none", "--vehicle", "tank"], "unknown vehicle"),
                           (["--policy", "none", "--episodes", "0"], "--episodes must be at least 1"),
+                          (["--policy", "none", "--fix-time-constant", "-1"],
+                           "--fix-time-constant must be a finite number >= 0"),
                           (["--policy", _policy(tmp_path, 16)], "expects 16 LiDAR beams"),
                           (["--policy", POLICY, "--suite", "robustness", "--nominal"], "drop --nominal"),
                           (["--policy", "none", "--suite", "robustness"], "needs a policy file"),

@@ -137,3 +137,14 @@ def test_validation_lasts_long_enough_for_a_vessel_to_finish_its_longest_loops(e
     assert bream.validate(None, generator=loops)["success"] == 1.0
     assert bream.validate(None, generator=loops, max_control_steps=3000)["success"] == 0.0
     assert evaluator.validation_steps() == 3000
+
+
+def test_the_gps_filter_override_reaches_the_episodes_params():
+    """``fix_time_constant``: None keeps the preset's (2 s on a vessel), a number replaces it."""
+    from jaxnav import presets
+    from jaxnav.evaluator import Evaluator
+
+    for override, expected in ((None, presets.VESSEL_FIX_TIME_CONSTANT_S), (0.0, 0.0), (5.0, 5.0)):
+        evaluator = Evaluator("bream", 2, fix_time_constant=override)
+        params, _ = evaluator._params(evaluator.env, None, 100)
+        assert float(params.vehicle.autonomy.fix_time_constant) == expected
