@@ -70,7 +70,8 @@ def _parser():
                              "ground robot 0)")
     parser.add_argument("--fix-time-constant", type=float, default=None, metavar="S",
                         help="the GPS and compass filter's time constant, s (as onboard.Autonomy("
-                             "fix_time_constant_s=S); default: the vehicle preset's (vessels 2, ground robot 0); 0: off)")
+                             "fix_time_constant_s=S); default: the vehicle preset's (vessels 2, ground robot 0); "
+                             "0: off)")
     parser.add_argument("--nominal", action="store_true",
                         help="no random draws: every episode the scenario as written, noise-free")
     parser.add_argument("--json", default=None, help="also write the results as JSON to this file")

@@ -57,7 +57,8 @@ import numpy as np
 from .. import AGENT_BEAMS, CONTROL_DT_S
 from .. import _scalar, geo
 from .._scalar import Vec2
-from ..autonomy import blend_fix, fix_weight, initial_history, push_history, resample_scan, scan_sectors, sector_plan, water_returns
+from ..autonomy import (blend_fix, fix_weight, initial_history, push_history, resample_scan, scan_sectors, sector_plan,
+                        water_returns)
 from ..ilos import ILOS, Path
 from ..policy_file import agent_period_steps, check_observation, load_policy
 from ..presets import get_preset
