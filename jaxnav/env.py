@@ -109,7 +109,9 @@ class EnvState:
     env: Environment  # wind (2,), current (2,), waves (the sea: amplitudes, period, phases)
     ranges: jax.Array  # (B,) scan at the current pose (what the agent observes)
     history: jax.Array | None  # (H, B) the scans of the H previous decisions, newest first; None for H = 0
-    nav_error: jax.Array | None  # (3,) GPS x, y (m) and compass (rad) errors of this decision; None without the sensor model
+    # (3,) the stack's pose estimate's x, y (m) and heading (rad) errors at this decision (the
+    # GPS fix and compass reading, after the vessels' filter); None without the sensor model
+    nav_error: jax.Array | None
     memory: ScanMemory | None  # the returns of the last ``scan_memory`` decisions; None without
     goal_distance: jax.Array  # () D_g, m
     time: jax.Array  # () int32 control steps
@@ -395,7 +397,8 @@ class NavEnv:
 
     def estimated_pose(self, state: EnvState):
         """The pose (x, y m, yaw rad) the autonomy stack sees: the true one, or with the
-        sensor model the GPS fix and compass reading of this decision."""
+        sensor model its estimate from this decision's GPS fix and compass reading
+        (after the vessels' filter, ``filter_nav_error``)."""
         pose = state.sim.vehicle.pose
         if state.nav_error is None:
             return pose
