@@ -133,10 +133,12 @@ class Autonomy:
     track_obstacles: track slots for ``out["tracks"]`` (0: no tracking);
     track_max_speed_mps: the fastest obstacle the tracker follows (default twice the
     preset's cruise speed): it widens the association gate and caps the estimates;
-    fix_time_constant_s: the GPS filter's time constant (default: the preset's, 2 s for
-    the vessels, 0 for the ground robot; 0: every fix as it comes). Each accepted fix is
-    blended into the position dead-reckoned since the last one (``ground_velocity``, else
-    ``speed`` along the heading) with weight 1 - exp(-elapsed / time constant).
+    fix_time_constant_s: the GPS and compass filter's time constant (default: the
+    preset's, 2 s for the vessels, 0 for the ground robot; 0: every fix and reading as it
+    comes). Each accepted fix is blended into the position dead-reckoned since the last
+    one (``ground_velocity``, else ``speed`` along the heading) with weight
+    1 - exp(-elapsed / time constant); each compass reading likewise into the heading
+    dead-reckoned with ``step``'s ``yaw_rate_dps``.
     """
 
     def __init__(self, agent: Agent | None, vehicle: str, mission, loop: bool = False, laps: int = 1,
