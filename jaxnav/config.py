@@ -14,7 +14,7 @@ import json
 import math
 import os
 
-from . import DEFAULT_VEHICLE
+from . import DEFAULT_VEHICLE, VEHICLES
 
 LOSSES = ("huber", "mse")
 OPTIMIZERS = ("adam", "rmsprop")
@@ -130,6 +130,10 @@ class TrainConfig:
     # latest, not xte: over seeds 0-2 the XTE tie-break picked checkpoints that hit the WAM-V's
     # small buoys in 228 / 28 / 653 of 1,000 missions, latest 1 / 28 / 548 (README, "Model selection").
     selection: str = _field("latest", "policy.npz: latest, the latest validation within a layout of the best success | xte: the best, lowest XTE")
+    # A ground-trained agent's checkpoints differ most on the water (the WAM-V's small buoys:
+    # 1-357 of 1,000 within one run), which ground layouts do not show (README, "Validating on the water").
+    validation_vehicles: tuple = _field((), "vehicles model selection validates on, each on its own layouts "
+                                            "(empty: those trained on; [\"agv\", \"wamv\"]: water too)")
     devices: int = _field(0, "devices the env batch is split over (0: all, of every process under jax.distributed)")
 
     @property
@@ -195,6 +199,9 @@ class TrainConfig:
         if len(self.vehicles) > 1 and isinstance(self.num_envs, int) and self.num_envs % len(self.vehicles):
             problems.append(f"num_envs {self.num_envs} must be divisible by the {len(self.vehicles)} vehicles "
                             f"of {self.vehicle!r}")
+        if not isinstance(self.validation_vehicles, tuple) or any(v not in VEHICLES for v in self.validation_vehicles):
+            problems.append(f"validation_vehicles must be a list of vehicles ({', '.join(VEHICLES)}), "
+                            f"got {self.validation_vehicles!r}")
         if len(self.vehicles) > 1 and self.scenarios:
             problems.append("scenarios cannot be given for domain 'both' (each vehicle trains on its own built-ins)")
         for name in ("learning_rate", "max_grad_norm"):
@@ -221,7 +228,7 @@ class TrainConfig:
         if unknown:
             raise ValueError(f"unknown training config keys: {', '.join(unknown)}")
         data = dict(data)
-        for name in ("hidden", "scenarios"):
+        for name in ("hidden", "scenarios", "validation_vehicles"):
             if name in data:
                 data[name] = tuple(data[name])
         return cls(**data).validate()

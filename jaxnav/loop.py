@@ -155,7 +155,8 @@ class ScalarLog:
 
 class ModelSelection:
     """Validation of seed 0's greedy policy on fixed procedural layouts (the same every
-    time), one validator per vehicle trained on (the score is their mean); the best so
+    time), one validator per vehicle trained on or named in ``validation_vehicles`` (the
+    score is their mean); the best so
     far (highest success, then lowest mean XTE) is written to ``best.npz``. Success alone
     saturates early in a run and stops telling checkpoints apart, while their XTE on the
     built-in missions still differs."""
@@ -164,14 +165,17 @@ class ModelSelection:
         """generators: training's GeneratorParams per vehicle (its moving obstacles), the
         validation layouts' (default: each vehicle's own)."""
         self.config, self.primary = config, primary
-        self.generators = list(generators) if generators is not None else [None] * len(config.vehicles)
+        trained = dict(zip(config.vehicles, generators if generators is not None else [None] * len(config.vehicles)))
+        vehicles = config.validation_vehicles or config.vehicles
+        # A vehicle not trained on is validated on its own generator's layouts.
+        self.generators = [trained.get(v) for v in vehicles]
         self.path = os.path.join(out, BEST_POLICY)
         self.best = {"score": -1.0, "mean_xte_m": math.inf, "env_steps": 0}
         self.validators = []
         if config.validate_every and config.validation_layouts:
             self.validators = [shared_evaluator(v, config.validation_layouts,
                                                 agent_period_steps=config.agent_period_steps)
-                               for v in config.vehicles]
+                               for v in vehicles]
             if resume:
                 self.best = best_validation(out) or self.best
 

@@ -1,6 +1,7 @@
 """TrainConfig: frozen, validated (every bad field named), JSON round trip, presets never
 mutated, every field documented, and importable without JAX."""
 
+import json
 import dataclasses
 import os
 import subprocess
@@ -29,10 +30,14 @@ def test_config_is_frozen_validated_and_never_mutated():
                        ({"obstacle_flicker": 0.2}, "obstacle_flicker need sensor_model true"),
                        ({"sensor_model": True, "spurious_echo_prob": 1.5}, "spurious_echo_prob"),
                        ({"sensor_model": 1}, "sensor_model must be true or false"),
-                       ({"scan_memory": -1}, "scan_memory must be null or a non-negative integer")]:
+                       ({"scan_memory": -1}, "scan_memory must be null or a non-negative integer"),
+                       ({"validation_vehicles": ("agv", "tank")}, "validation_vehicles must be a list of vehicles"),
+                       ({"validation_vehicles": "wamv"}, "validation_vehicles must be a list of vehicles")]:
         with pytest.raises(ValueError, match=field):
             preset("fast", **bad)
     assert TrainConfig.from_json(config.to_json()) == config
+    both = preset("fast", validation_vehicles=("agv", "wamv"))
+    assert TrainConfig.from_json(json.loads(json.dumps(both.to_json()))) == both
     assert preset("fast", drifting_prob=None).drifting_prob is None  # null: the generator's own share
     with pytest.raises(ValueError, match="unknown training config keys: bogus"):
         TrainConfig.from_json(dict(config.to_json(), bogus=1))

@@ -237,3 +237,18 @@ def test_two_devices_and_two_processes_learn_the_same_as_one_device(tmp_path):
     # The checkpoint written by two processes restores in one.
     step, _ = _final_params(str(out))
     assert step == 120
+
+
+def test_model_selection_validates_on_the_vehicles_asked_for(tmp_path):
+    """validation_vehicles: a validator per vehicle named, the trained vehicle's on its
+    training generator, the other on its own; empty: the vehicles trained on."""
+    from jaxnav.config import preset
+
+    config = preset("fast", validation_vehicles=("agv", "wamv"))
+    trained_generator = object()
+    selection = loop.ModelSelection(config, str(tmp_path), resume=False, primary=True,
+                                    generators=[trained_generator])
+    assert [v.vehicle for v in selection.validators] == ["agv", "wamv"]
+    assert selection.generators == [trained_generator, None]
+    plain = loop.ModelSelection(preset("fast"), str(tmp_path), resume=False, primary=True, generators=[trained_generator])
+    assert [v.vehicle for v in plain.validators] == ["agv"] and plain.generators == [trained_generator]
