@@ -1,5 +1,6 @@
 """The default config against the 'robust' preset over seeds 0-2, condition by condition:
-collisions of 1,000 per seed and the mean XTE over the seeds.
+collisions of 1,000 per seed and the mean XTE over the seeds; where all three exist, also
+the robust preset validated on the ground robot and the WAM-V (robust_wamvval_sS.json).
 
     python benchmarks/results/nstep_s23/seeds.py [--markdown OUT.md]
 
@@ -15,6 +16,7 @@ results = os.path.join(here, "..")
 DEFAULT = [os.path.join(results, "sensors", "gps_filter_default_s22.json"),
            os.path.join(here, "default_s1.json"), os.path.join(here, "default_s2.json")]
 ROBUST = [os.path.join(here, f"nstep5_h1_enc60_s{seed}.json") for seed in range(3)]
+ROBUST_WATER = [os.path.join(here, f"robust_wamvval_s{seed}.json") for seed in range(3)]
 
 
 def rows(path):
@@ -25,19 +27,23 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--markdown", default=None)
     args = parser.parse_args()
-    default, robust = [rows(p) for p in DEFAULT], [rows(p) for p in ROBUST]
-    lines = ["| condition | default, seeds 0 / 1 / 2 | robust, seeds 0 / 1 / 2 | mean XTE m, default -> robust |",
-             "|---|---|---|---|"]
-    totals = [0, 0]
-    for name in default[0]:
-        cells = []
-        for i, group in enumerate((default, robust)):
-            counts = [g[name]["collisions"] for g in group]
-            totals[i] += sum(counts)
+    groups = {"default": DEFAULT, "robust": ROBUST}
+    if all(os.path.exists(p) for p in ROBUST_WATER):
+        groups["robust, ground + WAM-V validation"] = ROBUST_WATER
+    loaded = {name: [rows(p) for p in paths] for name, paths in groups.items()}
+    names = list(loaded)
+    lines = ["| condition | " + " | ".join(f"{n}, seeds 0 / 1 / 2" for n in names) + " | mean XTE m, "
+             + " -> ".join(names) + " |", "|---" * (len(names) + 2) + "|"]
+    totals = dict.fromkeys(names, 0)
+    for condition in loaded["default"][0]:
+        cells, xtes = [], []
+        for name in names:
+            counts = [g[condition]["collisions"] for g in loaded[name]]
+            totals[name] += sum(counts)
             cells.append(" / ".join(str(c) for c in counts))
-        xte = [sum(g[name]["mean_xte_m"] for g in group) / 3 for group in (default, robust)]
-        lines.append(f"| {name} | {cells[0]} | {cells[1]} | {xte[0]:.2f} -> {xte[1]:.2f} |")
-    lines.append(f"| all conditions, summed | {totals[0]} | {totals[1]} | |")
+            xtes.append(f"{sum(g[condition]['mean_xte_m'] for g in loaded[name]) / 3:.2f}")
+        lines.append(f"| {condition} | " + " | ".join(cells) + " | " + " -> ".join(xtes) + " |")
+    lines.append("| all conditions, summed | " + " | ".join(str(totals[n]) for n in names) + " | |")
     text = "\n".join(lines)
     print(text)
     if args.markdown:
