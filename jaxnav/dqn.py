@@ -626,12 +626,19 @@ class Trainer:
         part, per_seed = jax.vmap(one_seed)(part.replace(params=params), inflight)
         return part, jax.tree.map(lambda x: jnp.swapaxes(x, 0, 1), per_seed)
 
+    @classmethod
+    def split_state(cls, state: TrainState) -> tuple:
+        """-> (actor part, learner part): copies of ``state`` holding only the actors' or the
+        learner's fields (the rest None, the weights and the in-flight segment included),
+        the arguments of the two segment programs."""
+        empty = {f: None for f in cls.ACTOR_FIELDS + cls.LEARNER_FIELDS + ("params", "inflight")}
+        return tuple(state.replace(**{**empty, **{f: getattr(state, f) for f in fields}})
+                     for fields in (cls.ACTOR_FIELDS, cls.LEARNER_FIELDS))
+
     def _run_overlapped(self, state: TrainState):
-        empty = {f: None for f in self.ACTOR_FIELDS + self.LEARNER_FIELDS + ("params", "inflight")}
         segments = []
         for _ in range(self.config.iterations_per_chunk // self.overlap):
-            actor_part = state.replace(**{**empty, **{f: getattr(state, f) for f in self.ACTOR_FIELDS}})
-            learner_part = state.replace(**{**empty, **{f: getattr(state, f) for f in self.LEARNER_FIELDS}})
+            actor_part, learner_part = self.split_state(state)
             # XLA:CPU runs one caller's programs one after the other; from two threads they
             # share the cores. Neither donates the weights both read.
             learned = self._learner_thread.submit(

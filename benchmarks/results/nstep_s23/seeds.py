@@ -10,6 +10,7 @@ README.md, "The robust preset")."""
 import argparse
 import json
 import os
+import sys
 
 here = os.path.dirname(os.path.abspath(__file__))
 results = os.path.join(here, "..")
@@ -17,6 +18,9 @@ DEFAULT = [os.path.join(results, "sensors", "gps_filter_default_s22.json"),
            os.path.join(here, "default_s1.json"), os.path.join(here, "default_s2.json")]
 ROBUST = [os.path.join(here, f"nstep5_h1_enc60_s{seed}.json") for seed in range(3)]
 ROBUST_WATER = [os.path.join(here, f"robust_wamvval_s{seed}.json") for seed in range(3)]
+
+sys.path.insert(0, os.path.join(here, "..", "..", ".."))
+from benchmarks._tables import write_table  # noqa: E402
 
 
 def rows(path):
@@ -44,10 +48,7 @@ def main():
             xtes.append(f"{sum(g[condition]['mean_xte_m'] for g in loaded[name]) / 3:.2f}")
         lines.append(f"| {condition} | " + " | ".join(cells) + " | " + " -> ".join(xtes) + " |")
     lines.append("| all conditions, summed | " + " | ".join(str(totals[n]) for n in names) + " | |")
-    text = "\n".join(lines)
-    print(text)
-    if args.markdown:
-        open(args.markdown, "w").write(text + "\n")
+    write_table(lines, args.markdown)
 
 
 if __name__ == "__main__":

@@ -59,8 +59,7 @@ def build(barrier, flat):
     buf = buf._replace(data=jax.tree.map(lambda x: jax.random.uniform(jax.random.key(1), x.shape).astype(x.dtype) if x.dtype == jnp.float32 else x, buf.data),
                        size=jnp.full_like(buf.size, cap))
     inflight = state.inflight._replace(env_steps=jnp.full_like(state.inflight.env_steps, 10**6))
-    empty = {f: None for f in D.Trainer.ACTOR_FIELDS + D.Trainer.LEARNER_FIELDS + ("params", "inflight")}
-    part = state.replace(**{**empty, **{f: getattr(state, f) for f in D.Trainer.LEARNER_FIELDS}}).replace(buffer=buf)
+    part = D.Trainer.split_state(state)[1].replace(buffer=buf)
     box = [part]
     def run():
         box[0], m = jax.block_until_ready(trainer._learner_segment(state.params, box[0], inflight))

@@ -17,9 +17,7 @@ def build():
     state = trainer.init(jax.random.key(0))
     for _ in range(2):
         state, _ = trainer.run_chunk(state)
-    empty = {f: None for f in D.Trainer.ACTOR_FIELDS + D.Trainer.LEARNER_FIELDS + ("params", "inflight")}
-    A = [state.replace(**{**empty, **{f: getattr(state, f) for f in D.Trainer.ACTOR_FIELDS}})]
-    L = [state.replace(**{**empty, **{f: getattr(state, f) for f in D.Trainer.LEARNER_FIELDS}})]
+    A, L = ([part] for part in D.Trainer.split_state(state))
     def actor():
         A[0], h, _ = jax.block_until_ready(trainer._actor_segment(state.params, A[0])); return h
     def learner():
