@@ -80,6 +80,8 @@ class TrainConfig:
     online_bootstrap_steps: int = _field(0, "first gradient steps whose TD target uses the online network (ROBOTIS: 2,000)")
     tau: float = _field(1.0, "1: hard target copy; < 1: Polyak averaging at each target update")
     goal_replaces_shaping: bool = _field(False, "a decision reaching a waypoint earns the goal reward alone (Eq. 1 as printed)")
+    proximity_penalty: float = _field(0.0, "near misses: a decision whose closest gap g < margin earns -penalty (1 - g / margin) too; 0: Eq. 1-3 alone")
+    proximity_margin: float = _field(1.0, "footprint radii of gap (footprint to obstacle) below which proximity_penalty starts")
     # exploration
     epsilon_schedule: str = _field("linear", "linear (over epsilon_fraction of the run) | per_episode (x decay)")
     epsilon_start: float = _field(1.0, "initial exploration rate")
@@ -185,7 +187,8 @@ class TrainConfig:
                   ("encounter_prob", 0.0, 1.0), ("obstacle_speed_fraction", 0.0, 0.9), ("reset_fraction", 1e-9, 1.0),
                   ("gamma", 0.0, 1.0), ("tau", 1e-6, 1.0), ("epsilon_start", 0.0, 1.0),
                   ("epsilon_end", 0.0, 1.0), ("epsilon_fraction", 1e-9, 1.0), ("epsilon_decay", 0.0, 1.0),
-                  ("rmsprop_decay", 0.0, 1.0), ("lr_end_fraction", 0.0, 1.0)]
+                  ("rmsprop_decay", 0.0, 1.0), ("lr_end_fraction", 0.0, 1.0), ("proximity_penalty", 0.0, 1000.0),
+                  ("proximity_margin", 1e-3, 100.0)]
         for name, lo, hi in ranges:
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not (lo <= value <= hi) or not math.isfinite(value):

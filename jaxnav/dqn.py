@@ -365,7 +365,9 @@ class Trainer:
                                       max_control_steps=config.max_control_steps,
                                       generator_prob=float(config.generator_prob),
                                       dynamics_spread=float(config.dynamics_spread) or None,
-                                      goal_replaces_shaping=1.0 if config.goal_replaces_shaping else 0.0)
+                                      goal_replaces_shaping=1.0 if config.goal_replaces_shaping else 0.0,
+                                      proximity_penalty=float(config.proximity_penalty),
+                                      proximity_margin=float(config.proximity_margin))
         if isinstance(self.env, MixedEnv):
             self.env_params = tuple(with_release(with_sensor_model(with_moving_obstacles(p, config), config), config)
                                     for p in params)

@@ -57,6 +57,11 @@ class EnvParams:
     heading_reward_scale: float = 5.0
     distance_reward_exponent: float = 1.0  # 1: 2 ** (Dc/Dg) (ROBOTIS); 0: 2 Dc/Dg (paper's print)
     goal_replaces_shaping: float = 0.0  # 1: a decision that reaches a waypoint earns the goal reward alone (Eq. 1)
+    # Near misses (not the paper's reward): a decision whose closest approach left a gap g
+    # between footprint and obstacle also earns -penalty * max(0, 1 - g / (margin * radius)),
+    # radius the footprint's; 0 (the default) is Eq. 1-3 alone, bit for bit.
+    proximity_penalty: float = 0.0
+    proximity_margin: float = 1.0  # footprint radii of gap below which the penalty starts
     max_wind: float = 0.0  # m/s, uniform magnitude and direction per episode
     max_current: float = 0.0  # m/s
     # The vehicle's mass, damping and thrust each scaled by U(1 - s, 1 + s) per fresh
@@ -123,11 +128,14 @@ def _zero_metrics():
     return EpisodeMetrics(z, zi, zi, jnp.bool_(False), jnp.bool_(False), z, z, zi, z, z)
 
 
-def decision_reward(params: EnvParams, position, heading, goal, goal_distance, reached, collided):
+def decision_reward(params: EnvParams, position, heading, goal, goal_distance, reached, collided, closest_gap=None):
     """Eq. 1-3 for one decision: -100 on collision; else 50 per mission waypoint reached
     plus R_theta R_d, R_theta = 5 (1 - 2 |theta| / pi), R_d = 2 ** (D_c / D_g) (or the
     paper's printed 2 D_c / D_g); with ``goal_replaces_shaping`` (Eq. 1 as printed) a
-    decision that reaches a waypoint earns the goal reward without the shaping term.
+    decision that reaches a waypoint earns the goal reward without the shaping term; with
+    ``proximity_penalty`` a decision without a collision also loses the near-miss penalty
+    of its ``closest_gap`` (m between footprint and the nearest obstacle over its control
+    steps).
     position (2,) m, heading rad, goal (2,) m; goal_distance D_g m; reached () int;
     collided () bool. -> () float32."""
     to_goal = goal - position
@@ -137,8 +145,13 @@ def decision_reward(params: EnvParams, position, heading, goal, goal_distance, r
     ratio = distance / jnp.maximum(goal_distance, 1e-3)
     distance_reward = jnp.where(params.distance_reward_exponent > 0.5, 2.0 ** ratio, 2.0 * ratio)
     shaping = jnp.where((params.goal_replaces_shaping > 0.5) & (reached > 0), 0.0, heading_reward * distance_reward)
-    return jnp.where(collided, params.reward_collision,
-                     params.reward_goal * reached + shaping).astype(jnp.float32)
+    reward = params.reward_goal * reached + shaping
+    if closest_gap is not None:
+        margin = params.proximity_margin * params.vehicle.dynamics.radius
+        nearness = jnp.clip(1.0 - closest_gap / margin, 0.0, 1.0)
+        # where, not a product: a penalty of 0 leaves the reward exactly as it was.
+        reward = jnp.where(params.proximity_penalty > 0, reward - params.proximity_penalty * nearness, reward)
+    return jnp.where(collided, params.reward_collision, reward).astype(jnp.float32)
 
 
 def accumulate_metrics(m: EpisodeMetrics, live, info, before: SimState, after: SimState) -> EpisodeMetrics:
@@ -426,7 +439,8 @@ class NavEnv:
         near_world: the primitives near the vehicle (``vec``'s broad phase) for the control
         steps to run against while the state's full world advances alongside.
         -> (sim, metrics, consulted (T,) bool, excursion: farthest distance from the start m,
-        the near world advanced to the decision's end (None without one)).
+        the near world advanced to the decision's end (None without one), the smallest gap
+        between footprint and obstacle over the decision's live control steps m).
         """
         autonomy = params.vehicle.autonomy
         # "Ask always": the gate is held open so the agent commands at every decision.
@@ -438,7 +452,7 @@ class NavEnv:
         sim0 = state.sim._replace(world=near_world) if near else state.sim
 
         def substep(carry, i):
-            sim, world, stopped, m, excursion = carry
+            sim, world, stopped, m, excursion, closest = carry
             new_sim, info = sim_step(self.kind, vehicle, sim, state.path, state.env, action, i == 0, params.dt,
                                      self.num_beams, self.law, ranges=state.ranges, nav_error=state.nav_error)
             live = ~stopped
@@ -448,22 +462,25 @@ class NavEnv:
                 world = jax.tree.map(lambda a, b: jnp.where(live, b, a), world, advance(world, params.dt))
                 excursion = jnp.maximum(excursion, norm2(new_sim.vehicle.pose[:2] - start, jnp))
             m = accumulate_metrics(m, live, info, sim, new_sim)
+            gap = info["clearance"] - vehicle.dynamics.radius
+            closest = jnp.where(live, jnp.minimum(closest, gap), closest)
             finished = new_sim.autonomy.guidance.done | m.collided | (state.time + i + 1 >= params.max_control_steps)
-            return (new_sim, world, stopped | finished, m, excursion), info["consulted"] & live
+            return (new_sim, world, stopped | finished, m, excursion, closest), info["consulted"] & live
 
-        init = (sim0, state.sim.world if near else None, jnp.bool_(False), state.metrics, jnp.float32(0.0))
-        (sim, world, _, metrics, excursion), consulted = jax.lax.scan(substep, init,
-                                                                   jnp.arange(self.agent_period_steps))
+        init = (sim0, state.sim.world if near else None, jnp.bool_(False), state.metrics, jnp.float32(0.0),
+                jnp.float32(jnp.inf))
+        (sim, world, _, metrics, excursion, closest), consulted = jax.lax.scan(substep, init,
+                                                                            jnp.arange(self.agent_period_steps))
         near_end = None
         if near:
             near_end, sim = sim.world, sim._replace(world=world)
-        return sim, metrics, consulted, excursion, near_end
+        return sim, metrics, consulted, excursion, near_end, closest
 
     def decide(self, key, state: EnvState, action, params: EnvParams, near_world: World | None = None,
                near_source=None):
         """``step_env`` with an optional ``near_world`` (see ``control_steps``) and its
         ``near_source`` (see ``scan``) -> ((obs, state, reward, terminated, truncated, info), excursion m)."""
-        sim, metrics, consulted, excursion, near_end = self.control_steps(state, action, params, near_world)
+        sim, metrics, consulted, excursion, near_end, closest = self.control_steps(state, action, params, near_world)
         time = state.time + (metrics.length - state.metrics.length)
         nav_error = None
         if self.sensor_model:
@@ -490,7 +507,7 @@ class NavEnv:
         # D_g: the distance to the objective when it became the objective.
         goal_distance = jnp.where(guidance.leg != start_guidance.leg, norm2(goal - pose[:2], jnp),
                                   state.goal_distance)
-        reward = decision_reward(params, pose[:2], pose[2], goal, goal_distance, reached, collided)
+        reward = decision_reward(params, pose[:2], pose[2], goal, goal_distance, reached, collided, closest)
         terminated = collided | completed
         truncated = (time >= params.max_control_steps) & ~terminated
         metrics = metrics._replace(ret=metrics.ret + reward, waypoints=metrics.waypoints + reached,

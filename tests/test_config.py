@@ -32,7 +32,9 @@ def test_config_is_frozen_validated_and_never_mutated():
                        ({"sensor_model": 1}, "sensor_model must be true or false"),
                        ({"scan_memory": -1}, "scan_memory must be null or a non-negative integer"),
                        ({"validation_vehicles": ("agv", "tank")}, "validation_vehicles must be a list of vehicles"),
-                       ({"validation_vehicles": "wamv"}, "validation_vehicles must be a list of vehicles")]:
+                       ({"validation_vehicles": "wamv"}, "validation_vehicles must be a list of vehicles"),
+                       ({"proximity_penalty": -1.0}, "proximity_penalty must be in"),
+                       ({"proximity_margin": 0.0}, "proximity_margin must be in")]:
         with pytest.raises(ValueError, match=field):
             preset("fast", **bad)
     assert TrainConfig.from_json(config.to_json()) == config

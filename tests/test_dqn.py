@@ -362,3 +362,11 @@ def assert_trees_equal(a, b):
     assert tree_a == tree_b
     for x, y in zip(flat_a, flat_b):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+
+
+def test_the_proximity_penalty_reaches_the_training_envs():
+    trainer = Trainer(preset("fast", num_envs=4, iterations_per_chunk=1, total_steps=4, proximity_penalty=3.0,
+                             proximity_margin=2.0))
+    assert (float(trainer.env_params.proximity_penalty), float(trainer.env_params.proximity_margin)) == (3.0, 2.0)
+    assert float(Trainer(preset("fast", num_envs=4, iterations_per_chunk=1, total_steps=4)).env_params
+                 .proximity_penalty) == 0.0

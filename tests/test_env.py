@@ -275,6 +275,41 @@ def test_the_goal_reward_replaces_the_shaping_term_when_asked():
             float(decision_reward(PARAMS, *args, jnp.int32(reached), jnp.bool_(collided)))
 
 
+def test_the_proximity_penalty_is_the_closest_gap_of_each_decision():
+    """A straight pass 0.2 m from a post: each decision's reward drops by exactly the
+    near-miss penalty of its closest gap, the gap taken from ``sim.rollout``'s poses
+    (which knows nothing of rewards); a penalty of 0 changes no reward at all."""
+    from jaxnav.sim import initial_sim_state, rollout
+    from jaxnav.world import footprint_clearance
+
+    scenario = load_scenario({"waypoints": [[0, 0], [10, 0]],
+                              "obstacles": [{"type": "circle", "center": [5.0, 0.8], "radius": 0.3}]})
+    base = PARAMS.replace(ask_always=jnp.float32(0.0))
+    penalty, margin = 4.0, 1.5
+    near = base.replace(proximity_penalty=jnp.float32(penalty), proximity_margin=jnp.float32(margin))
+    steps = 60
+    _, plain, terms = _scenario_episode(ENV, base, scenario, lambda obs: jnp.int32(2), steps)
+    _, penalised, _ = _scenario_episode(ENV, near, scenario, lambda obs: jnp.int32(2), steps)
+    _, zero, _ = _scenario_episode(ENV, base.replace(proximity_penalty=jnp.float32(0.0)), scenario,
+                                   lambda obs: jnp.int32(2), steps)
+    np.testing.assert_array_equal(np.asarray(zero), np.asarray(plain))
+    assert int(terms.sum()) == 1  # the mission ends without a collision: every reward is a shaped one
+
+    world, path, env_wind, pos, heading = ENV.scenario_arrays(scenario)
+    period = ENV.agent_period_steps
+    _, trace = jax.jit(lambda s: rollout(ENV.kind, base.vehicle, s, path, env_wind, steps * period,
+                                         policy=lambda obs: jnp.int32(2)))(initial_sim_state(world, pos, heading))
+    radius = float(base.vehicle.dynamics.radius)
+    gaps = np.array([float(footprint_clearance(world, p, 0.0)) - radius for p in np.asarray(trace["pose"])])
+    done_at = int(np.argmax(np.asarray(terms)))
+    closest = gaps[:(done_at + 1) * period].reshape(done_at + 1, period).min(axis=1)
+    expected = -penalty * np.clip(1.0 - closest / (margin * radius), 0.0, 1.0)
+    difference = np.asarray(penalised - plain)[:done_at + 1]
+    assert closest.min() < 0.25 and (expected < 0).sum() >= 3  # it did pass close, for several decisions
+    np.testing.assert_allclose(difference, expected, atol=2e-4)
+    assert np.all(np.asarray(penalised - plain)[done_at + 1:] == 0)
+
+
 def _lake(name="builtin:asv_lake"):
     return load_scenario(name)
 
