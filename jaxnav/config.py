@@ -74,6 +74,8 @@ class TrainConfig:
     # A third of the default run's transitions: a 131k buffer peaked early and degraded.
     buffer_size: int = _field(1_048_576, "replay capacity in transitions (rounded to a multiple of num_envs)")
     learning_starts: int = _field(10_000, "decisions collected before the first gradient step")
+    hazard_fraction: float = _field(0.0, "share of each minibatch drawn from a replay of the transitions ending in a collision (0: off)")
+    hazard_buffer_size: int = _field(65_536, "capacity of that collision replay, in transitions")
     updates_per_iteration: int = _field(4, "gradient steps per decision of every env (replay ratio x num_envs / batch)")
     target_update_every: int = _field(250, "gradient steps between target-network updates (target_sync 'updates')")
     target_sync: str = _field("updates", "updates: every target_update_every steps | episode: a copy at any env's episode end")
@@ -152,7 +154,7 @@ class TrainConfig:
                             f"({', '.join(VEHICLES_BY_DOMAIN[self.domain])})")
         for name in ("num_envs", "total_steps", "num_seeds", "batch_size", "buffer_size", "iterations_per_chunk",
                      "updates_per_iteration", "target_update_every", "agent_period_steps", "max_control_steps",
-                     "checkpoint_every", "keep_checkpoints", "n_step"):
+                     "checkpoint_every", "keep_checkpoints", "n_step", "hazard_buffer_size"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 problems.append(f"{name} must be a positive integer, got {value!r}")
@@ -187,7 +189,7 @@ class TrainConfig:
                   ("encounter_prob", 0.0, 1.0), ("obstacle_speed_fraction", 0.0, 0.9), ("reset_fraction", 1e-9, 1.0),
                   ("gamma", 0.0, 1.0), ("tau", 1e-6, 1.0), ("epsilon_start", 0.0, 1.0),
                   ("epsilon_end", 0.0, 1.0), ("epsilon_fraction", 1e-9, 1.0), ("epsilon_decay", 0.0, 1.0),
-                  ("rmsprop_decay", 0.0, 1.0), ("lr_end_fraction", 0.0, 1.0), ("proximity_penalty", 0.0, 1000.0),
+                  ("rmsprop_decay", 0.0, 1.0), ("lr_end_fraction", 0.0, 1.0), ("proximity_penalty", 0.0, 1000.0), ("hazard_fraction", 0.0, 0.9),
                   ("proximity_margin", 1e-3, 100.0)]
         for name, lo, hi in ranges:
             value = getattr(self, name)

@@ -178,6 +178,9 @@ class TrainState:
     # ``overlap`` only: the actors' last segment, which the learner takes next (``Inflight``,
     # leading axis = iteration); None otherwise, so that run folders of before still resume
     inflight: object = None
+    # ``hazard_fraction`` > 0 only: a second replay of the transitions that end in a
+    # collision (``R.Replay``); None otherwise
+    hazard: object = None
 
 
 class Inflight(NamedTuple):
@@ -467,7 +470,8 @@ class Trainer:
                           episodes=jnp.zeros(self.config.num_envs, jnp.int32), pending=pending, key=k_loop,
                           env_steps=jnp.int32(0), updates=jnp.int32(0),
                           chains=empty_chains(n, self.config.n_step, self.obs_size) if self.config.n_step > 1 else None,
-                          inflight=self._empty_inflight(obs) if self.segment else None)
+                          inflight=self._empty_inflight(obs) if self.segment else None,
+                          hazard=R.init(item, self.config.hazard_buffer_size) if self.config.hazard_fraction else None)
 
     def init(self, key) -> TrainState:
         """All seeds' initial states (leading axis = seed) from one key."""
@@ -497,17 +501,33 @@ class Trainer:
         random_actions = jax.random.randint(k_random, (c.num_envs,), 0, NUM_ACTIONS)
         return q, eps, jnp.where(explore, random_actions, jnp.argmax(q, axis=1)).astype(jnp.int32)
 
-    def learn(self, buffer: R.Replay, learner, key, enabled=True):
+    def minibatches(self, buffer: R.Replay, keys, hazard: R.Replay | None = None) -> dict:
+        """One minibatch per key (U,): field -> (U, batch, ...), uniform over ``buffer``;
+        with ``hazard`` its first round(hazard_fraction x batch) rows from that replay
+        instead, where it holds any."""
+        c = self.config
+        batches = jax.vmap(lambda k: R.sample(buffer, k, c.batch_size))(keys)
+        if hazard is None:
+            return batches
+        take = max(1, round(c.hazard_fraction * c.batch_size))
+        # A key of its own (folded from the minibatch's): the uniform rows stay the ones
+        # drawn without the collision replay.
+        drawn = jax.vmap(lambda k: R.sample(hazard, jax.random.fold_in(k, 1), take))(keys)
+        return {k: v.at[:, :take].set(jnp.where(hazard.size > 0, drawn[k], v[:, :take])) for k, v in batches.items()}
+
+    def learn(self, buffer: R.Replay, learner, key, enabled=True, hazard: R.Replay | None = None):
         """``updates_per_iteration`` gradient steps on uniform minibatches of ``buffer``;
         learner = (params, target_params, opt_state, updates), kept as is where not
-        ``enabled``. -> (new learner, losses (updates_per_iteration,))."""
+        ``enabled``; with ``hazard`` (the collision replay) the first
+        round(hazard_fraction x batch) rows of each minibatch are drawn from it instead,
+        once it holds any. -> (new learner, losses (updates_per_iteration,))."""
         c = self.config
         keys = jax.vmap(jax.random.split)(jax.random.split(key, c.updates_per_iteration))
         # Every minibatch is gathered before the first gradient step (the same rows as
         # sampling inside the loop: the buffer does not change during it): one gather of
         # updates x batch rows outside the loop made a 256-env chunk 17 % faster (346k ->
         # 405k control-steps/s, benchmarks/train_throughput.py) with bit-identical weights.
-        batches = jax.vmap(lambda k: R.sample(buffer, k, c.batch_size))(keys[:, 0])
+        batches = self.minibatches(buffer, keys[:, 0], hazard)
 
         def update(carry, xs):
             batch, k_drop = xs
@@ -557,9 +577,15 @@ class Trainer:
         -> (state with its learner fields and buffer advanced, metrics)."""
         c = self.config
         buffer = R.add_masked(state.buffer, handed.rows, handed.valid)
+        hazard = state.hazard
+        if hazard is not None:
+            # A transition (or n-step chain) ends in a collision where it is terminal and its
+            # return negative: completing the mission is its only other terminal, and pays.
+            collided = handed.valid & (handed.rows["discount"] == 0.0) & (handed.rows["reward"] < 0.0)
+            hazard = R.add_masked(hazard, handed.rows, collided)
         learn = (handed.env_steps >= max(c.learning_starts, c.batch_size)) & (buffer.size >= c.batch_size)
         (params, target_params, opt_state, updates), losses = self.learn(
-            buffer, (state.params, state.target_params, state.opt_state, state.updates), handed.key, learn)
+            buffer, (state.params, state.target_params, state.opt_state, state.updates), handed.key, learn, hazard)
         if c.target_sync == "episode":
             # ROBOTIS copies its one env's target at each episode end. Here any env's end
             # copies it: with N envs ending episodes N times as often and N gradient steps
@@ -570,7 +596,7 @@ class Trainer:
         metrics = {"loss": jnp.where(learn, jnp.mean(losses), 0.0),
                    "updates_done": learn.astype(jnp.int32) * c.updates_per_iteration}
         return state.replace(params=params, target_params=target_params, opt_state=opt_state, buffer=buffer,
-                             updates=updates), metrics
+                             updates=updates, hazard=hazard), metrics
 
     def _iteration(self, state: TrainState):
         state, handed, metrics = self._act_iteration(state)
@@ -591,7 +617,7 @@ class Trainer:
     # side by side: the actors on the weights the segment starts with, the learner on the
     # transitions of the segment before.
     ACTOR_FIELDS = ("env_state", "obs", "episodes", "pending", "key", "env_steps", "chains")
-    LEARNER_FIELDS = ("target_params", "opt_state", "buffer", "updates")
+    LEARNER_FIELDS = ("target_params", "opt_state", "buffer", "updates", "hazard")
 
     def _empty_inflight(self, obs):
         """Inflight of a segment with no transitions (per seed, leading axis = iteration), so

@@ -370,3 +370,39 @@ def test_the_proximity_penalty_reaches_the_training_envs():
     assert (float(trainer.env_params.proximity_penalty), float(trainer.env_params.proximity_margin)) == (3.0, 2.0)
     assert float(Trainer(preset("fast", num_envs=4, iterations_per_chunk=1, total_steps=4)).env_params
                  .proximity_penalty) == 0.0
+
+
+def test_the_collision_replay_keeps_the_transitions_that_end_in_a_collision_and_feeds_each_minibatch():
+    from jaxnav import replay as R
+    from jaxnav.dqn import Inflight
+
+    config = preset("fast", num_envs=4, iterations_per_chunk=1, total_steps=4, batch_size=8, buffer_size=64,
+                    learning_starts=1, hazard_fraction=0.25, hazard_buffer_size=16, updates_per_iteration=2)
+    trainer = Trainer(config)
+    state = trainer.init(jax.random.PRNGKey(0))
+    assert int(state.hazard.size[0]) == 0 and Trainer(preset("fast")).config.hazard_fraction == 0.0
+    d = trainer.obs_size
+    # Rows: a collision, a completed mission, a negative step that goes on, an invalid collision.
+    reward = jnp.array([-100.0, 60.0, -3.0, -100.0] + [1.0] * 4, jnp.float32)
+    discount = jnp.array([0.0, 0.0, 0.99, 0.0] + [0.99] * 4, jnp.float32)
+    action = jnp.arange(8, dtype=jnp.int32) % 5
+    rows = {"obs": jnp.tile(jnp.arange(8, dtype=jnp.float32)[:, None], (1, d)), "action": action,
+            "reward": reward, "next_obs": jnp.zeros((8, d), jnp.float32), "discount": discount}
+    valid = jnp.array([True, True, True, False] + [True] * 4)
+    handed = Inflight(rows=rows, valid=valid, any_done=jnp.bool_(True), env_steps=jnp.int32(100),
+                      key=jax.random.PRNGKey(1))
+    one = jax.tree.map(lambda x: x[0], state)  # seed 0
+    after, _ = jax.jit(trainer._learn_iteration)(one, handed)
+    assert int(after.hazard.size) == 1 and float(after.hazard.data["reward"][0]) == -100.0
+    assert float(after.hazard.data["obs"][0, 0]) == 0.0  # row 0, the valid collision
+    assert int(after.buffer.size) == 7
+    # The first round(0.25 x 8) = 2 rows of each minibatch are the collision's; the rest uniform,
+    # the very rows drawn without the collision replay.
+    keys = jax.random.split(jax.random.PRNGKey(2), 3)
+    mixed = trainer.minibatches(after.buffer, keys, after.hazard)
+    plain = trainer.minibatches(after.buffer, keys)
+    assert np.all(np.asarray(mixed["reward"][:, :2]) == -100.0)
+    np.testing.assert_array_equal(np.asarray(mixed["reward"][:, 2:]), np.asarray(plain["reward"][:, 2:]))
+    # An empty collision replay leaves the minibatch uniform.
+    empty = trainer.minibatches(after.buffer, keys, R.init(jax.tree.map(lambda x: x[0], rows), 16))
+    np.testing.assert_array_equal(np.asarray(empty["obs"]), np.asarray(plain["obs"]))
