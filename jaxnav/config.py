@@ -189,8 +189,8 @@ class TrainConfig:
                   ("encounter_prob", 0.0, 1.0), ("obstacle_speed_fraction", 0.0, 0.9), ("reset_fraction", 1e-9, 1.0),
                   ("gamma", 0.0, 1.0), ("tau", 1e-6, 1.0), ("epsilon_start", 0.0, 1.0),
                   ("epsilon_end", 0.0, 1.0), ("epsilon_fraction", 1e-9, 1.0), ("epsilon_decay", 0.0, 1.0),
-                  ("rmsprop_decay", 0.0, 1.0), ("lr_end_fraction", 0.0, 1.0), ("proximity_penalty", 0.0, 1000.0), ("hazard_fraction", 0.0, 0.9),
-                  ("proximity_margin", 1e-3, 100.0)]
+                  ("rmsprop_decay", 0.0, 1.0), ("lr_end_fraction", 0.0, 1.0), ("hazard_fraction", 0.0, 0.9),
+                  ("proximity_penalty", 0.0, 1000.0), ("proximity_margin", 1e-3, 100.0)]
         for name, lo, hi in ranges:
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not (lo <= value <= hi) or not math.isfinite(value):
