@@ -14,7 +14,7 @@ import json
 import math
 import os
 
-from . import DEFAULT_VEHICLE, VEHICLES
+from . import AGENT_BEAMS, DEFAULT_VEHICLE, VEHICLES
 
 LOSSES = ("huber", "mse")
 OPTIMIZERS = ("adam", "rmsprop")
@@ -98,6 +98,7 @@ class TrainConfig:
     max_control_steps: int = _field(3000, "training episode limit in control steps (the paper used 6,000)")
     scenarios: tuple = _field((), "fixed layouts mixed into resets (built-in names or JSON paths); () = the domain's built-ins")
     scan_history: int = _field(0, "previous decisions' scans appended to Eq. 6's observation (0: the paper's; motion needs >= 1)")
+    num_beams: int = _field(AGENT_BEAMS, "LiDAR sectors of Eq. 6 the agent observes (the paper's 24; its policy file records them)")
     drifting_prob: float | None = _field(None, "share of procedural circles drifting in a random direction (null: the generator's, 0 ground, 0.1 vessels)")
     encounter_prob: float = _field(0.0, "share of procedural obstacles timed to cross, meet head-on or be overtaken on their leg (a third each)")
     obstacle_speed_fraction: float = _field(0.4, "speed of moving obstacles as a share of the vehicle's cruise speed")
@@ -154,7 +155,7 @@ class TrainConfig:
                             f"({', '.join(VEHICLES_BY_DOMAIN[self.domain])})")
         for name in ("num_envs", "total_steps", "num_seeds", "batch_size", "buffer_size", "iterations_per_chunk",
                      "updates_per_iteration", "target_update_every", "agent_period_steps", "max_control_steps",
-                     "checkpoint_every", "keep_checkpoints", "n_step", "hazard_buffer_size"):
+                     "checkpoint_every", "keep_checkpoints", "n_step", "hazard_buffer_size", "num_beams"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 problems.append(f"{name} must be a positive integer, got {value!r}")

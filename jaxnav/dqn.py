@@ -358,10 +358,12 @@ class Trainer:
         self.config = config.validate()
         if len(config.vehicles) > 1:
             self.env = MixedEnv(config.vehicles, agent_period_steps=config.agent_period_steps,
+                                num_beams=config.num_beams,
                                 scan_history=config.scan_history, sensor_model=config.sensor_model,
                                 scan_memory=config.scan_memory)
         else:
             self.env = VecEnv.make(config.vehicle, agent_period_steps=config.agent_period_steps,
+                                   num_beams=config.num_beams,
                                    builtins=list(config.scenarios) or None, scan_history=config.scan_history,
                                    sensor_model=config.sensor_model, scan_memory=config.scan_memory)
         params = self.env.make_params(ask_always=1.0 if config.ask_always else 0.0,

@@ -23,10 +23,10 @@ import os
 import sys
 import time
 
-from . import AGENT_BEAMS, CONTROL_DT_S, DEFAULT_VEHICLE, DOMAINS, VEHICLES, compile_cache, suite
+from . import CONTROL_DT_S, DEFAULT_VEHICLE, DOMAINS, VEHICLES, compile_cache, suite
 from .evaluator import EvalError, episode_records, shared_evaluator
 from .plots import plot_scenarios
-from .policy_file import PolicyError, agent_period_steps, check_observation, load_policy
+from .policy_file import PolicyError, agent_period_steps, check_observation, load_policy, observed_beams
 from .scenarios import ScenarioError, builtin_names, load_scenario
 
 DEFAULT_EPISODES = 100
@@ -117,7 +117,7 @@ def _policy(path: str):
         if not os.path.isfile(path):
             raise EvalError(f"{folder}: a folder without policy.npz (not a finished run folder)")
     weights, manifest = load_policy(path)
-    check_observation(manifest, AGENT_BEAMS, path)
+    check_observation(manifest, observed_beams(manifest), path)
     return weights, manifest
 
 
@@ -130,7 +130,8 @@ def _run_scenarios(args, weights, manifest) -> None:
     for scenario in scenarios:
         vehicle = args.vehicle or (scenario.vehicle if args.domain in (None, scenario.domain)
                                    else DEFAULT_VEHICLE[domain])
-        evaluator = shared_evaluator(vehicle, episodes, agent_period_steps=period, scan_memory=args.scan_memory,
+        evaluator = shared_evaluator(vehicle, episodes, num_beams=observed_beams(manifest), agent_period_steps=period,
+                                     scan_memory=args.scan_memory,
                                      fix_time_constant=args.fix_time_constant)
         metrics = evaluator.rollout(weights, scenario, args.seed, nominal=args.nominal)
         result = evaluator.result(scenario, metrics, args.seed, args.nominal)
@@ -145,7 +146,8 @@ def _run_scenarios(args, weights, manifest) -> None:
         with open(args.per_episode, "w") as f:
             f.writelines(json.dumps(r) + "\n" for r in records)
     if args.plot:
-        plot_scenarios(weights, scenarios, args.plot, vehicle=args.vehicle, agent_period_steps=period)
+        plot_scenarios(weights, scenarios, args.plot, vehicle=args.vehicle, agent_period_steps=period,
+                       num_beams=observed_beams(manifest))
 
 
 def _run_suite(args, weights, manifest) -> None:
@@ -164,7 +166,7 @@ def _run_suite(args, weights, manifest) -> None:
         raise EvalError(str(err)) from None
     rows = suite.run_suite(weights, policy_domain, episodes, args.seed, progress=progress, only=only,
                            scan_memory=args.scan_memory, agent_period_steps=agent_period_steps(manifest),
-                           fix_time_constant=args.fix_time_constant)
+                           fix_time_constant=args.fix_time_constant, num_beams=observed_beams(manifest))
     table = suite.markdown(rows)
     print(table, flush=True)
     meta = {"suite": args.suite, "policy": args.policy, "policy_domain": policy_domain, "episodes": episodes,

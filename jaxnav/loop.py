@@ -173,7 +173,7 @@ class ModelSelection:
         self.best = {"score": -1.0, "mean_xte_m": math.inf, "env_steps": 0}
         self.validators = []
         if config.validate_every and config.validation_layouts:
-            self.validators = [shared_evaluator(v, config.validation_layouts,
+            self.validators = [shared_evaluator(v, config.validation_layouts, num_beams=config.num_beams,
                                                 agent_period_steps=config.agent_period_steps)
                                for v in vehicles]
             if resume:
@@ -298,7 +298,8 @@ def _evaluate_policies(config, policies, out) -> dict:
     """Randomised episodes of every built-in mission for each seed's policy -> eval.json."""
     evals = []
     for vehicle in config.vehicles:
-        evaluator = shared_evaluator(vehicle, config.eval_episodes, agent_period_steps=config.agent_period_steps)
+        evaluator = shared_evaluator(vehicle, config.eval_episodes, num_beams=config.num_beams,
+                                     agent_period_steps=config.agent_period_steps)
         names = builtin_names(domain_of(vehicle))
         for seed, path in enumerate(policies):
             weights, _ = load_policy(path)

@@ -109,11 +109,12 @@ def compare_runs(runs: list, path: str, key: str = "success_rate") -> str:
     return path
 
 
-def trajectory(weights, scenario, vehicle: str | None = None, seed: int = 0, agent_period_steps: int = 5):
+def trajectory(weights, scenario, vehicle: str | None = None, seed: int = 0, agent_period_steps: int = 5,
+               num_beams: int = AGENT_BEAMS):
     """Closed-loop noise-free run of one scenario -> dict of NumPy traces (pose, active,
     temp_waypoint, circles, valid) and the scenario arrays; with the vehicle preset's scan
     memory, as the evaluation runs it; the agent asked every ``agent_period_steps``
-    control steps (its policy file's)."""
+    control steps (its policy file's), observing ``num_beams`` sectors (its policy file's)."""
     preset = get_preset(vehicle or scenario.vehicle)
     circles, segments, _ = size_bucket(scenario)
     world, path, env, position, heading = jax.tree.map(jnp.asarray, scenario_inputs(scenario, circles, segments))
@@ -123,14 +124,15 @@ def trajectory(weights, scenario, vehicle: str | None = None, seed: int = 0, age
     if weights is not None:
         w = {k: jnp.asarray(v) for k, v in weights.items()}
         policy = lambda obs: jnp.argmax(q_values(w, obs, jnp)).astype(jnp.int32)
-        history = history_for_width(input_width(weights), AGENT_BEAMS)
+        history = history_for_width(input_width(weights), num_beams)
     _, trace = jax.jit(lambda s: rollout(preset.kind, preset.params, s, path, env, steps,
-                                         agent_period_steps=agent_period_steps, policy=policy,
+                                         agent_period_steps=agent_period_steps, policy=policy, num_beams=num_beams,
                                          scan_history=history, scan_memory=preset.scan_memory))(state)
     return {k: np.asarray(v) for k, v in trace.items()}
 
 
-def plot_scenarios(weights, scenarios, path: str, vehicle: str | None = None, agent_period_steps: int = 5) -> str:
+def plot_scenarios(weights, scenarios, path: str, vehicle: str | None = None, agent_period_steps: int = 5,
+                   num_beams: int = AGENT_BEAMS) -> str:
     """One panel per scenario, in the paper's colours; returns ``path``."""
     plt = _pyplot()
     n = len(scenarios)
@@ -138,7 +140,7 @@ def plot_scenarios(weights, scenarios, path: str, vehicle: str | None = None, ag
     rows = -(-n // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(5 * cols, 4.5 * rows), squeeze=False)
     for ax, scenario in zip(axes.flat, scenarios):
-        trace = trajectory(weights, scenario, vehicle, agent_period_steps=agent_period_steps)
+        trace = trajectory(weights, scenario, vehicle, agent_period_steps=agent_period_steps, num_beams=num_beams)
         valid = trace["valid"]
         pose = trace["pose"][valid]
         wps = np.asarray(scenario.waypoints)

@@ -31,7 +31,7 @@ import zipfile
 
 import numpy as np
 
-from . import ACTION_OFFSETS_DEG
+from . import ACTION_OFFSETS_DEG, AGENT_BEAMS
 from .autonomy import DISTANCE_SCALE, OBS_HEADER, observation_size
 
 FORMAT = "jaxnav-policy"
@@ -167,6 +167,11 @@ def _check_architecture(path, weights, manifest):
                                   f"manifest says ({width}, {out})")
     except KeyError as err:
         raise PolicyError(f"{path}: missing {err} in the weights or manifest") from None
+
+
+def observed_beams(manifest: dict) -> int:
+    """The LiDAR sectors a policy observes (Eq. 6's 24 for no policy: an empty manifest)."""
+    return int(manifest.get("observation", {}).get("num_beams", AGENT_BEAMS)) if manifest else AGENT_BEAMS
 
 
 def agent_period_steps(manifest: dict, source: str = "policy manifest") -> int:

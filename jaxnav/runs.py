@@ -26,7 +26,7 @@ import jax.numpy as jnp
 import numpy as np
 import orbax.checkpoint as ocp
 
-from . import AGENT_BEAMS, CONTROL_DT_S
+from . import CONTROL_DT_S
 from .config import CONFIG_FILE, RunError, TrainConfig, load_run_config
 from .dqn import trainer_for
 from .policy_file import build_manifest, load_policy, save_policy
@@ -220,7 +220,7 @@ def export_state(config: TrainConfig, state, out: str, seed: int = 0, step: int 
     """Write seed ``seed``'s greedy policy (or the given ``weights`` of it) to ``out``."""
     weights = policy_weights(state, seed) if weights is None else weights
     vehicle = get_preset(config.vehicles[0]).params
-    manifest = build_manifest(weights, hidden=config.hidden, dueling=config.dueling, num_beams=AGENT_BEAMS,
+    manifest = build_manifest(weights, hidden=config.hidden, dueling=config.dueling, num_beams=config.num_beams,
                               vehicle=config.vehicle, domain=config.domain, autonomy=vehicle.autonomy,
                               lidar=vehicle.lidar, agent_period_steps=config.agent_period_steps, dt=CONTROL_DT_S,
                               config_sha256=config.digest(), scan_history=config.scan_history,

@@ -33,7 +33,7 @@ import dataclasses
 import json
 import time
 
-from . import CONTROL_DT_S, DEFAULT_VEHICLE
+from . import AGENT_BEAMS, CONTROL_DT_S, DEFAULT_VEHICLE
 from . import generator as G
 from .evaluator import shared_evaluator, summarize
 from .presets import domain_of, get_preset
@@ -171,7 +171,7 @@ def select(policy_domain: str, only=None) -> list:
 
 def run_suite(weights, policy_domain: str, episodes: int = 500, seed: int = 0, progress=None, only=None,
               scan_memory: int | None = None, agent_period_steps: int = 5,
-              fix_time_constant: float | None = None) -> list:
+              fix_time_constant: float | None = None, num_beams: int = AGENT_BEAMS) -> list:
     """The conditions of both domains (the policy's first; ``only``: see ``select``) ->
     rows: the condition's name, domain, vehicle, ``cross_domain``, description,
     ``evaluator.summarize``'s keys and the wall time.
@@ -179,11 +179,12 @@ def run_suite(weights, policy_domain: str, episodes: int = 500, seed: int = 0, p
     progress: optional callable(row) after each condition; scan_memory: agent ticks of
     returns the scan keeps (``NavEnv(scan_memory=K)``; None: each vehicle preset's);
     agent_period_steps: control steps between the agent's decisions (its policy file's);
-    fix_time_constant: the GPS and compass filter's, s (None: each vehicle preset's)."""
+    fix_time_constant: the GPS and compass filter's, s (None: each vehicle preset's);
+    num_beams: the agent's LiDAR sectors (its policy file's)."""
     rows = []
     for cond in select(policy_domain, only):
         start = time.perf_counter()
-        evaluator = shared_evaluator(cond.vehicle, episodes, agent_period_steps=agent_period_steps,
+        evaluator = shared_evaluator(cond.vehicle, episodes, num_beams=num_beams, agent_period_steps=agent_period_steps,
                                      scan_memory=scan_memory, fix_time_constant=fix_time_constant)
         if cond.kind == "procedural":
             metrics = evaluator.rollout_procedural(weights, seed, PROCEDURAL_CONTROL_STEPS, cond.lidar_noise,

@@ -34,7 +34,8 @@ def test_config_is_frozen_validated_and_never_mutated():
                        ({"validation_vehicles": ("agv", "tank")}, "validation_vehicles must be a list of vehicles"),
                        ({"validation_vehicles": "wamv"}, "validation_vehicles must be a list of vehicles"),
                        ({"proximity_penalty": -1.0}, "proximity_penalty must be in"),
-                       ({"proximity_margin": 0.0}, "proximity_margin must be in")]:
+                       ({"proximity_margin": 0.0}, "proximity_margin must be in"),
+                       ({"num_beams": 0}, "num_beams must be a positive integer")]:
         with pytest.raises(ValueError, match=field):
             preset("fast", **bad)
     assert TrainConfig.from_json(config.to_json()) == config

@@ -406,3 +406,17 @@ def test_the_collision_replay_keeps_the_transitions_that_end_in_a_collision_and_
     # An empty collision replay leaves the minibatch uniform.
     empty = trainer.minibatches(after.buffer, keys, R.init(jax.tree.map(lambda x: x[0], rows), 16))
     np.testing.assert_array_equal(np.asarray(empty["obs"]), np.asarray(plain["obs"]))
+
+
+def test_the_agents_beam_count_reaches_its_envs_and_its_policy_file(tmp_path):
+    from jaxnav.policy_file import load_policy
+    from jaxnav.runs import export_state
+    from tests.policies import random_weights
+
+    config = preset("fast", num_envs=4, iterations_per_chunk=1, total_steps=4, num_beams=12, scan_history=1,
+                    hidden=(8,))
+    trainer = Trainer(config)
+    assert trainer.env.env.num_beams == 12 and trainer.obs_size == 4 + 12 * 2
+    weights = random_weights(num_beams=12, width=8, scan_history=1)
+    _, manifest = load_policy(export_state(config, None, str(tmp_path / "p.npz"), weights=weights))
+    assert manifest["observation"]["num_beams"] == 12 and manifest["architecture"]["obs_size"] == 28

@@ -41,6 +41,21 @@ def test_evaluate_cli_reports_with_intervals_and_per_episode_lines(tmp_path, cap
     assert {"outcome", "mean_xte_m", "time_s"} <= set(lines[0])
 
 
+def test_a_policy_is_evaluated_with_its_own_beam_count(tmp_path, capsys):
+    """A 16-sector policy (``--num-beams 16`` in training) runs on the simulator's 16
+    beams, as its policy file says, and a file whose layout does not add up is refused."""
+    from jaxnav import policy_file
+
+    assert evaluate.main(["--policy", _policy(tmp_path, 16), "--scenario", "builtin:agv_square_clear",
+                          "--episodes", "2"]) == 0
+    row = json.loads(capsys.readouterr().out.strip().splitlines()[0])
+    assert row["episodes"] == 2 and row["success"] == 1.0  # the clear square: the path follower alone
+    weights, manifest = policy_file.load_policy(_policy(tmp_path, 12))
+    manifest = dict(manifest, observation=dict(manifest["observation"], num_beams=16))  # 12 beams' weights
+    policy_file.save_policy(str(tmp_path / "odd.npz"), weights, manifest)
+    assert "does not give" in _refused(["--policy", str(tmp_path / "odd.npz")], capsys)
+
+
 MALFORMED = [
     ({"sensors": {"waves": {"pitch_amplitude_deg": 4, "roll_amplitude_deg": 2, "period_s": -3}}},
      "sensors.waves.period_s: must be > 0"),
@@ -91,7 +106,6 @@ def test_bad_command_lines_are_refused(tmp_path, capsys):
                           (["--policy", "none", "--episodes", "0"], "--episodes must be at least 1"),
                           (["--policy", "none", "--fix-time-constant", "-1"],
                            "--fix-time-constant must be a finite number >= 0"),
-                          (["--policy", _policy(tmp_path, 16)], "expects 16 LiDAR beams"),
                           (["--policy", POLICY, "--suite", "robustness", "--nominal"], "drop --nominal"),
                           (["--policy", "none", "--suite", "robustness"], "needs a policy file"),
                           (["--policy", POLICY, "--suite", "robustness", "--conditions", "calm_seas"],

@@ -239,12 +239,13 @@ from jaxnav.scenarios import load_scenario
 from jaxnav.sim import initial_sim_state, rollout, scenario_inputs
 
 policy_path, name, steps, out, memory = sys.argv[1:6]
-weights, _ = policy_file.load_policy(policy_path)
+weights, manifest = policy_file.load_policy(policy_path)
+beams = manifest["observation"]["num_beams"]
 crossing = name.startswith("crossing:")
 scenario = load_scenario(name.removeprefix("crossing:"))
 scenario = crossing_encounter(scenario, scenario.vehicle) if crossing else scenario
 preset = get_preset(scenario.vehicle)
-history = autonomy.history_for_width(qnet.input_width(weights), 24)
+history = autonomy.history_for_width(qnet.input_width(weights), beams)
 world, path, env, position, heading = scenario_inputs(scenario, 16, 64)
 as64 = lambda tree: jax.tree.map(lambda x: jnp.asarray(x, jnp.float64) if np.asarray(x).dtype.kind == "f"
                                  else jnp.asarray(x), tree)
@@ -253,7 +254,7 @@ state = initial_sim_state(world, jnp.asarray(position, jnp.float64), jnp.float64
 w = {k: jnp.asarray(v) for k, v in weights.items()}
 policy = lambda obs: jnp.argmax(qnet.q_values(w, obs.astype(jnp.float32), jnp)).astype(jnp.int32)
 _, trace = jax.jit(lambda s: rollout(preset.kind, preset.params, s, path, env, int(steps), policy=policy,
-                                     scan_history=history, scan_memory=int(memory)))(state)
+                                     num_beams=beams, scan_history=history, scan_memory=int(memory)))(state)
 np.savez(out, pose=np.asarray(trace["pose"]), valid=np.asarray(trace["valid"]), active=np.asarray(trace["active"]))
 """
 
@@ -276,12 +277,23 @@ def memory_policy_file(tmp_path_factory):
     return write_policy(tmp_path_factory.mktemp("memory") / "m.npz", weights, hidden=(32,))
 
 
-@pytest.mark.parametrize("geodetic,history,memory", [(False, False, 0), (True, False, 0), (False, True, 0),
-                                                     (False, False, 2)],
-                         ids=["enu", "geodetic", "history-crossing", "scan-memory"])
+@pytest.fixture(scope="module")
+def beams_policy_file(tmp_path_factory):
+    """A random policy observing 72 sectors and one past scan (148 inputs)."""
+    from tests.policies import random_weights
+
+    weights = random_weights(num_beams=72, width=32, seed=4, scan_history=1)
+    return write_policy(tmp_path_factory.mktemp("beams") / "b72.npz", weights, num_beams=72, hidden=(32,),
+                        scan_history=1)
+
+
+@pytest.mark.parametrize("geodetic,history,memory,beams", [(False, False, 0, 24), (True, False, 0, 24),
+                                                           (False, True, 0, 24), (False, False, 2, 24),
+                                                           (False, True, 0, 72)],
+                         ids=["enu", "geodetic", "history-crossing", "scan-memory", "72-beams-crossing"])
 def test_closed_loop_onboard_matches_the_jax_simulator_step_for_step(policy_file, history_policy_file,
-                                                                     memory_policy_file, tmp_path, geodetic, history,
-                                                                     memory):
+                                                                     memory_policy_file, beams_policy_file, tmp_path,
+                                                                     geodetic, history, memory, beams):
     """The same mission driven through the NumPy ``Autonomy`` (fed fixes, compass and a
     raw scan, as on the vehicle) and through the JAX simulator (x64) stays within 1e-4 m;
     with a scan history, the runtime keeps it itself, past an obstacle crossing the leg;
@@ -292,7 +304,8 @@ def test_closed_loop_onboard_matches_the_jax_simulator_step_for_step(policy_file
     from jaxnav.onboard.__main__ import crossing_encounter, simulate
     from jaxnav.scenarios import load_scenario
 
-    path = history_policy_file if history else memory_policy_file if memory else policy_file[0]
+    path = (beams_policy_file if beams != 24 else history_policy_file if history else memory_policy_file if memory
+            else policy_file[0])
     crossing = history or memory  # a moving obstacle: what the history reads, what the memory misplaces
     name, steps = ("crossing:builtin:agv_square_clear", 400) if crossing else ("builtin:agv_square", 900)
     out = tmp_path / "jax.npz"

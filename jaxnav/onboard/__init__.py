@@ -155,7 +155,7 @@ class Autonomy:
         self.max_fix_rejects = int(max_fix_rejects)
         self.dt = float(dt)
         if agent is not None:
-            check_observation(agent.manifest, AGENT_BEAMS, agent.path)
+            check_observation(agent.manifest, agent.num_beams, agent.path)
             period = agent_period_s if agent_period_s is not None else agent_period_steps(agent.manifest) * self.dt
             history_period = float(agent.manifest["observation"]["history_period_s"])
             if agent.scan_history and abs(float(period) - history_period) > 1e-6:
@@ -165,7 +165,8 @@ class Autonomy:
         else:
             period = agent_period_s if agent_period_s is not None else 0.5
         self.agent_period_s = float(period)
-        self.num_beams = AGENT_BEAMS
+        # The agent's sectors are its policy file's (Eq. 6's 24 without a policy).
+        self.num_beams = agent.num_beams if agent is not None else AGENT_BEAMS
         # Without an agent the gate never opens: mission following only.
         vehicle = self.preset.params
         self.params = vehicle if agent is not None else vehicle._replace(
@@ -184,7 +185,7 @@ class Autonomy:
         scan_memory = self.preset.scan_memory if scan_memory is None else scan_memory
         if int(scan_memory) < 0:
             raise ValueError(f"scan_memory must be >= 0, got {scan_memory}")
-        self.memory = ScanMemoryBuffer(int(scan_memory), AGENT_BEAMS, self.params.autonomy.fov,
+        self.memory = ScanMemoryBuffer(int(scan_memory), self.num_beams, self.params.autonomy.fov,
                                        self.params.lidar.max_range) if scan_memory else None
         self.odometry = Vec2(0.0, 0.0)
         if int(track_obstacles) < 0:
@@ -214,7 +215,7 @@ class Autonomy:
         self.path = Path(points=tuple(Vec2(float(x), float(y)) for x, y in full), count=len(full))
         control, policy, geodesy = decision_path(self.fused)
         self.control = control(self.preset.kind, self.params, self.path, law, self.dt)
-        self.policy = policy(agent.weights, self.params.autonomy, AGENT_BEAMS, agent.scan_history) \
+        self.policy = policy(agent.weights, self.params.autonomy, self.num_beams, agent.scan_history) \
             if agent is not None else None
         self.geodesy = geodesy(*self.origin) if frame == "geodetic" else None
         self.compass_to_yaw, self.yaw_to_compass = geodesy.compass_to_yaw, geodesy.yaw_to_compass

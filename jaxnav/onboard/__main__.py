@@ -45,7 +45,7 @@ import sys
 import numpy as np
 
 from . import Agent, Autonomy
-from .. import AGENT_BEAMS, geo, lidar, vehicles
+from .. import geo, lidar, vehicles
 from ..policy_file import PolicyError
 from ..presets import get_preset
 from ..scenarios import Obstacle, ScenarioError, load_scenario, size_bucket
@@ -60,7 +60,7 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
     a vessel's true velocity over ground (its GPS's).
     waves: a ``lidar.Waves`` sea: the scan is wave-pitched (the preset's mount height and
     the obstacles' heights) and ``auto`` gets the true pitch and roll as its IMU's.
-    raw_beams: the LiDAR's beams over its field of view (default the agent's 24, at the
+    raw_beams: the LiDAR's beams over its field of view (default the agent's, at the
     sectors' centres, as the simulator casts them; a real LiDAR has about 1 degree, which
     the runtime resamples into the agent's sectors).
 
@@ -75,7 +75,7 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
     state = vehicles.initial_state(np.asarray(scenario.start_position, np.float64),
                                    np.float64(math.radians(scenario.start_heading_deg)), np)
     # By default the simulated scan has the agent's own beams at the sector centres.
-    beams = AGENT_BEAMS if raw_beams is None else int(raw_beams)
+    beams = auto.num_beams if raw_beams is None else int(raw_beams)
     step_angle = params.lidar.fov / beams
     angle_min = -params.lidar.fov / 2 + step_angle / 2
     wind, current = np.asarray(scenario.wind, float), np.asarray(scenario.current, float)
