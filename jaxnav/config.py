@@ -255,7 +255,8 @@ TRAIN_PRESETS = {
     # Fewer collisions with moving obstacles, at a wider berth everywhere (README, "The
     # robust preset"): five-step returns, one past scan in the observation, six in ten
     # procedural obstacles timed to cross, meet or be overtaken, two in ten circles drifting.
-    "robust": TrainConfig(n_step=5, scan_history=1, encounter_prob=0.6, drifting_prob=0.2),
+    # 72 sectors since session 24: the 24-beam recipe's water figures hung on the seed.
+    "robust": TrainConfig(n_step=5, scan_history=1, encounter_prob=0.6, drifting_prob=0.2, num_beams=72),
     # The paper / ROBOTIS TurtleBot3 DQN: 3 ReLU layers of 64, dropout 0.2, linear head,
     # RMSprop 2.5e-4 rho 0.9, batch 64, MSE, hard target copy every 2,000 updates,
     # epsilon 1.0 x0.99 per episode to 0.05, episodes of 6,000 control steps.

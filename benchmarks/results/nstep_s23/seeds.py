@@ -3,6 +3,7 @@ collisions of 1,000 per seed and the mean XTE over the seeds; where all three ex
 the robust preset validated on the ground robot and the WAM-V (robust_wamvval_sS.json).
 
     python benchmarks/results/nstep_s23/seeds.py [--markdown OUT.md]
+    python benchmarks/results/nstep_s23/seeds.py --group NAME S0.json S1.json S2.json --group ... [--markdown OUT.md]
 
 Seed 0's default is benchmarks/results/sensors/gps_filter_default_s22.json (the session-22
 default agent under today's code); the rest are in this folder (run.sh's commands in
@@ -30,16 +31,21 @@ def rows(path):
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--markdown", default=None)
+    parser.add_argument("--group", nargs=4, action="append", metavar=("NAME", "SEED0", "SEED1", "SEED2"),
+                        help="a column group of three seeds' suite files (instead of the default groups)")
     args = parser.parse_args()
-    groups = {"default": DEFAULT, "robust": ROBUST}
-    if all(os.path.exists(p) for p in ROBUST_WATER):
-        groups["robust, ground + WAM-V validation"] = ROBUST_WATER
+    if args.group:
+        groups = {name: paths for name, *paths in args.group}
+    else:
+        groups = {"default": DEFAULT, "robust": ROBUST}
+        if all(os.path.exists(p) for p in ROBUST_WATER):
+            groups["robust, ground + WAM-V validation"] = ROBUST_WATER
     loaded = {name: [rows(p) for p in paths] for name, paths in groups.items()}
     names = list(loaded)
     lines = ["| condition | " + " | ".join(f"{n}, seeds 0 / 1 / 2" for n in names) + " | mean XTE m, "
              + " -> ".join(names) + " |", "|---" * (len(names) + 2) + "|"]
     totals = dict.fromkeys(names, 0)
-    for condition in loaded["default"][0]:
+    for condition in loaded[names[0]][0]:
         cells, xtes = [], []
         for name in names:
             counts = [g[condition]["collisions"] for g in loaded[name]]
