@@ -171,7 +171,7 @@ def _check_architecture(path, weights, manifest):
 
 def observed_beams(manifest: dict) -> int:
     """The LiDAR sectors a policy observes (Eq. 6's 24 for no policy: an empty manifest)."""
-    return int(manifest.get("observation", {}).get("num_beams", AGENT_BEAMS)) if manifest else AGENT_BEAMS
+    return int(manifest.get("observation", {}).get("num_beams", AGENT_BEAMS))
 
 
 def agent_period_steps(manifest: dict, source: str = "policy manifest") -> int:
