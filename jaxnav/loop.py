@@ -156,8 +156,8 @@ class ScalarLog:
 class ModelSelection:
     """Validation of seed 0's greedy policy on fixed procedural layouts (the same every
     time), one validator per vehicle trained on or named in ``validation_vehicles`` (the
-    score is their mean); the best so
-    far (highest success, then lowest mean XTE) is written to ``best.npz``. Success alone
+    score is their mean); the best so far (highest success, then lowest mean XTE) is
+    written to ``best.npz``. Success alone
     saturates early in a run and stops telling checkpoints apart, while their XTE on the
     built-in missions still differs."""
 
