@@ -635,7 +635,7 @@ class Trainer:
                         # Learning is off on them (env_steps 0): these keys draw minibatches whose
                         # steps are discarded, so they need not be the seed's (whose stream then
                         # stays the sequential trainer's, step for step).
-                        key=jax.random.split(jax.random.key(0), self.segment))
+                        key=jax.random.split(jax.random.PRNGKey(0), self.segment))
 
     def _actor_segment_impl(self, params, part: TrainState):
         """part: the state's actor fields (the rest None) -> (them K iterations on, Inflight
