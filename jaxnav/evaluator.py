@@ -29,12 +29,17 @@ import numpy as np
 
 from . import AGENT_BEAMS, CONTROL_DT_S
 from . import generator as G
-from .autonomy import history_for_width
+from . import lookahead as LA
+from .autonomy import gate_open, history_for_width, objective_waypoint
+from .ilos import active_leg
+from .lidar import beam_angles, scan
+from .tracking import empty_tracks, track_step
 from .disturb import disturbance_params, perturb_layout
-from .env import NavEnv
+from .env import EpisodeMetrics, NavEnv
 from .vec import VecEnv
 from .qnet import input_width, q_values
 from .scenarios import BASE_SIZES, load_scenario, size_bucket
+from .vehicles import VESSEL, ground_velocity
 
 
 class EvalError(ValueError):
@@ -112,6 +117,116 @@ def make_evaluator(vec: VecEnv, episodes: int):
     return jax.jit(run, static_argnames="batched")
 
 
+class CheckConfig(NamedTuple):
+    """The look-ahead check of the agent's choices (``jaxnav.lookahead``) in evaluation.
+
+    beams: the LiDAR beams over the agent's field of view that the tracker reads (a real
+    LiDAR's ~120 there; the agent's own 24 track too coarsely, README); horizon: agent
+    ticks predicted (0: ``lookahead.default_horizon`` of the vehicle); margin_m: the
+    clearance a plan must keep; obstacles: the nearest tracked clusters checked against;
+    track_memory: decisions the tracker's filter averages over; max_fit_residual_m: a
+    return this far off its cluster's circle makes the cluster faces (a box's corner fits
+    some circle). The tracker's scan is the level, noise-free plane of ``lidar.scan``,
+    projected from the pose the autonomy sees."""
+
+    beams: int = 120
+    horizon: int = 0
+    margin_m: float = 0.2
+    obstacles: int = 8
+    track_memory: int = 12
+    max_fit_residual_m: float = 0.01
+
+
+# EpisodeMetrics and, per episode, the decisions the check overrode and those it saw
+# (gate open at the decision).
+CheckedMetrics = NamedTuple("CheckedMetrics", [(f, object) for f in EpisodeMetrics._fields]
+                            + [("check_overridden", object), ("check_consulted", object)])
+
+
+def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
+    """``make_evaluator`` with the agent's greedy action checked at each decision
+    (``lookahead.check_action`` against the obstacles ``tracking.track_step`` holds) ->
+    the same ``run``, returning ``CheckedMetrics``. Needs an agent (weights not None)."""
+    env = vec.env
+    kind = env.kind
+    horizon = check.horizon or LA.default_horizon(kind, env.agent_period_steps, CONTROL_DT_S)
+    check_params = LA.LookaheadParams(margin_m=check.margin_m, obstacles=check.obstacles)
+
+    def perceive(state, tracks, params):
+        lidar = params.vehicle.lidar
+        pose = env.estimated_pose(state)
+        true_pose = state.sim.vehicle.pose
+        ranges = scan(state.sim.world, true_pose[:2], true_pose[2], lidar, check.beams)
+        bearing = pose[2] + beam_angles(check.beams, lidar.fov, jnp)
+        points = pose[:2] + ranges[:, None] * jnp.stack([jnp.cos(bearing), jnp.sin(bearing)], -1)
+        valid = ranges < lidar.max_range
+        period_s = env.agent_period_steps * CONTROL_DT_S
+        max_speed = 2.0 * params.vehicle.frontseat.cruise_speed
+        tracks, _, clusters = track_step(tracks, points, valid, period_s, max_speed, check.track_memory,
+                                         check.max_fit_residual_m, jnp)
+        return tracks, LA.perceived_world(points, valid, clusters, pose[:2], check.obstacles, jnp), pose
+
+    def checked_action(state, obstacles, pose, proposal, params):
+        vehicle = state.sim.vehicle
+        speed, current = vehicle.velocity[0], jnp.zeros(2, pose.dtype)
+        if kind == VESSEL:
+            # As on the vehicle: the speed along the heading over ground, no sway, and the
+            # rest of the velocity over ground taken for the water's motion.
+            ground = ground_velocity(vehicle, state.env.current, jnp)
+            along = jnp.stack([jnp.cos(pose[2]), jnp.sin(pose[2])])
+            speed = jnp.dot(ground, along)
+            current = ground - speed * along
+        auto = state.sim.autonomy
+        leg_start, leg_end = active_leg(state.path, auto.guidance.leg, jnp)
+        limits = params.vehicle.autonomy
+        start = LA.Start(pose=pose, velocity=jnp.stack([speed, jnp.zeros_like(speed), vehicle.velocity[2]]),
+                         frontseat=auto.frontseat, current=current, leg_start=leg_start, leg_end=leg_end,
+                         y_int=auto.guidance.y_int,
+                         release_ticks=jnp.where(auto.closing, limits.closing_release_ticks, limits.release_ticks))
+        objective = objective_waypoint(state.path, state.sim.autonomy.guidance, jnp)
+        return LA.check_action(kind, params.vehicle, check_params, start, obstacles, proposal, objective, horizon,
+                               env.agent_period_steps, CONTROL_DT_S, jnp)
+
+    def run(weights, key, params, layout, max_decisions, batched):
+        k_reset, k_loop = jax.random.split(key)
+        reset_keys = jax.random.split(k_reset, episodes)
+        if layout is None:
+            obs, state = jax.vmap(env.reset, (0, None))(reset_keys, params)
+        else:
+            axis = 0 if batched else None
+            reset = jax.vmap(env.reset_to, (0, None, axis, axis, axis, axis, axis))
+            obs, state = reset(reset_keys, params, *layout)
+        step = vec.batch_step_env
+        tracks = jax.vmap(lambda _: empty_tracks(check.beams, jnp, jnp.float32))(jnp.arange(episodes))
+        counts = jnp.zeros((2, episodes), jnp.int32)
+
+        def cond(carry):
+            return (~jnp.all(carry[2])) & (carry[3] < max_decisions)
+
+        def body(carry):
+            obs, state, done, t, key, tracks, counts = carry
+            key, k = jax.random.split(key)
+            tracks, obstacles, pose = jax.vmap(perceive, (0, 0, None))(state, tracks, params)
+            proposal = jnp.argmax(q_values(weights, obs, jnp), axis=-1).astype(jnp.int32)
+            action, overridden = jax.vmap(checked_action, (0, 0, 0, 0, None))(state, obstacles, pose, proposal,
+                                                                               params)
+            consulted = jax.vmap(lambda r: gate_open(params.vehicle.autonomy, r))(state.ranges) & ~done
+            action = jnp.where(consulted, action, proposal)
+            counts = counts + jnp.stack([consulted & overridden, consulted]).astype(jnp.int32)
+            new_obs, new_state, _, terminated, truncated, _ = step(jax.random.split(k, episodes), state, action,
+                                                                  params)
+            keep = lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b)
+            state = jax.tree.map(keep, state, new_state)
+            obs = keep(obs, new_obs)
+            return obs, state, done | terminated | truncated, t + 1, key, tracks, counts
+
+        init = (obs, state, jnp.zeros(episodes, bool), jnp.int32(0), k_loop, tracks, counts)
+        _, state, _, _, _, _, counts = jax.lax.while_loop(cond, body, init)
+        return CheckedMetrics(*state.metrics, counts[0], counts[1])
+
+    return jax.jit(run, static_argnames="batched")
+
+
 def outcomes(metrics) -> np.ndarray:
     """Per-episode outcome (N,) of str: 'collision', 'success' (mission completed without
     one) or 'timeout' (neither, within the time limit)."""
@@ -144,6 +259,8 @@ def summarize(metrics, dt: float) -> dict:
         "distance_m": float(m["distance"].mean()),
         "active_fraction": float(active / steps),
         "mean_return": float(m["ret"].mean()),
+        **({"check_overridden_share": float(m["check_overridden"].sum() / max(int(m["check_consulted"].sum()), 1)),
+            "check_consulted": int(m["check_consulted"].sum())} if "check_consulted" in m else {}),
     }
 
 
@@ -181,12 +298,14 @@ class Evaluator:
 
     def __init__(self, vehicle: str, episodes: int = 4, num_beams: int = AGENT_BEAMS, agent_period_steps: int = 5,
                  agent_always: bool = False, scan_memory: int | None = None,
-                 fix_time_constant: float | None = None):
+                 fix_time_constant: float | None = None, check: CheckConfig | None = None):
         """agent_always: the agent commands at every decision (as in training with
         ``ask_always``) instead of only while the gate is open; scan_memory: agent ticks
         of returns the scan keeps (``NavEnv(scan_memory=K)``; None: the preset's);
         fix_time_constant: the GPS and compass filter's, s (``AutonomyParams``; None: the
-        preset's, 0: off)."""
+        preset's, 0: off); check: the agent's actions checked by ``lookahead`` (None: as
+        the agent chooses them)."""
+        self.check = check
         self.scan_memory = None if scan_memory is None else int(scan_memory)
         self.fix_time_constant = None if fix_time_constant is None else float(fix_time_constant)
         self.vehicle = vehicle
@@ -207,8 +326,10 @@ class Evaluator:
             env = NavEnv(self.vehicle, num_beams=self.num_beams, agent_period_steps=self.agent_period_steps,
                          builtins=[], max_circles=circles, max_segments=segments, max_waypoints=waypoints,
                          scan_history=history, sensor_model=sensor_model, scan_memory=self.scan_memory)
-            self._sized[key] = (env, make_evaluator(
-                VecEnv(env, broadphase_min_envs=BROADPHASE_MIN_EPISODES), self.episodes))
+            vec = VecEnv(env, broadphase_min_envs=BROADPHASE_MIN_EPISODES)
+            checked = self.check is not None and weights is not None
+            self._sized[key] = (env, make_checked_evaluator(vec, self.episodes, self.check) if checked
+                                else make_evaluator(vec, self.episodes))
         return self._sized[key]
 
     def sizes_for(self, scenario, at_least=BASE_SIZES) -> tuple:
@@ -357,10 +478,11 @@ def _device_weights(weights):
 @functools.cache
 def shared_evaluator(vehicle: str, episodes: int, num_beams: int = AGENT_BEAMS, agent_period_steps: int = 5,
                      agent_always: bool = False, scan_memory: int | None = None,
-                     fix_time_constant: float | None = None) -> Evaluator:
+                     fix_time_constant: float | None = None, check: CheckConfig | None = None) -> Evaluator:
     """One ``Evaluator`` per configuration in this process, so that every caller (CLI,
     suite, trainer, tests) reuses its compiled programs."""
-    return Evaluator(vehicle, episodes, num_beams, agent_period_steps, agent_always, scan_memory, fix_time_constant)
+    return Evaluator(vehicle, episodes, num_beams, agent_period_steps, agent_always, scan_memory, fix_time_constant,
+                     check)
 
 
 # Key streams of the evaluation's disturbance and procedural-layout draws, apart from the

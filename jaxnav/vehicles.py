@@ -230,6 +230,8 @@ def vessel_derivatives(params: VesselParams, pose, nu_r, tau_thrust, wind_enu, c
     coriolis_a = xp.stack([-(a22 * v + a23 * r) * r, a11 * u * r, (a22 * v + a23 * r) * u - a11 * u * v])
     lin = xp.asarray(params.damping_linear)
     quad = xp.asarray(params.damping_quadratic)
+    if nu_r.ndim > 1:  # several vessels along the last axis (``lookahead``'s plans)
+        lin, quad = lin.reshape((3,) + (1,) * (nu_r.ndim - 1)), quad.reshape((3,) + (1,) * (nu_r.ndim - 1))
     damping = lin * nu_r + quad * xp.abs(nu_r) * nu_r
     rhs = tau - coriolis_rb - coriolis_a - damping
     nu_dot = _solve_mass(params, rhs, xp)

@@ -1,0 +1,331 @@
+"""A look-ahead check of the agent's choice against tracked obstacles (a model-predictive
+safety layer; beyond the paper, whose agent is the DQN alone, so off unless asked).
+
+At an agent tick with Algorithm 1's gate open the agent proposes one of the five actions.
+The check predicts where each of 13 plans takes the vehicle over the next ``horizon``
+agent ticks (each action held for 1, 2 or every tick, then straight ahead): with the
+vehicle's own stack, the temporary waypoint of each tick (``autonomy.temporary_waypoint``),
+its LOS heading, the frontseat's PID loops (aggressive gains, as while the agent is in
+command) and the vehicle's dynamics (``vehicles.step``), from the state the autonomy sees.
+Each obstacle the tracker holds moves on at its track's velocity (``perceived_world``:
+fitted circles whole, other clusters as their faces, single returns as small discs). The
+proposal stands while some plan that starts with it keeps ``margin_m`` of clearance over
+the horizon; otherwise the best plan's first action replaces it (plans that collide rank
+by how late they do; the others by their clearance, capped at ``safe_clearance_m``, then
+by how near their end lies to the objective).
+
+The oracle of ``benchmarks/encounter_oracle.py --agent`` measured what such a check
+buys with the full simulator as its model (README, "The search as a check of the agent's
+choice"). This one predicts without the LiDAR, the gate and the mission's path follower
+(after the plan's held actions the vehicle holds its heading), so that the vehicle can run
+it: written once over an array namespace like the autonomy tier, the plans side by side
+along the last axis of every array (``pose`` (3, P) ...), so that NumPy runs them as one
+vectorised loop and JAX as one fori_loop, the same code.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ._xp import namespace, wrap_angle
+from .autonomy import temporary_waypoint
+from .ilos import leg_geometry, lookahead_distance, los_heading
+from .pid import FrontseatState, PIDState, frontseat_step
+from .tracking import cluster_faces
+from .vehicles import VESSEL, VehicleState
+from .vehicles import step as vehicle_step
+
+RETURN_RADIUS_M = 0.05  # a lone return's disc (the oracle's): beams 5 deg apart leave no gap a hull passes
+NO_HIT = 1e9  # a plan's collision time when it never collides, s
+
+
+class LookaheadParams(NamedTuple):
+    """The check's numbers (pytree leaves: vmappable). horizon: agent ticks predicted is a
+    static argument of ``check_action`` instead (it sets the loop's length)."""
+
+    margin_m: float = 0.2  # clearance a plan must keep for the proposal to stand
+    safe_clearance_m: float = 0.5  # clearance beyond which plans rank alike
+    obstacles: int = 8  # tracked clusters the plans are checked against (the nearest); static
+
+
+# How far ahead the plans run: the oracle's (benchmarks/encounter_oracle.py) horizons, 5 s
+# for the ground robot (its 3 m LiDAR at 0.5 m/s plus a 0.2 m/s obstacle's approach) and
+# 10 s for the vessels (wind_current collided in 3 of 400 at 10 s).
+HORIZON_S = {"diff_drive": 5.0, VESSEL: 10.0}
+
+
+def default_horizon(kind: str, period_steps: int, dt: float) -> int:
+    """Agent ticks the plans of vehicle ``kind`` run for (``HORIZON_S``)."""
+    return max(1, int(round(HORIZON_S.get(kind, 5.0) / (period_steps * dt))))
+
+
+def plans(horizon: int) -> np.ndarray:
+    """(P, horizon) int32 action sequences: each of the five actions held 1, 2 or
+    ``horizon`` ticks, then straight (action 2); straight itself once. P = 13 for
+    ``horizon`` >= 3."""
+    rows = []
+    for action in range(5):
+        for hold in sorted({1, 2, horizon}):
+            if action == 2 and hold != horizon:
+                continue
+            rows.append([action if t < hold else 2 for t in range(horizon)])
+    return np.asarray(rows, np.int32)
+
+
+# ------------------------------------------------------------------ the perceived world
+
+class Obstacles(NamedTuple):
+    """Moving primitives the plans are checked against, ENU: circles (C,) and segments (S,)."""
+
+    circle_center: object  # (C, 2) m
+    circle_radius: object  # (C,) m
+    circle_velocity: object  # (C, 2) m/s
+    circle_valid: object  # (C,) bool
+    seg_start: object  # (S, 2) m
+    seg_end: object  # (S, 2) m
+    seg_velocity: object  # (S, 2) m/s
+    seg_valid: object  # (S,) bool
+
+
+def perceived_world(points, valid, clusters, position, count: int, xp=None) -> Obstacles:
+    """The ``count`` nearest clusters of a decision's returns as moving primitives.
+
+    points (B, 2), valid (B,): the returns (``tracking.return_points``); clusters:
+    ``tracking.track_step``'s per-cluster output (cluster id (B,), velocity (B, 2), centre
+    (B, 2), radius (B,), fitted circle (B,)); position (2,): the vehicle's. A fitted circle
+    is taken whole; another cluster of two returns or more as its faces
+    (``tracking.cluster_faces``), a lone return as a ``RETURN_RADIUS_M`` disc; all at the
+    cluster's track velocity. -> Obstacles with C = 2 count circles (fits, then lone
+    returns) and S = 2 count segments."""
+    xp = xp or namespace(points, valid)
+    cluster, velocity, centre, radius, fitted = clusters
+    runs = centre.shape[0]
+    a, b, c, d, one, two = cluster_faces(points, valid, cluster, xp)
+    one, two = one & ~fitted, two & ~fitted
+    present = _present(cluster, valid, runs, xp)
+    lone = present & ~fitted & ~one
+    # The nearest clusters by their nearest return (a face's centre can lie far off).
+    reach = xp.sqrt((points[:, 0] - position[0]) ** 2 + (points[:, 1] - position[1]) ** 2)
+    nearest = _segment_min(xp.where(valid, reach, xp.inf), cluster, runs, xp)
+    order = xp.argsort(xp.where(present, nearest, xp.inf))[:count]
+    taken = present[order]
+    lone_point = _first_return(points, valid, cluster, runs, xp)
+    dtype = points.dtype
+    return Obstacles(
+        circle_center=xp.concatenate([centre[order], lone_point[order]]).astype(dtype),
+        circle_radius=xp.concatenate([radius[order], xp.full((order.shape[0],), RETURN_RADIUS_M,
+                                                               dtype)]).astype(dtype),
+        circle_velocity=xp.concatenate([velocity[order], velocity[order]]).astype(dtype),
+        circle_valid=xp.concatenate([taken & fitted[order], taken & lone[order]]),
+        seg_start=xp.concatenate([a[order], c[order]]).astype(dtype),
+        seg_end=xp.concatenate([b[order], d[order]]).astype(dtype),
+        seg_velocity=xp.concatenate([velocity[order], velocity[order]]).astype(dtype),
+        seg_valid=xp.concatenate([taken & one[order], taken & two[order]]))
+
+
+def _present(cluster, valid, runs: int, xp):
+    hit = xp.zeros(runs, bool)
+    if hasattr(hit, "at"):
+        return hit.at[cluster].max(valid)
+    hit = hit.copy()
+    np.logical_or.at(hit, cluster, valid)
+    return hit
+
+
+def _segment_min(values, cluster, runs: int, xp):
+    out = xp.full((runs,), xp.inf, values.dtype)
+    if hasattr(out, "at"):
+        return out.at[cluster].min(values)
+    np.minimum.at(out, cluster, values)
+    return out
+
+
+def _first_return(points, valid, cluster, runs: int, xp):
+    """(runs, 2): a return of each cluster (its first valid one)."""
+    index = xp.arange(points.shape[0])
+    first = _segment_min(xp.where(valid, index, points.shape[0]).astype(points.dtype), cluster, runs, xp)
+    first = xp.clip(xp.where(xp.isfinite(first), first, 0.0), 0, points.shape[0] - 1).astype(xp.int32)
+    return points[first]
+
+
+# ------------------------------------------------------------------ clearance over plans
+
+def _to_segment(px, py, ax, ay, bx, by, xp):
+    """Distance from points (px, py) to segments a-b, all broadcast together."""
+    ex, ey = bx - ax, by - ay
+    rx, ry = px - ax, py - ay
+    t = xp.clip((rx * ex + ry * ey) / xp.maximum(ex * ex + ey * ey, 1e-12), 0.0, 1.0)
+    gx, gy = rx - t * ex, ry - t * ey
+    return xp.sqrt(gx * gx + gy * gy)
+
+
+def _cross(ox, oy, px, py, qx, qy):
+    return (px - ox) * (qy - oy) - (py - oy) * (qx - ox)
+
+
+def plan_clearance(obstacles: Obstacles, pose, time_s, half_length, xp):
+    """Clearance (P,) m from the footprint's spine at ``pose`` (3, P) to the obstacles
+    moved on by ``time_s``: a point for a disc (``half_length`` 0), else the hull's
+    spine (``world.footprint_clearance``'s geometry). Masked primitives count as far."""
+    cx = (obstacles.circle_center[:, 0] + time_s * obstacles.circle_velocity[:, 0])[:, None]
+    cy = (obstacles.circle_center[:, 1] + time_s * obstacles.circle_velocity[:, 1])[:, None]
+    sx0 = (obstacles.seg_start[:, 0] + time_s * obstacles.seg_velocity[:, 0])[:, None]
+    sy0 = (obstacles.seg_start[:, 1] + time_s * obstacles.seg_velocity[:, 1])[:, None]
+    sx1 = (obstacles.seg_end[:, 0] + time_s * obstacles.seg_velocity[:, 0])[:, None]
+    sy1 = (obstacles.seg_end[:, 1] + time_s * obstacles.seg_velocity[:, 1])[:, None]
+    hx, hy = half_length * xp.cos(pose[2]), half_length * xp.sin(pose[2])
+    ax, ay, bx, by = pose[0] - hx, pose[1] - hy, pose[0] + hx, pose[1] + hy  # (P,) each: stern, bow
+    to_circle = _to_segment(cx, cy, ax, ay, bx, by, xp) - obstacles.circle_radius[:, None]  # (C, P)
+    ends = xp.minimum(xp.minimum(_to_segment(ax, ay, sx0, sy0, sx1, sy1, xp), _to_segment(bx, by, sx0, sy0, sx1, sy1, xp)),
+                      xp.minimum(_to_segment(sx0, sy0, ax, ay, bx, by, xp), _to_segment(sx1, sy1, ax, ay, bx, by, xp)))
+    crossing = ((_cross(ax, ay, bx, by, sx0, sy0) * _cross(ax, ay, bx, by, sx1, sy1) < 0.0)
+                & (_cross(sx0, sy0, sx1, sy1, ax, ay) * _cross(sx0, sy0, sx1, sy1, bx, by) < 0.0))
+    to_segment = xp.where(crossing, 0.0, ends)  # (S, P)
+    far = 1e9
+    return xp.minimum(xp.min(xp.where(obstacles.circle_valid[:, None], to_circle, far), axis=0),
+                      xp.min(xp.where(obstacles.seg_valid[:, None], to_segment, far), axis=0))
+
+
+# ------------------------------------------------------------------ the plans' futures
+
+class Start(NamedTuple):
+    """What the autonomy knows of the vehicle at the tick (scalars and (2,)/(3,) arrays)."""
+
+    pose: object  # (3,) x, y m, yaw rad: the pose it steers by
+    velocity: object  # (3,) u, v m/s, r rad/s body frame (relative to the water for a vessel)
+    frontseat: FrontseatState  # its PID loops' state
+    current: object  # (2,) m/s ENU: the water's motion it assumes (0 where it has none)
+    leg_start: object  # (2,) m: the mission leg the path follower steers along once the gate closes
+    leg_end: object  # (2,) m
+    y_int: object  # () m: the ILOS integral (held over the horizon)
+    release_ticks: object  # () agent ticks the last temporary waypoint is held once the gate closes
+
+
+def _fori(count: int, body, carry, xp):
+    """``for i in range(count): carry = body(i, carry)``: NumPy's loop or JAX's fori_loop."""
+    if xp is np:
+        for i in range(count):
+            carry = body(i, carry)
+        return carry
+    import jax  # a JAX value exists, so JAX is loaded already
+
+    return jax.lax.fori_loop(0, count, body, carry)
+
+
+def predict(kind: str, params, start: Start, obstacles: Obstacles, actions, period_steps: int, dt: float,
+            xp=None):
+    """Each plan of ``actions`` (P, H) run from ``start`` for H agent ticks of
+    ``period_steps`` control steps of ``dt`` s -> (each plan's smallest clearance less the
+    footprint radius (P,) m, its first collision time (P,) s or ``NO_HIT``, its final
+    position (2, P) m). params: the vehicle's ``presets.VehicleParams``."""
+    xp = xp or namespace(start.pose, actions)
+    count = actions.shape[0]
+    dtype = start.pose.dtype
+    ones = xp.ones((count,), dtype)
+    wide = lambda v: v[:, None] * ones  # (k,) -> (k, P)  # noqa: E731
+    autonomy, frontseat = params.autonomy, params.frontseat
+    radius = params.dynamics.radius
+    half_length = params.dynamics.half_length if kind == VESSEL else 0.0
+    zero_wind = xp.zeros((2,), dtype)
+    fs0 = FrontseatState(*(PIDState(*(xp.asarray(f, dtype) * ones for f in pid)) for pid in start.frontseat))
+    vehicle = VehicleState(pose=wide(start.pose), velocity=wide(start.velocity))
+    ticks = xp.asarray(actions).T  # (H, P)
+
+    guidance = params.guidance
+
+    def body(n, carry):
+        vehicle, fs, temp_start, temp_wp, has_temp, closed, gap, hit = carry
+        tick = (n % period_steps) == 0
+        action = ticks[xp.minimum(n // period_steps, ticks.shape[0] - 1)]
+        position, heading = vehicle.pose[:2], vehicle.pose[2]
+        # Algorithm 1 as ``autonomy.control_step`` runs it, with the gate read off the
+        # predicted obstacles instead of a simulated scan; open at the check's own tick.
+        gate = (n == 0) | (gate_proxy(obstacles, vehicle.pose, n * dt, autonomy, xp) <= autonomy.safety_threshold)
+        set_now = tick & gate
+        fresh = temporary_waypoint(position, heading, action, autonomy.waypoint_distance, xp)
+        temp_wp = xp.where(set_now, fresh, temp_wp)
+        temp_start = xp.where(set_now, position, temp_start)
+        closed = xp.where(tick, xp.where(gate, 0.0, closed + 1.0), closed)
+        has_temp = xp.where(tick, gate | (has_temp & (closed <= start.release_ticks)), has_temp)
+        psi_temp = los_heading(temp_start, temp_wp, position, autonomy.temp_lookahead, xp)
+        desired = xp.where(has_temp, psi_temp, _mission_heading(guidance, start, position, xp))
+        speed = _speed_along_heading(kind, vehicle, start.current, xp)
+        command, fs = frontseat_step(kind, frontseat, fs, desired, heading, speed, dt, has_temp, xp=xp)
+        vehicle = vehicle_step(kind, params.dynamics, vehicle, command, zero_wind, start.current, dt)
+        time_s = (n + 1) * dt
+        clear = plan_clearance(obstacles, vehicle.pose, time_s, half_length, xp) - radius
+        hit = xp.where((clear <= 0.0) & (hit >= NO_HIT), time_s, hit)
+        return vehicle, fs, temp_start, temp_wp, has_temp, closed, xp.minimum(gap, clear), hit
+
+    carry = (vehicle, fs0, wide(start.pose[:2]), wide(start.pose[:2]), xp.ones((count,), bool),
+             xp.zeros((count,), dtype), xp.full((count,), 1e9, dtype), xp.full((count,), NO_HIT, dtype))
+    vehicle, _, _, _, _, _, gap, hit = _fori(ticks.shape[0] * period_steps, body, carry, xp)
+    return gap, hit, vehicle.pose[:2]
+
+
+def _mission_heading(guidance, start: Start, position, xp):
+    """The path follower's heading (``ilos.guidance_step``'s ILOS law on the start's leg,
+    its integral held): what steers once the temporary waypoint is let go."""
+    pi_h, y_e, _ = leg_geometry(start.leg_start, start.leg_end, position, xp)
+    delta = lookahead_distance(guidance, y_e, xp)
+    return wrap_angle(pi_h - xp.arctan((y_e + guidance.kappa * start.y_int) / delta), xp)
+
+
+def gate_proxy(obstacles: Obstacles, pose, time_s, autonomy, xp):
+    """(P,) m: the nearest predicted obstacle surface within the field of view, what the
+    LiDAR's smallest range would read (each primitive's nearest point counts where it lies
+    inside the view; beyond the LiDAR's range it reads as far)."""
+    px, py, yaw = pose[0], pose[1], pose[2]
+    cx = (obstacles.circle_center[:, 0] + time_s * obstacles.circle_velocity[:, 0])[:, None]
+    cy = (obstacles.circle_center[:, 1] + time_s * obstacles.circle_velocity[:, 1])[:, None]
+    dx, dy = cx - px, cy - py
+    centre = xp.sqrt(dx * dx + dy * dy)
+    to_circle = centre - obstacles.circle_radius[:, None]
+    circle_seen = _in_view(dx, dy, yaw, autonomy.fov, xp) & obstacles.circle_valid[:, None]
+    ax = (obstacles.seg_start[:, 0] + time_s * obstacles.seg_velocity[:, 0])[:, None]
+    ay = (obstacles.seg_start[:, 1] + time_s * obstacles.seg_velocity[:, 1])[:, None]
+    bx = (obstacles.seg_end[:, 0] + time_s * obstacles.seg_velocity[:, 0])[:, None]
+    by = (obstacles.seg_end[:, 1] + time_s * obstacles.seg_velocity[:, 1])[:, None]
+    ex, ey = bx - ax, by - ay
+    t = xp.clip(((px - ax) * ex + (py - ay) * ey) / xp.maximum(ex * ex + ey * ey, 1e-12), 0.0, 1.0)
+    nx, ny = ax + t * ex - px, ay + t * ey - py
+    to_segment = xp.sqrt(nx * nx + ny * ny)
+    segment_seen = _in_view(nx, ny, yaw, autonomy.fov, xp) & obstacles.seg_valid[:, None]
+    far = 1e9
+    nearest = xp.minimum(xp.min(xp.where(circle_seen, to_circle, far), axis=0),
+                         xp.min(xp.where(segment_seen, to_segment, far), axis=0))
+    return xp.where(nearest <= autonomy.max_range, nearest, far)
+
+
+def _in_view(dx, dy, yaw, fov, xp):
+    """Whether the direction (dx, dy) lies within ``fov`` about ``yaw`` (body-frame bearing)."""
+    c, s = xp.cos(yaw), xp.sin(yaw)
+    return xp.abs(xp.arctan2(c * dy - s * dx, c * dx + s * dy)) <= 0.5 * fov
+
+
+def _speed_along_heading(kind, vehicle: VehicleState, current, xp):
+    """``sim.speed_over_ground``: what the speed loop holds."""
+    if kind != VESSEL:
+        return vehicle.velocity[0]
+    c, s = xp.cos(vehicle.pose[2]), xp.sin(vehicle.pose[2])
+    u, v = vehicle.velocity[0], vehicle.velocity[1]
+    return c * (c * u - s * v + current[0]) + s * (s * u + c * v + current[1])
+
+
+def check_action(kind: str, params, check: LookaheadParams, start: Start, obstacles: Obstacles, proposal,
+                 objective, horizon: int, period_steps: int, dt: float, xp=None):
+    """The action to take (() int32) and whether it overrides ``proposal`` (() bool).
+    objective (2,): the mission waypoint the vehicle heads for (ties between clear plans)."""
+    xp = xp or namespace(start.pose, proposal)
+    candidates = xp.asarray(plans(horizon))
+    gap, hit, end = predict(kind, params, start, obstacles, candidates, period_steps, dt, xp)
+    collides = hit < NO_HIT
+    progress = -xp.sqrt((end[0] - objective[0]) ** 2 + (end[1] - objective[1]) ** 2)
+    score = xp.where(collides, -1e3 + 10.0 * hit, 10.0 * xp.minimum(gap, check.safe_clearance_m) + 0.01 * progress)
+    first = candidates[:, 0]
+    stands = xp.any((first == proposal) & ~collides & (gap >= check.margin_m))
+    best = first[xp.argmax(score)]
+    action = xp.where(stands, proposal, best).astype(xp.int32)
+    return action, action != proposal

@@ -1,0 +1,198 @@
+"""The look-ahead check (``jaxnav.lookahead``) against independent references: its plans'
+futures against the simulator's own rollouts, its batched clearance against
+``world.footprint_clearance`` one pose at a time, its gate against ``lidar.scan``, the
+plans' vessels side by side against one at a time, its choices on hand-made encounters,
+and the NumPy (vehicle) and JAX (simulator) runs against each other."""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxnav import lookahead as LA
+from jaxnav import lidar
+from jaxnav.env import NavEnv
+from jaxnav.pid import frontseat_init
+from jaxnav.presets import get_preset
+from jaxnav.scenarios import parse_scenario
+from jaxnav.tracking import empty_tracks, return_points, track_step
+from jaxnav.vehicles import VESSEL, VehicleState, vessel_step
+from jaxnav.world import World, footprint_clearance, pack_world
+
+RNG = np.random.default_rng(7)
+
+
+def obstacles(circles=(), segments=()):
+    """Obstacles from [(centre, radius, velocity)] and [(start, end, velocity)] (float64)."""
+    c = list(circles) or [((1e3, 1e3), 0.1, (0.0, 0.0))]
+    s = list(segments) or [((1e3, 1e3), (1e3, 1e3 + 1), (0.0, 0.0))]
+    return LA.Obstacles(
+        circle_center=np.array([x[0] for x in c], float), circle_radius=np.array([x[1] for x in c], float),
+        circle_velocity=np.array([x[2] for x in c], float), circle_valid=np.array([bool(circles)] * len(c)),
+        seg_start=np.array([x[0] for x in s], float), seg_end=np.array([x[1] for x in s], float),
+        seg_velocity=np.array([x[2] for x in s], float), seg_valid=np.array([bool(segments)] * len(s)))
+
+
+def start_of(pose, speed, vehicle="agv", leg_end=(100.0, 0.0), release=1.0):
+    return LA.Start(pose=np.asarray(pose, float), velocity=np.array([speed, 0.0, 0.0]),
+                    frontseat=frontseat_init(pose[2], speed, np), current=np.zeros(2),
+                    leg_start=np.zeros(2), leg_end=np.asarray(leg_end, float), y_int=np.float64(0.0),
+                    release_ticks=np.float64(release))
+
+
+def test_plans_hold_each_action_one_two_or_every_tick_then_go_straight():
+    p = LA.plans(10)
+    assert p.shape == (13, 10) and p.dtype == np.int32
+    assert sorted(set(p[:, 0])) == [0, 1, 2, 3, 4]
+    for row in p:
+        held = np.argmax(row != row[0]) if np.any(row != row[0]) else len(row)
+        assert held in (1, 2, 10) and np.all(row[held:] == 2)
+    assert LA.default_horizon("diff_drive", 5, 0.1) == 10 and LA.default_horizon(VESSEL, 5, 0.1) == 20
+
+
+def test_predicted_futures_are_the_simulators_with_the_gate_held_open():
+    """The ground robot at cruise on a clear straight leg, every plan through the real
+    environment (``ask_always``: the agent commands every tick) and through ``predict``
+    with the gate held open (an infinite threshold): the same poses to 1e-3 m."""
+    env = NavEnv("agv", builtins=[])
+    scenario = parse_scenario({"name": "line", "domain": "agv", "waypoints": [[0, 0], [200, 0]], "obstacles": []})
+    params = env.make_params(ask_always=1.0, max_control_steps=5000)
+    _, state = env.reset_to(jax.random.key(0), params, *env.scenario_arrays(scenario))
+    step = jax.jit(lambda k, s, a: env.step_env(k, s, a, params)[1])
+    for i in range(20):
+        state = step(jax.random.key(i), state, jnp.int32(2))
+    horizon = 4
+    actions = LA.plans(horizon)
+    preset = get_preset("agv").params
+    always = preset._replace(autonomy=preset.autonomy._replace(safety_threshold=math.inf))
+    vehicle = state.sim.vehicle
+    start = LA.Start(pose=np.asarray(vehicle.pose, np.float64), velocity=np.asarray(vehicle.velocity, np.float64),
+                     frontseat=jax.tree.map(lambda x: np.float64(x), state.sim.autonomy.frontseat),
+                     current=np.zeros(2), leg_start=np.zeros(2), leg_end=np.array([200.0, 0.0]),
+                     y_int=np.float64(0.0), release_ticks=np.float64(1.0))
+    for ticks in (1, horizon):
+        _, _, end = LA.predict("diff_drive", always, start, obstacles(), actions[:, :ticks], env.agent_period_steps,
+                               0.1, np)
+        for plan, action_row in enumerate(actions):
+            s = state
+            for t in range(ticks):
+                s = step(jax.random.key(100 + t), s, jnp.int32(action_row[t]))
+            np.testing.assert_allclose(end[:, plan], np.asarray(s.sim.vehicle.pose[:2]), atol=1e-3)
+
+
+def test_vessels_side_by_side_step_as_one_at_a_time():
+    """``vehicles.vessel_step`` over a plan axis (3, P) equals P separate steps."""
+    params = get_preset("wamv").params.dynamics
+    count = 5
+    pose = RNG.normal(size=(3, count))
+    nu = RNG.normal(size=(3, count)) * np.array([[1.0], [0.3], [0.2]])
+    command = RNG.uniform(-200, 400, size=(2, count))
+    current = np.array([0.2, -0.1])
+    together = vessel_step(params, VehicleState(pose, nu), command, np.zeros(2), current, 0.1)
+    for i in range(count):
+        alone = vessel_step(params, VehicleState(pose[:, i], nu[:, i]), command[:, i], np.zeros(2), current, 0.1)
+        np.testing.assert_allclose(together.pose[:, i], alone.pose, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(together.velocity[:, i], alone.velocity, rtol=0, atol=1e-12)
+
+
+def _world_of(obs: LA.Obstacles, time_s: float) -> World:
+    circles = [(*(c + time_s * v), r, 0.0, 0.0) for c, r, v, ok in zip(obs.circle_center, obs.circle_radius,
+                                                                       obs.circle_velocity, obs.circle_valid) if ok]
+    segments = [(*(a + time_s * v), *(b + time_s * v)) for a, b, v, ok in zip(
+        obs.seg_start, obs.seg_end, obs.seg_velocity, obs.seg_valid) if ok]
+    return pack_world(circles, segments, max(len(circles), 1), max(len(segments), 1), np.float64)
+
+
+@pytest.mark.parametrize("half_length", [0.0, 1.25])
+def test_batched_clearance_equals_world_footprint_clearance(half_length):
+    obs = obstacles(circles=[((2.0, 1.0), 0.5, (0.1, -0.2)), ((-1.0, 3.0), 0.3, (0.0, 0.0))],
+                    segments=[((0.0, -2.0), (3.0, -1.0), (0.0, 0.3)), ((4.0, 0.0), (4.0, 2.0), (-0.2, 0.0))])
+    poses = np.stack([RNG.uniform(-2, 5, 40), RNG.uniform(-3, 4, 40), RNG.uniform(-np.pi, np.pi, 40)])
+    for time_s in (0.0, 1.7):
+        got = LA.plan_clearance(obs, poses, time_s, half_length, np)
+        world = _world_of(obs, time_s)
+        want = [footprint_clearance(world, poses[:, i], half_length, np) for i in range(poses.shape[1])]
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+
+
+def test_gate_proxy_reads_what_the_scan_reads_for_circles_in_view():
+    """Circles whose nearest point lies well inside the view: the proxy's nearest surface
+    equals the 720-beam scan's smallest range (to the scan's angular resolution)."""
+    params = get_preset("agv").params
+    params = params._replace(lidar=params.lidar._replace(max_range=5.0))
+    autonomy = params.autonomy._replace(max_range=5.0)
+    for centre, radius in (((1.5, 0.2), 0.3), ((2.0, -0.6), 0.5), ((0.9, 0.4), 0.2)):
+        obs = obstacles(circles=[(centre, radius, (0.0, 0.0))])
+        proxy = LA.gate_proxy(obs, np.zeros((3, 1)), 0.0, autonomy, np)[0]
+        world = pack_world([(*centre, radius, 0.0, 0.0)], [], 1, 1, np.float64)
+        scanned = lidar.scan(world, np.zeros(2), 0.0, params.lidar, 720).min()
+        assert proxy == pytest.approx(float(scanned), abs=2e-3)
+    behind = obstacles(circles=[((-1.0, 0.0), 0.3, (0.0, 0.0))])
+    assert LA.gate_proxy(behind, np.zeros((3, 1)), 0.0, autonomy, np)[0] >= 1e8
+
+
+def test_check_overrides_straight_into_an_oncoming_obstacle_and_keeps_a_clear_choice():
+    params = get_preset("agv").params
+    oncoming = obstacles(circles=[((2.6, 0.0), 0.3, (-0.2, 0.0))])
+    start = start_of((0.0, 0.0, 0.0), 0.5)
+    action, overridden = LA.check_action("diff_drive", params, LA.LookaheadParams(), start, oncoming, 2,
+                                         np.array([100.0, 0.0]), 10, 5, 0.1, np)
+    assert overridden and action != 2
+    # The action it chose keeps its margin on the same prediction.
+    gap, hit, _ = LA.predict("diff_drive", params, start, oncoming, LA.plans(10), 5, 0.1, np)
+    assert not np.any((LA.plans(10)[:, 0] == 2) & (hit >= LA.NO_HIT) & (gap >= 0.2))
+    assert np.any((LA.plans(10)[:, 0] == action) & (hit >= LA.NO_HIT) & (gap >= 0.2))
+    # An obstacle off to the left leaves a turn to starboard alone.
+    aside = obstacles(circles=[((1.2, 1.0), 0.2, (0.0, 0.0))])
+    action, overridden = LA.check_action("diff_drive", params, LA.LookaheadParams(), start, aside, 3,
+                                         np.array([100.0, 0.0]), 10, 5, 0.1, np)
+    assert not overridden and action == 3
+
+
+def test_jax_runs_the_check_as_numpy_does():
+    params = get_preset("wamv").params
+    obs = obstacles(circles=[((9.0, 0.5), 1.0, (-0.5, 0.0))], segments=[((12.0, -4.0), (12.0, -1.0), (0.0, 0.2))])
+    start = start_of((0.0, 0.0, 0.05), 1.5, "wamv", leg_end=(200.0, 0.0))
+    want = LA.check_action(VESSEL, params, LA.LookaheadParams(), start, obs, 2, np.array([200.0, 0.0]), 20, 5, 0.1,
+                           np)
+    gap_np, hit_np, end_np = LA.predict(VESSEL, params, start, obs, LA.plans(20), 5, 0.1, np)
+    f32 = lambda t: jax.tree.map(lambda x: jnp.asarray(x, jnp.float32) if np.asarray(x).dtype.kind == "f"  # noqa: E731
+                                 else jnp.asarray(x), t)
+    jparams, jstart, jobs = f32(params), f32(start), f32(obs)
+    got = jax.jit(lambda s, o: LA.check_action(VESSEL, jparams, LA.LookaheadParams(), s, o, jnp.int32(2),
+                                               jnp.array([200.0, 0.0]), 20, 5, 0.1, jnp))(jstart, jobs)
+    assert int(got[0]) == int(want[0]) and bool(got[1]) == bool(want[1])
+    gap, hit, end = jax.jit(lambda s, o: LA.predict(VESSEL, jparams, s, o, jnp.asarray(LA.plans(20)), 5, 0.1,
+                                                    jnp))(jstart, jobs)
+    np.testing.assert_allclose(np.asarray(end), end_np, atol=2e-3)
+    np.testing.assert_allclose(np.asarray(gap), gap_np, atol=2e-3)
+    assert np.array_equal(np.asarray(hit) >= LA.NO_HIT, hit_np >= LA.NO_HIT)
+
+
+def test_perceived_world_is_the_tracked_circle_and_the_box_faces():
+    """A buoy and a box scanned by 120 beams: the buoy as its circle (centre and radius to
+    1 cm), the box as faces whose ends lie on its edges, the nearest first."""
+    fov, beams, max_range = math.radians(120.0), 120, 10.0
+    params = get_preset("agv").params.lidar._replace(max_range=max_range)
+    box = [(4.0, -1.5, 4.0, -0.5), (4.0, -0.5, 5.0, -0.5), (5.0, -0.5, 5.0, -1.5), (5.0, -1.5, 4.0, -1.5)]
+    world = pack_world([(3.0, 1.0, 0.4, 0.0, 0.0)], box, 1, 4, np.float64)
+    ranges = lidar.scan(world, np.zeros(2), 0.0, params, beams)
+    offsets = lidar.beam_angles(beams, fov, np)
+    points, valid = return_points(np.asarray(ranges, np.float64), np.zeros(2), 0.0, offsets, max_range, np)
+    tracks, _, clusters = track_step(empty_tracks(beams, np, np.float64), points, valid, 0.5, 1.0, 12, 0.01, np)
+    obs = LA.perceived_world(points, valid, clusters, np.zeros(2), 4, np)
+    on_box = lambda p: min(footprint_clearance(pack_world([], [e], 1, 1, np.float64), np.r_[p, 0.0], 0.0, np)  # noqa: E731
+                           for e in box)
+    fits = np.flatnonzero(obs.circle_valid & (obs.circle_radius > LA.RETURN_RADIUS_M))
+    assert len(fits) == 1
+    np.testing.assert_allclose(obs.circle_center[fits[0]], [3.0, 1.0], atol=0.01)
+    assert obs.circle_radius[fits[0]] == pytest.approx(0.4, abs=0.01)
+    # The box: its front face, and a return of its far face that the beams leave alone.
+    faces = np.flatnonzero(obs.seg_valid)
+    assert 1 <= len(faces) <= 2
+    for i in faces:
+        assert on_box(obs.seg_start[i]) < 0.02 and on_box(obs.seg_end[i]) < 0.02
+    for i in np.flatnonzero(obs.circle_valid & (obs.circle_radius == LA.RETURN_RADIUS_M)):
+        assert on_box(obs.circle_center[i]) < 0.02
