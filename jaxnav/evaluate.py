@@ -24,7 +24,7 @@ import sys
 import time
 
 from . import CONTROL_DT_S, DEFAULT_VEHICLE, DOMAINS, VEHICLES, compile_cache, suite
-from .evaluator import EvalError, episode_records, shared_evaluator
+from .evaluator import CheckConfig, EvalError, episode_records, shared_evaluator
 from .plots import plot_scenarios
 from .policy_file import PolicyError, agent_period_steps, check_observation, load_policy, observed_beams
 from .scenarios import ScenarioError, builtin_names, load_scenario
@@ -72,6 +72,12 @@ def _parser():
                         help="the GPS and compass filter's time constant, s (as onboard.Autonomy("
                              "fix_time_constant_s=S); default: the vehicle preset's (vessels 2, ground robot 0); "
                              "0: off)")
+    parser.add_argument("--check", action="store_true",
+                        help="check each of the agent's choices against the obstacles tracked from a 120-beam scan "
+                             "before it is taken (jaxnav.lookahead; as onboard.Autonomy(check=True))")
+    parser.add_argument("--check-margin", type=float, default=None, metavar="M",
+                        help="--check: the clearance (m) a plan must keep for the agent's choice to stand "
+                             "(default 0.2)")
     parser.add_argument("--nominal", action="store_true",
                         help="no random draws: every episode the scenario as written, noise-free")
     parser.add_argument("--json", default=None, help="also write the results as JSON to this file")
@@ -92,6 +98,12 @@ def _check(args):
     if args.fix_time_constant is not None and not (math.isfinite(args.fix_time_constant)
                                                    and args.fix_time_constant >= 0):
         raise EvalError(f"--fix-time-constant must be a finite number >= 0, got {args.fix_time_constant}")
+    if args.check_margin is not None and not args.check:
+        raise EvalError("--check-margin goes with --check")
+    if args.check_margin is not None and not (math.isfinite(args.check_margin) and args.check_margin >= 0):
+        raise EvalError(f"--check-margin must be a finite number >= 0, got {args.check_margin}")
+    if args.check and args.policy == "none":
+        raise EvalError("--check checks an agent's choices: give a policy, not 'none'")
     if args.episodes is not None and args.episodes < 1:
         raise EvalError(f"--episodes must be at least 1, got {args.episodes}")
     if args.vehicle and args.domain and (args.vehicle == "agv") != (args.domain == "agv"):
@@ -106,6 +118,12 @@ def _check(args):
             raise EvalError("--suite needs a policy file (its domain picks the conditions' order)")
     elif args.markdown or args.conditions:
         raise EvalError(f"{'--markdown' if args.markdown else '--conditions'} goes with --suite only")
+
+
+def _check_config(args):
+    if not args.check:
+        return None
+    return CheckConfig() if args.check_margin is None else CheckConfig(margin_m=float(args.check_margin))
 
 
 def _policy(path: str):
@@ -132,7 +150,7 @@ def _run_scenarios(args, weights, manifest) -> None:
                                    else DEFAULT_VEHICLE[domain])
         evaluator = shared_evaluator(vehicle, episodes, num_beams=observed_beams(manifest), agent_period_steps=period,
                                      scan_memory=args.scan_memory,
-                                     fix_time_constant=args.fix_time_constant)
+                                     fix_time_constant=args.fix_time_constant, check=_check_config(args))
         metrics = evaluator.rollout(weights, scenario, args.seed, nominal=args.nominal)
         result = evaluator.result(scenario, metrics, args.seed, args.nominal)
         print(json.dumps(result), flush=True)
@@ -157,7 +175,8 @@ def _run_suite(args, weights, manifest) -> None:
     start = time.perf_counter()
     progress = lambda row: print(json.dumps({k: row[k] for k in ("domain", "condition", "vehicle", "episodes",
                                                                  "success", "collision_rate", "collision_ci95",
-                                                                 "timeout_rate", "mean_xte_m", "wall_s")}),
+                                                                 "timeout_rate", "mean_xte_m",
+                                                                 "check_overridden_share", "wall_s") if k in row}),
                                  file=sys.stderr, flush=True)
     only = [name.strip() for name in args.conditions.split(",") if name.strip()] if args.conditions else None
     try:
@@ -166,11 +185,14 @@ def _run_suite(args, weights, manifest) -> None:
         raise EvalError(str(err)) from None
     rows = suite.run_suite(weights, policy_domain, episodes, args.seed, progress=progress, only=only,
                            scan_memory=args.scan_memory, agent_period_steps=agent_period_steps(manifest),
-                           fix_time_constant=args.fix_time_constant, num_beams=observed_beams(manifest))
+                           fix_time_constant=args.fix_time_constant, num_beams=observed_beams(manifest),
+                           check=_check_config(args))
     table = suite.markdown(rows)
     print(table, flush=True)
+    check = _check_config(args)
     meta = {"suite": args.suite, "policy": args.policy, "policy_domain": policy_domain, "episodes": episodes,
-            "seed": args.seed, "wall_s": round(time.perf_counter() - start, 1)}
+            "seed": args.seed, "check": None if check is None else check._asdict(),
+            "wall_s": round(time.perf_counter() - start, 1)}
     if args.json:
         suite.write_json(rows, args.json, **meta)
     if args.markdown:

@@ -320,14 +320,14 @@ class Evaluator:
         ``weights`` read (the scan history their input width implies), with or without the
         boat's sensor model, built once."""
         history = 0 if weights is None else history_for_width(input_width(weights), self.num_beams)
-        key = (sizes, history, bool(sensor_model))
+        checked = self.check is not None and weights is not None
+        key = (sizes, history, bool(sensor_model), checked)
         if key not in self._sized:
             circles, segments, waypoints = sizes
             env = NavEnv(self.vehicle, num_beams=self.num_beams, agent_period_steps=self.agent_period_steps,
                          builtins=[], max_circles=circles, max_segments=segments, max_waypoints=waypoints,
                          scan_history=history, sensor_model=sensor_model, scan_memory=self.scan_memory)
             vec = VecEnv(env, broadphase_min_envs=BROADPHASE_MIN_EPISODES)
-            checked = self.check is not None and weights is not None
             self._sized[key] = (env, make_checked_evaluator(vec, self.episodes, self.check) if checked
                                 else make_evaluator(vec, self.episodes))
         return self._sized[key]

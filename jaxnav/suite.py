@@ -171,7 +171,7 @@ def select(policy_domain: str, only=None) -> list:
 
 def run_suite(weights, policy_domain: str, episodes: int = 500, seed: int = 0, progress=None, only=None,
               scan_memory: int | None = None, agent_period_steps: int = 5,
-              fix_time_constant: float | None = None, num_beams: int = AGENT_BEAMS) -> list:
+              fix_time_constant: float | None = None, num_beams: int = AGENT_BEAMS, check=None) -> list:
     """The conditions of both domains (the policy's first; ``only``: see ``select``) ->
     rows: the condition's name, domain, vehicle, ``cross_domain``, description,
     ``evaluator.summarize``'s keys and the wall time.
@@ -180,12 +180,13 @@ def run_suite(weights, policy_domain: str, episodes: int = 500, seed: int = 0, p
     returns the scan keeps (``NavEnv(scan_memory=K)``; None: each vehicle preset's);
     agent_period_steps: control steps between the agent's decisions (its policy file's);
     fix_time_constant: the GPS and compass filter's, s (None: each vehicle preset's);
-    num_beams: the agent's LiDAR sectors (its policy file's)."""
+    num_beams: the agent's LiDAR sectors (its policy file's); check: an
+    ``evaluator.CheckConfig`` to check the agent's choices with (None: off)."""
     rows = []
     for cond in select(policy_domain, only):
         start = time.perf_counter()
         evaluator = shared_evaluator(cond.vehicle, episodes, num_beams=num_beams, agent_period_steps=agent_period_steps,
-                                     scan_memory=scan_memory, fix_time_constant=fix_time_constant)
+                                     scan_memory=scan_memory, fix_time_constant=fix_time_constant, check=check)
         if cond.kind == "procedural":
             metrics = evaluator.rollout_procedural(weights, seed, PROCEDURAL_CONTROL_STEPS, cond.lidar_noise,
                                                    sizes=SUITE_SIZES, **cond.overrides)

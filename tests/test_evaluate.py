@@ -110,7 +110,11 @@ def test_bad_command_lines_are_refused(tmp_path, capsys):
                           (["--policy", "none", "--suite", "robustness"], "needs a policy file"),
                           (["--policy", POLICY, "--suite", "robustness", "--conditions", "calm_seas"],
                            "unknown suite condition 'calm_seas'"),
-                          (["--policy", POLICY, "--markdown", "t.md"], "goes with --suite only")]:
+                          (["--policy", POLICY, "--markdown", "t.md"], "goes with --suite only"),
+                          (["--policy", "none", "--check"], "--check checks an agent's choices"),
+                          (["--policy", POLICY, "--check-margin", "0.3"], "--check-margin goes with --check"),
+                          (["--policy", POLICY, "--check", "--check-margin", "-1"],
+                           "--check-margin must be a finite number >= 0")]:
         assert message in _refused(argv, capsys), argv
 
 

@@ -148,3 +148,22 @@ def test_the_gps_filter_override_reaches_the_episodes_params():
         evaluator = Evaluator("bream", 2, fix_time_constant=override)
         params, _ = evaluator._params(evaluator.env, None, 100)
         assert float(params.vehicle.autonomy.fix_time_constant) == expected
+
+
+def test_the_check_turns_a_straight_only_agent_away_from_an_oncoming_obstacle(agent):
+    """An agent that always says straight ahead (every weight 0 but the head's bias) meets a
+    buoy coming down its leg at 0.2 m/s: alone it collides in every episode; with its
+    choices checked (``CheckConfig``: tracked from a 120-beam scan, predicted 5 s ahead) it
+    completes the mission in every one, and the rows say how often the check stepped in."""
+    from jaxnav.evaluator import CheckConfig, Evaluator
+
+    straight = {k: np.zeros_like(v) for k, v in agent.items()}
+    straight["head/bias"] = np.array([0.0, 0.0, 1.0, 0.0, 0.0], np.float32)
+    scenario = parse_scenario({"name": "oncoming", "domain": "agv", "waypoints": [[0, 0], [14, 0]],
+                               "obstacles": [{"type": "circle", "center": [7.0, 0.0], "radius": 0.3,
+                                              "velocity": [-0.2, 0.0]}], "time_limit_s": 120})
+    alone = Evaluator("agv", 2).evaluate(straight, scenario, nominal=True)
+    checked = Evaluator("agv", 2, check=CheckConfig()).evaluate(straight, scenario, nominal=True)
+    assert alone["collisions"] == 2 and "check_consulted" not in alone
+    assert checked["collisions"] == 0 and checked["success"] == 1.0
+    assert checked["check_consulted"] > 0 and 0.0 < checked["check_overridden_share"] <= 1.0

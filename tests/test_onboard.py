@@ -424,3 +424,34 @@ def test_onboard_compass_filter_dead_reckons_the_heading_with_the_yaw_rate():
         expected.append(error)
     np.testing.assert_allclose(errors, expected, atol=1e-9)
     assert np.std(errors[100:]) < 0.5 * math.radians(2.0)
+
+
+def test_onboard_check_avoids_the_crossing_obstacle_the_agent_alone_hits():
+    """The self-test's crossing obstacle, NumPy only (JAX blocked), a 120-beam LiDAR: the
+    trained agent alone collides with it on the ground robot and the WAM-V; with its
+    choices checked against the tracks (``Autonomy(check=True)``) it completes the mission,
+    the check having replaced a few of them."""
+    policy = os.path.join(ROOT, "tests", "data", "agv_policy_s0.npz")
+    code = BLOCK + ("import json\nfrom jaxnav.onboard.__main__ import selftest\nfrom jaxnav.onboard import Agent\n"
+                    f"agent = Agent({policy!r})\n"
+                    "for vehicle in ('agv', 'wamv'):\n"
+                    "    for check in (False, True):\n"
+                    "        print(json.dumps(selftest(agent, None, vehicle, 0, 120, check)['drifting']))\n"
+                    "import sys\nassert not any(m.split('.')[0] in ('jax', 'flax') for m in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    runs = [json.loads(line) for line in out.stdout.strip().splitlines()[-4:]]
+    for alone, checked in (runs[:2], runs[2:]):
+        assert alone["collided"] and not alone["completed"]
+        assert checked["completed"] and not checked["collided"] and checked["checked_outputs"] >= 1
+
+
+def test_onboard_check_needs_an_agent_and_a_sane_margin():
+    from jaxnav.onboard import Autonomy
+
+    mission = [(0.0, 0.0), (10.0, 0.0)]
+    with pytest.raises(ValueError, match="needs an agent"):
+        Autonomy(None, "agv", mission, frame="enu", check=True)
+    out = subprocess.run([sys.executable, "-m", "jaxnav.onboard", "--policy", "none", "--selftest", "--check"],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 2 and "needs an agent" in out.stderr and "Traceback" not in out.stderr

@@ -44,7 +44,15 @@ raw scan (after the water rejection) at every agent tick, with the shared tracke
 filter over up to 12 ticks) in K track slots, in the dead-reckoned frame (free of GPS
 noise), and reports them as ``out["tracks"]``: each live track's position (m, the
 mission's ENU frame), velocity (m/s ENU, None until its second measurement) and count of
-measurements. They are not yet fed to the agent or a check of its choice.
+measurements.
+
+With ``check=True`` (default off; it needs an agent, and tracks 32 slots unless
+``track_obstacles`` says otherwise) each of the agent's choices is checked against the
+tracks before it is taken (``jaxnav.lookahead``, the same function the simulator's
+``CheckConfig`` runs): 13 plans predicted with the vehicle's own stack over the preset's
+horizon (5 s ground robot, 10 s vessels), the agent's action kept while a plan that starts
+with it keeps ``check_margin_m`` clear of every tracked obstacle, else the best plan's.
+``out["checked"]`` says whether the check replaced the agent's action at this call.
 """
 
 from __future__ import annotations
@@ -63,12 +71,15 @@ from ..ilos import ILOS, Path
 from ..policy_file import agent_period_steps, check_observation, load_policy
 from ..presets import get_preset
 from ..qnet import layers, q_values
+from .. import lookahead as LA
 from ..tracking import empty_tracks, return_points, track_step
 from .fused import decision_path
 from .memory import ScanMemoryBuffer
 
 
 TRACK_MEMORY = 12  # ticks the tracks' filter averages over: the oracle's best of 3, 6, 12 (README)
+CHECK_TRACKS = 32  # track slots the check tracks in when none are asked for
+CHECK_FIT_RESIDUAL_M = 0.01  # a cluster a return lies farther than this from its circle is faces (a box's corner)
 
 
 class Agent:
@@ -138,7 +149,10 @@ class Autonomy:
     comes). Each accepted fix is blended into the position dead-reckoned since the last
     one (``ground_velocity``, else ``speed`` along the heading) with weight
     1 - exp(-elapsed / time constant); each compass reading likewise into the heading
-    dead-reckoned with ``step``'s ``yaw_rate_dps``.
+    dead-reckoned with ``step``'s ``yaw_rate_dps``;
+    check: each of the agent's choices checked against the tracked obstacles
+    (``jaxnav.lookahead``) before it is taken; check_margin_m the clearance a plan must
+    keep for the agent's choice to stand.
     """
 
     def __init__(self, agent: Agent | None, vehicle: str, mission, loop: bool = False, laps: int = 1,
@@ -146,7 +160,7 @@ class Autonomy:
                  max_scan_age_s: float = 1.0, max_fix_speed_mps: float = 15.0, max_fix_rejects: int = 5,
                  dt: float = CONTROL_DT_S, lidar_height_m: float | None = None, scan_memory: int | None = None,
                  fused: bool = True, track_obstacles: int = 0, track_max_speed_mps: float | None = None,
-                 fix_time_constant_s: float | None = None):
+                 fix_time_constant_s: float | None = None, check: bool = False, check_margin_m: float = 0.2):
         self.preset = get_preset(vehicle)
         self.fused = bool(fused)
         self.agent = agent
@@ -190,6 +204,18 @@ class Autonomy:
         self.odometry = Vec2(0.0, 0.0)
         if int(track_obstacles) < 0:
             raise ValueError(f"track_obstacles must be >= 0, got {track_obstacles}")
+        self.check = bool(check)
+        if self.check:
+            if agent is None:
+                raise ValueError("check=True checks the agent's choices: it needs an agent")
+            if not (_finite(check_margin_m) and float(check_margin_m) >= 0.0):
+                raise ValueError(f"check_margin_m must be a finite number >= 0, got {check_margin_m!r}")
+            track_obstacles = int(track_obstacles) or CHECK_TRACKS
+            self.check_params = LA.LookaheadParams(margin_m=float(check_margin_m))
+            self.check_period_steps = max(1, int(round(self.agent_period_s / self.dt)))
+            self.check_horizon = LA.default_horizon(self.preset.kind, self.check_period_steps, self.dt)
+        self.last_clusters = None  # the last tracker step's returns and clusters, for the check
+        self.last_yaw = None
         cruise = float(self.params.frontseat.cruise_speed)
         self.track_max_speed = 2.0 * cruise if track_max_speed_mps is None else track_max_speed_mps
         if not (_finite(self.track_max_speed) and float(self.track_max_speed) > 0.0):
@@ -402,9 +428,13 @@ class Autonomy:
         nearest = int(sectors.argmin())
         closest = float(sectors[nearest])
         # Algorithm 1's gate (``autonomy.gate_open``): the agent is consulted at a tick only.
+        checked = False
         if tick and self.policy is not None and closest <= self.params.autonomy.safety_threshold:
             obs = self.policy.observe(sectors, nearest, position, yaw, control.objective(), self.history)
             self.action, q = self.policy.act(obs)
+            if self.check and self.last_clusters is not None:
+                self.action, checked = self._checked(self.action, yaw, speed, ground_velocity, yaw_rate_dps, t)
+        self.last_yaw = (t, yaw)
         if tick and self.scan_history:
             self.history = push_history(self.history, sectors, np)
         command, desired, xte, active = control.step(sectors, closest, position, yaw, speed, self.action, tick)
@@ -417,7 +447,7 @@ class Autonomy:
                     self.params.frontseat.cruise_speed), "action": self.action if active else None,
                 "q_values": None if q is None else q.tolist(), "temp_waypoint": temp,
                 "xte_m": xte, "mission_done": bool(control.done), "tracks": self._reported_tracks(),
-                "diagnostics": diag}
+                "checked": checked, "diagnostics": diag}
 
     # ------------------------------------------------------------------ obstacle tracks
 
@@ -429,9 +459,47 @@ class Autonomy:
                                       self.params.lidar.max_range, np)
         # The first tick only starts tracks; its period is never used (no track to predict).
         period = self.agent_period_s if self.last_track_time is None else max(t - self.last_track_time, 1e-3)
-        self.tracks, _, _ = track_step(self.tracks, points, valid, period, self.track_max_speed, TRACK_MEMORY,
-                                       xp=np)
+        self.tracks, _, clusters = track_step(self.tracks, points, valid, period, self.track_max_speed, TRACK_MEMORY,
+                                              CHECK_FIT_RESIDUAL_M if self.check else None, xp=np)
+        self.last_clusters = (points, valid, clusters)
         self.last_track_time = t
+
+    def _checked(self, proposal: int, yaw: float, speed: float, ground_velocity, yaw_rate_dps, t: float):
+        """``lookahead.check_action`` on the agent's ``proposal``, in the tracker's frame (the
+        dead-reckoned one) -> (the action to take, whether it replaced the proposal)."""
+        points, valid, clusters = self.last_clusters
+        here = np.array(self.odometry, np.float64)
+        obstacles = LA.perceived_world(points, valid, clusters, here, self.check_params.obstacles, np)
+        state = self.control.state()
+        to_odometry = here - np.array(self.position, np.float64)
+        along = np.array([math.cos(yaw), math.sin(yaw)])
+        current = np.zeros(2)
+        if ground_velocity is not None:
+            # The speed along the heading over ground, no sway; the rest of the velocity over
+            # ground taken for the water's motion (as the simulator's check does).
+            ground = np.asarray(ground_velocity, np.float64)
+            speed = float(ground @ along)
+            current = ground - speed * along
+        if _finite(yaw_rate_dps):
+            rate = math.radians(float(yaw_rate_dps))
+        elif self.last_yaw is not None and t > self.last_yaw[0]:
+            rate = math.remainder(yaw - self.last_yaw[1], math.tau) / (t - self.last_yaw[0])
+        else:
+            rate = 0.0
+        leg = min(max(int(state.guidance.leg), 1), self.path.count - 1)
+        autonomy = self.params.autonomy
+        start = LA.Start(pose=np.array([here[0], here[1], yaw]), velocity=np.array([speed, 0.0, rate]),
+                         frontseat=state.frontseat, current=current,
+                         leg_start=np.array(self.path.points[leg - 1], np.float64) + to_odometry,
+                         leg_end=np.array(self.path.points[leg], np.float64) + to_odometry,
+                         y_int=np.float64(state.guidance.y_int),
+                         release_ticks=np.float64(autonomy.closing_release_ticks if state.closing
+                                                  else autonomy.release_ticks))
+        objective = np.array(self.control.objective(), np.float64) + to_odometry
+        action, overridden = LA.check_action(self.preset.kind, self.params, self.check_params, start, obstacles,
+                                             proposal, objective, self.check_horizon, self.check_period_steps,
+                                             self.dt, np)
+        return int(action), bool(overridden)
 
     def _reported_tracks(self):
         if self.tracks is None:

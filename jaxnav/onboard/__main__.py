@@ -2,7 +2,8 @@
 
     python -m jaxnav.onboard --policy P.npz --replay LOG.jsonl
     python -m jaxnav.onboard --policy P.npz|none --selftest [--scenario builtin:NAME] [--vehicle NAME]
-    add --track-obstacles K to either: the runtime's obstacle tracks (``out["tracks"]``)
+    add --track-obstacles K to either: the runtime's obstacle tracks (``out["tracks"]``);
+    add --check to either: the agent's choices checked against them (``Autonomy(check=True)``)
 
 Replay log format (JSON lines). Line 1, the header:
     {"vehicle": "wamv", "mission": [[lat, lon], ...], "loop": false, "laps": 1,
@@ -67,7 +68,9 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
     Returns completed, collided, steps and ``poses`` (T, 3): the vehicle pose (x, y m, yaw
     rad ENU) after each control step that was taken, ``active`` (T,) bool, and
     ``track_errors``: for each output whose tracks (``Autonomy(track_obstacles=K)``) hold a
-    velocity within 1 m of a moving circle's centre, the error of the nearest one's (m/s).
+    velocity within 1 m of a moving circle's centre, the error of the nearest one's (m/s);
+    ``checked``: the outputs at which the check (``Autonomy(check=True)``) replaced the
+    agent's action.
     """
     kind, params = auto.preset.kind, auto.params
     circles, segments, _ = size_bucket(scenario)
@@ -80,7 +83,7 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
     angle_min = -params.lidar.fov / 2 + step_angle / 2
     wind, current = np.asarray(scenario.wind, float), np.asarray(scenario.current, float)
     steps = int(round(scenario.time_limit_s / auto.dt)) if steps is None else int(steps)
-    collided, out, poses, active, track_errors = False, {}, [], [], []
+    collided, out, poses, active, track_errors, checked = False, {}, [], [], [], 0
     for k in range(steps):
         t = k * auto.dt
         pose = state.pose
@@ -99,6 +102,7 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
                         *imu, ground_velocity=None if ground is None else tuple(map(float, ground)),
                         yaw_rate_dps=math.degrees(float(state.velocity[2])))
         track_errors += _track_errors(out.get("tracks"), world, auto, geodetic)
+        checked += bool(out.get("checked"))
         if out["mission_done"]:
             break
         state = vehicles.step(kind, params.dynamics, state, np.asarray(out["command"]), wind, current, auto.dt)
@@ -109,7 +113,8 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
             collided = True
             break
     return {"completed": bool(out.get("mission_done")), "collided": collided, "steps": len(poses),
-            "poses": np.array(poses).reshape(-1, 3), "active": np.array(active, bool), "track_errors": track_errors}
+            "poses": np.array(poses).reshape(-1, 3), "active": np.array(active, bool), "track_errors": track_errors,
+            "checked": checked}
 
 
 def _track_errors(tracks, world, auto: Autonomy, geodetic: bool):
@@ -129,7 +134,7 @@ def _track_errors(tracks, world, auto: Autonomy, geodetic: bool):
 
 
 def selftest(agent, scenario_spec: str | None, vehicle: str | None, track_obstacles: int = 0,
-             lidar_beams: int | None = None) -> dict:
+             lidar_beams: int | None = None, check: bool = False) -> dict:
     """Closed loop in NumPy: simulated vehicle + LiDAR -> Autonomy (geodetic) -> commands."""
     default = "builtin:agv_square_clear" if vehicle in (None, "agv") else "builtin:asv_course_clear"
     scenario = load_scenario(scenario_spec or default)
@@ -144,10 +149,12 @@ def selftest(agent, scenario_spec: str | None, vehicle: str | None, track_obstac
 
     def fly(mission, tracking=False):
         auto = Autonomy(agent, vehicle, np.stack([lat, lon], 1), origin=origin, lidar_height_m=sensors.lidar_height_m,
-                        track_obstacles=track_obstacles if tracking else 0)
+                        track_obstacles=track_obstacles if tracking else 0, check=check)
         result = simulate(auto, mission, waves=waves, raw_beams=lidar_beams)
         summary = {"completed": result["completed"], "collided": result["collided"], "steps": result["steps"],
                    "sim_time_s": round(result["steps"] * auto.dt, 1)}
+        if check:
+            summary["checked_outputs"] = result["checked"]
         if tracking:
             errors = result["track_errors"]
             summary["tracking"] = {"tracked_outputs": len(errors),
@@ -184,7 +191,7 @@ def crossing_encounter(scenario, vehicle: str):
     return dataclasses.replace(scenario, name=scenario.name + "+crossing", obstacles=(*scenario.obstacles, obstacle))
 
 
-def replay(agent, path: str, track_obstacles: int = 0):
+def replay(agent, path: str, track_obstacles: int = 0, check: bool = False):
     with open(path) as f:
         lines = [line for line in f if line.strip()]
     if not lines:
@@ -193,7 +200,8 @@ def replay(agent, path: str, track_obstacles: int = 0):
         header = json.loads(lines[0])
         auto = Autonomy(agent, header.get("vehicle", "wamv"), header["mission"], loop=header.get("loop", False),
                         laps=header.get("laps", 1), lidar_height_m=header.get("lidar_height_m"),
-                        track_obstacles=track_obstacles, fix_time_constant_s=header.get("fix_time_constant_s"))
+                        track_obstacles=track_obstacles, fix_time_constant_s=header.get("fix_time_constant_s"),
+                        check=check)
     except (json.JSONDecodeError, KeyError, TypeError) as err:
         raise ValueError(f"{path}:1: bad header ({err}); expected {{\"vehicle\", \"mission\": [[lat, lon], ...]}}")
     for number, line in enumerate(lines[1:], start=2):
@@ -216,6 +224,9 @@ def main(argv=None) -> int:
     parser.add_argument("--vehicle", default=None)
     parser.add_argument("--track-obstacles", type=int, default=0, metavar="K",
                         help="track the scan's obstacles in K slots and report them (default 0: off)")
+    parser.add_argument("--check", action="store_true",
+                        help="check each of the agent's choices against the tracked obstacles (jaxnav.lookahead) "
+                             "before it is taken; needs a policy")
     parser.add_argument("--lidar-beams", type=int, default=None, metavar="N",
                         help="--selftest: the simulated LiDAR's beams over its field of view (default: the agent's "
                              "24 at its sectors' centres; tracking wants a real LiDAR's ~1 degree)")
@@ -225,9 +236,10 @@ def main(argv=None) -> int:
         if args.selftest:
             if args.lidar_beams is not None and args.lidar_beams < 1:
                 raise ValueError(f"--lidar-beams must be >= 1, got {args.lidar_beams}")
-            print(json.dumps(selftest(agent, args.scenario, args.vehicle, args.track_obstacles, args.lidar_beams)))
+            print(json.dumps(selftest(agent, args.scenario, args.vehicle, args.track_obstacles, args.lidar_beams,
+                                      args.check)))
         elif args.replay:
-            replay(agent, args.replay, args.track_obstacles)
+            replay(agent, args.replay, args.track_obstacles, args.check)
         else:
             raise ValueError("give --replay LOG.jsonl or --selftest")
     except (PolicyError, ScenarioError, ValueError, OSError) as err:
