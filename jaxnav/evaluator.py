@@ -127,7 +127,8 @@ class CheckConfig(NamedTuple):
     track_memory: decisions the tracker's filter averages over; max_fit_residual_m: a
     return this far off its cluster's circle makes the cluster faces (a box's corner fits
     some circle). The tracker's scan is the level, noise-free plane of ``lidar.scan``,
-    projected from the pose the autonomy sees."""
+    its returns placed in the dead-reckoned frame (``NavEnv._odometry``: free of GPS noise,
+    as the vehicle tracks)."""
 
     beams: int = 120
     horizon: int = 0
@@ -154,7 +155,9 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
 
     def perceive(state, tracks, params):
         lidar = params.vehicle.lidar
-        pose = env.estimated_pose(state)
+        # The dead-reckoned frame the vehicle tracks in (free of GPS noise; its heading the compass's).
+        position, heading = env._odometry(state.sim, state.nav_error)
+        pose = jnp.concatenate([position, jnp.reshape(heading, (1,))])
         true_pose = state.sim.vehicle.pose
         ranges = scan(state.sim.world, true_pose[:2], true_pose[2], lidar, check.beams)
         bearing = pose[2] + beam_angles(check.beams, lidar.fov, jnp)
@@ -177,13 +180,15 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             speed = jnp.dot(ground, along)
             current = ground - speed * along
         auto = state.sim.autonomy
+        # The mission's points as the tracker's frame sees them (the autonomy steers by its estimate).
+        to_odometry = pose[:2] - env.estimated_pose(state)[:2]
         leg_start, leg_end = active_leg(state.path, auto.guidance.leg, jnp)
         limits = params.vehicle.autonomy
         start = LA.Start(pose=pose, velocity=jnp.stack([speed, jnp.zeros_like(speed), vehicle.velocity[2]]),
-                         frontseat=auto.frontseat, current=current, leg_start=leg_start, leg_end=leg_end,
-                         y_int=auto.guidance.y_int,
+                         frontseat=auto.frontseat, current=current, leg_start=leg_start + to_odometry,
+                         leg_end=leg_end + to_odometry, y_int=auto.guidance.y_int,
                          release_ticks=jnp.where(auto.closing, limits.closing_release_ticks, limits.release_ticks))
-        objective = objective_waypoint(state.path, state.sim.autonomy.guidance, jnp)
+        objective = objective_waypoint(state.path, state.sim.autonomy.guidance, jnp) + to_odometry
         return LA.check_action(kind, params.vehicle, check_params, start, obstacles, proposal, objective, horizon,
                                env.agent_period_steps, CONTROL_DT_S, jnp)
 

@@ -4,9 +4,12 @@ safety layer; beyond the paper, whose agent is the DQN alone, so off unless aske
 At an agent tick with Algorithm 1's gate open the agent proposes one of the five actions.
 The check predicts where each of 13 plans takes the vehicle over the next ``horizon``
 agent ticks (each action held for 1, 2 or every tick, then straight ahead): with the
-vehicle's own stack, the temporary waypoint of each tick (``autonomy.temporary_waypoint``),
-its LOS heading, the frontseat's PID loops (aggressive gains, as while the agent is in
-command) and the vehicle's dynamics (``vehicles.step``), from the state the autonomy sees.
+vehicle's own stack from the state the autonomy sees: at each tick Algorithm 1's gate
+(read off the predicted obstacles, ``gate_proxy``, in place of a scan), the temporary
+waypoint (``autonomy.temporary_waypoint``) and its release once the gate closes, the LOS
+heading to it or the path follower's ILOS heading along the mission leg, the frontseat's
+PID loops (switched gains as in ``autonomy.control_step``) and the vehicle's dynamics
+(``vehicles``; one RK4 stage a step for a vessel, where the simulator takes two).
 Each obstacle the tracker holds moves on at its track's velocity (``perceived_world``:
 fitted circles whole, other clusters as their faces, single returns as small discs). The
 proposal stands while some plan that starts with it keeps ``margin_m`` of clearance over
@@ -16,11 +19,11 @@ by how near their end lies to the objective).
 
 The oracle of ``benchmarks/encounter_oracle.py --agent`` measured what such a check
 buys with the full simulator as its model (README, "The search as a check of the agent's
-choice"). This one predicts without the LiDAR, the gate and the mission's path follower
-(after the plan's held actions the vehicle holds its heading), so that the vehicle can run
-it: written once over an array namespace like the autonomy tier, the plans side by side
-along the last axis of every array (``pose`` (3, P) ...), so that NumPy runs them as one
-vectorised loop and JAX as one fori_loop, the same code.
+choice"). This one needs no simulated LiDAR, so that the vehicle can run it: written once
+over an array namespace like the autonomy tier, the plans side by side along the last
+axis of every array (``pose`` (3, P) ...), so that NumPy runs them as one vectorised loop
+and JAX as one fori_loop, the same code. Not modelled: wind (the water's motion is the
+start's ``current``), mission legs beyond the start's, the ILOS integral's growth.
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ from .autonomy import temporary_waypoint
 from .ilos import leg_geometry, lookahead_distance, los_heading
 from .pid import FrontseatState, PIDState, frontseat_step
 from .tracking import cluster_faces
-from .vehicles import VESSEL, VehicleState
+from .vehicles import VESSEL, VehicleState, vessel_step
 from .vehicles import step as vehicle_step
 
 RETURN_RADIUS_M = 0.05  # a lone return's disc (the oracle's): beams 5 deg apart leave no gap a hull passes
@@ -253,7 +256,10 @@ def predict(kind: str, params, start: Start, obstacles: Obstacles, actions, peri
         desired = xp.where(has_temp, psi_temp, _mission_heading(guidance, start, position, xp))
         speed = _speed_along_heading(kind, vehicle, start.current, xp)
         command, fs = frontseat_step(kind, frontseat, fs, desired, heading, speed, dt, has_temp, xp=xp)
-        vehicle = vehicle_step(kind, params.dynamics, vehicle, command, zero_wind, start.current, dt)
+        if kind == VESSEL:  # one RK4 stage a step (the simulator takes two): half the vehicle's cost
+            vehicle = vessel_step(params.dynamics, vehicle, command, zero_wind, start.current, dt, substeps=1)
+        else:
+            vehicle = vehicle_step(kind, params.dynamics, vehicle, command, zero_wind, start.current, dt)
         time_s = (n + 1) * dt
         clear = plan_clearance(obstacles, vehicle.pose, time_s, half_length, xp) - radius
         hit = xp.where((clear <= 0.0) & (hit >= NO_HIT), time_s, hit)

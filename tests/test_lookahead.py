@@ -52,34 +52,38 @@ def test_plans_hold_each_action_one_two_or_every_tick_then_go_straight():
     assert LA.default_horizon("diff_drive", 5, 0.1) == 10 and LA.default_horizon(VESSEL, 5, 0.1) == 20
 
 
-def test_predicted_futures_are_the_simulators_with_the_gate_held_open():
-    """The ground robot at cruise on a clear straight leg, every plan through the real
+@pytest.mark.parametrize("vehicle, horizon, tolerance", [("agv", 4, 1e-3), ("wamv", 6, 0.03)])
+def test_predicted_futures_are_the_simulators_with_the_gate_held_open(vehicle, horizon, tolerance):
+    """A vehicle at cruise on a clear straight leg, every plan through the real
     environment (``ask_always``: the agent commands every tick) and through ``predict``
-    with the gate held open (an infinite threshold): the same poses to 1e-3 m."""
-    env = NavEnv("agv", builtins=[])
-    scenario = parse_scenario({"name": "line", "domain": "agv", "waypoints": [[0, 0], [200, 0]], "obstacles": []})
+    with the gate held open (an infinite threshold): the same poses, to 1e-3 m for the
+    ground robot, to 3 cm over 3 s for the WAM-V (one RK4 stage a step where the
+    simulator takes two)."""
+    env = NavEnv(vehicle, builtins=[])
+    domain = "agv" if vehicle == "agv" else "asv"
+    scenario = parse_scenario({"name": "line", "domain": domain, "vehicle": vehicle, "waypoints": [[0, 0], [300, 0]],
+                               "obstacles": []})
     params = env.make_params(ask_always=1.0, max_control_steps=5000)
     _, state = env.reset_to(jax.random.key(0), params, *env.scenario_arrays(scenario))
     step = jax.jit(lambda k, s, a: env.step_env(k, s, a, params)[1])
     for i in range(20):
         state = step(jax.random.key(i), state, jnp.int32(2))
-    horizon = 4
     actions = LA.plans(horizon)
-    preset = get_preset("agv").params
+    preset = get_preset(vehicle).params
     always = preset._replace(autonomy=preset.autonomy._replace(safety_threshold=math.inf))
     vehicle = state.sim.vehicle
     start = LA.Start(pose=np.asarray(vehicle.pose, np.float64), velocity=np.asarray(vehicle.velocity, np.float64),
                      frontseat=jax.tree.map(lambda x: np.float64(x), state.sim.autonomy.frontseat),
-                     current=np.zeros(2), leg_start=np.zeros(2), leg_end=np.array([200.0, 0.0]),
+                     current=np.zeros(2), leg_start=np.zeros(2), leg_end=np.array([300.0, 0.0]),
                      y_int=np.float64(0.0), release_ticks=np.float64(1.0))
     for ticks in (1, horizon):
-        _, _, end = LA.predict("diff_drive", always, start, obstacles(), actions[:, :ticks], env.agent_period_steps,
+        _, _, end = LA.predict(env.kind, always, start, obstacles(), actions[:, :ticks], env.agent_period_steps,
                                0.1, np)
         for plan, action_row in enumerate(actions):
             s = state
             for t in range(ticks):
                 s = step(jax.random.key(100 + t), s, jnp.int32(action_row[t]))
-            np.testing.assert_allclose(end[:, plan], np.asarray(s.sim.vehicle.pose[:2]), atol=1e-3)
+            np.testing.assert_allclose(end[:, plan], np.asarray(s.sim.vehicle.pose[:2]), atol=tolerance)
 
 
 def test_vessels_side_by_side_step_as_one_at_a_time():
