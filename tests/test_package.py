@@ -9,7 +9,7 @@ from tests.blocker import BLOCK
 
 def test_core_math_imports_without_jax():
     modules = "jaxnav, jaxnav.geo, jaxnav.world, jaxnav.lidar, jaxnav.vehicles, jaxnav.scenarios, " \
-        "jaxnav.ilos, jaxnav.pid, jaxnav.autonomy, jaxnav.tracking, jaxnav.presets, jaxnav.sim"
+        "jaxnav.ilos, jaxnav.pid, jaxnav.autonomy, jaxnav.tracking, jaxnav.lookahead, jaxnav.presets, jaxnav.sim"
     code = BLOCK + f"import {modules}\nfrom jaxnav.scenarios import load_scenario\n" \
         "load_scenario('builtin:asv_lake').world(16, 16)\nprint('ok')"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
@@ -33,7 +33,7 @@ TIERS = [
     {"vec", "gym", "brax_env"},
     {"env"},
     {"sim", "presets", "policy_file", "generator", "broadphase", "compile_cache"},
-    {"autonomy", "ilos", "pid", "tracking"},
+    {"autonomy", "ilos", "pid", "tracking", "lookahead"},
     {"vehicles", "lidar", "world", "scenarios"},
     {"geo", "qnet", "_xp", "_scalar"},
 ]
