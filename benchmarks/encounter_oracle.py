@@ -40,6 +40,7 @@ from jaxnav import suite as S
 from jaxnav.autonomy import gate_open, objective_waypoint
 from jaxnav.evaluator import shared_evaluator, summarize
 from jaxnav.lidar import beam_angles, scan
+from jaxnav.lookahead import plans as lookahead_plans
 from jaxnav.policy_file import agent_period_steps, load_policy
 from jaxnav.qnet import q_values
 from jaxnav.vehicles import VESSEL
@@ -275,14 +276,9 @@ def with_fitted_circles(world: World, valid, circles, hulls: bool = False, faces
 
 
 def plans(horizon: int) -> jnp.ndarray:
-    """(P, horizon) int32 action sequences: each action held 1, 2 or ``horizon`` decisions, then S."""
-    rows = []
-    for action in range(5):
-        for hold in sorted({1, 2, horizon}):
-            if action == 2 and hold != horizon:
-                continue
-            rows.append([action if t < hold else 2 for t in range(horizon)])
-    return jnp.asarray(rows, jnp.int32)
+    """(P, horizon) int32 action sequences: each action held 1, 2 or ``horizon`` decisions, then S
+    (``jaxnav.lookahead.plans``, the shipped check's)."""
+    return jnp.asarray(lookahead_plans(horizon))
 
 
 # With a rule tolerance, the first action's preference among plans that score alike:

@@ -69,6 +69,19 @@ def wilson_interval(successes: int, trials: int, z: float = Z95) -> list:
     return [low, high]
 
 
+def _reset_episodes(env: NavEnv, episodes: int, key, params, layout, batched: bool):
+    """The evaluator's episodes reset (``make_evaluator``'s layouts) -> (obs, state, the loop's key)."""
+    k_reset, k_loop = jax.random.split(key)
+    reset_keys = jax.random.split(k_reset, episodes)
+    if layout is None:
+        obs, state = jax.vmap(env.reset, (0, None))(reset_keys, params)
+    else:
+        axis = 0 if batched else None
+        reset = jax.vmap(env.reset_to, (0, None, axis, axis, axis, axis, axis))
+        obs, state = reset(reset_keys, params, *layout)
+    return obs, state, k_loop
+
+
 def make_evaluator(vec: VecEnv, episodes: int):
     """-> jitted ``run(weights|None, key, params, layout, max_decisions, batched) -> EpisodeMetrics``
     batched over episodes.
@@ -81,14 +94,7 @@ def make_evaluator(vec: VecEnv, episodes: int):
     env = vec.env
 
     def run(weights, key, params, layout, max_decisions, batched):
-        k_reset, k_loop = jax.random.split(key)
-        reset_keys = jax.random.split(k_reset, episodes)
-        if layout is None:
-            obs, state = jax.vmap(env.reset, (0, None))(reset_keys, params)
-        else:
-            axis = 0 if batched else None
-            reset = jax.vmap(env.reset_to, (0, None, axis, axis, axis, axis, axis))
-            obs, state = reset(reset_keys, params, *layout)
+        obs, state, k_loop = _reset_episodes(env, episodes, key, params, layout, batched)
         step = vec.batch_step_env  # vmapped step_env; broad phase from vec.broadphase_min_envs (bit-identical)
 
         def act(o):
@@ -193,14 +199,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
                                env.agent_period_steps, CONTROL_DT_S, jnp)
 
     def run(weights, key, params, layout, max_decisions, batched):
-        k_reset, k_loop = jax.random.split(key)
-        reset_keys = jax.random.split(k_reset, episodes)
-        if layout is None:
-            obs, state = jax.vmap(env.reset, (0, None))(reset_keys, params)
-        else:
-            axis = 0 if batched else None
-            reset = jax.vmap(env.reset_to, (0, None, axis, axis, axis, axis, axis))
-            obs, state = reset(reset_keys, params, *layout)
+        obs, state, k_loop = _reset_episodes(env, episodes, key, params, layout, batched)
         step = vec.batch_step_env
         tracks = jax.vmap(lambda _: empty_tracks(check.beams, jnp, jnp.float32))(jnp.arange(episodes))
         counts = jnp.zeros((2, episodes), jnp.int32)
