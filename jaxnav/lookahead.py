@@ -36,7 +36,7 @@ from ._xp import namespace, wrap_angle
 from .autonomy import temporary_waypoint
 from .ilos import leg_geometry, lookahead_distance, los_heading
 from .pid import FrontseatState, PIDState, frontseat_step
-from .tracking import cluster_faces
+from .tracking import _segment_extreme, _segment_sum, cluster_faces
 from .vehicles import VESSEL, VehicleState, vessel_step
 from .vehicles import step as vehicle_step
 
@@ -107,17 +107,16 @@ def perceived_world(points, valid, clusters, position, count: int, xp=None) -> O
     runs = centre.shape[0]
     a, b, c, d, one, two = cluster_faces(points, valid, cluster, xp)
     one, two = one & ~fitted, two & ~fitted
-    present = _present(cluster, valid, runs, xp)
-    lone = present & ~fitted & ~one
+    present = _segment_sum(valid.astype(points.dtype), cluster, runs, xp) > 0
+    lone = present & ~fitted & ~one  # its one return is the first face's start, ``a``
     # The nearest clusters by their nearest return (a face's centre can lie far off).
     reach = xp.sqrt((points[:, 0] - position[0]) ** 2 + (points[:, 1] - position[1]) ** 2)
-    nearest = _segment_min(xp.where(valid, reach, xp.inf), cluster, runs, xp)
+    nearest = _segment_extreme(xp.where(valid, reach, xp.inf), cluster, runs, xp, smallest=True)
     order = xp.argsort(xp.where(present, nearest, xp.inf))[:count]
     taken = present[order]
-    lone_point = _first_return(points, valid, cluster, runs, xp)
     dtype = points.dtype
     return Obstacles(
-        circle_center=xp.concatenate([centre[order], lone_point[order]]).astype(dtype),
+        circle_center=xp.concatenate([centre[order], a[order]]).astype(dtype),
         circle_radius=xp.concatenate([radius[order], xp.full((order.shape[0],), RETURN_RADIUS_M,
                                                                dtype)]).astype(dtype),
         circle_velocity=xp.concatenate([velocity[order], velocity[order]]).astype(dtype),
@@ -126,31 +125,6 @@ def perceived_world(points, valid, clusters, position, count: int, xp=None) -> O
         seg_end=xp.concatenate([b[order], d[order]]).astype(dtype),
         seg_velocity=xp.concatenate([velocity[order], velocity[order]]).astype(dtype),
         seg_valid=xp.concatenate([taken & one[order], taken & two[order]]))
-
-
-def _present(cluster, valid, runs: int, xp):
-    hit = xp.zeros(runs, bool)
-    if hasattr(hit, "at"):
-        return hit.at[cluster].max(valid)
-    hit = hit.copy()
-    np.logical_or.at(hit, cluster, valid)
-    return hit
-
-
-def _segment_min(values, cluster, runs: int, xp):
-    out = xp.full((runs,), xp.inf, values.dtype)
-    if hasattr(out, "at"):
-        return out.at[cluster].min(values)
-    np.minimum.at(out, cluster, values)
-    return out
-
-
-def _first_return(points, valid, cluster, runs: int, xp):
-    """(runs, 2): a return of each cluster (its first valid one)."""
-    index = xp.arange(points.shape[0])
-    first = _segment_min(xp.where(valid, index, points.shape[0]).astype(points.dtype), cluster, runs, xp)
-    first = xp.clip(xp.where(xp.isfinite(first), first, 0.0), 0, points.shape[0] - 1).astype(xp.int32)
-    return points[first]
 
 
 # ------------------------------------------------------------------ clearance over plans
