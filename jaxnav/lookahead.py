@@ -155,8 +155,9 @@ def plan_clearance(obstacles: Obstacles, pose, time_s, half_length, xp):
     hx, hy = half_length * xp.cos(pose[2]), half_length * xp.sin(pose[2])
     ax, ay, bx, by = pose[0] - hx, pose[1] - hy, pose[0] + hx, pose[1] + hy  # (P,) each: stern, bow
     to_circle = _to_segment(cx, cy, ax, ay, bx, by, xp) - obstacles.circle_radius[:, None]  # (C, P)
-    ends = xp.minimum(xp.minimum(_to_segment(ax, ay, sx0, sy0, sx1, sy1, xp), _to_segment(bx, by, sx0, sy0, sx1, sy1, xp)),
-                      xp.minimum(_to_segment(sx0, sy0, ax, ay, bx, by, xp), _to_segment(sx1, sy1, ax, ay, bx, by, xp)))
+    spine_ends = xp.minimum(_to_segment(ax, ay, sx0, sy0, sx1, sy1, xp), _to_segment(bx, by, sx0, sy0, sx1, sy1, xp))
+    segment_ends = xp.minimum(_to_segment(sx0, sy0, ax, ay, bx, by, xp), _to_segment(sx1, sy1, ax, ay, bx, by, xp))
+    ends = xp.minimum(spine_ends, segment_ends)
     crossing = ((_cross(ax, ay, bx, by, sx0, sy0) * _cross(ax, ay, bx, by, sx1, sy1) < 0.0)
                 & (_cross(sx0, sy0, sx1, sy1, ax, ay) * _cross(sx0, sy0, sx1, sy1, bx, by) < 0.0))
     to_segment = xp.where(crossing, 0.0, ends)  # (S, P)

@@ -187,8 +187,9 @@ def test_perceived_world_is_the_tracked_circle_and_the_box_faces():
     points, valid = return_points(np.asarray(ranges, np.float64), np.zeros(2), 0.0, offsets, max_range, np)
     tracks, _, clusters = track_step(empty_tracks(beams, np, np.float64), points, valid, 0.5, 1.0, 12, 0.01, np)
     obs = LA.perceived_world(points, valid, clusters, np.zeros(2), 4, np)
-    on_box = lambda p: min(footprint_clearance(pack_world([], [e], 1, 1, np.float64), np.r_[p, 0.0], 0.0, np)  # noqa: E731
-                           for e in box)
+    def on_box(p):
+        return min(footprint_clearance(pack_world([], [e], 1, 1, np.float64), np.r_[p, 0.0], 0.0, np) for e in box)
+
     fits = np.flatnonzero(obs.circle_valid & (obs.circle_radius > LA.RETURN_RADIUS_M))
     assert len(fits) == 1
     np.testing.assert_allclose(obs.circle_center[fits[0]], [3.0, 1.0], atol=0.01)
