@@ -142,16 +142,21 @@ def _cross(ox, oy, px, py, qx, qy):
     return (px - ox) * (qy - oy) - (py - oy) * (qx - ox)
 
 
+def _moved(obstacles: Obstacles, time_s):
+    """The primitives moved on by ``time_s``, as columns (N, 1) to broadcast against the
+    plans: circle centres x, y; segment starts x, y; segment ends x, y."""
+    column = lambda points, velocity, axis: (points[:, axis] + time_s * velocity[:, axis])[:, None]  # noqa: E731
+    return (column(obstacles.circle_center, obstacles.circle_velocity, 0),
+            column(obstacles.circle_center, obstacles.circle_velocity, 1),
+            column(obstacles.seg_start, obstacles.seg_velocity, 0), column(obstacles.seg_start, obstacles.seg_velocity, 1),
+            column(obstacles.seg_end, obstacles.seg_velocity, 0), column(obstacles.seg_end, obstacles.seg_velocity, 1))
+
+
 def plan_clearance(obstacles: Obstacles, pose, time_s, half_length, xp):
     """Clearance (P,) m from the footprint's spine at ``pose`` (3, P) to the obstacles
     moved on by ``time_s``: a point for a disc (``half_length`` 0), else the hull's
     spine (``world.footprint_clearance``'s geometry). Masked primitives count as far."""
-    cx = (obstacles.circle_center[:, 0] + time_s * obstacles.circle_velocity[:, 0])[:, None]
-    cy = (obstacles.circle_center[:, 1] + time_s * obstacles.circle_velocity[:, 1])[:, None]
-    sx0 = (obstacles.seg_start[:, 0] + time_s * obstacles.seg_velocity[:, 0])[:, None]
-    sy0 = (obstacles.seg_start[:, 1] + time_s * obstacles.seg_velocity[:, 1])[:, None]
-    sx1 = (obstacles.seg_end[:, 0] + time_s * obstacles.seg_velocity[:, 0])[:, None]
-    sy1 = (obstacles.seg_end[:, 1] + time_s * obstacles.seg_velocity[:, 1])[:, None]
+    cx, cy, sx0, sy0, sx1, sy1 = _moved(obstacles, time_s)
     hx, hy = half_length * xp.cos(pose[2]), half_length * xp.sin(pose[2])
     ax, ay, bx, by = pose[0] - hx, pose[1] - hy, pose[0] + hx, pose[1] + hy  # (P,) each: stern, bow
     to_circle = _to_segment(cx, cy, ax, ay, bx, by, xp) - obstacles.circle_radius[:, None]  # (C, P)
@@ -259,16 +264,11 @@ def gate_proxy(obstacles: Obstacles, pose, time_s, autonomy, xp):
     LiDAR's smallest range would read (each primitive's nearest point counts where it lies
     inside the view; beyond the LiDAR's range it reads as far)."""
     px, py, yaw = pose[0], pose[1], pose[2]
-    cx = (obstacles.circle_center[:, 0] + time_s * obstacles.circle_velocity[:, 0])[:, None]
-    cy = (obstacles.circle_center[:, 1] + time_s * obstacles.circle_velocity[:, 1])[:, None]
+    cx, cy, ax, ay, bx, by = _moved(obstacles, time_s)
     dx, dy = cx - px, cy - py
     centre = xp.sqrt(dx * dx + dy * dy)
     to_circle = centre - obstacles.circle_radius[:, None]
     circle_seen = _in_view(dx, dy, yaw, autonomy.fov, xp) & obstacles.circle_valid[:, None]
-    ax = (obstacles.seg_start[:, 0] + time_s * obstacles.seg_velocity[:, 0])[:, None]
-    ay = (obstacles.seg_start[:, 1] + time_s * obstacles.seg_velocity[:, 1])[:, None]
-    bx = (obstacles.seg_end[:, 0] + time_s * obstacles.seg_velocity[:, 0])[:, None]
-    by = (obstacles.seg_end[:, 1] + time_s * obstacles.seg_velocity[:, 1])[:, None]
     ex, ey = bx - ax, by - ay
     t = xp.clip(((px - ax) * ex + (py - ay) * ey) / xp.maximum(ex * ex + ey * ey, 1e-12), 0.0, 1.0)
     nx, ny = ax + t * ex - px, ay + t * ey - py
