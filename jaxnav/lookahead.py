@@ -148,7 +148,8 @@ def _moved(obstacles: Obstacles, time_s):
     column = lambda points, velocity, axis: (points[:, axis] + time_s * velocity[:, axis])[:, None]  # noqa: E731
     return (column(obstacles.circle_center, obstacles.circle_velocity, 0),
             column(obstacles.circle_center, obstacles.circle_velocity, 1),
-            column(obstacles.seg_start, obstacles.seg_velocity, 0), column(obstacles.seg_start, obstacles.seg_velocity, 1),
+            column(obstacles.seg_start, obstacles.seg_velocity, 0),
+            column(obstacles.seg_start, obstacles.seg_velocity, 1),
             column(obstacles.seg_end, obstacles.seg_velocity, 0), column(obstacles.seg_end, obstacles.seg_velocity, 1))
 
 
