@@ -472,13 +472,14 @@ class Autonomy:
         obstacles = LA.perceived_world(points, valid, clusters, here, self.check_params.obstacles, np)
         state = self.control.state()
         to_odometry = here - np.array(self.position, np.float64)
-        sway = 0.0
+        current = np.zeros(2)
         if ground_velocity is not None:
-            # The body velocity is the velocity over ground, the water's motion unknown (taken
-            # as 0), as the simulator's check has it.
-            c, s = math.cos(yaw), math.sin(yaw)
-            speed = c * ground_velocity[0] + s * ground_velocity[1]
-            sway = c * ground_velocity[1] - s * ground_velocity[0]
+            # The speed along the heading over ground, no sway; the rest of the velocity over
+            # ground taken for the water's motion (as the simulator's check has it).
+            along = np.array([math.cos(yaw), math.sin(yaw)])
+            ground = np.asarray(ground_velocity, np.float64)
+            speed = float(ground @ along)
+            current = ground - speed * along
         if _finite(yaw_rate_dps):
             rate = math.radians(float(yaw_rate_dps))
         elif self.last_yaw is not None and t > self.last_yaw[0]:
@@ -487,8 +488,8 @@ class Autonomy:
             rate = 0.0
         leg = min(max(int(state.guidance.leg), 1), self.path.count - 1)
         autonomy = self.params.autonomy
-        start = LA.Start(pose=np.array([here[0], here[1], yaw]), velocity=np.array([speed, sway, rate]),
-                         frontseat=state.frontseat, current=np.zeros(2),
+        start = LA.Start(pose=np.array([here[0], here[1], yaw]), velocity=np.array([speed, 0.0, rate]),
+                         frontseat=state.frontseat, current=current,
                          leg_start=np.array(self.path.points[leg - 1], np.float64) + to_odometry,
                          leg_end=np.array(self.path.points[leg], np.float64) + to_odometry,
                          y_int=np.float64(state.guidance.y_int),
