@@ -132,7 +132,12 @@ class CheckConfig(NamedTuple):
     clearance a plan must keep; obstacles: the nearest tracked clusters checked against;
     track_memory: decisions the tracker's filter averages over; max_fit_residual_m: a
     return this far off its cluster's circle makes the cluster faces (a box's corner fits
-    some circle). The tracker's scan is the level, noise-free plane of ``lidar.scan``,
+    some circle); velocity: how a vessel's model reads its velocity, ``"ground"`` (the
+    vehicle's: the speed along the heading over ground, no sway, the rest a steady
+    current), ``"sway"`` (the velocity over ground in the body frame as surge and sway, no
+    current) or ``"truth"`` (the simulator's velocity through the water and its current: a
+    diagnostic no vehicle has); batch: episodes checked side by side, only those whose gate
+    is open (0: a quarter of the episodes; the figures do not depend on it). The tracker's scan is the level, noise-free plane of ``lidar.scan``,
     its returns placed in the dead-reckoned frame (``NavEnv._odometry``: free of GPS noise,
     as the vehicle tracks)."""
 
@@ -142,7 +147,11 @@ class CheckConfig(NamedTuple):
     obstacles: int = 8
     track_memory: int = 12
     max_fit_residual_m: float = 0.01
+    velocity: str = "ground"
+    batch: int = 0
 
+
+VELOCITY_READINGS = ("ground", "sway", "truth")
 
 # EpisodeMetrics and, per episode, the decisions the check overrode and those it saw
 # (gate open at the decision).
@@ -154,6 +163,11 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     """``make_evaluator`` with the agent's greedy action checked at each decision
     (``lookahead.check_action`` against the obstacles ``tracking.track_step`` holds) ->
     the same ``run``, returning ``CheckedMetrics``. Needs an agent (weights not None)."""
+    capacity = min(int(check.batch), episodes) if check.batch > 0 else max(1, -(-episodes // 4))
+    if check.velocity not in VELOCITY_READINGS:
+        raise EvalError(f"CheckConfig.velocity must be one of {', '.join(VELOCITY_READINGS)}, got {check.velocity!r}")
+    if int(check.batch) < 0:
+        raise EvalError(f"CheckConfig.batch must be >= 0 (0: a quarter of the episodes), got {check.batch}")
     env = vec.env
     kind = env.kind
     horizon = check.horizon or LA.default_horizon(kind, env.agent_period_steps, CONTROL_DT_S)
@@ -178,25 +192,47 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     def checked_action(state, obstacles, pose, proposal, params):
         vehicle = state.sim.vehicle
         speed, current = vehicle.velocity[0], jnp.zeros(2, pose.dtype)
-        if kind == VESSEL:
-            # As on the vehicle: the speed along the heading over ground, no sway, and the
-            # rest of the velocity over ground taken for the water's motion.
+        sway = jnp.zeros_like(speed)
+        if kind == VESSEL and check.velocity == "truth":
+            speed, sway, current = vehicle.velocity[0], vehicle.velocity[1], state.env.current
+        elif kind == VESSEL:
             ground = ground_velocity(vehicle, state.env.current, jnp)
             along = jnp.stack([jnp.cos(pose[2]), jnp.sin(pose[2])])
             speed = jnp.dot(ground, along)
-            current = ground - speed * along
+            if check.velocity == "sway":
+                sway = jnp.dot(ground, jnp.stack([-along[1], along[0]]))
+            else:  # as on the vehicle: the rest of the velocity over ground taken for the water's motion
+                current = ground - speed * along
         auto = state.sim.autonomy
         # The mission's points as the tracker's frame sees them (the autonomy steers by its estimate).
         to_odometry = pose[:2] - env.estimated_pose(state)[:2]
         leg_start, leg_end = active_leg(state.path, auto.guidance.leg, jnp)
         limits = params.vehicle.autonomy
-        start = LA.Start(pose=pose, velocity=jnp.stack([speed, jnp.zeros_like(speed), vehicle.velocity[2]]),
+        start = LA.Start(pose=pose, velocity=jnp.stack([speed, sway, vehicle.velocity[2]]),
                          frontseat=auto.frontseat, current=current, leg_start=leg_start + to_odometry,
                          leg_end=leg_end + to_odometry, y_int=auto.guidance.y_int,
                          release_ticks=jnp.where(auto.closing, limits.closing_release_ticks, limits.release_ticks))
         objective = objective_waypoint(state.path, state.sim.autonomy.guidance, jnp) + to_odometry
         return LA.check_action(kind, params.vehicle, check_params, start, obstacles, proposal, objective, horizon,
                                env.agent_period_steps, CONTROL_DT_S, jnp)
+
+    def checked_where(consulted, state, obstacles, pose, proposal, params):
+        """(action, overridden) (E,): the check run on the consulted episodes only,
+        ``capacity`` at a time (the gate is open in a few of them at any decision, and the
+        check's plans cost far more than a step); the others keep their proposal."""
+        order = jnp.argsort(~consulted, stable=True)  # the consulted first
+        passes = (jnp.sum(consulted) + capacity - 1) // capacity
+
+        def one_pass(i, carry):
+            action, overridden = carry
+            # The last pass may start early and redo some: the same inputs give the same outputs.
+            rows = jax.lax.dynamic_slice(order, (jnp.minimum(i * capacity, episodes - capacity),), (capacity,))
+            pick = lambda tree: jax.tree.map(lambda a: a[rows], tree)  # noqa: E731
+            taken, replaced = jax.vmap(checked_action, (0, 0, 0, 0, None))(
+                pick(state), pick(obstacles), pose[rows], proposal[rows], params)
+            return action.at[rows].set(taken), overridden.at[rows].set(replaced)
+
+        return jax.lax.fori_loop(0, passes, one_pass, (proposal, jnp.zeros(episodes, bool)))
 
     def run(weights, key, params, layout, max_decisions, batched):
         obs, state, k_loop = _reset_episodes(env, episodes, key, params, layout, batched)
@@ -212,9 +248,8 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             key, k = jax.random.split(key)
             tracks, obstacles, pose = jax.vmap(perceive, (0, 0, None))(state, tracks, params)
             proposal = jnp.argmax(q_values(weights, obs, jnp), axis=-1).astype(jnp.int32)
-            action, overridden = jax.vmap(checked_action, (0, 0, 0, 0, None))(state, obstacles, pose, proposal,
-                                                                               params)
             consulted = jax.vmap(lambda r: gate_open(params.vehicle.autonomy, r))(state.ranges) & ~done
+            action, overridden = checked_where(consulted, state, obstacles, pose, proposal, params)
             action = jnp.where(consulted, action, proposal)
             counts = counts + jnp.stack([consulted & overridden, consulted]).astype(jnp.int32)
             new_obs, new_state, _, terminated, truncated, _ = step(jax.random.split(k, episodes), state, action,

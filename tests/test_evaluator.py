@@ -9,6 +9,7 @@ import jax
 import numpy as np
 import pytest
 
+from jaxnav import CONTROL_DT_S
 from jaxnav import generator as G
 from jaxnav.env import NavEnv
 from jaxnav.evaluator import episode_records, shared_evaluator, summarize, wilson_interval
@@ -162,8 +163,14 @@ def test_the_check_turns_a_straight_only_agent_away_from_an_oncoming_obstacle(ag
     scenario = parse_scenario({"name": "oncoming", "domain": "agv", "waypoints": [[0, 0], [14, 0]],
                                "obstacles": [{"type": "circle", "center": [7.0, 0.0], "radius": 0.3,
                                               "velocity": [-0.2, 0.0]}], "time_limit_s": 120})
-    alone = Evaluator("agv", 2).evaluate(straight, scenario, nominal=True)
-    checked = Evaluator("agv", 2, check=CheckConfig()).evaluate(straight, scenario, nominal=True)
-    assert alone["collisions"] == 2 and "check_consulted" not in alone
+    alone = Evaluator("agv", 3).evaluate(straight, scenario, nominal=True)
+    assert alone["collisions"] == 3 and "check_consulted" not in alone
+    # Randomised episodes (their starts and the buoy jittered), checked one at a time
+    # (the default batch of 3) and all together: the figures may not depend on it.
+    one, together = (Evaluator("agv", 3, check=CheckConfig(batch=b)).rollout(straight, scenario, seed=1)
+                     for b in (0, 3))
+    for field in one._fields:
+        np.testing.assert_array_equal(getattr(one, field), getattr(together, field), err_msg=field)
+    checked = summarize(one, CONTROL_DT_S)
     assert checked["collisions"] == 0 and checked["success"] == 1.0
     assert checked["check_consulted"] > 0 and 0.0 < checked["check_overridden_share"] <= 1.0
