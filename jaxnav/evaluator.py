@@ -137,7 +137,9 @@ class CheckConfig(NamedTuple):
     current), ``"sway"`` (the velocity over ground in the body frame as surge and sway, no
     current) or ``"truth"`` (the simulator's velocity through the water and its current: a
     diagnostic no vehicle has); batch: episodes checked side by side, only those whose gate
-    is open (0: a quarter of the episodes; the figures do not depend on it). The tracker's scan is the level, noise-free plane of ``lidar.scan``,
+    is open (0: a quarter of the episodes; the figures do not depend on it); memory:
+    decisions of returns kept (0: none), of which the ``remembered`` nearest outside the
+    present view count as static discs (``lookahead.with_remembered``). The tracker's scan is the level, noise-free plane of ``lidar.scan``,
     its returns placed in the dead-reckoned frame (``NavEnv._odometry``: free of GPS noise,
     as the vehicle tracks)."""
 
@@ -149,14 +151,18 @@ class CheckConfig(NamedTuple):
     max_fit_residual_m: float = 0.01
     velocity: str = "ground"
     batch: int = 0
+    memory: int = 0
+    remembered: int = 16
 
 
 VELOCITY_READINGS = ("ground", "sway", "truth")
 
 # EpisodeMetrics and, per episode, the decisions the check overrode and those it saw
-# (gate open at the decision).
+# (gate open at the decision), and the index of the last of each (-1: none), which tells
+# a collision that follows the check's choice from one long after it.
 CheckedMetrics = NamedTuple("CheckedMetrics", [(f, object) for f in EpisodeMetrics._fields]
-                            + [("check_overridden", object), ("check_consulted", object)])
+                            + [("check_overridden", object), ("check_consulted", object),
+                               ("check_last_overridden", object), ("check_last_consulted", object)])
 
 
 def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
@@ -173,7 +179,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     horizon = check.horizon or LA.default_horizon(kind, env.agent_period_steps, CONTROL_DT_S)
     check_params = LA.LookaheadParams(margin_m=check.margin_m, obstacles=check.obstacles)
 
-    def perceive(state, tracks, params):
+    def perceive(state, tracks, memory, params):
         lidar = params.vehicle.lidar
         # The dead-reckoned frame the vehicle tracks in (free of GPS noise; its heading the compass's).
         position, heading = env._odometry(state.sim, state.nav_error)
@@ -187,7 +193,11 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         max_speed = 2.0 * params.vehicle.frontseat.cruise_speed
         tracks, _, clusters = track_step(tracks, points, valid, period_s, max_speed, check.track_memory,
                                          check.max_fit_residual_m, jnp)
-        return tracks, LA.perceived_world(points, valid, clusters, pose[:2], check.obstacles, jnp), pose
+        obstacles = LA.perceived_world(points, valid, clusters, pose[:2], check.obstacles, jnp)
+        if check.memory:
+            obstacles = LA.with_remembered(obstacles, *memory, pose, lidar.fov, check.remembered, jnp)
+            memory = LA.remember(*memory, points, valid, jnp)
+        return tracks, memory, obstacles, pose
 
     def checked_action(state, obstacles, pose, proposal, params):
         vehicle = state.sim.vehicle
@@ -238,30 +248,34 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         obs, state, k_loop = _reset_episodes(env, episodes, key, params, layout, batched)
         step = vec.batch_step_env
         tracks = jax.vmap(lambda _: empty_tracks(check.beams, jnp, jnp.float32))(jnp.arange(episodes))
+        depth = max(int(check.memory), 1)
+        memory = (jnp.zeros((episodes, depth, check.beams, 2), jnp.float32),
+                  jnp.zeros((episodes, depth, check.beams), bool))
         counts = jnp.zeros((2, episodes), jnp.int32)
 
         def cond(carry):
             return (~jnp.all(carry[2])) & (carry[3] < max_decisions)
 
         def body(carry):
-            obs, state, done, t, key, tracks, counts = carry
+            obs, state, done, t, key, tracks, memory, counts, last = carry
             key, k = jax.random.split(key)
-            tracks, obstacles, pose = jax.vmap(perceive, (0, 0, None))(state, tracks, params)
+            tracks, memory, obstacles, pose = jax.vmap(perceive, (0, 0, 0, None))(state, tracks, memory, params)
             proposal = jnp.argmax(q_values(weights, obs, jnp), axis=-1).astype(jnp.int32)
             consulted = jax.vmap(lambda r: gate_open(params.vehicle.autonomy, r))(state.ranges) & ~done
             action, overridden = checked_where(consulted, state, obstacles, pose, proposal, params)
             action = jnp.where(consulted, action, proposal)
             counts = counts + jnp.stack([consulted & overridden, consulted]).astype(jnp.int32)
+            last = jnp.where(jnp.stack([consulted & overridden, consulted]), t, last)
             new_obs, new_state, _, terminated, truncated, _ = step(jax.random.split(k, episodes), state, action,
                                                                   params)
             keep = lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b)
             state = jax.tree.map(keep, state, new_state)
             obs = keep(obs, new_obs)
-            return obs, state, done | terminated | truncated, t + 1, key, tracks, counts
+            return obs, state, done | terminated | truncated, t + 1, key, tracks, memory, counts, last
 
-        init = (obs, state, jnp.zeros(episodes, bool), jnp.int32(0), k_loop, tracks, counts)
-        _, state, _, _, _, _, counts = jax.lax.while_loop(cond, body, init)
-        return CheckedMetrics(*state.metrics, counts[0], counts[1])
+        init = (obs, state, jnp.zeros(episodes, bool), jnp.int32(0), k_loop, tracks, memory, counts, counts - 1)
+        _, state, _, _, _, _, _, counts, last = jax.lax.while_loop(cond, body, init)
+        return CheckedMetrics(*state.metrics, counts[0], counts[1], last[0], last[1])
 
     return jax.jit(run, static_argnames="batched")
 

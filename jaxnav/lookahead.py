@@ -127,6 +127,36 @@ def perceived_world(points, valid, clusters, position, count: int, xp=None) -> O
         seg_valid=xp.concatenate([taken & one[order], taken & two[order]]))
 
 
+def remember(memory_points, memory_valid, points, valid, xp=None):
+    """The returns of the last K decisions, the newest first: (K, B, 2) m and (K, B) bool
+    with this decision's ``points`` (B, 2) / ``valid`` (B,) in front, the oldest dropped.
+    In the frame the tracker works in (dead-reckoned), where a static obstacle stays put."""
+    xp = xp or namespace(memory_points, points)
+    return (xp.concatenate([points[None].astype(memory_points.dtype), memory_points[:-1]]),
+            xp.concatenate([valid[None], memory_valid[:-1]]))
+
+
+def with_remembered(obstacles: Obstacles, memory_points, memory_valid, pose, fov, count: int,
+                    xp=None) -> Obstacles:
+    """``obstacles`` and the ``count`` nearest remembered returns (``remember``'s, before
+    this decision's) that lie outside the field of view about ``pose`` (3,) now, as static
+    ``RETURN_RADIUS_M`` discs: what the scan no longer shows beside and behind the hull,
+    which a plan turning back would otherwise sweep through unseen. Inside the view the
+    present scan stands for itself. -> Obstacles with ``count`` more circles."""
+    xp = xp or namespace(memory_points, pose)
+    flat, flat_valid = memory_points.reshape((-1, 2)), memory_valid.reshape((-1,))
+    dx, dy = flat[:, 0] - pose[0], flat[:, 1] - pose[1]
+    unseen = flat_valid & ~_in_view(dx, dy, pose[2], fov, xp)
+    reach = xp.where(unseen, dx * dx + dy * dy, xp.inf)
+    order = xp.argsort(reach)[:count]
+    dtype = obstacles.circle_center.dtype
+    return obstacles._replace(
+        circle_center=xp.concatenate([obstacles.circle_center, flat[order].astype(dtype)]),
+        circle_radius=xp.concatenate([obstacles.circle_radius, xp.full((count,), RETURN_RADIUS_M, dtype)]),
+        circle_velocity=xp.concatenate([obstacles.circle_velocity, xp.zeros((count, 2), dtype)]),
+        circle_valid=xp.concatenate([obstacles.circle_valid, unseen[order]]))
+
+
 # ------------------------------------------------------------------ clearance over plans
 
 def _to_segment(px, py, ax, ay, bx, by, xp):
