@@ -32,7 +32,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._xp import namespace, wrap_angle
+from ._xp import is_traced, namespace, wrap_angle
 from .autonomy import temporary_waypoint
 from .ilos import leg_geometry, lookahead_distance, los_heading
 from .pid import FrontseatState, PIDState, frontseat_step
@@ -145,16 +145,31 @@ def with_remembered(obstacles: Obstacles, memory_points, memory_valid, pose, fov
     present scan stands for itself. -> Obstacles with ``count`` more circles."""
     xp = xp or namespace(memory_points, pose)
     flat, flat_valid = memory_points.reshape((-1, 2)), memory_valid.reshape((-1,))
+    count = min(int(count), flat.shape[0])
     dx, dy = flat[:, 0] - pose[0], flat[:, 1] - pose[1]
     unseen = flat_valid & ~_in_view(dx, dy, pose[2], fov, xp)
     reach = xp.where(unseen, dx * dx + dy * dy, xp.inf)
-    order = xp.argsort(reach)[:count]
+    order = _smallest(reach, count, xp)
     dtype = obstacles.circle_center.dtype
     return obstacles._replace(
         circle_center=xp.concatenate([obstacles.circle_center, flat[order].astype(dtype)]),
         circle_radius=xp.concatenate([obstacles.circle_radius, xp.full((count,), RETURN_RADIUS_M, dtype)]),
         circle_velocity=xp.concatenate([obstacles.circle_velocity, xp.zeros((count, 2), dtype)]),
         circle_valid=xp.concatenate([obstacles.circle_valid, unseen[order]]))
+
+
+def _smallest(values, count: int, xp):
+    """Indices (count,) of the ``count`` smallest of ``values`` (N,), nearest first: a
+    partial selection (a full sort of K scans' returns at every decision of every episode
+    is most of the memory's cost under JAX)."""
+    if is_traced(xp):
+        import jax  # only reached under JAX: the vehicle never imports it
+
+        return jax.lax.top_k(-values, count)[1]
+    if count >= values.shape[0]:
+        return xp.argsort(values, kind="stable")[:count]
+    part = xp.argpartition(values, count)[:count]
+    return part[xp.argsort(values[part], kind="stable")]
 
 
 # ------------------------------------------------------------------ clearance over plans

@@ -201,3 +201,55 @@ def test_perceived_world_is_the_tracked_circle_and_the_box_faces():
         assert on_box(obs.seg_start[i]) < 0.02 and on_box(obs.seg_end[i]) < 0.02
     for i in np.flatnonzero(obs.circle_valid & (obs.circle_radius == LA.RETURN_RADIUS_M)):
         assert on_box(obs.circle_center[i]) < 0.02
+
+
+def test_remembered_returns_are_the_nearest_out_of_view_ones_of_the_last_decisions():
+    """``remember`` keeps the newest K scans, the oldest dropped; ``with_remembered`` adds
+    the ``count`` nearest valid remembered returns whose bearing lies outside the view as
+    static 5 cm discs, against a plain loop over every point (NumPy and JAX alike)."""
+    depth, beams, count, fov = 3, 6, 4, math.radians(120.0)
+    memory = (np.zeros((depth, beams, 2)), np.zeros((depth, beams), bool))
+    scans = [(RNG.uniform(-5, 5, (beams, 2)), RNG.uniform(size=beams) < 0.8) for _ in range(depth + 1)]
+    for points, valid in scans:
+        memory = LA.remember(*memory, points, valid)
+    np.testing.assert_array_equal(memory[0][0], scans[-1][0])
+    np.testing.assert_array_equal(memory[1][-1], scans[1][1])  # the first scan dropped
+    pose = np.array([0.3, -0.2, 0.7])
+    expected = []
+    for points, valid in scans[1:]:
+        for (x, y), ok in zip(points, valid):
+            bearing = math.atan2(y - pose[1], x - pose[0]) - pose[2]
+            bearing = math.atan2(math.sin(bearing), math.cos(bearing))
+            if ok and abs(bearing) > fov / 2:
+                expected.append(math.hypot(x - pose[0], y - pose[1]))
+    expected = sorted(expected)[:count]
+    base = obstacles(circles=[((9.0, 9.0), 0.4, (0.1, 0.0))])
+    for xp in (np, jnp):
+        mem = tuple(xp.asarray(m) for m in memory)
+        out = LA.with_remembered(base._replace(**{k: xp.asarray(v) for k, v in base._asdict().items()}), *mem,
+                                 xp.asarray(pose), fov, count, xp)
+        centers, valid = np.asarray(out.circle_center[1:]), np.asarray(out.circle_valid[1:])
+        assert valid.sum() == len(expected) and np.asarray(out.circle_valid[0])
+        got = np.sort(np.hypot(centers[valid, 0] - pose[0], centers[valid, 1] - pose[1]))
+        np.testing.assert_allclose(got, expected, atol=1e-5)
+        np.testing.assert_allclose(np.asarray(out.circle_radius[1:]), LA.RETURN_RADIUS_M)
+        np.testing.assert_array_equal(np.asarray(out.circle_velocity[1:]), 0.0)
+
+
+def test_a_remembered_return_beside_the_hull_stops_a_turn_into_it():
+    """A return seen earlier now lies abeam to port, outside the view: a hard port turn
+    sweeps through it. Without the memory the check lets the agent's port turn stand; with
+    the remembered disc it replaces it."""
+    params = get_preset("agv").params
+    start = start_of((0.0, 0.0, 0.0), 0.5)
+    none = obstacles()
+    memory = (np.array([[[0.3, 0.6]]]), np.array([[True]]))
+    beside = LA.with_remembered(none, *memory, start.pose, params.lidar.fov, 1)
+    assert beside.circle_valid[-1]
+    check = LA.LookaheadParams()
+    alone, overridden = LA.check_action("diff_drive", params, check, start, none, 0, np.array([20.0, 0.0]), 10, 5,
+                                        0.1)
+    assert int(alone) == 0 and not overridden
+    action, overridden = LA.check_action("diff_drive", params, check, start, beside, 0, np.array([20.0, 0.0]), 10,
+                                         5, 0.1)
+    assert overridden and int(action) != 0
