@@ -135,7 +135,8 @@ class CheckConfig(NamedTuple):
     some circle); velocity: how a vessel's model reads its velocity, ``"ground"`` (the
     vehicle's: the speed along the heading over ground, no sway, the rest a steady
     current), ``"sway"`` (the velocity over ground in the body frame as surge and sway, no
-    current) or ``"truth"`` (the simulator's velocity through the water and its current: a
+    current), ``"drift"`` (the same less a current estimated from the velocity across the
+    heading, ``lookahead.drift_estimate``) or ``"truth"`` (the simulator's velocity through the water and its current: a
     diagnostic no vehicle has); batch: episodes checked side by side, only those whose gate
     is open (0: a quarter of the episodes; the figures do not depend on it); memory:
     decisions of returns kept (0: none), of which the ``remembered`` nearest outside the
@@ -152,10 +153,10 @@ class CheckConfig(NamedTuple):
     velocity: str = "ground"
     batch: int = 0
     memory: int = 0
-    remembered: int = 16
+    remembered: int = LA.REMEMBERED_RETURNS
 
 
-VELOCITY_READINGS = ("ground", "sway", "truth")
+VELOCITY_READINGS = ("ground", "sway", "drift", "truth")
 
 # EpisodeMetrics and, per episode, the decisions the check overrode and those it saw
 # (gate open at the decision), and the index of the last of each (-1: none), which tells
@@ -199,12 +200,16 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             memory = LA.remember(*memory, points, valid, jnp)
         return tracks, memory, obstacles, pose
 
-    def checked_action(state, obstacles, pose, proposal, params):
+    def checked_action(state, obstacles, pose, drift, proposal, params):
         vehicle = state.sim.vehicle
         speed, current = vehicle.velocity[0], jnp.zeros(2, pose.dtype)
         sway = jnp.zeros_like(speed)
         if kind == VESSEL and check.velocity == "truth":
             speed, sway, current = vehicle.velocity[0], vehicle.velocity[1], state.env.current
+        elif kind == VESSEL and check.velocity == "drift":
+            ground = ground_velocity(vehicle, state.env.current, jnp)
+            speed, sway = LA.water_velocity(ground, pose[2], drift, jnp)
+            current = drift
         elif kind == VESSEL:
             ground = ground_velocity(vehicle, state.env.current, jnp)
             along = jnp.stack([jnp.cos(pose[2]), jnp.sin(pose[2])])
@@ -226,7 +231,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         return LA.check_action(kind, params.vehicle, check_params, start, obstacles, proposal, objective, horizon,
                                env.agent_period_steps, CONTROL_DT_S, jnp)
 
-    def checked_where(consulted, state, obstacles, pose, proposal, params):
+    def checked_where(consulted, state, obstacles, pose, drift, proposal, params):
         """(action, overridden) (E,): the check run on the consulted episodes only,
         ``capacity`` at a time (the gate is open in a few of them at any decision, and the
         check's plans cost far more than a step); the others keep their proposal."""
@@ -238,8 +243,8 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             # The last pass may start early and redo some: the same inputs give the same outputs.
             rows = jax.lax.dynamic_slice(order, (jnp.minimum(i * capacity, episodes - capacity),), (capacity,))
             pick = lambda tree: jax.tree.map(lambda a: a[rows], tree)  # noqa: E731
-            taken, replaced = jax.vmap(checked_action, (0, 0, 0, 0, None))(
-                pick(state), pick(obstacles), pose[rows], proposal[rows], params)
+            taken, replaced = jax.vmap(checked_action, (0, 0, 0, 0, 0, None))(
+                pick(state), pick(obstacles), pose[rows], drift[rows], proposal[rows], params)
             return action.at[rows].set(taken), overridden.at[rows].set(replaced)
 
         return jax.lax.fori_loop(0, passes, one_pass, (proposal, jnp.zeros(episodes, bool)))
@@ -257,12 +262,16 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             return (~jnp.all(carry[2])) & (carry[3] < max_decisions)
 
         def body(carry):
-            obs, state, done, t, key, tracks, memory, counts, last = carry
+            obs, state, done, t, key, tracks, memory, drift, counts, last = carry
             key, k = jax.random.split(key)
             tracks, memory, obstacles, pose = jax.vmap(perceive, (0, 0, 0, None))(state, tracks, memory, params)
             proposal = jnp.argmax(q_values(weights, obs, jnp), axis=-1).astype(jnp.int32)
             consulted = jax.vmap(lambda r: gate_open(params.vehicle.autonomy, r))(state.ranges) & ~done
-            action, overridden = checked_where(consulted, state, obstacles, pose, proposal, params)
+            if kind == VESSEL and check.velocity == "drift":
+                ground = jax.vmap(ground_velocity)(state.sim.vehicle, state.env.current)
+                drift = jax.vmap(LA.drift_estimate, (0, 0, 0, None))(drift, ground, pose[:, 2],
+                                                                     env.agent_period_steps * CONTROL_DT_S)
+            action, overridden = checked_where(consulted, state, obstacles, pose, drift, proposal, params)
             action = jnp.where(consulted, action, proposal)
             counts = counts + jnp.stack([consulted & overridden, consulted]).astype(jnp.int32)
             last = jnp.where(jnp.stack([consulted & overridden, consulted]), t, last)
@@ -271,10 +280,11 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             keep = lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b)
             state = jax.tree.map(keep, state, new_state)
             obs = keep(obs, new_obs)
-            return obs, state, done | terminated | truncated, t + 1, key, tracks, memory, counts, last
+            return obs, state, done | terminated | truncated, t + 1, key, tracks, memory, drift, counts, last
 
-        init = (obs, state, jnp.zeros(episodes, bool), jnp.int32(0), k_loop, tracks, memory, counts, counts - 1)
-        _, state, _, _, _, _, _, counts, last = jax.lax.while_loop(cond, body, init)
+        init = (obs, state, jnp.zeros(episodes, bool), jnp.int32(0), k_loop, tracks, memory,
+                jnp.zeros((episodes, 2), jnp.float32), counts, counts - 1)
+        _, state, _, _, _, _, _, _, counts, last = jax.lax.while_loop(cond, body, init)
         return CheckedMetrics(*state.metrics, counts[0], counts[1], last[0], last[1])
 
     return jax.jit(run, static_argnames="batched")

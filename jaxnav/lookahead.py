@@ -40,6 +40,7 @@ from .tracking import _segment_extreme, _segment_sum, cluster_faces
 from .vehicles import VESSEL, VehicleState, vessel_step
 from .vehicles import step as vehicle_step
 
+REMEMBERED_RETURNS = 16  # remembered returns out of view the check counts (``with_remembered``)
 RETURN_RADIUS_M = 0.05  # a lone return's disc (the oracle's): beams 5 deg apart leave no gap a hull passes
 NO_HIT = 1e9  # a plan's collision time when it never collides, s
 
@@ -170,6 +171,35 @@ def _smallest(values, count: int, xp):
         return xp.argsort(values, kind="stable")[:count]
     part = xp.argpartition(values, count)[:count]
     return part[xp.argsort(values[part], kind="stable")]
+
+
+# ------------------------------------------------------------------ the vessel's velocity
+
+# The water's drift is steady; a hull's sway lasts a turn. A vessel's residual across its
+# heading, averaged this long, is taken for the current (``drift_estimate``).
+DRIFT_TIME_CONSTANT_S = 20.0
+
+
+def drift_estimate(estimate, ground_velocity, heading, elapsed_s, xp=None):
+    """The water's motion (2,) m/s ENU as the vessel can estimate it from a GPS velocity over
+    ground (2,) and its compass ``heading`` (rad): the part of the velocity across the
+    heading, averaged with time constant ``DRIFT_TIME_CONSTANT_S`` (weight
+    1 - exp(-elapsed / tau)) into ``estimate``. Only that part: along the heading, a
+    current and the hull's own speed look alike without a log."""
+    xp = xp or namespace(estimate, ground_velocity)
+    across = xp.stack([-xp.sin(heading), xp.cos(heading)])
+    lateral = (ground_velocity[0] * across[0] + ground_velocity[1] * across[1]) * across
+    weight = 1.0 - xp.exp(-elapsed_s / DRIFT_TIME_CONSTANT_S)
+    return estimate + weight * (lateral - estimate)
+
+
+def water_velocity(ground_velocity, heading, drift, xp=None):
+    """(surge, sway) m/s through the water the plans start from: the velocity over ground
+    less the estimated ``drift`` (``drift_estimate``), in the body frame."""
+    xp = xp or namespace(ground_velocity, drift)
+    c, s = xp.cos(heading), xp.sin(heading)
+    rx, ry = ground_velocity[0] - drift[0], ground_velocity[1] - drift[1]
+    return c * rx + s * ry, -s * rx + c * ry
 
 
 # ------------------------------------------------------------------ clearance over plans

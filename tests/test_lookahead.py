@@ -253,3 +253,23 @@ def test_a_remembered_return_beside_the_hull_stops_a_turn_into_it():
     action, overridden = LA.check_action("diff_drive", params, check, start, beside, 0, np.array([20.0, 0.0]), 10,
                                          5, 0.1)
     assert overridden and int(action) != 0
+
+
+def test_the_drift_estimate_settles_on_the_current_across_the_heading_and_water_velocity_inverts_it():
+    """A hull holding its heading in a steady current: the estimate approaches the current's
+    part across the heading as 1 - exp(-t / tau), and ``water_velocity`` less a known
+    current gives back the body velocity that ``vehicles.ground_velocity`` was made from."""
+    from jaxnav.vehicles import ground_velocity
+
+    heading, current = 0.6, np.array([0.3, -0.1])
+    state = VehicleState(pose=np.array([0.0, 0.0, heading]), velocity=np.array([1.2, 0.15, 0.0]))
+    ground = ground_velocity(state, current)
+    u, v = LA.water_velocity(ground, heading, current)
+    np.testing.assert_allclose([u, v], [1.2, 0.15], atol=1e-12)
+    across = np.array([-math.sin(heading), math.cos(heading)])
+    steady = ground_velocity(state._replace(velocity=np.array([1.2, 0.0, 0.0])), current)
+    estimate = np.zeros(2)
+    for _ in range(40):
+        estimate = LA.drift_estimate(estimate, steady, heading, 0.5)
+    share = 1.0 - math.exp(-20.0 / LA.DRIFT_TIME_CONSTANT_S)
+    np.testing.assert_allclose(estimate, share * (current @ across) * across, atol=1e-12)

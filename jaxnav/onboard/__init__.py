@@ -57,6 +57,7 @@ with it keeps ``check_margin_m`` clear of every tracked obstacle, else the best 
 
 from __future__ import annotations
 
+import collections
 import math
 from typing import NamedTuple
 
@@ -152,7 +153,9 @@ class Autonomy:
     dead-reckoned with ``step``'s ``yaw_rate_dps``;
     check: each of the agent's choices checked against the tracked obstacles
     (``jaxnav.lookahead``) before it is taken; check_margin_m the clearance a plan must
-    keep for the agent's choice to stand.
+    keep for the agent's choice to stand; check_memory: agent ticks of raw returns the check
+    keeps, of which the nearest outside the present view count as static obstacles
+    (``lookahead.with_remembered``; 0: none).
     """
 
     def __init__(self, agent: Agent | None, vehicle: str, mission, loop: bool = False, laps: int = 1,
@@ -160,7 +163,8 @@ class Autonomy:
                  max_scan_age_s: float = 1.0, max_fix_speed_mps: float = 15.0, max_fix_rejects: int = 5,
                  dt: float = CONTROL_DT_S, lidar_height_m: float | None = None, scan_memory: int | None = None,
                  fused: bool = True, track_obstacles: int = 0, track_max_speed_mps: float | None = None,
-                 fix_time_constant_s: float | None = None, check: bool = False, check_margin_m: float = 0.2):
+                 fix_time_constant_s: float | None = None, check: bool = False, check_margin_m: float = 0.2,
+                 check_memory: int = 0):
         self.preset = get_preset(vehicle)
         self.fused = bool(fused)
         self.agent = agent
@@ -214,6 +218,10 @@ class Autonomy:
             self.check_params = LA.LookaheadParams(margin_m=float(check_margin_m))
             self.check_period_steps = max(1, int(round(self.agent_period_s / self.dt)))
             self.check_horizon = LA.default_horizon(self.preset.kind, self.check_period_steps, self.dt)
+        if int(check_memory) < 0 or (int(check_memory) and not self.check):
+            raise ValueError(f"check_memory must be >= 0 and goes with check=True, got {check_memory!r}")
+        self.check_memory = collections.deque(maxlen=int(check_memory)) if check_memory else None
+        self.remembered = None  # the returns remembered before this tick's, for the check
         self.last_clusters = None  # the last tracker step's returns and clusters, for the check
         self.last_yaw = None
         cruise = float(self.params.frontseat.cruise_speed)
@@ -463,6 +471,11 @@ class Autonomy:
                                               CHECK_FIT_RESIDUAL_M if self.check else None, xp=np)
         self.last_clusters = (points, valid, clusters)
         self.last_track_time = t
+        if self.check_memory is not None:
+            if self.check_memory:
+                self.remembered = (np.concatenate([p for p, _ in self.check_memory])[None],
+                                   np.concatenate([v for _, v in self.check_memory])[None])
+            self.check_memory.appendleft((points, valid))
 
     def _checked(self, proposal: int, yaw: float, speed: float, ground_velocity, yaw_rate_dps, t: float):
         """``lookahead.check_action`` on the agent's ``proposal``, in the tracker's frame (the
@@ -470,6 +483,10 @@ class Autonomy:
         points, valid, clusters = self.last_clusters
         here = np.array(self.odometry, np.float64)
         obstacles = LA.perceived_world(points, valid, clusters, here, self.check_params.obstacles, np)
+        if self.check_memory is not None:
+            remembered = self.remembered or (np.zeros((1, 1, 2)), np.zeros((1, 1), bool))
+            obstacles = LA.with_remembered(obstacles, *remembered, np.array([here[0], here[1], yaw]),
+                                           self.params.lidar.fov, LA.REMEMBERED_RETURNS, np)
         state = self.control.state()
         to_odometry = here - np.array(self.position, np.float64)
         current = np.zeros(2)
