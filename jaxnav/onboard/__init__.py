@@ -80,6 +80,7 @@ from .memory import ScanMemoryBuffer
 
 TRACK_MEMORY = 12  # ticks the tracks' filter averages over: the oracle's best of 3, 6, 12 (README)
 CHECK_TRACKS = 32  # track slots the check tracks in when none are asked for
+CHECK_VELOCITY_READINGS = ("ground", "sway", "drift")  # the simulator's less its "truth"
 CHECK_FIT_RESIDUAL_M = 0.01  # a cluster a return lies farther than this from its circle is faces (a box's corner)
 
 
@@ -155,7 +156,9 @@ class Autonomy:
     (``jaxnav.lookahead``) before it is taken; check_margin_m the clearance a plan must
     keep for the agent's choice to stand; check_memory: agent ticks of raw returns the check
     keeps, of which the nearest outside the present view count as static obstacles
-    (``lookahead.with_remembered``; 0: none).
+    (``lookahead.with_remembered``; 0: none); check_velocity: how a vessel's check reads
+    its velocity from ``ground_velocity`` (``evaluator.CheckConfig.velocity``: "ground",
+    "sway" or "drift").
     """
 
     def __init__(self, agent: Agent | None, vehicle: str, mission, loop: bool = False, laps: int = 1,
@@ -164,7 +167,7 @@ class Autonomy:
                  dt: float = CONTROL_DT_S, lidar_height_m: float | None = None, scan_memory: int | None = None,
                  fused: bool = True, track_obstacles: int = 0, track_max_speed_mps: float | None = None,
                  fix_time_constant_s: float | None = None, check: bool = False, check_margin_m: float = 0.2,
-                 check_memory: int = 0):
+                 check_memory: int = 0, check_velocity: str = "ground"):
         self.preset = get_preset(vehicle)
         self.fused = bool(fused)
         self.agent = agent
@@ -222,6 +225,12 @@ class Autonomy:
             raise ValueError(f"check_memory must be >= 0 and goes with check=True, got {check_memory!r}")
         self.check_memory = collections.deque(maxlen=int(check_memory)) if check_memory else None
         self.remembered = None  # the returns remembered before this tick's, for the check
+        if check_velocity not in CHECK_VELOCITY_READINGS:
+            raise ValueError(f"check_velocity must be one of {', '.join(CHECK_VELOCITY_READINGS)}, "
+                             f"got {check_velocity!r}")
+        self.check_velocity = check_velocity
+        self.drift = np.zeros(2)  # the water's motion the check assumes ("drift")
+        self.drift_time = None
         self.last_clusters = None  # the last tracker step's returns and clusters, for the check
         self.last_yaw = None
         cruise = float(self.params.frontseat.cruise_speed)
@@ -431,6 +440,11 @@ class Autonomy:
             self.memory.remember(seen, self.odometry, yaw)
         if tick and self.tracks is not None and self.fresh_raw_scan is not None:
             self._track(t, yaw)
+        if tick and self.check and self.check_velocity == "drift" and ground_velocity is not None:
+            # Once a tick, as the simulator's check updates it at each decision.
+            elapsed = self.agent_period_s if self.drift_time is None else t - self.drift_time
+            self.drift = LA.drift_estimate(self.drift, np.asarray(ground_velocity, np.float64), yaw, elapsed, np)
+            self.drift_time = t
         if tick and self.history is None:
             self.history = initial_history(sectors, self.scan_history, np)
         nearest = int(sectors.argmin())
@@ -489,14 +503,20 @@ class Autonomy:
                                            self.params.lidar.fov, LA.REMEMBERED_RETURNS, np)
         state = self.control.state()
         to_odometry = here - np.array(self.position, np.float64)
-        current = np.zeros(2)
+        current, sway = np.zeros(2), 0.0
         if ground_velocity is not None:
-            # The speed along the heading over ground, no sway; the rest of the velocity over
-            # ground taken for the water's motion (as the simulator's check has it).
+            # As the simulator's check reads it (``evaluator.make_checked_evaluator``).
             along = np.array([math.cos(yaw), math.sin(yaw)])
             ground = np.asarray(ground_velocity, np.float64)
-            speed = float(ground @ along)
-            current = ground - speed * along
+            if self.check_velocity == "drift":
+                speed, sway = (float(x) for x in LA.water_velocity(ground, yaw, self.drift, np))
+                current = self.drift
+            else:
+                speed = float(ground @ along)
+                if self.check_velocity == "sway":
+                    sway = float(ground @ np.array([-along[1], along[0]]))
+                else:  # the rest of the velocity over ground taken for the water's motion
+                    current = ground - speed * along
         if _finite(yaw_rate_dps):
             rate = math.radians(float(yaw_rate_dps))
         elif self.last_yaw is not None and t > self.last_yaw[0]:
@@ -505,7 +525,7 @@ class Autonomy:
             rate = 0.0
         leg = min(max(int(state.guidance.leg), 1), self.path.count - 1)
         autonomy = self.params.autonomy
-        start = LA.Start(pose=np.array([here[0], here[1], yaw]), velocity=np.array([speed, 0.0, rate]),
+        start = LA.Start(pose=np.array([here[0], here[1], yaw]), velocity=np.array([speed, sway, rate]),
                          frontseat=state.frontseat, current=current,
                          leg_start=np.array(self.path.points[leg - 1], np.float64) + to_odometry,
                          leg_end=np.array(self.path.points[leg], np.float64) + to_odometry,
