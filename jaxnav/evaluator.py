@@ -140,7 +140,8 @@ class CheckConfig(NamedTuple):
     diagnostic no vehicle has); batch: episodes checked side by side, only those whose gate
     is open (0: a quarter of the episodes; the figures do not depend on it); memory:
     decisions of returns kept (0: none), of which the ``remembered`` nearest outside the
-    present view count as static discs (``lookahead.with_remembered``). The tracker's scan is the level, noise-free plane of ``lidar.scan``,
+    present view count as static discs (``lookahead.with_remembered``); defer_when_tight:
+    ``LookaheadParams.defer_when_tight``. The tracker's scan is the level, noise-free plane of ``lidar.scan``,
     its returns placed in the dead-reckoned frame (``NavEnv._odometry``: free of GPS noise,
     as the vehicle tracks)."""
 
@@ -154,6 +155,7 @@ class CheckConfig(NamedTuple):
     batch: int = 0
     memory: int = 0
     remembered: int = LA.REMEMBERED_RETURNS
+    defer_when_tight: bool = False
 
 
 VELOCITY_READINGS = ("ground", "sway", "drift", "truth")
@@ -178,7 +180,8 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     env = vec.env
     kind = env.kind
     horizon = check.horizon or LA.default_horizon(kind, env.agent_period_steps, CONTROL_DT_S)
-    check_params = LA.LookaheadParams(margin_m=check.margin_m, obstacles=check.obstacles)
+    check_params = LA.LookaheadParams(margin_m=check.margin_m, obstacles=check.obstacles,
+                                      defer_when_tight=float(check.defer_when_tight))
 
     def perceive(state, tracks, memory, params):
         lidar = params.vehicle.lidar

@@ -52,6 +52,9 @@ class LookaheadParams(NamedTuple):
     margin_m: float = 0.2  # clearance a plan must keep for the proposal to stand
     safe_clearance_m: float = 0.5  # clearance beyond which plans rank alike
     obstacles: int = 8  # tracked clusters the plans are checked against (the nearest); static
+    # Where no plan keeps the margin, a proposal with a plan that does not collide stands
+    # (1.0) instead of giving way to the plan a few centimetres wider (0.0).
+    defer_when_tight: float = 0.0
 
 
 # How far ahead the plans run: the oracle's (benchmarks/encounter_oracle.py) horizons, 5 s
@@ -382,7 +385,9 @@ def check_action(kind: str, params, check: LookaheadParams, start: Start, obstac
     progress = -xp.sqrt((end[0] - objective[0]) ** 2 + (end[1] - objective[1]) ** 2)
     score = xp.where(collides, -1e3 + 10.0 * hit, 10.0 * xp.minimum(gap, check.safe_clearance_m) + 0.01 * progress)
     first = candidates[:, 0]
-    stands = xp.any((first == proposal) & ~collides & (gap >= check.margin_m))
+    mine = (first == proposal) & ~collides
+    tight = ~xp.any(~collides & (gap >= check.margin_m))
+    stands = xp.any(mine & (gap >= check.margin_m)) | ((check.defer_when_tight > 0.5) & tight & xp.any(mine))
     best = first[xp.argmax(score)]
     action = xp.where(stands, proposal, best).astype(xp.int32)
     return action, action != proposal

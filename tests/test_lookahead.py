@@ -273,3 +273,26 @@ def test_the_drift_estimate_settles_on_the_current_across_the_heading_and_water_
         estimate = LA.drift_estimate(estimate, steady, heading, 0.5)
     share = 1.0 - math.exp(-20.0 / LA.DRIFT_TIME_CONSTANT_S)
     np.testing.assert_allclose(estimate, share * (current @ across) * across, atol=1e-12)
+
+
+def test_where_no_plan_keeps_the_margin_a_clear_proposal_stands_only_when_deferring(monkeypatch):
+    """The decision rule alone, on made-up plan outcomes (``predict`` replaced): every plan
+    but one of the proposal's (action 1) collides or keeps less than the margin. The
+    proposal's clear plan keeps 0.05 m, another action's 0.1 m. Without deferring the check
+    takes the wider plan; with it the proposal stands. A proposal whose every plan collides
+    gives way either way."""
+    horizon = 10
+    first = LA.plans(horizon)[:, 0]
+    gap = np.where(first == 1, 0.05, np.where(first == 3, 0.1, -1.0))
+    gap[np.flatnonzero(first == 1)[1:]] = -1.0  # one clear plan of the proposal's
+    hit = np.where(gap > 0, LA.NO_HIT, 2.0)
+    monkeypatch.setattr(LA, "predict", lambda *a, **k: (gap, hit, np.zeros((2, first.size))))
+    params = get_preset("agv").params
+    start = start_of((0.0, 0.0, 0.0), 0.5)
+    goal = np.array([20.0, 0.0])
+    decide = lambda proposal, defer: LA.check_action(  # noqa: E731
+        "diff_drive", params, LA.LookaheadParams(defer_when_tight=defer), start, obstacles(), proposal, goal,
+        horizon, 5, 0.1)
+    assert [int(a) for a in decide(1, 0.0)] == [3, 1]
+    assert [int(a) for a in decide(1, 1.0)] == [1, 0]
+    assert [int(a) for a in decide(0, 1.0)] == [3, 1]

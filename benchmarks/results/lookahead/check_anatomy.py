@@ -35,7 +35,8 @@ def main():
     fields = dict(a.split("=", 1) for a in sys.argv[4:] if "=" in a)
     outputs = [a for a in sys.argv[4:] if "=" not in a]
     types = {k: type(v) for k, v in CheckConfig()._asdict().items()}
-    check = CheckConfig(**{k: types[k](v) for k, v in fields.items()})
+    read = lambda k, v: v.lower() in ("1", "true", "yes") if types[k] is bool else types[k](v)  # noqa: E731
+    check = CheckConfig(**{k: read(k, v) for k, v in fields.items()})
     weights, manifest = load_policy(policy)
     period = agent_period_steps(manifest)
     cond = S.select("agv", [name])[0]
