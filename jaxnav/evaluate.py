@@ -24,7 +24,7 @@ import sys
 import time
 
 from . import CONTROL_DT_S, DEFAULT_VEHICLE, DOMAINS, VEHICLES, compile_cache, suite
-from .evaluator import CheckConfig, EvalError, episode_records, shared_evaluator
+from .evaluator import VELOCITY_READINGS, CheckConfig, EvalError, episode_records, shared_evaluator
 from .plots import plot_scenarios
 from .policy_file import PolicyError, agent_period_steps, check_observation, load_policy, observed_beams
 from .scenarios import ScenarioError, builtin_names, load_scenario
@@ -78,6 +78,12 @@ def _parser():
     parser.add_argument("--check-margin", type=float, default=None, metavar="M",
                         help="--check: the clearance (m) a plan must keep for the agent's choice to stand "
                              "(default 0.2)")
+    parser.add_argument("--check-memory", type=int, default=None, metavar="K",
+                        help="--check: decisions of returns the check remembers beside and behind the hull "
+                             f"(default {CheckConfig().memory}; 0: none)")
+    parser.add_argument("--check-velocity", default=None, choices=VELOCITY_READINGS,
+                        help="--check: how a vessel's check reads its velocity (default "
+                             f"{CheckConfig().velocity!r}; 'truth' is the simulator's, which no vehicle has)")
     parser.add_argument("--nominal", action="store_true",
                         help="no random draws: every episode the scenario as written, noise-free")
     parser.add_argument("--json", default=None, help="also write the results as JSON to this file")
@@ -98,8 +104,12 @@ def _check(args):
     if args.fix_time_constant is not None and not (math.isfinite(args.fix_time_constant)
                                                    and args.fix_time_constant >= 0):
         raise EvalError(f"--fix-time-constant must be a finite number >= 0, got {args.fix_time_constant}")
-    if args.check_margin is not None and not args.check:
-        raise EvalError("--check-margin goes with --check")
+    for flag, value in (("--check-margin", args.check_margin), ("--check-memory", args.check_memory),
+                        ("--check-velocity", args.check_velocity)):
+        if value is not None and not args.check:
+            raise EvalError(f"{flag} goes with --check")
+    if args.check_memory is not None and args.check_memory < 0:
+        raise EvalError(f"--check-memory must be >= 0, got {args.check_memory}")
     if args.check_margin is not None and not (math.isfinite(args.check_margin) and args.check_margin >= 0):
         raise EvalError(f"--check-margin must be a finite number >= 0, got {args.check_margin}")
     if args.check and args.policy == "none":
@@ -123,7 +133,9 @@ def _check(args):
 def _check_config(args):
     if not args.check:
         return None
-    return CheckConfig() if args.check_margin is None else CheckConfig(margin_m=float(args.check_margin))
+    given = {"margin_m": None if args.check_margin is None else float(args.check_margin),
+             "memory": args.check_memory, "velocity": args.check_velocity}
+    return CheckConfig(**{k: v for k, v in given.items() if v is not None})
 
 
 def _policy(path: str):

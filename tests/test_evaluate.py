@@ -114,7 +114,9 @@ def test_bad_command_lines_are_refused(tmp_path, capsys):
                           (["--policy", "none", "--check"], "--check checks an agent's choices"),
                           (["--policy", POLICY, "--check-margin", "0.3"], "--check-margin goes with --check"),
                           (["--policy", POLICY, "--check", "--check-margin", "-1"],
-                           "--check-margin must be a finite number >= 0")]:
+                           "--check-margin must be a finite number >= 0"),
+                          (["--policy", POLICY, "--check-memory", "4"], "--check-memory goes with --check"),
+                          (["--policy", POLICY, "--check", "--check-memory", "-2"], "--check-memory must be >= 0")]:
         assert message in _refused(argv, capsys), argv
 
 
