@@ -132,18 +132,22 @@ class CheckConfig(NamedTuple):
     clearance a plan must keep; obstacles: the nearest tracked clusters checked against;
     track_memory: decisions the tracker's filter averages over; max_fit_residual_m: a
     return this far off its cluster's circle makes the cluster faces (a box's corner fits
-    some circle); velocity: how a vessel's model reads its velocity, ``"ground"`` (the
-    vehicle's: the speed along the heading over ground, no sway, the rest a steady
-    current), ``"sway"`` (the velocity over ground in the body frame as surge and sway, no
-    current), ``"drift"`` (the same less a current estimated from the velocity across the
-    heading, ``lookahead.drift_estimate``) or ``"truth"`` (the simulator's velocity through the water and its current: a
-    diagnostic no vehicle has); batch: episodes checked side by side, only those whose gate
-    is open (0: a quarter of the episodes; the figures do not depend on it); memory:
-    decisions of returns kept (0: none), of which the ``remembered`` nearest outside the
-    present view count as static discs (``lookahead.with_remembered``); defer_when_tight:
-    ``LookaheadParams.defer_when_tight``. The tracker's scan is the level, noise-free plane of ``lidar.scan``,
-    its returns placed in the dead-reckoned frame (``NavEnv._odometry``: free of GPS noise,
-    as the vehicle tracks)."""
+    some circle); velocity: how a vessel's model reads its velocity over ground (the
+    GPS's), as ``onboard.Autonomy(check_velocity=...)`` does:
+    - ``"drift"``: less a current estimated from the velocity across the heading
+      (``lookahead.drift_estimate``), the rest in the body frame as surge and sway;
+    - ``"sway"``: all of it in the body frame as surge and sway, no current;
+    - ``"ground"`` (session 26's): the speed along the heading as surge, no sway, the rest a
+      steady current;
+    - ``"truth"``: the simulator's velocity through the water and its current, a
+      diagnostic no vehicle has.
+    batch: episodes checked side by side, only those whose gate is open (0: a quarter of
+    the episodes; the figures do not depend on it); memory: decisions of returns kept (0:
+    none), of which the ``remembered`` nearest outside the present view count as static
+    discs (``lookahead.with_remembered``); defer_when_tight:
+    ``LookaheadParams.defer_when_tight``. The tracker's scan is the level, noise-free plane
+    of ``lidar.scan``, its returns placed in the dead-reckoned frame (``NavEnv._odometry``:
+    free of GPS noise, as the vehicle tracks)."""
 
     beams: int = 120
     horizon: int = 0
@@ -151,9 +155,9 @@ class CheckConfig(NamedTuple):
     obstacles: int = 8
     track_memory: int = 12
     max_fit_residual_m: float = 0.01
-    velocity: str = "ground"
+    velocity: str = "drift"
     batch: int = 0
-    memory: int = 0
+    memory: int = LA.MEMORY_TICKS
     remembered: int = LA.REMEMBERED_RETURNS
     defer_when_tight: bool = False
 

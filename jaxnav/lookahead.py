@@ -40,7 +40,11 @@ from .tracking import _segment_extreme, _segment_sum, cluster_faces
 from .vehicles import VESSEL, VehicleState, vessel_step
 from .vehicles import step as vehicle_step
 
-REMEMBERED_RETURNS = 16  # remembered returns out of view the check counts (``with_remembered``)
+# Remembered returns out of view the check counts (``with_remembered``), from this many
+# agent ticks back: the WAM-V's static layouts collided 10 times in 1,000 without it, 4 with
+# 10 ticks or 20 (README, "The check's memory and velocity").
+REMEMBERED_RETURNS = 16
+MEMORY_TICKS = 10
 RETURN_RADIUS_M = 0.05  # a lone return's disc (the oracle's): beams 5 deg apart leave no gap a hull passes
 NO_HIT = 1e9  # a plan's collision time when it never collides, s
 

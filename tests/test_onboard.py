@@ -455,3 +455,36 @@ def test_onboard_check_needs_an_agent_and_a_sane_margin():
     out = subprocess.run([sys.executable, "-m", "jaxnav.onboard", "--policy", "none", "--selftest", "--check"],
                          capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 2 and "needs an agent" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_onboard_check_remembers_the_last_ticks_returns_and_estimates_the_drift():
+    """``Autonomy(check=True)``: at each tick the check's memory holds the raw returns of
+    the ``check_memory`` ticks before it, newest first, in the dead-reckoned frame; a steady
+    velocity over ground across the heading feeds ``lookahead.drift_estimate`` once a tick."""
+    from jaxnav import lookahead as LA
+    from jaxnav.onboard import Agent, Autonomy
+
+    agent = Agent(os.path.join(ROOT, "tests", "data", "agv_policy_s0.npz"))
+    auto = Autonomy(agent, "wamv", [(0.0, 0.0), (200.0, 0.0)], frame="enu", check=True, check_memory=2)
+    assert auto.check_memory.maxlen == 2 and auto.check_velocity == "drift"
+    fov = auto.params.lidar.fov
+    beams = 9
+    ground = (1.5, 0.2)
+    expected_drift = np.zeros(2)
+    seen = []
+    for tick in range(4):
+        t = tick * auto.agent_period_s
+        ranges = [6.0 + tick] * beams  # a wall ahead, moving off a metre a tick
+        auto.step(t, 0.0, 0.0, 90.0, 1.5, ranges, -fov / 2, fov / (beams - 1), None, ground_velocity=ground)
+        expected_drift = LA.drift_estimate(expected_drift, np.array(ground), 0.0,
+                                           auto.agent_period_s if tick == 0 else t - previous, np)
+        previous = t
+        seen.append(auto.check_memory[0][0][:, 0].copy())
+        if tick >= 1:
+            np.testing.assert_allclose(auto.remembered[0][0, :, 0],
+                                       np.concatenate(seen[-2:-4:-1] if tick >= 2 else seen[-2:-1]))
+    assert np.all(np.diff([s[0] for s in seen]) > 0.0)  # four distinct scans, the wall moving off
+    np.testing.assert_allclose(auto.drift, expected_drift, atol=1e-12)
+    assert auto.drift[1] > 0.0 and abs(auto.drift[0]) < 1e-12
+    with pytest.raises(ValueError, match="check_velocity must be one of"):
+        Autonomy(agent, "wamv", [(0.0, 0.0), (200.0, 0.0)], frame="enu", check=True, check_velocity="log")

@@ -156,7 +156,8 @@ class Autonomy:
     (``jaxnav.lookahead``) before it is taken; check_margin_m the clearance a plan must
     keep for the agent's choice to stand; check_memory: agent ticks of raw returns the check
     keeps, of which the nearest outside the present view count as static obstacles
-    (``lookahead.with_remembered``; 0: none); check_velocity: how a vessel's check reads
+    (``lookahead.with_remembered``; None: ``lookahead.MEMORY_TICKS`` with the check, 0:
+    none); check_velocity: how a vessel's check reads
     its velocity from ``ground_velocity`` (``evaluator.CheckConfig.velocity``: "ground",
     "sway" or "drift").
     """
@@ -167,7 +168,7 @@ class Autonomy:
                  dt: float = CONTROL_DT_S, lidar_height_m: float | None = None, scan_memory: int | None = None,
                  fused: bool = True, track_obstacles: int = 0, track_max_speed_mps: float | None = None,
                  fix_time_constant_s: float | None = None, check: bool = False, check_margin_m: float = 0.2,
-                 check_memory: int = 0, check_velocity: str = "ground"):
+                 check_memory: int | None = None, check_velocity: str = "drift"):
         self.preset = get_preset(vehicle)
         self.fused = bool(fused)
         self.agent = agent
@@ -221,6 +222,8 @@ class Autonomy:
             self.check_params = LA.LookaheadParams(margin_m=float(check_margin_m))
             self.check_period_steps = max(1, int(round(self.agent_period_s / self.dt)))
             self.check_horizon = LA.default_horizon(self.preset.kind, self.check_period_steps, self.dt)
+        if check_memory is None:
+            check_memory = LA.MEMORY_TICKS if self.check else 0
         if int(check_memory) < 0 or (int(check_memory) and not self.check):
             raise ValueError(f"check_memory must be >= 0 and goes with check=True, got {check_memory!r}")
         self.check_memory = collections.deque(maxlen=int(check_memory)) if check_memory else None
