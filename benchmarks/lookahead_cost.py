@@ -1,9 +1,10 @@
-"""What the look-ahead check costs on the vehicle (NumPy only): each ``lookahead.check_action``
-call of ``Autonomy(check=True)`` timed through the self-test's crossing encounter
+"""What the look-ahead check costs on the vehicle (NumPy only): each check of
+``Autonomy(check=True)`` (its perceived world, the remembered returns' discs and
+``lookahead.check_action``) timed through the self-test's crossing encounter
 (``python -m jaxnav.onboard --selftest --check --lidar-beams 120``), per vehicle, with the
 encounter's outcome beside it.
 
-    python benchmarks/lookahead_cost.py --policy P.npz [--vehicles agv wamv bream] [--json OUT]
+    python benchmarks/lookahead_cost.py --policy P.npz [--vehicles agv wamv bream] [--check-memory 0 10] [--json OUT]
 
 The check runs only at agent ticks with the gate open (2 Hz at most); each call predicts 13
 plans over the preset's horizon (50 control steps for the ground robot, 100 for a vessel).
@@ -21,7 +22,6 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import jaxnav.onboard as onboard  # noqa: E402
-from jaxnav import lookahead  # noqa: E402
 from jaxnav.onboard.__main__ import selftest  # noqa: E402
 
 
@@ -29,29 +29,32 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--policy", required=True)
     ap.add_argument("--vehicles", nargs="+", default=["agv", "wamv", "bream"])
+    ap.add_argument("--check-memory", type=int, nargs="+", default=[None], metavar="K",
+                    help="Autonomy(check_memory=K) values to time in turn (default: the Autonomy's)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     agent = onboard.Agent(args.policy)
     durations = []
-    check = lookahead.check_action
+    check = onboard.Autonomy._checked  # the perceived world, the memory's discs and check_action
 
-    def timed(*a, **k):
+    def timed(self, *a, **k):
         start = time.perf_counter()
-        result = check(*a, **k)
+        result = check(self, *a, **k)
         durations.append(time.perf_counter() - start)
         return result
 
-    onboard.LA.check_action = timed
+    onboard.Autonomy._checked = timed
     rows = []
     for vehicle in args.vehicles:
-        durations.clear()
-        out = selftest(agent, None, vehicle, 0, 120, True)["drifting"]
-        ms = np.asarray(durations) * 1e3
-        row = {"vehicle": vehicle, "checks": int(ms.size), "p50_ms": round(float(np.median(ms)), 1),
-               "p99_ms": round(float(np.percentile(ms, 99)), 1), "max_ms": round(float(ms.max()), 1),
-               "encounter": out}
-        rows.append(row)
-        print(json.dumps(row), flush=True)
+        for memory in args.check_memory:
+            durations.clear()
+            out = selftest(agent, None, vehicle, 0, 120, True, memory)["drifting"]
+            ms = np.asarray(durations) * 1e3
+            row = {"vehicle": vehicle, "check_memory": memory, "checks": int(ms.size),
+                   "p50_ms": round(float(np.median(ms)), 1), "p99_ms": round(float(np.percentile(ms, 99)), 1),
+                   "max_ms": round(float(ms.max()), 1), "encounter": out}
+            rows.append(row)
+            print(json.dumps(row), flush=True)
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"command": "python benchmarks/lookahead_cost.py " + " ".join(argv or sys.argv[1:]),
