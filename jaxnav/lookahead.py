@@ -11,7 +11,9 @@ heading to it or the path follower's ILOS heading along the mission leg, the fro
 PID loops (switched gains as in ``autonomy.control_step``) and the vehicle's dynamics
 (``vehicles``; one RK4 stage a step for a vessel, where the simulator takes two).
 Each obstacle the tracker holds moves on at its track's velocity (``perceived_world``:
-fitted circles whole, other clusters as their faces, single returns as small discs). The
+fitted circles whole, other clusters as their faces, single returns as small discs), and
+the nearest returns of the last ticks that now lie outside the view stand still where they
+were seen (``with_remembered``: beside and behind the hull, where the scan is blind). The
 proposal stands while some plan that starts with it keeps ``margin_m`` of clearance over
 the horizon; otherwise the best plan's first action replaces it (plans that collide rank
 by how late they do; the others by their clearance, capped at ``safe_clearance_m``, then
@@ -22,8 +24,10 @@ buys with the full simulator as its model (README, "The search as a check of the
 choice"). This one needs no simulated LiDAR, so that the vehicle can run it: written once
 over an array namespace like the autonomy tier, the plans side by side along the last
 axis of every array (``pose`` (3, P) ...), so that NumPy runs them as one vectorised loop
-and JAX as one fori_loop, the same code. Not modelled: wind (the water's motion is the
-start's ``current``), mission legs beyond the start's, the ILOS integral's growth.
+and JAX as one fori_loop, the same code. A vessel's plans start from its velocity over
+ground less a drift estimated from it (``drift_estimate``, ``water_velocity``). Not
+modelled: wind (the water's motion is the start's ``current``), mission legs beyond the
+start's, the ILOS integral's growth.
 """
 
 from __future__ import annotations
@@ -42,7 +46,7 @@ from .vehicles import step as vehicle_step
 
 # Remembered returns out of view the check counts (``with_remembered``), from this many
 # agent ticks back: the WAM-V's static layouts collided 10 times in 1,000 without it, 4 with
-# 10 ticks or 20 (README, "The check's memory and velocity").
+# 10 ticks or 20 (README, "The check's blind sides and its velocity reading").
 REMEMBERED_RETURNS = 16
 MEMORY_TICKS = 10
 RETURN_RADIUS_M = 0.05  # a lone return's disc (the oracle's): beams 5 deg apart leave no gap a hull passes
