@@ -213,18 +213,9 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         sway = jnp.zeros_like(speed)
         if kind == VESSEL and check.velocity == "truth":
             speed, sway, current = vehicle.velocity[0], vehicle.velocity[1], state.env.current
-        elif kind == VESSEL and check.velocity == "drift":
-            ground = ground_velocity(vehicle, state.env.current, jnp)
-            speed, sway = LA.water_velocity(ground, pose[2], drift, jnp)
-            current = drift
-        elif kind == VESSEL:
-            ground = ground_velocity(vehicle, state.env.current, jnp)
-            along = jnp.stack([jnp.cos(pose[2]), jnp.sin(pose[2])])
-            speed = jnp.dot(ground, along)
-            if check.velocity == "sway":
-                sway = jnp.dot(ground, jnp.stack([-along[1], along[0]]))
-            else:  # as on the vehicle: the rest of the velocity over ground taken for the water's motion
-                current = ground - speed * along
+        elif kind == VESSEL:  # as the vehicle reads its GPS's velocity over ground
+            speed, sway, current = LA.read_velocity(check.velocity, ground_velocity(vehicle, state.env.current, jnp),
+                                                    pose[2], drift, jnp)
         auto = state.sim.autonomy
         # The mission's points as the tracker's frame sees them (the autonomy steers by its estimate).
         to_odometry = pose[:2] - env.estimated_pose(state)[:2]

@@ -213,6 +213,23 @@ def water_velocity(ground_velocity, heading, drift, xp=None):
     return c * rx + s * ry, -s * rx + c * ry
 
 
+def read_velocity(reading: str, ground_velocity, heading, drift, xp=None):
+    """(surge, sway, current (2,)) a vessel's plans start from, from its velocity over
+    ground (2,) m/s ENU and ``heading`` (rad), as ``reading`` has it: ``"drift"`` (less the
+    ``drift_estimate``), ``"sway"`` (all of it through the water) or ``"ground"`` (the
+    speed along the heading, no sway, the rest a steady current). The simulator's check
+    and the vehicle's read it alike."""
+    xp = xp or namespace(ground_velocity, drift)
+    if reading == "drift":
+        surge, sway = water_velocity(ground_velocity, heading, drift, xp)
+        return surge, sway, drift
+    surge, sway = water_velocity(ground_velocity, heading, xp.zeros_like(drift), xp)
+    if reading == "sway":
+        return surge, sway, xp.zeros_like(drift)
+    along = xp.stack([xp.cos(heading), xp.sin(heading)])
+    return surge, xp.zeros_like(surge), ground_velocity - surge * along
+
+
 # ------------------------------------------------------------------ clearance over plans
 
 def _to_segment(px, py, ax, ay, bx, by, xp):

@@ -296,3 +296,22 @@ def test_where_no_plan_keeps_the_margin_a_clear_proposal_stands_only_when_deferr
     assert [int(a) for a in decide(1, 0.0)] == [3, 1]
     assert [int(a) for a in decide(1, 1.0)] == [1, 0]
     assert [int(a) for a in decide(0, 1.0)] == [3, 1]
+
+
+def test_the_three_vehicle_readings_rebuild_the_velocity_over_ground():
+    """``read_velocity``: whatever the reading, its surge and sway through the water plus its
+    current give back the velocity over ground; "sway" of a hull in still water is its body
+    velocity, "ground" has no sway, "drift" keeps the given estimate as the current."""
+    from jaxnav.vehicles import ground_velocity
+
+    heading = -1.1
+    state = VehicleState(pose=np.array([0.0, 0.0, heading]), velocity=np.array([0.9, -0.2, 0.0]))
+    ground = ground_velocity(state, np.zeros(2))
+    drift = np.array([0.05, 0.1])
+    for reading in ("ground", "sway", "drift"):
+        surge, sway, current = LA.read_velocity(reading, ground, heading, drift)
+        rebuilt = ground_velocity(state._replace(velocity=np.array([surge, sway, 0.0])), current)
+        np.testing.assert_allclose(rebuilt, ground, atol=1e-12, err_msg=reading)
+    np.testing.assert_allclose(LA.read_velocity("sway", ground, heading, drift)[:2], [0.9, -0.2], atol=1e-12)
+    assert LA.read_velocity("ground", ground, heading, drift)[1] == 0.0
+    np.testing.assert_array_equal(LA.read_velocity("drift", ground, heading, drift)[2], drift)

@@ -507,19 +507,10 @@ class Autonomy:
         state = self.control.state()
         to_odometry = here - np.array(self.position, np.float64)
         current, sway = np.zeros(2), 0.0
-        if ground_velocity is not None:
-            # As the simulator's check reads it (``evaluator.make_checked_evaluator``).
-            along = np.array([math.cos(yaw), math.sin(yaw)])
-            ground = np.asarray(ground_velocity, np.float64)
-            if self.check_velocity == "drift":
-                speed, sway = (float(x) for x in LA.water_velocity(ground, yaw, self.drift, np))
-                current = self.drift
-            else:
-                speed = float(ground @ along)
-                if self.check_velocity == "sway":
-                    sway = float(ground @ np.array([-along[1], along[0]]))
-                else:  # the rest of the velocity over ground taken for the water's motion
-                    current = ground - speed * along
+        if ground_velocity is not None:  # as the simulator's check reads it
+            speed, sway, current = LA.read_velocity(self.check_velocity, np.asarray(ground_velocity, np.float64),
+                                                    yaw, self.drift, np)
+            speed, sway = float(speed), float(sway)
         if _finite(yaw_rate_dps):
             rate = math.radians(float(yaw_rate_dps))
         elif self.last_yaw is not None and t > self.last_yaw[0]:
