@@ -162,7 +162,7 @@ class CheckConfig(NamedTuple):
     defer_when_tight: bool = False
 
 
-VELOCITY_READINGS = ("ground", "sway", "drift", "truth")
+VELOCITY_READINGS = LA.VELOCITY_READINGS + ("truth",)
 
 # EpisodeMetrics and, per episode, the decisions the check overrode and those it saw
 # (gate open at the decision), and the index of the last of each (-1: none), which tells
@@ -207,15 +207,14 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             memory = LA.remember(*memory, points, valid, jnp)
         return tracks, memory, obstacles, pose
 
-    def checked_action(state, obstacles, pose, drift, proposal, params):
+    def checked_action(state, obstacles, pose, ground, drift, proposal, params):
         vehicle = state.sim.vehicle
         speed, current = vehicle.velocity[0], jnp.zeros(2, pose.dtype)
         sway = jnp.zeros_like(speed)
         if kind == VESSEL and check.velocity == "truth":
             speed, sway, current = vehicle.velocity[0], vehicle.velocity[1], state.env.current
         elif kind == VESSEL:  # as the vehicle reads its GPS's velocity over ground
-            speed, sway, current = LA.read_velocity(check.velocity, ground_velocity(vehicle, state.env.current, jnp),
-                                                    pose[2], drift, jnp)
+            speed, sway, current = LA.read_velocity(check.velocity, ground, pose[2], drift, jnp)
         auto = state.sim.autonomy
         # The mission's points as the tracker's frame sees them (the autonomy steers by its estimate).
         to_odometry = pose[:2] - env.estimated_pose(state)[:2]
@@ -229,7 +228,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         return LA.check_action(kind, params.vehicle, check_params, start, obstacles, proposal, objective, horizon,
                                env.agent_period_steps, CONTROL_DT_S, jnp)
 
-    def checked_where(consulted, state, obstacles, pose, drift, proposal, params):
+    def checked_where(consulted, state, obstacles, pose, ground, drift, proposal, params):
         """(action, overridden) (E,): the check run on the consulted episodes only,
         ``capacity`` at a time (the gate is open in a few of them at any decision, and the
         check's plans cost far more than a step); the others keep their proposal."""
@@ -241,8 +240,8 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             # The last pass may start early and redo some: the same inputs give the same outputs.
             rows = jax.lax.dynamic_slice(order, (jnp.minimum(i * capacity, episodes - capacity),), (capacity,))
             pick = lambda tree: jax.tree.map(lambda a: a[rows], tree)  # noqa: E731
-            taken, replaced = jax.vmap(checked_action, (0, 0, 0, 0, 0, None))(
-                pick(state), pick(obstacles), pose[rows], drift[rows], proposal[rows], params)
+            taken, replaced = jax.vmap(checked_action, (0, 0, 0, 0, 0, 0, None))(
+                pick(state), pick(obstacles), pose[rows], ground[rows], drift[rows], proposal[rows], params)
             return action.at[rows].set(taken), overridden.at[rows].set(replaced)
 
         return jax.lax.fori_loop(0, passes, one_pass, (proposal, jnp.zeros(episodes, bool)))
@@ -265,11 +264,12 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             tracks, memory, obstacles, pose = jax.vmap(perceive, (0, 0, 0, None))(state, tracks, memory, params)
             proposal = jnp.argmax(q_values(weights, obs, jnp), axis=-1).astype(jnp.int32)
             consulted = jax.vmap(lambda r: gate_open(params.vehicle.autonomy, r))(state.ranges) & ~done
+            # The velocity over ground a GPS reports, read once a decision for the drift and the check.
+            ground = jax.vmap(ground_velocity)(state.sim.vehicle, state.env.current)
             if kind == VESSEL and check.velocity == "drift":
-                ground = jax.vmap(ground_velocity)(state.sim.vehicle, state.env.current)
                 drift = jax.vmap(LA.drift_estimate, (0, 0, 0, None))(drift, ground, pose[:, 2],
                                                                      env.agent_period_steps * CONTROL_DT_S)
-            action, overridden = checked_where(consulted, state, obstacles, pose, drift, proposal, params)
+            action, overridden = checked_where(consulted, state, obstacles, pose, ground, drift, proposal, params)
             action = jnp.where(consulted, action, proposal)
             counts = counts + jnp.stack([consulted & overridden, consulted]).astype(jnp.int32)
             last = jnp.where(jnp.stack([consulted & overridden, consulted]), t, last)

@@ -213,6 +213,9 @@ def water_velocity(ground_velocity, heading, drift, xp=None):
     return c * rx + s * ry, -s * rx + c * ry
 
 
+VELOCITY_READINGS = ("ground", "sway", "drift")  # ``read_velocity``'s
+
+
 def read_velocity(reading: str, ground_velocity, heading, drift, xp=None):
     """(surge, sway, current (2,)) a vessel's plans start from, from its velocity over
     ground (2,) m/s ENU and ``heading`` (rad), as ``reading`` has it: ``"drift"`` (less the

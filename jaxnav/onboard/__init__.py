@@ -80,7 +80,6 @@ from .memory import ScanMemoryBuffer
 
 TRACK_MEMORY = 12  # ticks the tracks' filter averages over: the oracle's best of 3, 6, 12 (README)
 CHECK_TRACKS = 32  # track slots the check tracks in when none are asked for
-CHECK_VELOCITY_READINGS = ("ground", "sway", "drift")  # the simulator's less its "truth"
 CHECK_FIT_RESIDUAL_M = 0.01  # a cluster a return lies farther than this from its circle is faces (a box's corner)
 
 
@@ -228,8 +227,8 @@ class Autonomy:
             raise ValueError(f"check_memory must be >= 0 and goes with check=True, got {check_memory!r}")
         self.check_memory = collections.deque(maxlen=int(check_memory)) if check_memory else None
         self.remembered = None  # the returns remembered before this tick's, for the check
-        if check_velocity not in CHECK_VELOCITY_READINGS:
-            raise ValueError(f"check_velocity must be one of {', '.join(CHECK_VELOCITY_READINGS)}, "
+        if check_velocity not in LA.VELOCITY_READINGS:
+            raise ValueError(f"check_velocity must be one of {', '.join(LA.VELOCITY_READINGS)}, "
                              f"got {check_velocity!r}")
         self.check_velocity = check_velocity
         self.drift = np.zeros(2)  # the water's motion the check assumes ("drift")

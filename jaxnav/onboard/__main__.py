@@ -46,7 +46,7 @@ import sys
 import numpy as np
 
 from . import Agent, Autonomy
-from .. import geo, lidar, vehicles
+from .. import geo, lidar, lookahead as LA, vehicles
 from ..policy_file import PolicyError
 from ..presets import get_preset
 from ..scenarios import Obstacle, ScenarioError, load_scenario, size_bucket
@@ -238,7 +238,7 @@ def main(argv=None) -> int:
     parser.add_argument("--check-memory", type=int, default=None, metavar="K",
                         help="--check: agent ticks of returns the check remembers beside and behind the hull "
                              "(Autonomy(check_memory=K); 0: none)")
-    parser.add_argument("--check-velocity", default=None, choices=("ground", "sway", "drift"),
+    parser.add_argument("--check-velocity", default=None, choices=LA.VELOCITY_READINGS,
                         help="--check: how a vessel's check reads its velocity over ground (Autonomy(check_velocity))")
     parser.add_argument("--lidar-beams", type=int, default=None, metavar="N",
                         help="--selftest: the simulated LiDAR's beams over its field of view (default: the agent's "
