@@ -24,7 +24,7 @@ import sys
 import time
 
 from . import CONTROL_DT_S, DEFAULT_VEHICLE, DOMAINS, VEHICLES, compile_cache, suite
-from .evaluator import VELOCITY_READINGS, CheckConfig, EvalError, episode_records, shared_evaluator
+from .evaluator import CHECK_WORLDS, VELOCITY_READINGS, CheckConfig, EvalError, episode_records, shared_evaluator
 from .plots import plot_scenarios
 from .policy_file import PolicyError, agent_period_steps, check_observation, load_policy, observed_beams
 from .scenarios import ScenarioError, builtin_names, load_scenario
@@ -84,6 +84,9 @@ def _parser():
     parser.add_argument("--check-velocity", default=None, choices=VELOCITY_READINGS,
                         help="--check: how a vessel's check reads its velocity (default "
                              f"{CheckConfig().velocity!r}; 'truth' is the simulator's, which no vehicle has)")
+    parser.add_argument("--check-world", default=None, choices=CHECK_WORLDS,
+                        help="--check: what the plans are checked against (default 'perceived', the tracked "
+                             "scan; 'truth' is the simulator's obstacles whole, which no vehicle has)")
     parser.add_argument("--nominal", action="store_true",
                         help="no random draws: every episode the scenario as written, noise-free")
     parser.add_argument("--json", default=None, help="also write the results as JSON to this file")
@@ -105,7 +108,7 @@ def _check(args):
                                                    and args.fix_time_constant >= 0):
         raise EvalError(f"--fix-time-constant must be a finite number >= 0, got {args.fix_time_constant}")
     for flag, value in (("--check-margin", args.check_margin), ("--check-memory", args.check_memory),
-                        ("--check-velocity", args.check_velocity)):
+                        ("--check-velocity", args.check_velocity), ("--check-world", args.check_world)):
         if value is not None and not args.check:
             raise EvalError(f"{flag} goes with --check")
     if args.check_memory is not None and args.check_memory < 0:
@@ -134,7 +137,7 @@ def _check_config(args):
     if not args.check:
         return None
     given = {"margin_m": None if args.check_margin is None else float(args.check_margin),
-             "memory": args.check_memory, "velocity": args.check_velocity}
+             "memory": args.check_memory, "velocity": args.check_velocity, "world": args.check_world}
     return CheckConfig(**{k: v for k, v in given.items() if v is not None})
 
 

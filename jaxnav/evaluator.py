@@ -145,7 +145,10 @@ class CheckConfig(NamedTuple):
     the episodes; the figures do not depend on it); memory: decisions of returns kept (0:
     none), of which the ``remembered`` nearest outside the present view count as static
     discs (``lookahead.with_remembered``); defer_when_tight:
-    ``LookaheadParams.defer_when_tight``. The tracker's scan is the level, noise-free plane
+    ``LookaheadParams.defer_when_tight``; world: what the plans are checked against,
+    ``"perceived"`` (the tracker's primitives, as on the vehicle) or ``"truth"`` (the
+    simulator's obstacles whole at their true velocities, a diagnostic no vehicle has; the
+    memory then adds nothing); velocity_spread: ``LookaheadParams.velocity_spread``. The tracker's scan is the level, noise-free plane
     of ``lidar.scan``, its returns placed in the dead-reckoned frame (``NavEnv._odometry``:
     free of GPS noise, as the vehicle tracks)."""
 
@@ -160,9 +163,25 @@ class CheckConfig(NamedTuple):
     memory: int = LA.MEMORY_TICKS
     remembered: int = LA.REMEMBERED_RETURNS
     defer_when_tight: bool = False
+    world: str = "perceived"
+    velocity_spread: float = 0.0
 
 
 VELOCITY_READINGS = LA.VELOCITY_READINGS + ("truth",)
+CHECK_WORLDS = ("perceived", "truth")
+
+
+def _true_obstacles(world, true_pose, pose) -> LA.Obstacles:
+    """The simulator's obstacles carried into the frame the check plans in (``pose`` is the
+    vehicle there, ``true_pose`` in the world): a rigid motion of every primitive."""
+    turn = pose[2] - true_pose[2]
+    c, s = jnp.cos(turn), jnp.sin(turn)
+    rotation = jnp.stack([jnp.stack([c, -s]), jnp.stack([s, c])])
+    place = lambda p: pose[:2] + (p - true_pose[:2]) @ rotation.T  # noqa: E731
+    return LA.Obstacles(circle_center=place(world.circle_center), circle_radius=world.circle_radius,
+                        circle_velocity=world.circle_velocity @ rotation.T, circle_valid=world.circle_valid,
+                        seg_start=place(world.seg_start), seg_end=place(world.seg_end),
+                        seg_velocity=world.seg_velocity @ rotation.T, seg_valid=world.seg_valid)
 
 # EpisodeMetrics and, per episode, the decisions the check overrode and those it saw
 # (gate open at the decision), and the index of the last of each (-1: none), which tells
@@ -179,13 +198,16 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     capacity = min(int(check.batch), episodes) if check.batch > 0 else max(1, -(-episodes // 4))
     if check.velocity not in VELOCITY_READINGS:
         raise EvalError(f"CheckConfig.velocity must be one of {', '.join(VELOCITY_READINGS)}, got {check.velocity!r}")
+    if check.world not in CHECK_WORLDS:
+        raise EvalError(f"CheckConfig.world must be one of {', '.join(CHECK_WORLDS)}, got {check.world!r}")
     if int(check.batch) < 0:
         raise EvalError(f"CheckConfig.batch must be >= 0 (0: a quarter of the episodes), got {check.batch}")
     env = vec.env
     kind = env.kind
     horizon = check.horizon or LA.default_horizon(kind, env.agent_period_steps, CONTROL_DT_S)
     check_params = LA.LookaheadParams(margin_m=check.margin_m, obstacles=check.obstacles,
-                                      defer_when_tight=float(check.defer_when_tight))
+                                      defer_when_tight=float(check.defer_when_tight),
+                                      velocity_spread=float(check.velocity_spread))
 
     def perceive(state, tracks, memory, params):
         lidar = params.vehicle.lidar
@@ -202,7 +224,9 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         tracks, _, clusters = track_step(tracks, points, valid, period_s, max_speed, check.track_memory,
                                          check.max_fit_residual_m, jnp)
         obstacles = LA.perceived_world(points, valid, clusters, pose[:2], check.obstacles, jnp)
-        if check.memory:
+        if check.world == "truth":
+            obstacles = _true_obstacles(state.sim.world, true_pose, pose)
+        elif check.memory:
             obstacles = LA.with_remembered(obstacles, *memory, pose, lidar.fov, check.remembered, jnp)
             memory = LA.remember(*memory, points, valid, jnp)
         return tracks, memory, obstacles, pose

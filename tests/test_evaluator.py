@@ -174,3 +174,34 @@ def test_the_check_turns_a_straight_only_agent_away_from_an_oncoming_obstacle(ag
     checked = summarize(one, CONTROL_DT_S)
     assert checked["collisions"] == 0 and checked["success"] == 1.0
     assert checked["check_consulted"] > 0 and 0.0 < checked["check_overridden_share"] <= 1.0
+
+
+
+def test_the_true_world_diagnostic_keeps_every_obstacle_where_the_vehicle_sees_it():
+    """``CheckConfig(world="truth")`` hands the check the simulator's obstacles in the frame
+    it plans in (the compass's heading, an offset position): each primitive's range and
+    bearing from the vehicle, and its velocity relative to the heading, are those of the true
+    world (plane geometry, 1e-5); an unknown world is refused by name."""
+    from jaxnav.evaluator import CheckConfig, EvalError, _true_obstacles, make_checked_evaluator
+    from jaxnav.world import pack_world
+
+    world = pack_world([(3.0, 1.0, 0.4, 0.2, -0.1)], [(5.0, -2.0, 6.0, 2.0, 0.0, 0.3)], 2, 2)
+    true_pose = np.array([1.0, -0.5, 0.3], np.float32)
+    pose = np.array([-4.0, 7.0, 0.3 + 0.25], np.float32)  # a 0.25 rad compass error
+    seen = _true_obstacles(world, true_pose, pose)
+
+    def polar(vector, heading):  # (range, bearing from the heading) of a (2,) vector
+        vector = np.asarray(vector, np.float64)
+        return np.array([np.hypot(*vector), np.angle(np.exp(1j * (np.arctan2(vector[1], vector[0]) - heading)))])
+
+    for ours, truth in ((seen.circle_center, world.circle_center), (seen.seg_start, world.seg_start),
+                        (seen.seg_end, world.seg_end)):
+        np.testing.assert_allclose(polar(np.asarray(ours)[0] - pose[:2], pose[2]),
+                                   polar(truth[0] - true_pose[:2], true_pose[2]), atol=1e-5)
+    for ours, truth in ((seen.circle_velocity, world.circle_velocity), (seen.seg_velocity, world.seg_velocity)):
+        np.testing.assert_allclose(polar(np.asarray(ours)[0], pose[2]), polar(truth[0], true_pose[2]), atol=1e-5)
+    np.testing.assert_array_equal(seen.circle_valid, world.circle_valid)
+    np.testing.assert_array_equal(seen.seg_valid, world.seg_valid)
+    np.testing.assert_array_equal(seen.circle_radius, world.circle_radius)
+    with pytest.raises(EvalError, match="CheckConfig.world"):
+        make_checked_evaluator(None, 1, CheckConfig(world="oracle"))
