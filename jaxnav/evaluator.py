@@ -40,6 +40,7 @@ from .vec import VecEnv
 from .qnet import input_width, q_values
 from .scenarios import BASE_SIZES, load_scenario, size_bucket
 from .vehicles import VESSEL, ground_velocity
+from .world import point_segment_distance
 
 
 class EvalError(ValueError):
@@ -146,7 +147,9 @@ class CheckConfig(NamedTuple):
     none), of which the ``remembered`` nearest outside the present view count as static
     discs (``lookahead.with_remembered``); defer_when_tight:
     ``LookaheadParams.defer_when_tight``; world: what the plans are checked against,
-    ``"perceived"`` (the tracker's primitives, as on the vehicle) or ``"truth"`` (the
+    ``"perceived"`` (the tracker's primitives, as on the vehicle), ``"true_velocity"``
+    (the same shapes at their true obstacles' velocities, a diagnostic), ``"truth_seen"``
+    (the true obstacles the present scan hits, whole) or ``"truth"`` (the
     simulator's obstacles whole at their true velocities, a diagnostic no vehicle has; the
     memory then adds nothing); velocity_spread: ``LookaheadParams.velocity_spread``. The tracker's scan is the level, noise-free plane
     of ``lidar.scan``, its returns placed in the dead-reckoned frame (``NavEnv._odometry``:
@@ -168,7 +171,8 @@ class CheckConfig(NamedTuple):
 
 
 VELOCITY_READINGS = LA.VELOCITY_READINGS + ("truth",)
-CHECK_WORLDS = ("perceived", "truth")
+CHECK_WORLDS = ("perceived", "true_velocity", "truth_seen", "truth")
+SEEN_WITHIN_M = 0.02  # a return this near a true primitive's surface hit it (``truth_seen``)
 
 
 def _true_obstacles(world, true_pose, pose) -> LA.Obstacles:
@@ -182,6 +186,43 @@ def _true_obstacles(world, true_pose, pose) -> LA.Obstacles:
                         circle_velocity=world.circle_velocity @ rotation.T, circle_valid=world.circle_valid,
                         seg_start=place(world.seg_start), seg_end=place(world.seg_end),
                         seg_velocity=world.seg_velocity @ rotation.T, seg_valid=world.seg_valid)
+
+
+def _seen_only(truth: LA.Obstacles, points, valid) -> LA.Obstacles:
+    """The true obstacles the scan's returns ``points`` (B, 2) hit, whole: a circle or a
+    segment within ``SEEN_WITHIN_M`` of a return, and the segments joined to a hit one
+    through one or two shared ends (the rest of its box or triangle)."""
+    to_circle = jnp.abs(jnp.sqrt(jnp.sum((points[:, None] - truth.circle_center[None]) ** 2, -1))
+                        - truth.circle_radius)
+    circle_hit = jnp.any(valid[:, None] & (to_circle <= SEEN_WITHIN_M), 0)
+    to_segment = jax.vmap(lambda q: point_segment_distance(q, truth.seg_start, truth.seg_end))(points)
+    seen = jnp.any(valid[:, None] & (to_segment <= SEEN_WITHIN_M), 0) & truth.seg_valid
+    ends = jnp.stack([truth.seg_start, truth.seg_end], 1)  # (S, 2 ends, 2)
+    gap = jnp.sqrt(jnp.sum((ends[:, None, :, None] - ends[None, :, None, :]) ** 2, -1))  # (S, S, 2, 2)
+    joined = jnp.any(gap < 1e-4, (-1, -2)) & truth.seg_valid[:, None] & truth.seg_valid[None, :]
+    for _ in range(2):
+        seen = seen | jnp.any(joined & seen[None, :], 1)
+    return truth._replace(circle_valid=truth.circle_valid & circle_hit, seg_valid=seen)
+
+
+def _at_true_velocities(obstacles: LA.Obstacles, world, true_pose, pose) -> LA.Obstacles:
+    """The perceived primitives each at the velocity of the true obstacle primitive nearest
+    it (a circle's centre, a segment's midpoint): the tracker's shapes with its velocity
+    error removed, a diagnostic."""
+    truth = _true_obstacles(world, true_pose, pose)
+
+    def velocity_near(points):  # (N, 2) -> (N, 2)
+        to_circle = jnp.sqrt(jnp.sum((points[:, None] - truth.circle_center[None]) ** 2, -1)) - truth.circle_radius
+        to_segment = jax.vmap(lambda q: point_segment_distance(q, truth.seg_start, truth.seg_end))(points)
+        to_circle = jnp.where(truth.circle_valid, to_circle, jnp.inf)
+        to_segment = jnp.where(truth.seg_valid, to_segment, jnp.inf)
+        circle, segment = jnp.argmin(to_circle, -1), jnp.argmin(to_segment, -1)
+        use_circle = jnp.take_along_axis(to_circle, circle[:, None], -1)[:, 0] <= jnp.take_along_axis(
+            to_segment, segment[:, None], -1)[:, 0]
+        return jnp.where(use_circle[:, None], truth.circle_velocity[circle], truth.seg_velocity[segment])
+
+    return obstacles._replace(circle_velocity=velocity_near(obstacles.circle_center),
+                              seg_velocity=velocity_near(0.5 * (obstacles.seg_start + obstacles.seg_end)))
 
 # EpisodeMetrics and, per episode, the decisions the check overrode and those it saw
 # (gate open at the decision), and the index of the last of each (-1: none), which tells
@@ -224,8 +265,12 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         tracks, _, clusters = track_step(tracks, points, valid, period_s, max_speed, check.track_memory,
                                          check.max_fit_residual_m, jnp)
         obstacles = LA.perceived_world(points, valid, clusters, pose[:2], check.obstacles, jnp)
-        if check.world == "truth":
+        if check.world == "true_velocity":  # before the remembered returns, which stand still
+            obstacles = _at_true_velocities(obstacles, state.sim.world, true_pose, pose)
+        if check.world in ("truth", "truth_seen"):
             obstacles = _true_obstacles(state.sim.world, true_pose, pose)
+            if check.world == "truth_seen":
+                obstacles = _seen_only(obstacles, points, valid)
         elif check.memory:
             obstacles = LA.with_remembered(obstacles, *memory, pose, lidar.fov, check.remembered, jnp)
             memory = LA.remember(*memory, points, valid, jnp)

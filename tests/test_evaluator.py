@@ -182,7 +182,7 @@ def test_the_true_world_diagnostic_keeps_every_obstacle_where_the_vehicle_sees_i
     it plans in (the compass's heading, an offset position): each primitive's range and
     bearing from the vehicle, and its velocity relative to the heading, are those of the true
     world (plane geometry, 1e-5); an unknown world is refused by name."""
-    from jaxnav.evaluator import CheckConfig, EvalError, _true_obstacles, make_checked_evaluator
+    from jaxnav.evaluator import CheckConfig, EvalError, _at_true_velocities, _true_obstacles, make_checked_evaluator
     from jaxnav.world import pack_world
 
     world = pack_world([(3.0, 1.0, 0.4, 0.2, -0.1)], [(5.0, -2.0, 6.0, 2.0, 0.0, 0.3)], 2, 2)
@@ -203,5 +203,30 @@ def test_the_true_world_diagnostic_keeps_every_obstacle_where_the_vehicle_sees_i
     np.testing.assert_array_equal(seen.circle_valid, world.circle_valid)
     np.testing.assert_array_equal(seen.seg_valid, world.seg_valid)
     np.testing.assert_array_equal(seen.circle_radius, world.circle_radius)
+    # ``world="true_velocity"``: perceived primitives (here a disc on the buoy's rim and a
+    # face along the wall) take the velocity of the true primitive nearest them.
+    from jaxnav.lookahead import Obstacles
+
+    rim = np.asarray(seen.circle_center)[0] + np.array([0.4, 0.0], np.float32)
+    face = np.asarray(seen.seg_start)[:1], np.asarray(seen.seg_end)[:1]
+    zero = np.zeros((1, 2), np.float32)
+    perceived = Obstacles(rim[None], np.array([0.05], np.float32), zero, np.array([True]), face[0], face[1], zero,
+                          np.array([True]))
+    moved = _at_true_velocities(perceived, world, true_pose, pose)
+    np.testing.assert_allclose(moved.circle_velocity[0], np.asarray(seen.circle_velocity)[0], atol=1e-6)
+    np.testing.assert_allclose(moved.seg_velocity[0], np.asarray(seen.seg_velocity)[0], atol=1e-6)
+    # ``world="truth_seen"``: a return on one face of a box keeps the whole box (its edges
+    # joined end to end), and neither the wall nor the buoy that no return touches.
+    from jaxnav.evaluator import _seen_only
+    from jaxnav.world import box_segments
+
+    box = box_segments((4.0, 0.0), (1.0, 2.0), 0.0)
+    scene = pack_world([(0.0, 5.0, 0.5, 0.0, 0.0)], box + [(-9.0, -9.0, -9.0, 9.0)], 2, 6)
+    truth = _true_obstacles(scene, np.zeros(3, np.float32), np.zeros(3, np.float32))
+    face_x = min(min(a[0], a[2]) for a in box)
+    points = np.array([[face_x, 0.3], [face_x, -0.2], [0.0, 0.0]], np.float32)
+    kept = _seen_only(truth, points, np.array([True, True, False]))
+    assert not bool(np.asarray(kept.circle_valid)[0])
+    np.testing.assert_array_equal(np.asarray(kept.seg_valid), [True] * 4 + [False, False])
     with pytest.raises(EvalError, match="CheckConfig.world"):
         make_checked_evaluator(None, 1, CheckConfig(world="oracle"))
