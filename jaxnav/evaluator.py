@@ -33,7 +33,7 @@ from . import lookahead as LA
 from .autonomy import gate_open, history_for_width, objective_waypoint
 from .ilos import active_leg
 from .lidar import beam_angles, scan
-from .tracking import empty_tracks, track_step
+from .tracking import CLUSTER_GAP_M, FIT_MAX_RADIUS_M, empty_tracks, track_step
 from .disturb import disturbance_params, perturb_layout
 from .env import EpisodeMetrics, NavEnv
 from .vec import VecEnv
@@ -151,9 +151,10 @@ class CheckConfig(NamedTuple):
     (the same shapes at their true obstacles' velocities, a diagnostic), ``"truth_seen"``
     (the true obstacles the present scan hits, whole) or ``"truth"`` (the
     simulator's obstacles whole at their true velocities, a diagnostic no vehicle has; the
-    memory then adds nothing); velocity_spread: ``LookaheadParams.velocity_spread``. The tracker's scan is the level, noise-free plane
-    of ``lidar.scan``, its returns placed in the dead-reckoned frame (``NavEnv._odometry``:
-    free of GPS noise, as the vehicle tracks)."""
+    memory then adds nothing); velocity_spread: ``LookaheadParams.velocity_spread``;
+    cluster_gap_m, fit_max_radius_m: ``tracking.track_step``'s gap and max_radius. The
+    tracker's scan is the level, noise-free plane of ``lidar.scan``, its returns placed in
+    the dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""
 
     beams: int = 120
     horizon: int = 0
@@ -168,6 +169,8 @@ class CheckConfig(NamedTuple):
     defer_when_tight: bool = False
     world: str = "perceived"
     velocity_spread: float = 0.0
+    cluster_gap_m: float = CLUSTER_GAP_M
+    fit_max_radius_m: float = FIT_MAX_RADIUS_M
 
 
 VELOCITY_READINGS = LA.VELOCITY_READINGS + ("truth",)
@@ -263,7 +266,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         period_s = env.agent_period_steps * CONTROL_DT_S
         max_speed = 2.0 * params.vehicle.frontseat.cruise_speed
         tracks, _, clusters = track_step(tracks, points, valid, period_s, max_speed, check.track_memory,
-                                         check.max_fit_residual_m, jnp)
+                                         check.max_fit_residual_m, jnp, check.cluster_gap_m, check.fit_max_radius_m)
         obstacles = LA.perceived_world(points, valid, clusters, pose[:2], check.obstacles, jnp)
         if check.world == "true_velocity":  # before the remembered returns, which stand still
             obstacles = _at_true_velocities(obstacles, state.sim.world, true_pose, pose)

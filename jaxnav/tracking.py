@@ -89,14 +89,14 @@ def _cluster_slots(cluster, xp) -> int:
     return cluster.shape[0] if is_traced(xp) else int(cluster[-1]) + 1
 
 
-def scan_clusters(points, valid, xp=None):
-    """Runs of neighbouring returns (B, 2) closer than ``CLUSTER_GAP_M``, in beam order:
+def scan_clusters(points, valid, xp=None, gap: float = CLUSTER_GAP_M):
+    """Runs of neighbouring returns (B, 2) closer than ``gap`` (m), in beam order:
     each beam's cluster id (B,) int, the clusters' centroids (B, 2) m (indexed by id),
     which hold a return (B,) bool, and which touch the field of view's edge (B,) bool (an
     object cut by the edge: its centroid moves as it enters the view, not as it moves).
     Under NumPy the per-cluster arrays hold only the clusters there are (<= B)."""
     xp = xp or namespace(points, valid)
-    joined = valid[1:] & valid[:-1] & (_norm(points[1:] - points[:-1], xp) < CLUSTER_GAP_M)
+    joined = valid[1:] & valid[:-1] & (_norm(points[1:] - points[:-1], xp) < gap)
     cluster = xp.cumsum(xp.concatenate([xp.ones(1, bool), ~joined]).astype(xp.int32)) - 1
     runs = _cluster_slots(cluster, xp)
     count = _segment_sum(valid.astype(points.dtype), cluster, runs, xp)
@@ -106,7 +106,8 @@ def scan_clusters(points, valid, xp=None):
     return cluster, centroid, count > 0, edge
 
 
-def cluster_circles(points, valid, max_residual: float | None = None, xp=None):
+def cluster_circles(points, valid, max_residual: float | None = None, xp=None, gap: float = CLUSTER_GAP_M,
+                    max_radius: float = FIT_MAX_RADIUS_M):
     """``scan_clusters`` with each cluster's circle: (cluster id (B,), centre (B, 2) m,
     present (B,), edge (B,), radius (B,) m, fitted (B,) bool), all but the first indexed
     by cluster id.
@@ -114,12 +115,12 @@ def cluster_circles(points, valid, max_residual: float | None = None, xp=None):
     The circle is Kasa's: the least-squares solution of x^2 + y^2 = 2 a x + 2 b y + c over
     the cluster's returns (about its centroid, for conditioning), centre (a, b) and radius
     sqrt(c + a^2 + b^2). It stands where the cluster has three returns or more, the
-    normal equations are well posed, the radius is at most ``FIT_MAX_RADIUS_M`` and, with
+    normal equations are well posed, the radius is at most ``max_radius`` (m) and, with
     ``max_residual`` (m), no return lies farther than that from the circle (a box's corner
     fits some circle too); elsewhere the centre is the centroid.
     """
     xp = xp or namespace(points, valid)
-    cluster, centroid, present, edge = scan_clusters(points, valid, xp)
+    cluster, centroid, present, edge = scan_clusters(points, valid, xp, gap)
     runs = centroid.shape[0]
     rel = xp.where(valid[:, None], points - centroid[cluster], 0.0)
     x, y = rel[:, 0], rel[:, 1]
@@ -136,7 +137,7 @@ def cluster_circles(points, valid, max_residual: float | None = None, xp=None):
     eye = xp.eye(3, dtype=normal.dtype)
     solution = xp.linalg.solve(xp.where(well_posed[:, None, None], normal, eye), rhs[..., None])[..., 0]
     radius = xp.sqrt(xp.maximum(solution[:, 2] + solution[:, 0] ** 2 + solution[:, 1] ** 2, 0.0))
-    fitted = well_posed & (radius <= FIT_MAX_RADIUS_M)
+    fitted = well_posed & (radius <= max_radius)
     if max_residual is not None:
         off = xp.abs(_norm(rel - solution[cluster, :2], xp) - radius[cluster])
         worst = _segment_extreme(xp.where(valid, off, 0.0), cluster, runs, xp, smallest=False)
@@ -209,7 +210,8 @@ def filter_gains(count, max_count: int, xp, dtype=None):
 
 
 def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float, max_count: int,
-               max_residual: float | None = None, xp=None):
+               max_residual: float | None = None, xp=None, gap: float = CLUSTER_GAP_M,
+               max_radius: float = FIT_MAX_RADIUS_M):
     """One decision of the tracker over this decision's returns (B, 2) and their validity (B,).
 
     Every track is predicted ``period_s`` ahead; each cluster's centre (``cluster_circles``)
@@ -217,14 +219,14 @@ def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float,
     cluster per track (the nearest keeps it); matched tracks are corrected with
     ``filter_gains`` and their speed capped at ``max_speed`` (m/s); each unmatched cluster
     starts a track in the first free slot; tracks unseen for more than ``TRACK_COAST``
-    decisions are dropped.
+    decisions are dropped. gap, max_radius: ``cluster_circles``'.
 
     -> (new tracks, each return's velocity (B, 2) m/s: its cluster's track's, 0 until that
     track has two measurements; and per cluster, ``(cluster id (B,), velocity (B, 2), centre
     (B, 2), radius (B,), fitted circle (B,) bool)``, the last four indexed by cluster id).
     """
     xp = xp or namespace(points, valid, tracks.position)
-    cluster, centre, present, _, radius, fitted = cluster_circles(points, valid, max_residual, xp)
+    cluster, centre, present, _, radius, fitted = cluster_circles(points, valid, max_residual, xp, gap, max_radius)
     dtype = points.dtype
     slots = tracks.count.shape[0]
     alive = tracks.count > 0

@@ -108,6 +108,25 @@ def test_a_flat_face_is_no_circle_and_the_residual_gate_refuses_a_corner():
     assert not T.cluster_circles(points, valid, max_residual=0.01)[5][c]
 
 
+def test_a_vessels_scale_fits_a_wide_buoy_and_joins_sparser_returns():
+    """A 3 m buoy 8 m off: over ``FIT_MAX_RADIUS_M`` no circle stands (its faces would),
+    with ``max_radius`` 5 m Kasa's fit gives its true centre and radius (1e-9 m); returns
+    0.5 m apart are two objects at the default gap and one at a gap of 0.6 m."""
+    ranges = cast_circles([[8.0, 0.5]], [3.0])
+    points, valid = points_of(ranges)
+    hit = np.flatnonzero(valid)
+    c = T.cluster_circles(points, valid)[0][hit[len(hit) // 2]]  # the grazing first and last returns stand apart
+    assert not T.cluster_circles(points, valid)[5][c]
+    cluster, centre, _, _, radius, fitted = T.cluster_circles(points, valid, 0.01, max_radius=5.0)
+    assert fitted[c]
+    np.testing.assert_allclose(centre[c], [8.0, 0.5], atol=1e-9)
+    np.testing.assert_allclose(radius[c], 3.0, atol=1e-9)
+    ranges = np.full(BEAMS, MAX_RANGE)
+    ranges[20:24], ranges[24:27] = 3.0, 3.5
+    assert T.scan_clusters(*points_of(ranges))[0][23] != T.scan_clusters(*points_of(ranges))[0][24]
+    assert T.scan_clusters(*points_of(ranges), gap=0.6)[0][23] == T.scan_clusters(*points_of(ranges), gap=0.6)[0][24]
+
+
 def test_clusters_split_at_the_gap_and_mark_the_field_of_views_edges():
     ranges = np.full(BEAMS, MAX_RANGE)
     ranges[:3] = 2.0  # cut by the right edge of the view
