@@ -152,8 +152,7 @@ class CheckConfig(NamedTuple):
     (the true obstacles the present scan hits, whole) or ``"truth"`` (the
     simulator's obstacles whole at their true velocities, a diagnostic no vehicle has; the
     memory then adds nothing); velocity_spread: ``LookaheadParams.velocity_spread``;
-    cluster_gap_m, fit_max_radius_m: ``tracking.track_step``'s gap and max_radius;
-    complete_faces: ``lookahead.perceived_world``'s complete. The
+    cluster_gap_m, fit_max_radius_m: ``tracking.track_step``'s gap and max_radius. The
     tracker's scan is the level, noise-free plane of ``lidar.scan``, its returns placed in
     the dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""
 
@@ -172,7 +171,6 @@ class CheckConfig(NamedTuple):
     velocity_spread: float = 0.0
     cluster_gap_m: float = CLUSTER_GAP_M
     fit_max_radius_m: float = FIT_MAX_RADIUS_M
-    complete_faces: bool = False
 
 
 VELOCITY_READINGS = LA.VELOCITY_READINGS + ("truth",)
@@ -269,7 +267,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         max_speed = 2.0 * params.vehicle.frontseat.cruise_speed
         tracks, _, clusters = track_step(tracks, points, valid, period_s, max_speed, check.track_memory,
                                          check.max_fit_residual_m, jnp, check.cluster_gap_m, check.fit_max_radius_m)
-        obstacles = LA.perceived_world(points, valid, clusters, pose[:2], check.obstacles, jnp, check.complete_faces)
+        obstacles = LA.perceived_world(points, valid, clusters, pose[:2], check.obstacles, jnp)
         if check.world == "true_velocity":  # before the remembered returns, which stand still
             obstacles = _at_true_velocities(obstacles, state.sim.world, true_pose, pose)
         if check.world in ("truth", "truth_seen"):

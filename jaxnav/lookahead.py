@@ -107,7 +107,7 @@ class Obstacles(NamedTuple):
     seg_valid: object  # (S,) bool
 
 
-def perceived_world(points, valid, clusters, position, count: int, xp=None, complete: bool = False) -> Obstacles:
+def perceived_world(points, valid, clusters, position, count: int, xp=None) -> Obstacles:
     """The ``count`` nearest clusters of a decision's returns as moving primitives.
 
     points (B, 2), valid (B,): the returns (``tracking.return_points``); clusters:
@@ -115,10 +115,8 @@ def perceived_world(points, valid, clusters, position, count: int, xp=None, comp
     (B, 2), radius (B,), fitted circle (B,)); position (2,): the vehicle's. A fitted circle
     is taken whole; another cluster of two returns or more as its faces
     (``tracking.cluster_faces``), a lone return as a ``RETURN_RADIUS_M`` disc; all at the
-    cluster's track velocity. complete: a cluster of two faces (a corner seen) also gets
-    the two hidden sides of the parallelogram they span (a box's back; it holds a
-    triangle too). -> Obstacles with C = 2 count circles (fits, then lone returns) and
-    S = 2 count segments (4 count with ``complete``)."""
+    cluster's track velocity. -> Obstacles with C = 2 count circles (fits, then lone
+    returns) and S = 2 count segments."""
     xp = xp or namespace(points, valid)
     cluster, velocity, centre, radius, fitted = clusters
     runs = centre.shape[0]
@@ -132,22 +130,16 @@ def perceived_world(points, valid, clusters, position, count: int, xp=None, comp
     order = xp.argsort(xp.where(present, nearest, xp.inf))[:count]
     taken = present[order]
     dtype = points.dtype
-    starts, ends, moving = [a[order], c[order]], [b[order], d[order]], 2
-    valids = [taken & one[order], taken & two[order]]
-    if complete:  # faces a-b and c-d with b = c the corner: the far corner a + d - b
-        far = a[order] + d[order] - b[order]
-        starts, ends, valids = starts + [d[order], far], ends + [far, a[order]], valids + [valids[1], valids[1]]
-        moving = 4
     return Obstacles(
         circle_center=xp.concatenate([centre[order], a[order]]).astype(dtype),
         circle_radius=xp.concatenate([radius[order], xp.full((order.shape[0],), RETURN_RADIUS_M,
                                                                dtype)]).astype(dtype),
         circle_velocity=xp.concatenate([velocity[order], velocity[order]]).astype(dtype),
         circle_valid=xp.concatenate([taken & fitted[order], taken & lone[order]]),
-        seg_start=xp.concatenate(starts).astype(dtype),
-        seg_end=xp.concatenate(ends).astype(dtype),
-        seg_velocity=xp.concatenate([velocity[order]] * moving).astype(dtype),
-        seg_valid=xp.concatenate(valids))
+        seg_start=xp.concatenate([a[order], c[order]]).astype(dtype),
+        seg_end=xp.concatenate([b[order], d[order]]).astype(dtype),
+        seg_velocity=xp.concatenate([velocity[order], velocity[order]]).astype(dtype),
+        seg_valid=xp.concatenate([taken & one[order], taken & two[order]]))
 
 
 def remember(memory_points, memory_valid, points, valid, xp=None):

@@ -203,33 +203,6 @@ def test_perceived_world_is_the_tracked_circle_and_the_box_faces():
         assert on_box(obs.circle_center[i]) < 0.02
 
 
-def test_a_box_seen_at_its_corner_is_completed_to_a_parallelogram():
-    """A square turned 45 deg shows two faces to 120 beams; ``complete`` adds the two hidden
-    sides: the cluster's four segments close a ring, and the far corner lies within 0.25 m
-    of the square's hidden one. Without it, two faces."""
-    from jaxnav.world import box_segments
-
-    beams, max_range = 120, 10.0
-    params = get_preset("agv").params.lidar._replace(max_range=max_range)
-    box = box_segments((5.0, 0.0), (1.4, 1.4), math.radians(45.0))
-    world = pack_world([], box, 1, 4, np.float64)
-    ranges = lidar.scan(world, np.zeros(2), 0.0, params, beams)
-    offsets = lidar.beam_angles(beams, params.fov, np)
-    points, valid = return_points(np.asarray(ranges, np.float64), np.zeros(2), 0.0, offsets, max_range, np)
-    _, _, clusters = track_step(empty_tracks(beams, np, np.float64), points, valid, 0.5, 1.0, 12, 0.01, np)
-    plain = LA.perceived_world(points, valid, clusters, np.zeros(2), 2, np)
-    full = LA.perceived_world(points, valid, clusters, np.zeros(2), 2, np, complete=True)
-    assert plain.seg_valid.sum() == 2 and full.seg_valid.sum() == 4
-    ring = np.flatnonzero(full.seg_valid)
-    ends = {tuple(np.round(full.seg_end[i], 9)) for i in ring}
-    assert ends == {tuple(np.round(full.seg_start[i], 9)) for i in ring}  # a closed ring
-    hidden = 5.0 + 0.7 * math.sqrt(2.0)  # the square's far corner (x, 0)
-    far = [p for p in ends if p[0] > 5.5]
-    # The faces end at the outermost returns, up to a beam's spacing (9 cm at 5 m) short of
-    # the true corners along each face: the far corner is off by at most about twice that.
-    assert len(far) == 1 and math.hypot(far[0][0] - hidden, far[0][1]) < 0.25
-
-
 def test_remembered_returns_are_the_nearest_out_of_view_ones_of_the_last_decisions():
     """``remember`` keeps the newest K scans, the oldest dropped; ``with_remembered`` adds
     the ``count`` nearest valid remembered returns whose bearing lies outside the view as
