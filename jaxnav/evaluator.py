@@ -33,7 +33,7 @@ from . import lookahead as LA
 from .autonomy import gate_open, history_for_width, objective_waypoint
 from .ilos import active_leg
 from .lidar import beam_angles, scan
-from .tracking import CLUSTER_GAP_M, FIT_MAX_RADIUS_M, empty_tracks, track_step
+from .tracking import empty_tracks, track_step
 from .disturb import disturbance_params, perturb_layout
 from .env import EpisodeMetrics, NavEnv
 from .vec import VecEnv
@@ -130,10 +130,10 @@ class CheckConfig(NamedTuple):
     beams: the LiDAR beams over the agent's field of view that the tracker reads (a real
     LiDAR's ~120 there; the agent's own 24 track too coarsely, README); horizon: agent
     ticks predicted (0: ``lookahead.default_horizon`` of the vehicle); margin_m: the
-    clearance a plan must keep; obstacles: the nearest tracked clusters checked against;
-    track_memory: decisions the tracker's filter averages over; max_fit_residual_m: a
-    return this far off its cluster's circle makes the cluster faces (a box's corner fits
-    some circle); velocity: how a vessel's model reads its velocity over ground (the
+    clearance a plan must keep (< 0: ``lookahead.check_scale`` of the vehicle's kind);
+    obstacles: the nearest tracked clusters checked against; track_memory: decisions the
+    tracker's filter averages over; max_fit_residual_m: a return this far off its
+    cluster's circle makes the cluster faces (a box's corner fits some circle); velocity: how a vessel's model reads its velocity over ground (the
     GPS's), as ``onboard.Autonomy(check_velocity=...)`` does:
     - ``"drift"``: less a current estimated from the velocity across the heading
       (``lookahead.drift_estimate``), the rest in the body frame as surge and sway;
@@ -152,13 +152,14 @@ class CheckConfig(NamedTuple):
     (the true obstacles the present scan hits, whole) or ``"truth"`` (the
     simulator's obstacles whole at their true velocities, a diagnostic no vehicle has; the
     memory then adds nothing); velocity_spread: ``LookaheadParams.velocity_spread``;
-    cluster_gap_m, fit_max_radius_m: ``tracking.track_step``'s gap and max_radius. The
+    cluster_gap_m, fit_max_radius_m: ``tracking.track_step``'s gap and max_radius (0:
+    ``lookahead.check_scale`` of the vehicle's kind). The
     tracker's scan is the level, noise-free plane of ``lidar.scan``, its returns placed in
     the dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""
 
     beams: int = 120
     horizon: int = 0
-    margin_m: float = 0.2
+    margin_m: float = -1.0
     obstacles: int = 8
     track_memory: int = 12
     max_fit_residual_m: float = 0.01
@@ -169,8 +170,8 @@ class CheckConfig(NamedTuple):
     defer_when_tight: bool = False
     world: str = "perceived"
     velocity_spread: float = 0.0
-    cluster_gap_m: float = CLUSTER_GAP_M
-    fit_max_radius_m: float = FIT_MAX_RADIUS_M
+    cluster_gap_m: float = 0.0
+    fit_max_radius_m: float = 0.0
 
 
 VELOCITY_READINGS = LA.VELOCITY_READINGS + ("truth",)
@@ -249,7 +250,11 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     env = vec.env
     kind = env.kind
     horizon = check.horizon or LA.default_horizon(kind, env.agent_period_steps, CONTROL_DT_S)
-    check_params = LA.LookaheadParams(margin_m=check.margin_m, obstacles=check.obstacles,
+    scale = LA.check_scale(kind)
+    margin = scale.margin_m if check.margin_m < 0 else check.margin_m
+    gap = check.cluster_gap_m or scale.cluster_gap_m
+    max_radius = check.fit_max_radius_m or scale.fit_max_radius_m
+    check_params = LA.LookaheadParams(margin_m=margin, obstacles=check.obstacles,
                                       defer_when_tight=float(check.defer_when_tight),
                                       velocity_spread=float(check.velocity_spread))
 
@@ -266,7 +271,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         period_s = env.agent_period_steps * CONTROL_DT_S
         max_speed = 2.0 * params.vehicle.frontseat.cruise_speed
         tracks, _, clusters = track_step(tracks, points, valid, period_s, max_speed, check.track_memory,
-                                         check.max_fit_residual_m, jnp, check.cluster_gap_m, check.fit_max_radius_m)
+                                         check.max_fit_residual_m, jnp, gap, max_radius)
         obstacles = LA.perceived_world(points, valid, clusters, pose[:2], check.obstacles, jnp)
         if check.world == "true_velocity":  # before the remembered returns, which stand still
             obstacles = _at_true_velocities(obstacles, state.sim.world, true_pose, pose)

@@ -40,7 +40,7 @@ from ._xp import is_traced, namespace, wrap_angle
 from .autonomy import temporary_waypoint
 from .ilos import leg_geometry, lookahead_distance, los_heading
 from .pid import FrontseatState, PIDState, frontseat_step
-from .tracking import _segment_extreme, _segment_sum, cluster_faces
+from .tracking import CLUSTER_GAP_M, FIT_MAX_RADIUS_M, _segment_extreme, _segment_sum, cluster_faces
 from .vehicles import VESSEL, VehicleState, vessel_step
 from .vehicles import step as vehicle_step
 
@@ -72,6 +72,28 @@ class LookaheadParams(NamedTuple):
 # for the ground robot (its 3 m LiDAR at 0.5 m/s plus a 0.2 m/s obstacle's approach) and
 # 10 s for the vessels (wind_current collided in 3 of 400 at 10 s).
 HORIZON_S = {"diff_drive": 5.0, VESSEL: 10.0}
+
+
+class CheckScale(NamedTuple):
+    """What sizes a vehicle kind's check: the tracker's cluster gap and widest fitted circle
+    (``tracking.track_step``'s gap and max_radius, m) and the clearance a plan keeps (m)."""
+
+    cluster_gap_m: float
+    fit_max_radius_m: float
+    margin_m: float
+
+
+# A vessel's obstacles are up to 4 m in radius and its LiDAR reads 15 m, where returns of
+# one face lie farther apart than the ground robot's 0.3 m and a buoy wider than 1.5 m
+# fitted no circle; 0.2 m is a twelfth of the WAM-V's beam. On WAM-V crossing (300
+# episodes) each halved what the perceived world cost against the true obstacles (README,
+# "The check's perceived world on the water (session 28)").
+CHECK_SCALE = {"diff_drive": CheckScale(CLUSTER_GAP_M, FIT_MAX_RADIUS_M, 0.2), VESSEL: CheckScale(0.6, 5.0, 1.0)}
+
+
+def check_scale(kind: str) -> CheckScale:
+    """``CHECK_SCALE`` of vehicle ``kind`` (the ground robot's for an unknown kind)."""
+    return CHECK_SCALE.get(kind, CHECK_SCALE["diff_drive"])
 
 
 def default_horizon(kind: str, period_steps: int, dt: float) -> int:

@@ -153,7 +153,8 @@ class Autonomy:
     dead-reckoned with ``step``'s ``yaw_rate_dps``;
     check: each of the agent's choices checked against the tracked obstacles
     (``jaxnav.lookahead``) before it is taken; check_margin_m the clearance a plan must
-    keep for the agent's choice to stand; check_memory: agent ticks of raw returns the check
+    keep for the agent's choice to stand (None: ``lookahead.check_scale``'s for the
+    vehicle's kind, which also sizes the check's tracker); check_memory: agent ticks of raw returns the check
     keeps, of which the nearest outside the present view count as static obstacles
     (``lookahead.with_remembered``; None: ``lookahead.MEMORY_TICKS`` with the check, 0:
     none); check_velocity: how a vessel's check reads
@@ -166,7 +167,7 @@ class Autonomy:
                  max_scan_age_s: float = 1.0, max_fix_speed_mps: float = 15.0, max_fix_rejects: int = 5,
                  dt: float = CONTROL_DT_S, lidar_height_m: float | None = None, scan_memory: int | None = None,
                  fused: bool = True, track_obstacles: int = 0, track_max_speed_mps: float | None = None,
-                 fix_time_constant_s: float | None = None, check: bool = False, check_margin_m: float = 0.2,
+                 fix_time_constant_s: float | None = None, check: bool = False, check_margin_m: float | None = None,
                  check_memory: int | None = None, check_velocity: str = "drift"):
         self.preset = get_preset(vehicle)
         self.fused = bool(fused)
@@ -215,6 +216,9 @@ class Autonomy:
         if self.check:
             if agent is None:
                 raise ValueError("check=True checks the agent's choices: it needs an agent")
+            self.check_scale = LA.check_scale(self.preset.kind)
+            if check_margin_m is None:
+                check_margin_m = self.check_scale.margin_m
             if not (_finite(check_margin_m) and float(check_margin_m) >= 0.0):
                 raise ValueError(f"check_margin_m must be a finite number >= 0, got {check_margin_m!r}")
             track_obstacles = int(track_obstacles) or CHECK_TRACKS
@@ -483,8 +487,9 @@ class Autonomy:
                                       self.params.lidar.max_range, np)
         # The first tick only starts tracks; its period is never used (no track to predict).
         period = self.agent_period_s if self.last_track_time is None else max(t - self.last_track_time, 1e-3)
+        scale = (self.check_scale.cluster_gap_m, self.check_scale.fit_max_radius_m) if self.check else ()
         self.tracks, _, clusters = track_step(self.tracks, points, valid, period, self.track_max_speed, TRACK_MEMORY,
-                                              CHECK_FIT_RESIDUAL_M if self.check else None, xp=np)
+                                              CHECK_FIT_RESIDUAL_M if self.check else None, np, *scale)
         self.last_clusters = (points, valid, clusters)
         self.last_track_time = t
         if self.check_memory is not None:
