@@ -83,16 +83,15 @@ class CheckScale(NamedTuple):
     margin_m: float
 
 
-# A vessel's obstacles are up to 4 m in radius and its LiDAR reads 15 m, where returns of
-# one face lie farther apart than the ground robot's 0.3 m and a buoy wider than 1.5 m
-# fitted no circle; 0.2 m is a twelfth of the WAM-V's beam. On WAM-V crossing (300
-# episodes) each halved what the perceived world cost against the true obstacles (README,
-# "The check's perceived world on the water (session 28)").
-CHECK_SCALE = {"diff_drive": CheckScale(CLUSTER_GAP_M, FIT_MAX_RADIUS_M, 0.2), VESSEL: CheckScale(0.6, 5.0, 1.0)}
+# One scale for every kind for now. Sized for the WAM-V (returns up to 0.6 m apart one
+# cluster, circles to 5 m, a 1.0 m margin) the check halved the WAM-V's crossing collisions
+# and multiplied its static layouts' by 3-4 (README, "The check's perceived world on the
+# water (session 28)"), so vessels keep the ground robot's until both are mended.
+CHECK_SCALE = {"diff_drive": CheckScale(CLUSTER_GAP_M, FIT_MAX_RADIUS_M, 0.2)}
 
 
 def check_scale(kind: str) -> CheckScale:
-    """``CHECK_SCALE`` of vehicle ``kind`` (the ground robot's for an unknown kind)."""
+    """``CHECK_SCALE`` of vehicle ``kind`` (the ground robot's for a kind it does not name)."""
     return CHECK_SCALE.get(kind, CHECK_SCALE["diff_drive"])
 
 
