@@ -133,7 +133,8 @@ class CheckConfig(NamedTuple):
     clearance a plan must keep (< 0: ``lookahead.check_scale`` of the vehicle's kind);
     obstacles: the nearest tracked clusters checked against; track_memory: decisions the
     tracker's filter averages over; max_fit_residual_m: a return this far off its
-    cluster's circle makes the cluster faces (a box's corner fits some circle); velocity: how a vessel's model reads its velocity over ground (the
+    cluster's circle makes the cluster faces (a box's corner fits some circle); velocity:
+    how a vessel's model reads its velocity over ground (the
     GPS's), as ``onboard.Autonomy(check_velocity=...)`` does:
     - ``"drift"``: less a current estimated from the velocity across the heading
       (``lookahead.drift_estimate``), the rest in the body frame as surge and sway;
@@ -151,8 +152,7 @@ class CheckConfig(NamedTuple):
     (the same shapes at their true obstacles' velocities, a diagnostic), ``"truth_seen"``
     (the true obstacles the present scan hits, whole) or ``"truth"`` (the
     simulator's obstacles whole at their true velocities, a diagnostic no vehicle has; the
-    memory then adds nothing); velocity_spread: ``LookaheadParams.velocity_spread``;
-    cluster_gap_m, fit_max_radius_m: ``tracking.track_step``'s gap and max_radius (0:
+    memory then adds nothing); cluster_gap_m, fit_max_radius_m: ``tracking.track_step``'s gap and max_radius (0:
     ``lookahead.check_scale`` of the vehicle's kind). The
     tracker's scan is the level, noise-free plane of ``lidar.scan``, its returns placed in
     the dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""
@@ -169,7 +169,6 @@ class CheckConfig(NamedTuple):
     remembered: int = LA.REMEMBERED_RETURNS
     defer_when_tight: bool = False
     world: str = "perceived"
-    velocity_spread: float = 0.0
     cluster_gap_m: float = 0.0
     fit_max_radius_m: float = 0.0
 
@@ -255,8 +254,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     gap = check.cluster_gap_m or scale.cluster_gap_m
     max_radius = check.fit_max_radius_m or scale.fit_max_radius_m
     check_params = LA.LookaheadParams(margin_m=margin, obstacles=check.obstacles,
-                                      defer_when_tight=float(check.defer_when_tight),
-                                      velocity_spread=float(check.velocity_spread))
+                                      defer_when_tight=float(check.defer_when_tight))
 
     def perceive(state, tracks, memory, params):
         lidar = params.vehicle.lidar

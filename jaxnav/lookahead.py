@@ -63,9 +63,6 @@ class LookaheadParams(NamedTuple):
     # Where no plan keeps the margin, a proposal with a plan that does not collide stands
     # (1.0) instead of giving way to the plan a few centimetres wider (0.0).
     defer_when_tight: float = 0.0
-    # Each moving primitive widens by this share of its tracked speed per second predicted:
-    # a velocity misread by that fraction puts it that far off (0: taken as exact).
-    velocity_spread: float = 0.0
 
 
 # How far ahead the plans run: the oracle's (benchmarks/encounter_oracle.py) horizons, 5 s
@@ -283,23 +280,20 @@ def _moved(obstacles: Obstacles, time_s):
             column(obstacles.seg_end, obstacles.seg_velocity, 0), column(obstacles.seg_end, obstacles.seg_velocity, 1))
 
 
-def plan_clearance(obstacles: Obstacles, pose, time_s, half_length, xp, spread=0.0):
+def plan_clearance(obstacles: Obstacles, pose, time_s, half_length, xp):
     """Clearance (P,) m from the footprint's spine at ``pose`` (3, P) to the obstacles
     moved on by ``time_s``: a point for a disc (``half_length`` 0), else the hull's
-    spine (``world.footprint_clearance``'s geometry). Masked primitives count as far.
-    spread: each primitive widened by ``spread`` x its speed x ``time_s``."""
+    spine (``world.footprint_clearance``'s geometry). Masked primitives count as far."""
     cx, cy, sx0, sy0, sx1, sy1 = _moved(obstacles, time_s)
-    widen = lambda velocity: (spread * time_s) * xp.sqrt(velocity[:, 0] ** 2 + velocity[:, 1] ** 2)[:, None]  # noqa: E731
     hx, hy = half_length * xp.cos(pose[2]), half_length * xp.sin(pose[2])
     ax, ay, bx, by = pose[0] - hx, pose[1] - hy, pose[0] + hx, pose[1] + hy  # (P,) each: stern, bow
-    to_circle = (_to_segment(cx, cy, ax, ay, bx, by, xp) - obstacles.circle_radius[:, None]
-                 - widen(obstacles.circle_velocity))  # (C, P)
+    to_circle = _to_segment(cx, cy, ax, ay, bx, by, xp) - obstacles.circle_radius[:, None]  # (C, P)
     spine_ends = xp.minimum(_to_segment(ax, ay, sx0, sy0, sx1, sy1, xp), _to_segment(bx, by, sx0, sy0, sx1, sy1, xp))
     segment_ends = xp.minimum(_to_segment(sx0, sy0, ax, ay, bx, by, xp), _to_segment(sx1, sy1, ax, ay, bx, by, xp))
     ends = xp.minimum(spine_ends, segment_ends)
     crossing = ((_cross(ax, ay, bx, by, sx0, sy0) * _cross(ax, ay, bx, by, sx1, sy1) < 0.0)
                 & (_cross(sx0, sy0, sx1, sy1, ax, ay) * _cross(sx0, sy0, sx1, sy1, bx, by) < 0.0))
-    to_segment = xp.where(crossing, 0.0, ends) - widen(obstacles.seg_velocity)  # (S, P)
+    to_segment = xp.where(crossing, 0.0, ends)  # (S, P)
     far = 1e9
     return xp.minimum(xp.min(xp.where(obstacles.circle_valid[:, None], to_circle, far), axis=0),
                       xp.min(xp.where(obstacles.seg_valid[:, None], to_segment, far), axis=0))
@@ -332,12 +326,11 @@ def _fori(count: int, body, carry, xp):
 
 
 def predict(kind: str, params, start: Start, obstacles: Obstacles, actions, period_steps: int, dt: float,
-            xp=None, spread=0.0):
+            xp=None):
     """Each plan of ``actions`` (P, H) run from ``start`` for H agent ticks of
     ``period_steps`` control steps of ``dt`` s -> (each plan's smallest clearance less the
     footprint radius (P,) m, its first collision time (P,) s or ``NO_HIT``, its final
-    position (2, P) m). params: the vehicle's ``presets.VehicleParams``; spread:
-    ``LookaheadParams.velocity_spread``."""
+    position (2, P) m). params: the vehicle's ``presets.VehicleParams``."""
     xp = xp or namespace(start.pose, actions)
     count = actions.shape[0]
     dtype = start.pose.dtype
@@ -376,7 +369,7 @@ def predict(kind: str, params, start: Start, obstacles: Obstacles, actions, peri
         else:
             vehicle = vehicle_step(kind, params.dynamics, vehicle, command, zero_wind, start.current, dt)
         time_s = (n + 1) * dt
-        clear = plan_clearance(obstacles, vehicle.pose, time_s, half_length, xp, spread) - radius
+        clear = plan_clearance(obstacles, vehicle.pose, time_s, half_length, xp) - radius
         hit = xp.where((clear <= 0.0) & (hit >= NO_HIT), time_s, hit)
         return vehicle, fs, temp_start, temp_wp, has_temp, closed, xp.minimum(gap, clear), hit
 
@@ -436,7 +429,7 @@ def check_action(kind: str, params, check: LookaheadParams, start: Start, obstac
     objective (2,): the mission waypoint the vehicle heads for (ties between clear plans)."""
     xp = xp or namespace(start.pose, proposal)
     candidates = xp.asarray(plans(horizon))
-    gap, hit, end = predict(kind, params, start, obstacles, candidates, period_steps, dt, xp, check.velocity_spread)
+    gap, hit, end = predict(kind, params, start, obstacles, candidates, period_steps, dt, xp)
     collides = hit < NO_HIT
     progress = -xp.sqrt((end[0] - objective[0]) ** 2 + (end[1] - objective[1]) ** 2)
     score = xp.where(collides, -1e3 + 10.0 * hit, 10.0 * xp.minimum(gap, check.safe_clearance_m) + 0.01 * progress)
