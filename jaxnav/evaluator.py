@@ -134,8 +134,7 @@ class CheckConfig(NamedTuple):
     obstacles: the nearest tracked clusters checked against; track_memory: decisions the
     tracker's filter averages over; max_fit_residual_m: a return this far off its
     cluster's circle makes the cluster faces (a box's corner fits some circle); velocity:
-    how a vessel's model reads its velocity over ground (the
-    GPS's), as ``onboard.Autonomy(check_velocity=...)`` does:
+    how a vessel's model reads its velocity over ground (the GPS's), as ``onboard.Autonomy(check_velocity=...)`` does:
     - ``"drift"``: less a current estimated from the velocity across the heading
       (``lookahead.drift_estimate``), the rest in the body frame as surge and sway;
     - ``"sway"``: all of it in the body frame as surge and sway, no current;
@@ -152,10 +151,10 @@ class CheckConfig(NamedTuple):
     (the same shapes at their true obstacles' velocities, a diagnostic), ``"truth_seen"``
     (the true obstacles the present scan hits, whole) or ``"truth"`` (the
     simulator's obstacles whole at their true velocities, a diagnostic no vehicle has; the
-    memory then adds nothing); cluster_gap_m, fit_max_radius_m: ``tracking.track_step``'s gap and max_radius (0:
-    ``lookahead.check_scale`` of the vehicle's kind). The
-    tracker's scan is the level, noise-free plane of ``lidar.scan``, its returns placed in
-    the dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""
+    memory then adds nothing); cluster_gap_m, fit_max_radius_m: ``tracking.track_step``'s
+    gap and max_radius (0: ``lookahead.check_scale`` of the vehicle's kind). The tracker's
+    scan is the level, noise-free plane of ``lidar.scan``, its returns placed in the
+    dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""
 
     beams: int = 120
     horizon: int = 0
@@ -191,14 +190,19 @@ def _true_obstacles(world, true_pose, pose) -> LA.Obstacles:
                         seg_velocity=world.seg_velocity @ rotation.T, seg_valid=world.seg_valid)
 
 
+def _to_primitives(truth: LA.Obstacles, points):
+    """Each point's (N, 2) signed distance to every circle's surface (N, C) (negative
+    inside) and its distance to every segment (N, S), m; masks not applied."""
+    to_circle = jnp.sqrt(jnp.sum((points[:, None] - truth.circle_center[None]) ** 2, -1)) - truth.circle_radius
+    return to_circle, jax.vmap(lambda q: point_segment_distance(q, truth.seg_start, truth.seg_end))(points)
+
+
 def _seen_only(truth: LA.Obstacles, points, valid) -> LA.Obstacles:
     """The true obstacles the scan's returns ``points`` (B, 2) hit, whole: a circle or a
     segment within ``SEEN_WITHIN_M`` of a return, and the segments joined to a hit one
     through one or two shared ends (the rest of its box or triangle)."""
-    to_circle = jnp.abs(jnp.sqrt(jnp.sum((points[:, None] - truth.circle_center[None]) ** 2, -1))
-                        - truth.circle_radius)
-    circle_hit = jnp.any(valid[:, None] & (to_circle <= SEEN_WITHIN_M), 0)
-    to_segment = jax.vmap(lambda q: point_segment_distance(q, truth.seg_start, truth.seg_end))(points)
+    to_circle, to_segment = _to_primitives(truth, points)
+    circle_hit = jnp.any(valid[:, None] & (jnp.abs(to_circle) <= SEEN_WITHIN_M), 0)
     seen = jnp.any(valid[:, None] & (to_segment <= SEEN_WITHIN_M), 0) & truth.seg_valid
     ends = jnp.stack([truth.seg_start, truth.seg_end], 1)  # (S, 2 ends, 2)
     gap = jnp.sqrt(jnp.sum((ends[:, None, :, None] - ends[None, :, None, :]) ** 2, -1))  # (S, S, 2, 2)
@@ -215,8 +219,7 @@ def _at_true_velocities(obstacles: LA.Obstacles, world, true_pose, pose) -> LA.O
     truth = _true_obstacles(world, true_pose, pose)
 
     def velocity_near(points):  # (N, 2) -> (N, 2)
-        to_circle = jnp.sqrt(jnp.sum((points[:, None] - truth.circle_center[None]) ** 2, -1)) - truth.circle_radius
-        to_segment = jax.vmap(lambda q: point_segment_distance(q, truth.seg_start, truth.seg_end))(points)
+        to_circle, to_segment = _to_primitives(truth, points)
         to_circle = jnp.where(truth.circle_valid, to_circle, jnp.inf)
         to_segment = jnp.where(truth.seg_valid, to_segment, jnp.inf)
         circle, segment = jnp.argmin(to_circle, -1), jnp.argmin(to_segment, -1)

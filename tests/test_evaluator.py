@@ -176,7 +176,6 @@ def test_the_check_turns_a_straight_only_agent_away_from_an_oncoming_obstacle(ag
     assert checked["check_consulted"] > 0 and 0.0 < checked["check_overridden_share"] <= 1.0
 
 
-
 def test_the_true_world_diagnostic_keeps_every_obstacle_where_the_vehicle_sees_it():
     """``CheckConfig(world="truth")`` hands the check the simulator's obstacles in the frame
     it plans in (the compass's heading, an offset position): each primitive's range and

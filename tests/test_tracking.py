@@ -123,8 +123,8 @@ def test_a_vessels_scale_fits_a_wide_buoy_and_joins_sparser_returns():
     np.testing.assert_allclose(radius[c], 3.0, atol=1e-9)
     ranges = np.full(BEAMS, MAX_RANGE)
     ranges[20:24], ranges[24:27] = 3.0, 3.5
-    assert T.scan_clusters(*points_of(ranges))[0][23] != T.scan_clusters(*points_of(ranges))[0][24]
-    assert T.scan_clusters(*points_of(ranges), gap=0.6)[0][23] == T.scan_clusters(*points_of(ranges), gap=0.6)[0][24]
+    narrow, wide = T.scan_clusters(*points_of(ranges))[0], T.scan_clusters(*points_of(ranges), gap=0.6)[0]
+    assert narrow[23] != narrow[24] and wide[23] == wide[24]
 
 
 def test_clusters_split_at_the_gap_and_mark_the_field_of_views_edges():

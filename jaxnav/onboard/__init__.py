@@ -154,10 +154,10 @@ class Autonomy:
     check: each of the agent's choices checked against the tracked obstacles
     (``jaxnav.lookahead``) before it is taken; check_margin_m the clearance a plan must
     keep for the agent's choice to stand (None: ``lookahead.check_scale``'s for the
-    vehicle's kind, which also sizes the check's tracker); check_memory: agent ticks of raw returns the check
-    keeps, of which the nearest outside the present view count as static obstacles
-    (``lookahead.with_remembered``; None: ``lookahead.MEMORY_TICKS`` with the check, 0:
-    none); check_velocity: how a vessel's check reads
+    vehicle's kind, which also sizes the check's tracker); check_memory: agent ticks of raw
+    returns the check keeps, of which the nearest outside the present view count as static
+    obstacles (``lookahead.with_remembered``; None: ``lookahead.MEMORY_TICKS`` with the
+    check, 0: none); check_velocity: how a vessel's check reads
     its velocity from ``ground_velocity`` (``evaluator.CheckConfig.velocity``: "ground",
     "sway" or "drift").
     """
