@@ -77,7 +77,7 @@ def _parser():
                              "before it is taken (jaxnav.lookahead; as onboard.Autonomy(check=True))")
     parser.add_argument("--check-margin", type=float, default=None, metavar="M",
                         help="--check: the clearance (m) a plan must keep for the agent's choice to stand "
-                             "(default lookahead.check_scale's for the vehicle: 0.2)")
+                             "(default lookahead.check_scale's for the vehicle: ground robot 0.2, vessels 1.0)")
     parser.add_argument("--check-memory", type=int, default=None, metavar="K",
                         help="--check: decisions of returns the check remembers beside and behind the hull "
                              f"(default {CheckConfig().memory}; 0: none)")

@@ -152,7 +152,8 @@ class CheckConfig(NamedTuple):
     (the true obstacles the present scan hits, whole) or ``"truth"`` (the
     simulator's obstacles whole at their true velocities, a diagnostic no vehicle has; the
     memory then adds nothing); cluster_gap_m, fit_max_radius_m: ``tracking.track_step``'s
-    gap and max_radius (0: ``lookahead.check_scale`` of the vehicle's kind). The tracker's
+    gap and max_radius (0: ``lookahead.check_scale`` of the vehicle's kind); shape:
+    ``lookahead.perceived_world``'s (``""``: the kind's). The tracker's
     scan is the level, noise-free plane of ``lidar.scan``, its returns placed in the
     dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""
 
@@ -170,6 +171,7 @@ class CheckConfig(NamedTuple):
     world: str = "perceived"
     cluster_gap_m: float = 0.0
     fit_max_radius_m: float = 0.0
+    shape: str = ""
 
 
 VELOCITY_READINGS = LA.VELOCITY_READINGS + ("truth",)
@@ -247,6 +249,9 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         raise EvalError(f"CheckConfig.velocity must be one of {', '.join(VELOCITY_READINGS)}, got {check.velocity!r}")
     if check.world not in CHECK_WORLDS:
         raise EvalError(f"CheckConfig.world must be one of {', '.join(CHECK_WORLDS)}, got {check.world!r}")
+    if check.shape and check.shape not in LA.SHAPES:
+        raise EvalError(f"CheckConfig.shape must be one of {', '.join(LA.SHAPES)} (or '' for the vehicle "
+                        f"kind's), got {check.shape!r}")
     if int(check.batch) < 0:
         raise EvalError(f"CheckConfig.batch must be >= 0 (0: a quarter of the episodes), got {check.batch}")
     env = vec.env
@@ -256,6 +261,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     margin = scale.margin_m if check.margin_m < 0 else check.margin_m
     gap = check.cluster_gap_m or scale.cluster_gap_m
     max_radius = check.fit_max_radius_m or scale.fit_max_radius_m
+    shape = check.shape or scale.shape
     check_params = LA.LookaheadParams(margin_m=margin, obstacles=check.obstacles,
                                       defer_when_tight=float(check.defer_when_tight))
 
@@ -273,7 +279,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         max_speed = 2.0 * params.vehicle.frontseat.cruise_speed
         tracks, _, clusters = track_step(tracks, points, valid, period_s, max_speed, check.track_memory,
                                          check.max_fit_residual_m, jnp, gap, max_radius)
-        obstacles = LA.perceived_world(points, valid, clusters, pose[:2], check.obstacles, jnp)
+        obstacles = LA.perceived_world(points, valid, clusters, pose[:2], check.obstacles, jnp, shape)
         if check.world == "true_velocity":  # before the remembered returns, which stand still
             obstacles = _at_true_velocities(obstacles, state.sim.world, true_pose, pose)
         if check.world in ("truth", "truth_seen"):

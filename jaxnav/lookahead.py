@@ -40,7 +40,7 @@ from ._xp import is_traced, namespace, wrap_angle
 from .autonomy import temporary_waypoint
 from .ilos import leg_geometry, lookahead_distance, los_heading
 from .pid import FrontseatState, PIDState, frontseat_step
-from .tracking import CLUSTER_GAP_M, FIT_MAX_RADIUS_M, _segment_extreme, _segment_sum, cluster_faces
+from .tracking import CLUSTER_GAP_M, FIT_MAX_RADIUS_M, _segment_extreme, _segment_sum, _set, cluster_faces
 from .vehicles import VESSEL, VehicleState, vessel_step
 from .vehicles import step as vehicle_step
 
@@ -73,18 +73,21 @@ HORIZON_S = {"diff_drive": 5.0, VESSEL: 10.0}
 
 class CheckScale(NamedTuple):
     """What sizes a vehicle kind's check: the tracker's cluster gap and widest fitted circle
-    (``tracking.track_step``'s gap and max_radius, m) and the clearance a plan keeps (m)."""
+    (``tracking.track_step``'s gap and max_radius, m), the clearance a plan keeps (m) and
+    how a cluster with no circle is drawn (``perceived_world``'s shape)."""
 
     cluster_gap_m: float
     fit_max_radius_m: float
     margin_m: float
+    shape: str = "faces"
 
 
-# One scale for every kind for now. Sized for the WAM-V (returns up to 0.6 m apart one
-# cluster, circles to 5 m, a 1.0 m margin) the check halved the WAM-V's crossing collisions
-# and multiplied its static layouts' by 3-4 (README, "The check's perceived world on the
-# water (session 28)"), so vessels keep the ground robot's until both are mended.
-CHECK_SCALE = {"diff_drive": CheckScale(CLUSTER_GAP_M, FIT_MAX_RADIUS_M, 0.2)}
+# Vessels: returns up to 0.6 m apart one cluster (a face 15 m off), circles to 5 m (their
+# buoys), a 1.0 m margin, clusters as chains of returns. Two faces instead cost the WAM-V's
+# static layouts 7 collisions of 1,000 against the chains' 4 (README, "The check's
+# perceived world on the water", sessions 28-29).
+CHECK_SCALE = {"diff_drive": CheckScale(CLUSTER_GAP_M, FIT_MAX_RADIUS_M, 0.2),
+               VESSEL: CheckScale(0.6, 5.0, 1.0, "polyline")}
 
 
 def check_scale(kind: str) -> CheckScale:
@@ -125,7 +128,10 @@ class Obstacles(NamedTuple):
     seg_valid: object  # (S,) bool
 
 
-def perceived_world(points, valid, clusters, position, count: int, xp=None) -> Obstacles:
+SHAPES = ("faces", "polyline")  # ``perceived_world``'s shapes of a cluster with no circle
+
+
+def perceived_world(points, valid, clusters, position, count: int, xp=None, shape: str = "faces") -> Obstacles:
     """The ``count`` nearest clusters of a decision's returns as moving primitives.
 
     points (B, 2), valid (B,): the returns (``tracking.return_points``); clusters:
@@ -134,7 +140,10 @@ def perceived_world(points, valid, clusters, position, count: int, xp=None) -> O
     is taken whole; another cluster of two returns or more as its faces
     (``tracking.cluster_faces``), a lone return as a ``RETURN_RADIUS_M`` disc; all at the
     cluster's track velocity. -> Obstacles with C = 2 count circles (fits, then lone
-    returns) and S = 2 count segments."""
+    returns) and S = 2 count segments. shape ``"polyline"``: a cluster with no circle as
+    the chain of its neighbouring returns instead (S = B - 1 under JAX, the links there are
+    under NumPy), never behind the surface seen however the cluster bends (two faces cut
+    the corners of a cluster that joins two objects, or an arc wider than a fit takes)."""
     xp = xp or namespace(points, valid)
     cluster, velocity, centre, radius, fitted = clusters
     runs = centre.shape[0]
@@ -148,16 +157,28 @@ def perceived_world(points, valid, clusters, position, count: int, xp=None) -> O
     order = xp.argsort(xp.where(present, nearest, xp.inf))[:count]
     taken = present[order]
     dtype = points.dtype
+    if shape == "polyline":
+        chosen = _set(xp.zeros(runs, bool), order, taken, xp) & present & ~fitted
+        link = valid[1:] & valid[:-1] & (cluster[1:] == cluster[:-1]) & chosen[cluster[:-1]]
+        seg_start, seg_end, seg_velocity, seg_valid = points[:-1], points[1:], velocity[cluster[:-1]], link
+        if not is_traced(xp):  # the vehicle checks only the links there are (a real LiDAR has ~1,000 beams)
+            keep = xp.flatnonzero(link) if link.any() else xp.zeros(1, int)  # one masked row: never empty
+            seg_start, seg_end, seg_velocity, seg_valid = (seg_start[keep], seg_end[keep], seg_velocity[keep],
+                                                           link[keep])
+    elif shape == "faces":
+        seg_start, seg_end = xp.concatenate([a[order], c[order]]), xp.concatenate([b[order], d[order]])
+        seg_velocity = xp.concatenate([velocity[order], velocity[order]])
+        seg_valid = xp.concatenate([taken & one[order], taken & two[order]])
+    else:
+        raise ValueError(f"shape must be one of {', '.join(SHAPES)}, got {shape!r}")
     return Obstacles(
         circle_center=xp.concatenate([centre[order], a[order]]).astype(dtype),
         circle_radius=xp.concatenate([radius[order], xp.full((order.shape[0],), RETURN_RADIUS_M,
                                                                dtype)]).astype(dtype),
         circle_velocity=xp.concatenate([velocity[order], velocity[order]]).astype(dtype),
         circle_valid=xp.concatenate([taken & fitted[order], taken & lone[order]]),
-        seg_start=xp.concatenate([a[order], c[order]]).astype(dtype),
-        seg_end=xp.concatenate([b[order], d[order]]).astype(dtype),
-        seg_velocity=xp.concatenate([velocity[order], velocity[order]]).astype(dtype),
-        seg_valid=xp.concatenate([taken & one[order], taken & two[order]]))
+        seg_start=seg_start.astype(dtype), seg_end=seg_end.astype(dtype), seg_velocity=seg_velocity.astype(dtype),
+        seg_valid=seg_valid)
 
 
 def remember(memory_points, memory_valid, points, valid, xp=None):

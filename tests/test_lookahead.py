@@ -203,6 +203,52 @@ def test_perceived_world_is_the_tracked_circle_and_the_box_faces():
         assert on_box(obs.circle_center[i]) < 0.02
 
 
+def test_a_cluster_as_a_chain_of_returns_never_lies_behind_the_surface_seen():
+    """A box and a wall 0.5 m behind its corner, joined into one cluster at the vessels'
+    0.6 m gap: the chain (``shape="polyline"``) passes through every return of the
+    cluster (1e-9 m) and links only neighbouring returns (each link's ends on a true
+    surface, 1 cm), where two faces cut a corner and leave returns over 0.3 m in front of
+    them, the vehicle's side; NumPy's compacted links are JAX's unmasked ones."""
+    fov, beams, max_range = math.radians(120.0), 120, 15.0
+    params = get_preset("wamv").params.lidar._replace(max_range=max_range, mount_height=float("inf"))
+    box = [(6.0, -1.0, 6.0, 1.0), (6.0, 1.0, 8.0, 1.0), (8.0, 1.0, 8.0, -1.0), (8.0, -1.0, 6.0, -1.0)]
+    wall = [(6.5, 1.0, 6.5, 5.0)]
+    edges = box + wall
+    world = pack_world([], edges, 1, 5, np.float64)
+    ranges = np.asarray(lidar.scan(world, np.zeros(2), 0.0, params, beams), np.float64)
+    offsets = lidar.beam_angles(beams, fov, np)
+    points, valid = return_points(ranges, np.zeros(2), 0.0, offsets, max_range, np)
+    scale = LA.check_scale(VESSEL)
+    assert scale.shape == "polyline"
+
+    def world_of(shape, xp):
+        tracks = empty_tracks(beams, xp, xp.float64 if xp is np else jnp.float32)
+        _, _, clusters = track_step(tracks, xp.asarray(points), xp.asarray(valid), 0.5, 1.0, 12, 0.01, xp,
+                                    scale.cluster_gap_m, scale.fit_max_radius_m)
+        return LA.perceived_world(xp.asarray(points), xp.asarray(valid), clusters, xp.zeros(2), 8, xp, shape)
+
+    def off_links(obs):  # each return's distance to the nearest valid link (N,)
+        s, e = np.asarray(obs.seg_start)[np.asarray(obs.seg_valid)], np.asarray(obs.seg_end)[np.asarray(obs.seg_valid)]
+        p = points[valid]
+        return np.min(LA._to_segment(p[:, :1], p[:, 1:], s[:, 0], s[:, 1], e[:, 0], e[:, 1], np), axis=1)
+
+    def on_surface(p):
+        return min(footprint_clearance(pack_world([], [e], 1, 1, np.float64), np.r_[p, 0.0], 0.0, np) for e in edges)
+
+    chain = world_of("polyline", np)
+    assert chain.seg_valid.all() and len(chain.seg_valid) == valid.sum() - 1  # one cluster, every link kept
+    assert off_links(chain).max() < 1e-9
+    for a, b in zip(chain.seg_start, chain.seg_end):
+        assert on_surface(a) < 0.01 and on_surface(b) < 0.01 and np.linalg.norm(b - a) < scale.cluster_gap_m
+    assert off_links(world_of("faces", np)).max() > 0.3
+    traced = world_of("polyline", jnp)
+    kept = np.asarray(traced.seg_valid)
+    np.testing.assert_allclose(np.asarray(traced.seg_start)[kept], chain.seg_start, atol=1e-4)
+    np.testing.assert_allclose(np.asarray(traced.seg_end)[kept], chain.seg_end, atol=1e-4)
+    with pytest.raises(ValueError, match="shape"):
+        world_of("hull", np)
+
+
 def test_remembered_returns_are_the_nearest_out_of_view_ones_of_the_last_decisions():
     """``remember`` keeps the newest K scans, the oldest dropped; ``with_remembered`` adds
     the ``count`` nearest valid remembered returns whose bearing lies outside the view as

@@ -503,7 +503,8 @@ class Autonomy:
         dead-reckoned one) -> (the action to take, whether it replaced the proposal)."""
         points, valid, clusters = self.last_clusters
         here = np.array(self.odometry, np.float64)
-        obstacles = LA.perceived_world(points, valid, clusters, here, self.check_params.obstacles, np)
+        obstacles = LA.perceived_world(points, valid, clusters, here, self.check_params.obstacles, np,
+                                       self.check_scale.shape)
         if self.check_memory is not None:
             remembered = self.remembered or (np.zeros((1, 1, 2)), np.zeros((1, 1), bool))
             obstacles = LA.with_remembered(obstacles, *remembered, np.array([here[0], here[1], yaw]),
