@@ -4,7 +4,11 @@
 (``python -m jaxnav.onboard --selftest --check --lidar-beams 120``), per vehicle, with the
 encounter's outcome beside it.
 
-    python benchmarks/lookahead_cost.py --policy P.npz [--vehicles agv wamv bream] [--check-memory 0 10] [--json OUT]
+    python benchmarks/lookahead_cost.py --policy P.npz [--vehicles agv wamv bream] [--check-memory 0 10]
+        [--vessel-scale GAP FIT MARGIN SHAPE] [--json OUT]
+
+--vessel-scale times the vessels' check at another ``lookahead.CheckScale`` (session 27's:
+``0.3 1.5 0.2 faces``).
 
 The check runs only at agent ticks with the gate open (2 Hz at most); each call predicts 13
 plans over the preset's horizon (50 control steps for the ground robot, 100 for a vessel).
@@ -31,8 +35,16 @@ def main(argv=None):
     ap.add_argument("--vehicles", nargs="+", default=["agv", "wamv", "bream"])
     ap.add_argument("--check-memory", type=int, nargs="+", default=[None], metavar="K",
                     help="Autonomy(check_memory=K) values to time in turn (default: the Autonomy's)")
+    ap.add_argument("--vessel-scale", nargs=4, default=None, metavar=("GAP", "FIT", "MARGIN", "SHAPE"),
+                    help="the vessels' lookahead.CheckScale for this run (default: the shipped one)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
+    if args.vessel_scale:
+        from jaxnav import lookahead as LA
+        gap, fit, margin, shape = args.vessel_scale
+        if shape not in LA.SHAPES:
+            ap.error(f"--vessel-scale SHAPE must be one of {', '.join(LA.SHAPES)}, got {shape!r}")
+        LA.CHECK_SCALE[LA.VESSEL] = LA.CheckScale(float(gap), float(fit), float(margin), shape)
     agent = onboard.Agent(args.policy)
     durations = []
     check = onboard.Autonomy._checked  # the perceived world, the memory's discs and check_action
@@ -59,7 +71,7 @@ def main(argv=None):
         with open(args.json, "w") as f:
             json.dump({"command": "python benchmarks/lookahead_cost.py " + " ".join(argv or sys.argv[1:]),
                        "machine": {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count()},
-                       "numpy": np.__version__, "rows": rows}, f, indent=1)
+                       "numpy": np.__version__, "vessel_scale": args.vessel_scale, "rows": rows}, f, indent=1)
 
 
 if __name__ == "__main__":
