@@ -153,8 +153,7 @@ class CheckConfig(NamedTuple):
     simulator's obstacles whole at their true velocities, a diagnostic no vehicle has; the
     memory then adds nothing); cluster_gap_m, fit_max_radius_m: ``tracking.track_step``'s
     gap and max_radius (0: ``lookahead.check_scale`` of the vehicle's kind); shape:
-    ``lookahead.perceived_world``'s (``""``: the kind's); coast_memory: the remembered
-    returns coasted at their tracks' velocities (``lookahead.with_remembered``). The tracker's
+    ``lookahead.perceived_world``'s (``""``: the kind's). The tracker's
     scan is the level, noise-free plane of ``lidar.scan``, its returns placed in the
     dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""
 
@@ -173,7 +172,6 @@ class CheckConfig(NamedTuple):
     cluster_gap_m: float = 0.0
     fit_max_radius_m: float = 0.0
     shape: str = ""
-    coast_memory: bool = False
 
 
 VELOCITY_READINGS = LA.VELOCITY_READINGS + ("truth",)
@@ -279,9 +277,8 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         valid = ranges < lidar.max_range
         period_s = env.agent_period_steps * CONTROL_DT_S
         max_speed = 2.0 * params.vehicle.frontseat.cruise_speed
-        tracks, return_velocity, clusters = track_step(tracks, points, valid, period_s, max_speed,
-                                                       check.track_memory, check.max_fit_residual_m, jnp, gap,
-                                                       max_radius)
+        tracks, _, clusters = track_step(tracks, points, valid, period_s, max_speed, check.track_memory,
+                                         check.max_fit_residual_m, jnp, gap, max_radius)
         obstacles = LA.perceived_world(points, valid, clusters, pose[:2], check.obstacles, jnp, shape)
         if check.world == "true_velocity":  # before the remembered returns, which stand still
             obstacles = _at_true_velocities(obstacles, state.sim.world, true_pose, pose)
@@ -290,11 +287,8 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             if check.world == "truth_seen":
                 obstacles = _seen_only(obstacles, points, valid)
         elif check.memory:
-            age = period_s * jnp.arange(1, memory[0].shape[0] + 1, dtype=points.dtype)[:, None]
-            coast = (memory[2], age) if check.coast_memory else (None, None)
-            obstacles = LA.with_remembered(obstacles, memory[0], memory[1], pose, lidar.fov, check.remembered, jnp,
-                                           *coast)
-            memory = LA.remember(memory[0], memory[1], points, valid, jnp, memory[2], return_velocity)
+            obstacles = LA.with_remembered(obstacles, *memory, pose, lidar.fov, check.remembered, jnp)
+            memory = LA.remember(*memory, points, valid, jnp)
         return tracks, memory, obstacles, pose
 
     def checked_action(state, obstacles, pose, ground, drift, proposal, params):
@@ -342,8 +336,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         tracks = jax.vmap(lambda _: empty_tracks(check.beams, jnp, jnp.float32))(jnp.arange(episodes))
         depth = max(int(check.memory), 1)
         memory = (jnp.zeros((episodes, depth, check.beams, 2), jnp.float32),
-                  jnp.zeros((episodes, depth, check.beams), bool), jnp.zeros((episodes, depth, check.beams, 2),
-                                                                           jnp.float32))
+                  jnp.zeros((episodes, depth, check.beams), bool))
         counts = jnp.zeros((2, episodes), jnp.int32)
 
         def cond(carry):

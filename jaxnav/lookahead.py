@@ -181,35 +181,24 @@ def perceived_world(points, valid, clusters, position, count: int, xp=None, shap
         seg_valid=seg_valid)
 
 
-def remember(memory_points, memory_valid, points, valid, xp=None, memory_velocity=None, velocity=None):
+def remember(memory_points, memory_valid, points, valid, xp=None):
     """The returns of the last K decisions, the newest first: (K, B, 2) m and (K, B) bool
     with this decision's ``points`` (B, 2) / ``valid`` (B,) in front, the oldest dropped.
-    In the frame the tracker works in (dead-reckoned), where a static obstacle stays put.
-    With ``memory_velocity`` (K, B, 2) and ``velocity`` (B, 2) m/s (each return's track's,
-    ``tracking.track_step``'s), their memory too, the third of the tuple returned."""
+    In the frame the tracker works in (dead-reckoned), where a static obstacle stays put."""
     xp = xp or namespace(memory_points, points)
-    shift = lambda memory, newest: xp.concatenate([newest[None].astype(memory.dtype), memory[:-1]])  # noqa: E731
-    kept = (shift(memory_points, points), shift(memory_valid, valid))
-    return kept if memory_velocity is None else kept + (shift(memory_velocity, velocity),)
+    return (xp.concatenate([points[None].astype(memory_points.dtype), memory_points[:-1]]),
+            xp.concatenate([valid[None], memory_valid[:-1]]))
 
 
 def with_remembered(obstacles: Obstacles, memory_points, memory_valid, pose, fov, count: int,
-                    xp=None, memory_velocity=None, memory_age_s=None) -> Obstacles:
+                    xp=None) -> Obstacles:
     """``obstacles`` and the ``count`` nearest remembered returns (``remember``'s, before
-    this decision's) that lie outside the field of view about ``pose`` (3,) now, as
+    this decision's) that lie outside the field of view about ``pose`` (3,) now, as static
     ``RETURN_RADIUS_M`` discs: what the scan no longer shows beside and behind the hull,
     which a plan turning back would otherwise sweep through unseen. Inside the view the
-    present scan stands for itself. Static where they were seen; with ``memory_velocity``
-    (K, B, 2) m/s and ``memory_age_s`` (s, broadcast to ``memory_valid``'s (K, B): how long
-    ago each was seen) coasted on at their track's velocity since, and moving on at it.
-    -> Obstacles with ``count`` more circles."""
+    present scan stands for itself. -> Obstacles with ``count`` more circles."""
     xp = xp or namespace(memory_points, pose)
     flat, flat_valid = memory_points.reshape((-1, 2)), memory_valid.reshape((-1,))
-    moving = memory_velocity is not None
-    flat_velocity = memory_velocity.reshape((-1, 2)) if moving else xp.zeros_like(flat)
-    if moving:
-        age = xp.broadcast_to(xp.asarray(memory_age_s, flat.dtype), memory_valid.shape).reshape((-1,))
-        flat = flat + age[:, None] * flat_velocity
     count = min(int(count), flat.shape[0])
     dx, dy = flat[:, 0] - pose[0], flat[:, 1] - pose[1]
     unseen = flat_valid & ~_in_view(dx, dy, pose[2], fov, xp)
@@ -219,7 +208,7 @@ def with_remembered(obstacles: Obstacles, memory_points, memory_valid, pose, fov
     return obstacles._replace(
         circle_center=xp.concatenate([obstacles.circle_center, flat[order].astype(dtype)]),
         circle_radius=xp.concatenate([obstacles.circle_radius, xp.full((count,), RETURN_RADIUS_M, dtype)]),
-        circle_velocity=xp.concatenate([obstacles.circle_velocity, flat_velocity[order].astype(dtype)]),
+        circle_velocity=xp.concatenate([obstacles.circle_velocity, xp.zeros((count, 2), dtype)]),
         circle_valid=xp.concatenate([obstacles.circle_valid, unseen[order]]))
 
 

@@ -282,33 +282,6 @@ def test_remembered_returns_are_the_nearest_out_of_view_ones_of_the_last_decisio
         np.testing.assert_array_equal(np.asarray(out.circle_velocity[1:]), 0.0)
 
 
-def test_remembered_returns_coast_at_their_tracks_velocity():
-    """With their velocities and ages, remembered returns are placed where a constant
-    velocity has carried them since (position + age * velocity, 1e-6 m), move on at it, and
-    are chosen by where they are now: a return seen in view 2 s ago whose track carried it
-    abeam counts; still, it would not. ``remember`` shifts the velocities with the points."""
-    fov = math.radians(120.0)
-    points = np.array([[[3.0, 0.0], [-2.0, 0.0]]])  # seen ahead (in view now) and astern (out of view)
-    valid = np.array([[True, True]])
-    velocity = np.array([[[0.0, 3.0], [0.0, 0.0]]])  # the one ahead crossing to port at 3 m/s
-    pose = np.array([0.0, 0.0, 0.0])
-    none = obstacles()
-    still = LA.with_remembered(none, points, valid, pose, fov, 2, np)
-    np.testing.assert_allclose(still.circle_center[-2:][still.circle_valid[-2:]], [[-2.0, 0.0]])
-    for xp in (np, jnp):
-        moved = LA.with_remembered(none._replace(**{k: xp.asarray(v) for k, v in none._asdict().items()}),
-                                   xp.asarray(points), xp.asarray(valid), xp.asarray(pose), fov, 2, xp,
-                                   xp.asarray(velocity), 2.0)
-        centers, ok = np.asarray(moved.circle_center[-2:]), np.asarray(moved.circle_valid[-2:])
-        assert ok.all()  # (3, 6) lies 63 deg off the bow: out of a 120-deg view
-        got = {tuple(np.round(c, 6)) for c in centers}
-        assert got == {(3.0, 6.0), (-2.0, 0.0)}
-        np.testing.assert_allclose(np.sort(np.asarray(moved.circle_velocity[-2:])[:, 1]), [0.0, 3.0], atol=1e-6)
-    shifted = LA.remember(points, valid, points[0] + 1.0, valid[0], np, velocity, velocity[0] + 1.0)
-    assert len(shifted) == 3
-    np.testing.assert_allclose(shifted[2][0], velocity[0] + 1.0)
-
-
 def test_a_remembered_return_beside_the_hull_stops_a_turn_into_it():
     """A return seen earlier now lies abeam to port, outside the view: a hard port turn
     sweeps through it. Without the memory the check lets the agent's port turn stand; with
