@@ -1,6 +1,6 @@
-"""Session 28's check_anatomy.py outputs as one Markdown row each, and how each collision came:
+"""Sessions 28-29's check_anatomy.py outputs as one Markdown row each, and how each collision came:
 
-    python benchmarks/results/lookahead/s28/show.py benchmarks/results/lookahead/s28/anat_*.json
+    python benchmarks/results/lookahead/s28/show.py benchmarks/results/lookahead/s2[89]/anat_*.json
 
 "after an override" counts collisions at most 2 decisions after the check last replaced the
 agent's choice; "gate closed" those more than 3 decisions after the check last saw the gate
@@ -9,11 +9,12 @@ open (the path follower driving); the rest came within the horizon of a consulta
 import json
 import sys
 
-# Session 27's check; a session-28 file written after the vessel scale became the default
+# Session 27's check; a session-28 or -29 file written after the vessel scale became the default
 # records margin_m -1 and cluster_gap_m / fit_max_radius_m 0 (the vehicle kind's).
 DEFAULTS = {"world": "perceived", "velocity": "drift", "margin_m": 0.2, "cluster_gap_m": 0.3,
-            "fit_max_radius_m": 1.5, "obstacles": 8, "memory": 10, "velocity_spread": 0.0, "complete_faces": False}
-KIND_DEFAULT = {"margin_m": -1.0, "cluster_gap_m": 0.0, "fit_max_radius_m": 0.0}
+            "fit_max_radius_m": 1.5, "obstacles": 8, "memory": 10, "velocity_spread": 0.0, "complete_faces": False,
+            "shape": "faces", "shadow_m": 0.0, "coast_memory": False}
+KIND_DEFAULT = {"margin_m": -1.0, "cluster_gap_m": 0.0, "fit_max_radius_m": 0.0, "shape": ""}
 
 print("| file | check (beyond session 27's) | collisions of N (Wilson 95 %) | replaced | after an override | "
       "gate closed | other |")
