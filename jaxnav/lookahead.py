@@ -158,7 +158,7 @@ def perceived_world(points, valid, clusters, position, count: int, xp=None, shap
     taken = present[order]
     dtype = points.dtype
     if shape == "polyline":
-        chosen = _set(xp.zeros(runs, bool), order, taken, xp) & present & ~fitted
+        chosen = _set(xp.zeros(runs, bool), order, taken, xp) & ~fitted  # ``taken``: present already
         link = valid[1:] & valid[:-1] & (cluster[1:] == cluster[:-1]) & chosen[cluster[:-1]]
         seg_start, seg_end, seg_velocity, seg_valid = points[:-1], points[1:], velocity[cluster[:-1]], link
         if not is_traced(xp):  # the vehicle checks only the links there are (a real LiDAR has ~1,000 beams)
