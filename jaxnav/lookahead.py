@@ -11,7 +11,8 @@ heading to it or the path follower's ILOS heading along the mission leg, the fro
 PID loops (switched gains as in ``autonomy.control_step``) and the vehicle's dynamics
 (``vehicles``; one RK4 stage a step for a vessel, where the simulator takes two).
 Each obstacle the tracker holds moves on at its track's velocity (``perceived_world``:
-fitted circles whole, other clusters as their faces, single returns as small discs), and
+fitted circles whole, other clusters as their faces or, on vessels, the chain of their
+returns, single returns as small discs), and
 the nearest returns of the last ticks that now lie outside the view stand still where they
 were seen (``with_remembered``: beside and behind the hull, where the scan is blind). The
 proposal stands while some plan that starts with it keeps ``margin_m`` of clearance over
