@@ -55,6 +55,10 @@ from .pid import FrontseatState, frontseat_init, frontseat_step
 DISTANCE_SCALE = 20.0
 OBS_HEADER = ("theta_goal", "dist_goal", "theta_obstacle", "dist_obstacle")
 ACTION_OFFSETS_RAD = tuple(math.radians(a) for a in ACTION_OFFSETS_DEG)
+# ``control_step``'s action plus FORCE_OPEN opens the gate at its tick whatever the scan
+# reads: the look-ahead check's hold where the path follower's course collides out of the
+# view (``lookahead.check_closed``). The agent's own actions are 0..4.
+FORCE_OPEN = len(ACTION_OFFSETS_DEG)
 
 
 def observation_size(num_beams: int, scan_history: int = 0) -> int:
@@ -409,7 +413,8 @@ def control_step(kind: str, params, state: AutonomyState, ranges, position, head
     kind: static, ``vehicles.DIFF_DRIVE`` or ``vehicles.VESSEL``; params: the vehicle's
     ``presets.VehicleParams`` (its autonomy, guidance and frontseat parts are used).
     ranges: (B,) clean agent-resolution scan; position (2,), heading rad, speed m/s;
-    action: () int, the agent's latest decision (used only at a tick with the gate open);
+    action: () int, the agent's latest decision (used only at a tick with the gate open;
+    ``FORCE_OPEN`` + a decision opens the gate at its tick, ``lookahead.check_closed``);
     tick: () bool, an agent prediction instant. Returns (command (2,), new state, info)
     with info = (desired_heading, cross_track_error on the mission leg, active).
     ``xp``: the namespace of the scalar state (default: picked from the arguments; the
@@ -417,7 +422,9 @@ def control_step(kind: str, params, state: AutonomyState, ranges, position, head
     """
     autonomy = params.autonomy
     xp = xp or namespace(state, ranges, position, heading, action, tick)
-    gate = gate_open(autonomy, ranges, xp)
+    forced = action >= FORCE_OPEN
+    action = action % FORCE_OPEN
+    gate = gate_open(autonomy, ranges, xp) | forced
     new_temp = temporary_waypoint(position, heading, action, autonomy.waypoint_distance, xp)
     set_now = tick & gate
     temp_wp = xp.where(set_now, new_temp, state.temp_waypoint)

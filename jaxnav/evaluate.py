@@ -87,6 +87,10 @@ def _parser():
     parser.add_argument("--check-world", default=None, choices=CHECK_WORLDS,
                         help="--check: what the plans are checked against (default 'perceived', the tracked "
                              "scan; 'truth' is the simulator's obstacles whole, which no vehicle has)")
+    parser.add_argument("--check-open-only", action="store_true",
+                        help="--check: only at decisions with the gate open (default: at those with it closed "
+                             "too, the path follower's course checked and the gate opened where it collides; as "
+                             "onboard.Autonomy(check_closed=False))")
     parser.add_argument("--nominal", action="store_true",
                         help="no random draws: every episode the scenario as written, noise-free")
     parser.add_argument("--json", default=None, help="also write the results as JSON to this file")
@@ -108,7 +112,8 @@ def _check(args):
                                                    and args.fix_time_constant >= 0):
         raise EvalError(f"--fix-time-constant must be a finite number >= 0, got {args.fix_time_constant}")
     for flag, value in (("--check-margin", args.check_margin), ("--check-memory", args.check_memory),
-                        ("--check-velocity", args.check_velocity), ("--check-world", args.check_world)):
+                        ("--check-velocity", args.check_velocity), ("--check-world", args.check_world),
+                        ("--check-open-only", args.check_open_only or None)):
         if value is not None and not args.check:
             raise EvalError(f"{flag} goes with --check")
     if args.check_memory is not None and args.check_memory < 0:
@@ -137,7 +142,8 @@ def _check_config(args):
     if not args.check:
         return None
     given = {"margin_m": None if args.check_margin is None else float(args.check_margin),
-             "memory": args.check_memory, "velocity": args.check_velocity, "world": args.check_world}
+             "memory": args.check_memory, "velocity": args.check_velocity, "world": args.check_world,
+             "closed": False if args.check_open_only else None}
     return CheckConfig(**{k: v for k, v in given.items() if v is not None})
 
 

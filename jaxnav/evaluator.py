@@ -153,7 +153,9 @@ class CheckConfig(NamedTuple):
     simulator's obstacles whole at their true velocities, a diagnostic no vehicle has; the
     memory then adds nothing); cluster_gap_m, fit_max_radius_m: ``tracking.track_step``'s
     gap and max_radius (0: ``lookahead.check_scale`` of the vehicle's kind); shape:
-    ``lookahead.perceived_world``'s (``""``: the kind's). The tracker's
+    ``lookahead.perceived_world``'s (``""``: the kind's); closed: at a decision with the gate
+    closed, the path follower's course checked too, the gate opened where it collides out
+    of the view (``lookahead.check_closed``). The tracker's
     scan is the level, noise-free plane of ``lidar.scan``, its returns placed in the
     dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""
 
@@ -172,6 +174,7 @@ class CheckConfig(NamedTuple):
     cluster_gap_m: float = 0.0
     fit_max_radius_m: float = 0.0
     shape: str = ""
+    closed: bool = True
 
 
 VELOCITY_READINGS = LA.VELOCITY_READINGS + ("truth",)
@@ -237,7 +240,8 @@ def _at_true_velocities(obstacles: LA.Obstacles, world, true_pose, pose) -> LA.O
 # a collision that follows the check's choice from one long after it.
 CheckedMetrics = NamedTuple("CheckedMetrics", [(f, object) for f in EpisodeMetrics._fields]
                             + [("check_overridden", object), ("check_consulted", object),
-                               ("check_last_overridden", object), ("check_last_consulted", object)])
+                               ("check_last_overridden", object), ("check_last_consulted", object),
+                               ("check_forced", object), ("check_last_forced", object)])
 
 
 def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
@@ -277,21 +281,45 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         valid = ranges < lidar.max_range
         period_s = env.agent_period_steps * CONTROL_DT_S
         max_speed = 2.0 * params.vehicle.frontseat.cruise_speed
-        tracks, _, clusters = track_step(tracks, points, valid, period_s, max_speed, check.track_memory,
-                                         check.max_fit_residual_m, jnp, gap, max_radius)
+        tracks, return_velocity, clusters = track_step(tracks, points, valid, period_s, max_speed,
+                                                       check.track_memory, check.max_fit_residual_m, jnp, gap,
+                                                       max_radius)
         obstacles = LA.perceived_world(points, valid, clusters, pose[:2], check.obstacles, jnp, shape)
         if check.world == "true_velocity":  # before the remembered returns, which stand still
             obstacles = _at_true_velocities(obstacles, state.sim.world, true_pose, pose)
+        closed_world = obstacles
         if check.world in ("truth", "truth_seen"):
             obstacles = _true_obstacles(state.sim.world, true_pose, pose)
             if check.world == "truth_seen":
                 obstacles = _seen_only(obstacles, points, valid)
+            closed_world = obstacles
         elif check.memory:
-            obstacles = LA.with_remembered(obstacles, *memory, pose, lidar.fov, check.remembered, jnp)
-            memory = LA.remember(*memory, points, valid, jnp)
-        return tracks, memory, obstacles, pose
+            # With the gate closed what left the view moves on: its returns coast at their
+            # tracks' velocities (static, they cost the plans of an open gate, README).
+            age = period_s * jnp.arange(1, memory[0].shape[0] + 1, dtype=points.dtype)[:, None]
+            closed_world = LA.with_remembered(obstacles, memory[0], memory[1], pose, lidar.fov, check.remembered,
+                                              jnp, memory[2], age)
+            obstacles = LA.with_remembered(obstacles, memory[0], memory[1], pose, lidar.fov, check.remembered, jnp)
+            memory = LA.remember(memory[0], memory[1], points, valid, jnp, memory[2], return_velocity)
+        return tracks, memory, obstacles, closed_world, pose
 
     def checked_action(state, obstacles, pose, ground, drift, proposal, params):
+        start, objective = check_start(state, pose, ground, drift, params)
+        return LA.check_action(kind, params.vehicle, check_params, start, obstacles, proposal, objective, horizon,
+                               env.agent_period_steps, CONTROL_DT_S, jnp)
+
+    def closed_action(state, obstacles, pose, ground, drift, proposal, params):
+        start, objective = check_start(state, pose, ground, drift, params)
+        return LA.check_closed(kind, params.vehicle, check_params, start, obstacles, objective, horizon,
+                               env.agent_period_steps, CONTROL_DT_S, jnp)
+
+    def mission_hit(state, obstacles, pose, ground, drift, params):
+        start, _ = check_start(state, pose, ground, drift, params)
+        return LA.mission_hit(kind, params.vehicle, start, obstacles, horizon, env.agent_period_steps, CONTROL_DT_S,
+                              jnp)
+
+    def check_start(state, pose, ground, drift, params):
+        """(lookahead.Start, objective (2,)) of one episode, in the tracker's frame."""
         vehicle = state.sim.vehicle
         speed, current = vehicle.velocity[0], jnp.zeros(2, pose.dtype)
         sway = jnp.zeros_like(speed)
@@ -309,13 +337,13 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
                          leg_end=leg_end + to_odometry, y_int=auto.guidance.y_int,
                          release_ticks=jnp.where(auto.closing, limits.closing_release_ticks, limits.release_ticks))
         objective = objective_waypoint(state.path, state.sim.autonomy.guidance, jnp) + to_odometry
-        return LA.check_action(kind, params.vehicle, check_params, start, obstacles, proposal, objective, horizon,
-                               env.agent_period_steps, CONTROL_DT_S, jnp)
+        return start, objective
 
-    def checked_where(consulted, state, obstacles, pose, ground, drift, proposal, params):
-        """(action, overridden) (E,): the check run on the consulted episodes only,
-        ``capacity`` at a time (the gate is open in a few of them at any decision, and the
-        check's plans cost far more than a step); the others keep their proposal."""
+    def checked_where(checked, consulted, state, obstacles, pose, ground, drift, proposal, params):
+        """(action, overridden) (E,): ``checked`` (``checked_action`` or ``closed_action``)
+        run on the ``consulted`` episodes only, ``capacity`` at a time (the gate is open in
+        a few of them at any decision, and the check's plans cost far more than a step);
+        the others keep their proposal."""
         order = jnp.argsort(~consulted, stable=True)  # the consulted first
         passes = (jnp.sum(consulted) + capacity - 1) // capacity
 
@@ -324,7 +352,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             # The last pass may start early and redo some: the same inputs give the same outputs.
             rows = jax.lax.dynamic_slice(order, (jnp.minimum(i * capacity, episodes - capacity),), (capacity,))
             pick = lambda tree: jax.tree.map(lambda a: a[rows], tree)  # noqa: E731
-            taken, replaced = jax.vmap(checked_action, (0, 0, 0, 0, 0, 0, None))(
+            taken, replaced = jax.vmap(checked, (0, 0, 0, 0, 0, 0, None))(
                 pick(state), pick(obstacles), pose[rows], ground[rows], drift[rows], proposal[rows], params)
             return action.at[rows].set(taken), overridden.at[rows].set(replaced)
 
@@ -336,8 +364,9 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         tracks = jax.vmap(lambda _: empty_tracks(check.beams, jnp, jnp.float32))(jnp.arange(episodes))
         depth = max(int(check.memory), 1)
         memory = (jnp.zeros((episodes, depth, check.beams, 2), jnp.float32),
-                  jnp.zeros((episodes, depth, check.beams), bool))
-        counts = jnp.zeros((2, episodes), jnp.int32)
+                  jnp.zeros((episodes, depth, check.beams), bool), jnp.zeros((episodes, depth, check.beams, 2),
+                                                                           jnp.float32))
+        counts = jnp.zeros((3, episodes), jnp.int32)
 
         def cond(carry):
             return (~jnp.all(carry[2])) & (carry[3] < max_decisions)
@@ -345,7 +374,8 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         def body(carry):
             obs, state, done, t, key, tracks, memory, drift, counts, last = carry
             key, k = jax.random.split(key)
-            tracks, memory, obstacles, pose = jax.vmap(perceive, (0, 0, 0, None))(state, tracks, memory, params)
+            tracks, memory, obstacles, closed_world, pose = jax.vmap(perceive, (0, 0, 0, None))(state, tracks, memory,
+                                                                                               params)
             proposal = jnp.argmax(q_values(weights, obs, jnp), axis=-1).astype(jnp.int32)
             consulted = jax.vmap(lambda r: gate_open(params.vehicle.autonomy, r))(state.ranges) & ~done
             # The velocity over ground a GPS reports, read once a decision for the drift and the check.
@@ -353,10 +383,21 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             if kind == VESSEL and check.velocity == "drift":
                 drift = jax.vmap(LA.drift_estimate, (0, 0, 0, None))(drift, ground, pose[:, 2],
                                                                      env.agent_period_steps * CONTROL_DT_S)
-            action, overridden = checked_where(consulted, state, obstacles, pose, ground, drift, proposal, params)
+            action, overridden = checked_where(checked_action, consulted, state, obstacles, pose, ground, drift,
+                                               proposal, params)
             action = jnp.where(consulted, action, proposal)
-            counts = counts + jnp.stack([consulted & overridden, consulted]).astype(jnp.int32)
-            last = jnp.where(jnp.stack([consulted & overridden, consulted]), t, last)
+            forced = jnp.zeros(episodes, bool)
+            if check.closed:  # the path follower's course first, the plans only where it collides
+                idle = ~consulted & ~done
+                hit = jax.vmap(mission_hit, (0, 0, 0, 0, 0, None))(state, closed_world, pose, ground, drift, params)
+                flagged = idle & (hit < LA.NO_HIT)
+                opened, forced = checked_where(closed_action, flagged, state, closed_world, pose, ground, drift,
+                                               proposal, params)
+                forced = flagged & forced
+                action = jnp.where(forced, opened, action)
+            events = jnp.stack([consulted & overridden, consulted, forced])
+            counts = counts + events.astype(jnp.int32)
+            last = jnp.where(events, t, last)
             new_obs, new_state, _, terminated, truncated, _ = step(jax.random.split(k, episodes), state, action,
                                                                   params)
             keep = lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b)
@@ -367,7 +408,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         init = (obs, state, jnp.zeros(episodes, bool), jnp.int32(0), k_loop, tracks, memory,
                 jnp.zeros((episodes, 2), jnp.float32), counts, counts - 1)
         _, state, _, _, _, _, _, _, counts, last = jax.lax.while_loop(cond, body, init)
-        return CheckedMetrics(*state.metrics, counts[0], counts[1], last[0], last[1])
+        return CheckedMetrics(*state.metrics, counts[0], counts[1], last[0], last[1], counts[2], last[2])
 
     return jax.jit(run, static_argnames="batched")
 
@@ -405,7 +446,8 @@ def summarize(metrics, dt: float) -> dict:
         "active_fraction": float(active / steps),
         "mean_return": float(m["ret"].mean()),
         **({"check_overridden_share": float(m["check_overridden"].sum() / max(int(m["check_consulted"].sum()), 1)),
-            "check_consulted": int(m["check_consulted"].sum())} if "check_consulted" in m else {}),
+            "check_consulted": int(m["check_consulted"].sum()),
+            "check_forced": int(m["check_forced"].sum())} if "check_consulted" in m else {}),
     }
 
 

@@ -38,7 +38,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._xp import is_traced, namespace, wrap_angle
-from .autonomy import temporary_waypoint
+from .autonomy import FORCE_OPEN, temporary_waypoint
 from .ilos import leg_geometry, lookahead_distance, los_heading
 from .pid import FrontseatState, PIDState, frontseat_step
 from .tracking import CLUSTER_GAP_M, FIT_MAX_RADIUS_M, _segment_extreme, _segment_sum, _set, cluster_faces
@@ -182,24 +182,35 @@ def perceived_world(points, valid, clusters, position, count: int, xp=None, shap
         seg_valid=seg_valid)
 
 
-def remember(memory_points, memory_valid, points, valid, xp=None):
+def remember(memory_points, memory_valid, points, valid, xp=None, memory_velocity=None, velocity=None):
     """The returns of the last K decisions, the newest first: (K, B, 2) m and (K, B) bool
     with this decision's ``points`` (B, 2) / ``valid`` (B,) in front, the oldest dropped.
-    In the frame the tracker works in (dead-reckoned), where a static obstacle stays put."""
+    In the frame the tracker works in (dead-reckoned), where a static obstacle stays put.
+    With ``memory_velocity`` (K, B, 2) and ``velocity`` (B, 2) m/s (each return's track's,
+    ``tracking.track_step``'s), their memory too, the third of the tuple returned."""
     xp = xp or namespace(memory_points, points)
-    return (xp.concatenate([points[None].astype(memory_points.dtype), memory_points[:-1]]),
-            xp.concatenate([valid[None], memory_valid[:-1]]))
+    shift = lambda memory, newest: xp.concatenate([newest[None].astype(memory.dtype), memory[:-1]])  # noqa: E731
+    kept = (shift(memory_points, points), shift(memory_valid, valid))
+    return kept if memory_velocity is None else kept + (shift(memory_velocity, velocity),)
 
 
 def with_remembered(obstacles: Obstacles, memory_points, memory_valid, pose, fov, count: int,
-                    xp=None) -> Obstacles:
+                    xp=None, memory_velocity=None, memory_age_s=None) -> Obstacles:
     """``obstacles`` and the ``count`` nearest remembered returns (``remember``'s, before
-    this decision's) that lie outside the field of view about ``pose`` (3,) now, as static
+    this decision's) that lie outside the field of view about ``pose`` (3,) now, as
     ``RETURN_RADIUS_M`` discs: what the scan no longer shows beside and behind the hull,
     which a plan turning back would otherwise sweep through unseen. Inside the view the
-    present scan stands for itself. -> Obstacles with ``count`` more circles."""
+    present scan stands for itself. Static where they were seen; with ``memory_velocity``
+    (K, B, 2) m/s and ``memory_age_s`` (s, broadcast to ``memory_valid``'s (K, B): how long
+    ago each was seen) coasted on at their track's velocity since, and moving on at it.
+    -> Obstacles with ``count`` more circles."""
     xp = xp or namespace(memory_points, pose)
     flat, flat_valid = memory_points.reshape((-1, 2)), memory_valid.reshape((-1,))
+    moving = memory_velocity is not None
+    flat_velocity = memory_velocity.reshape((-1, 2)) if moving else xp.zeros_like(flat)
+    if moving:
+        age = xp.broadcast_to(xp.asarray(memory_age_s, flat.dtype), memory_valid.shape).reshape((-1,))
+        flat = flat + age[:, None] * flat_velocity
     count = min(int(count), flat.shape[0])
     dx, dy = flat[:, 0] - pose[0], flat[:, 1] - pose[1]
     unseen = flat_valid & ~_in_view(dx, dy, pose[2], fov, xp)
@@ -209,7 +220,7 @@ def with_remembered(obstacles: Obstacles, memory_points, memory_valid, pose, fov
     return obstacles._replace(
         circle_center=xp.concatenate([obstacles.circle_center, flat[order].astype(dtype)]),
         circle_radius=xp.concatenate([obstacles.circle_radius, xp.full((count,), RETURN_RADIUS_M, dtype)]),
-        circle_velocity=xp.concatenate([obstacles.circle_velocity, xp.zeros((count, 2), dtype)]),
+        circle_velocity=xp.concatenate([obstacles.circle_velocity, flat_velocity[order].astype(dtype)]),
         circle_valid=xp.concatenate([obstacles.circle_valid, unseen[order]]))
 
 
@@ -348,11 +359,14 @@ def _fori(count: int, body, carry, xp):
 
 
 def predict(kind: str, params, start: Start, obstacles: Obstacles, actions, period_steps: int, dt: float,
-            xp=None):
+            xp=None, from_closed: bool = False):
     """Each plan of ``actions`` (P, H) run from ``start`` for H agent ticks of
     ``period_steps`` control steps of ``dt`` s -> (each plan's smallest clearance less the
     footprint radius (P,) m, its first collision time (P,) s or ``NO_HIT``, its final
-    position (2, P) m). params: the vehicle's ``presets.VehicleParams``."""
+    position (2, P) m). params: the vehicle's ``presets.VehicleParams``. from_closed
+    (static): the start's tick has the gate closed and no temporary waypoint (the path
+    follower steers), and only what comes before the predicted gate first opens counts:
+    from then on the agent and the check choose again."""
     xp = xp or namespace(start.pose, actions)
     count = actions.shape[0]
     dtype = start.pose.dtype
@@ -369,13 +383,15 @@ def predict(kind: str, params, start: Start, obstacles: Obstacles, actions, peri
     guidance = params.guidance
 
     def body(n, carry):
-        vehicle, fs, temp_start, temp_wp, has_temp, closed, gap, hit = carry
+        vehicle, fs, temp_start, temp_wp, has_temp, closed, gap, hit, counts = carry
         tick = (n % period_steps) == 0
         action = ticks[xp.minimum(n // period_steps, ticks.shape[0] - 1)]
         position, heading = vehicle.pose[:2], vehicle.pose[2]
         # Algorithm 1 as ``autonomy.control_step`` runs it, with the gate read off the
         # predicted obstacles instead of a simulated scan; open at the check's own tick.
-        gate = (n == 0) | (gate_proxy(obstacles, vehicle.pose, n * dt, autonomy, xp) <= autonomy.safety_threshold)
+        gate = gate_proxy(obstacles, vehicle.pose, n * dt, autonomy, xp) <= autonomy.safety_threshold
+        gate = gate if from_closed else (n == 0) | gate
+        counts = counts & ~(tick & gate) if from_closed else counts
         set_now = tick & gate
         fresh = temporary_waypoint(position, heading, action, autonomy.waypoint_distance, xp)
         temp_wp = xp.where(set_now, fresh, temp_wp)
@@ -392,12 +408,15 @@ def predict(kind: str, params, start: Start, obstacles: Obstacles, actions, peri
             vehicle = vehicle_step(kind, params.dynamics, vehicle, command, zero_wind, start.current, dt)
         time_s = (n + 1) * dt
         clear = plan_clearance(obstacles, vehicle.pose, time_s, half_length, xp) - radius
+        if from_closed:
+            clear = xp.where(counts, clear, 1e9)
         hit = xp.where((clear <= 0.0) & (hit >= NO_HIT), time_s, hit)
-        return vehicle, fs, temp_start, temp_wp, has_temp, closed, xp.minimum(gap, clear), hit
+        return vehicle, fs, temp_start, temp_wp, has_temp, closed, xp.minimum(gap, clear), hit, counts
 
-    carry = (vehicle, fs0, wide(start.pose[:2]), wide(start.pose[:2]), xp.ones((count,), bool),
-             xp.zeros((count,), dtype), xp.full((count,), 1e9, dtype), xp.full((count,), NO_HIT, dtype))
-    vehicle, _, _, _, _, _, gap, hit = _fori(ticks.shape[0] * period_steps, body, carry, xp)
+    carry = (vehicle, fs0, wide(start.pose[:2]), wide(start.pose[:2]), xp.full((count,), not from_closed),
+             xp.zeros((count,), dtype), xp.full((count,), 1e9, dtype), xp.full((count,), NO_HIT, dtype),
+             xp.ones((count,), bool))
+    vehicle, _, _, _, _, _, gap, hit, _ = _fori(ticks.shape[0] * period_steps, body, carry, xp)
     return gap, hit, vehicle.pose[:2]
 
 
@@ -445,6 +464,41 @@ def _speed_along_heading(kind, vehicle: VehicleState, current, xp):
     return c * (c * u - s * v + current[0]) + s * (s * u + c * v + current[1])
 
 
+def mission_hit(kind: str, params, start: Start, obstacles: Obstacles, horizon: int, period_steps: int, dt: float,
+                xp=None):
+    """When the path follower's course from ``start``, a tick with the gate closed, first
+    collides (() s, ``NO_HIT`` where it keeps clear until the predicted gate opens or the
+    horizon ends): ``predict(..., from_closed=True)`` of one plan."""
+    xp = xp or namespace(start.pose)
+    return predict(kind, params, start, obstacles, xp.full((1, horizon), 2, xp.int32), period_steps, dt, xp,
+                   from_closed=True)[1][0]
+
+
+def check_closed(kind: str, params, check: LookaheadParams, start: Start, obstacles: Obstacles, objective,
+                 horizon: int, period_steps: int, dt: float, xp=None):
+    """The look-ahead check at a tick with the gate closed, where the agent has no say:
+    the action that opens the gate (() int32, ``autonomy.FORCE_OPEN`` + the best plan's
+    first action) and whether it does (() bool). It does only where the path follower's
+    course collides before the gate would open (``mission_hit``: an obstacle beside or
+    behind the hull, out of the scan's view) and the best plan collides later or not at
+    all. objective (2,): as ``check_action``'s."""
+    xp = xp or namespace(start.pose, objective)
+    hit = mission_hit(kind, params, start, obstacles, horizon, period_steps, dt, xp)
+    candidates = xp.asarray(plans(horizon))
+    gap, plan_hit, end = predict(kind, params, start, obstacles, candidates, period_steps, dt, xp)
+    best = xp.argmax(_plan_score(check, gap, plan_hit, end, objective, xp))
+    forced = (hit < NO_HIT) & (plan_hit[best] > hit)
+    return (candidates[best, 0] + FORCE_OPEN).astype(xp.int32), forced
+
+
+def _plan_score(check: LookaheadParams, gap, hit, end, objective, xp):
+    """(P,): plans that collide rank by how late they do, below every clear plan; clear
+    plans by their clearance capped at ``safe_clearance_m``, then by how near their end
+    (2, P) lies to ``objective`` (2,)."""
+    progress = -xp.sqrt((end[0] - objective[0]) ** 2 + (end[1] - objective[1]) ** 2)
+    return xp.where(hit < NO_HIT, -1e3 + 10.0 * hit, 10.0 * xp.minimum(gap, check.safe_clearance_m) + 0.01 * progress)
+
+
 def check_action(kind: str, params, check: LookaheadParams, start: Start, obstacles: Obstacles, proposal,
                  objective, horizon: int, period_steps: int, dt: float, xp=None):
     """The action to take (() int32) and whether it overrides ``proposal`` (() bool).
@@ -453,8 +507,7 @@ def check_action(kind: str, params, check: LookaheadParams, start: Start, obstac
     candidates = xp.asarray(plans(horizon))
     gap, hit, end = predict(kind, params, start, obstacles, candidates, period_steps, dt, xp)
     collides = hit < NO_HIT
-    progress = -xp.sqrt((end[0] - objective[0]) ** 2 + (end[1] - objective[1]) ** 2)
-    score = xp.where(collides, -1e3 + 10.0 * hit, 10.0 * xp.minimum(gap, check.safe_clearance_m) + 0.01 * progress)
+    score = _plan_score(check, gap, hit, end, objective, xp)
     first = candidates[:, 0]
     mine = (first == proposal) & ~collides
     tight = ~xp.any(~collides & (gap >= check.margin_m))

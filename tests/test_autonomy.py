@@ -300,3 +300,31 @@ def test_the_vessels_filter_their_gps_and_the_ground_robot_does_not():
     for name in ("wamv", "otter", "bream"):
         assert presets.get_preset(name).params.autonomy.fix_time_constant == presets.VESSEL_FIX_TIME_CONSTANT_S
     assert presets.get_preset("agv").params.autonomy.fix_time_constant == 0.0
+
+
+def test_a_forced_action_opens_the_gate_at_its_tick_only_under_numpy_and_jax():
+    """``FORCE_OPEN`` + an action at a tick with nothing in range arms that action's
+    waypoint as an open gate would; between ticks it changes nothing, and the next tick
+    without it drops the waypoint (release 0). JAX steps the same."""
+    import jax.numpy as jnp
+
+    vehicle = presets.AGV.params
+    params = vehicle._replace(autonomy=vehicle.autonomy._replace(release_ticks=0.0))
+    path = Path(points=np.array([[0.0, 0.0], [20.0, 0.0]]), count=np.int32(2))
+    far = np.full(24, 3.0)
+    forced = autonomy.FORCE_OPEN + 4  # -80 deg
+    for xp in (np, jnp):
+        state = autonomy.autonomy_init(xp.zeros(2), 0.0)
+        step = lambda s, a, tick: autonomy.control_step(presets.AGV.kind, params, s, xp.asarray(far), xp.zeros(2),  # noqa: E731
+                                                       0.0, 0.5, path, a, tick, 0.1)
+        _, s, (_, _, active) = step(state, forced, False)
+        assert not bool(active) and not bool(s.has_temp)  # between ticks: nothing
+        _, s, (desired, _, active) = step(state, forced, True)
+        assert bool(active) and float(s.closed_ticks) == 0.0
+        np.testing.assert_allclose(np.asarray(s.temp_waypoint), [2 * math.cos(math.radians(-80)),
+                                                                 2 * math.sin(math.radians(-80))], atol=1e-6)
+        assert abs(float(desired) - math.radians(-80.0)) < 1e-6
+        _, held, (_, _, active) = step(s, forced, False)
+        assert bool(active) and np.allclose(np.asarray(held.temp_waypoint), np.asarray(s.temp_waypoint))
+        _, s, (_, _, active) = step(held, 4, True)
+        assert not bool(active) and float(s.closed_ticks) == 1.0

@@ -117,7 +117,8 @@ def test_bad_command_lines_are_refused(tmp_path, capsys):
                            "--check-margin must be a finite number >= 0"),
                           (["--policy", POLICY, "--check-memory", "4"], "--check-memory goes with --check"),
                           (["--policy", POLICY, "--check", "--check-memory", "-2"], "--check-memory must be >= 0"),
-                          (["--policy", POLICY, "--check-world", "truth"], "--check-world goes with --check")]:
+                          (["--policy", POLICY, "--check-world", "truth"], "--check-world goes with --check"),
+                          (["--policy", POLICY, "--check-open-only"], "--check-open-only goes with --check")]:
         assert message in _refused(argv, capsys), argv
 
 

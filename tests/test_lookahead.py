@@ -282,6 +282,33 @@ def test_remembered_returns_are_the_nearest_out_of_view_ones_of_the_last_decisio
         np.testing.assert_array_equal(np.asarray(out.circle_velocity[1:]), 0.0)
 
 
+def test_remembered_returns_coast_at_their_tracks_velocity():
+    """With their velocities and ages, remembered returns are placed where a constant
+    velocity has carried them since (position + age * velocity, 1e-6 m), move on at it, and
+    are chosen by where they are now: a return seen in view 2 s ago whose track carried it
+    abeam counts; still, it would not. ``remember`` shifts the velocities with the points."""
+    fov = math.radians(120.0)
+    points = np.array([[[3.0, 0.0], [-2.0, 0.0]]])  # seen ahead (in view now) and astern (out of view)
+    valid = np.array([[True, True]])
+    velocity = np.array([[[0.0, 3.0], [0.0, 0.0]]])  # the one ahead crossing to port at 3 m/s
+    pose = np.array([0.0, 0.0, 0.0])
+    none = obstacles()
+    still = LA.with_remembered(none, points, valid, pose, fov, 2, np)
+    np.testing.assert_allclose(still.circle_center[-2:][still.circle_valid[-2:]], [[-2.0, 0.0]])
+    for xp in (np, jnp):
+        moved = LA.with_remembered(none._replace(**{k: xp.asarray(v) for k, v in none._asdict().items()}),
+                                   xp.asarray(points), xp.asarray(valid), xp.asarray(pose), fov, 2, xp,
+                                   xp.asarray(velocity), 2.0)
+        centers, ok = np.asarray(moved.circle_center[-2:]), np.asarray(moved.circle_valid[-2:])
+        assert ok.all()  # (3, 6) lies 63 deg off the bow: out of a 120-deg view
+        got = {tuple(np.round(c, 6)) for c in centers}
+        assert got == {(3.0, 6.0), (-2.0, 0.0)}
+        np.testing.assert_allclose(np.sort(np.asarray(moved.circle_velocity[-2:])[:, 1]), [0.0, 3.0], atol=1e-6)
+    shifted = LA.remember(points, valid, points[0] + 1.0, valid[0], np, velocity, velocity[0] + 1.0)
+    assert len(shifted) == 3
+    np.testing.assert_allclose(shifted[2][0], velocity[0] + 1.0)
+
+
 def test_a_remembered_return_beside_the_hull_stops_a_turn_into_it():
     """A return seen earlier now lies abeam to port, outside the view: a hard port turn
     sweeps through it. Without the memory the check lets the agent's port turn stand; with
@@ -361,3 +388,37 @@ def test_the_three_vehicle_readings_rebuild_the_velocity_over_ground():
     np.testing.assert_allclose(LA.read_velocity("sway", ground, heading, drift)[:2], [0.9, -0.2], atol=1e-12)
     assert LA.read_velocity("ground", ground, heading, drift)[1] == 0.0
     np.testing.assert_array_equal(LA.read_velocity("drift", ground, heading, drift)[2], drift)
+
+
+def test_the_path_followers_course_counts_only_until_the_gate_would_open():
+    """A WAM-V on its leg towards a buoy 12 m ahead, the gate closed at the start: with a
+    2 m threshold the hull (bow 2.45 m from the LiDAR) touches the buoy before the gate
+    opens, so ``mission_hit`` reports the collision time (the hull at 1.5 m/s closes the
+    8.55 m in 5.7 s) and ``check_closed`` opens the gate for the plan that collides latest
+    (none keeps clear: the 2 m gate closes after the first tick and hands the hull back to
+    the leg); with
+    the preset's 10 m threshold the gate opens at 10 m first, so nothing counts. A buoy
+    off the course is no reason to open it."""
+    params = get_preset("wamv").params
+    tight = params._replace(autonomy=params.autonomy._replace(safety_threshold=2.0))
+    start = start_of((0.0, 0.0, 0.0), 1.5, "wamv", leg_end=(200.0, 0.0))
+    ahead = obstacles(circles=[((12.0, 0.0), 1.0, (0.0, 0.0))])
+    objective = np.array([200.0, 0.0])
+    hit = LA.mission_hit(VESSEL, tight, start, ahead, 20, 5, 0.1, np)
+    assert 5.0 <= hit <= 6.5
+    action, forced = LA.check_closed(VESSEL, tight, LA.LookaheadParams(margin_m=1.0), start, ahead, objective, 20, 5,
+                                     0.1, np)
+    assert forced and action >= LA.FORCE_OPEN and action - LA.FORCE_OPEN != 2
+    gap, plan_hit, _ = LA.predict(VESSEL, tight, start, ahead, LA.plans(20), 5, 0.1, np)
+    assert plan_hit[LA.plans(20)[:, 0] == action - LA.FORCE_OPEN].max() == plan_hit.max() > hit
+    assert LA.mission_hit(VESSEL, params, start, ahead, 20, 5, 0.1, np) >= LA.NO_HIT
+    aside = obstacles(circles=[((8.0, 9.0), 1.0, (0.0, 0.0))])
+    assert not LA.check_closed(VESSEL, tight, LA.LookaheadParams(margin_m=1.0), start, aside, objective, 20, 5, 0.1,
+                               np)[1]
+    # JAX runs it as NumPy does.
+    f32 = lambda t: jax.tree.map(lambda x: jnp.asarray(x, jnp.float32) if np.asarray(x).dtype.kind == "f"  # noqa: E731
+                                 else jnp.asarray(x), t)
+    got = jax.jit(lambda s, o: LA.check_closed(VESSEL, f32(tight), LA.LookaheadParams(margin_m=1.0), s, o,
+                                               jnp.asarray(objective, jnp.float32), 20, 5, 0.1, jnp))(
+        f32(start), f32(ahead))
+    assert int(got[0]) == int(action) and bool(got[1])

@@ -143,3 +143,27 @@ def test_the_fused_closing_release_is_the_shared_one(tmp_path, obstacle_speed):
         latched += bool(stacks[0].state.closing)
     assert latched >= 5 if obstacle_speed else latched == 0
     assert stacks[0].state.closed_ticks > 0  # the gate did open and close again
+
+
+@pytest.mark.parametrize("vehicle", ["agv", "wamv"])
+def test_a_forced_action_steps_the_fused_stack_as_the_shared_one(vehicle):
+    """``autonomy.FORCE_OPEN`` + an action at ticks with the gate closed (the check's hold):
+    ``FusedControl`` and ``SharedControl`` give the same commands and states."""
+    from jaxnav.autonomy import FORCE_OPEN
+    from jaxnav.ilos import Path
+    from jaxnav.onboard.fused import FusedControl, SharedControl
+
+    preset = get_preset(vehicle)
+    path = Path(points=np.array([[0.0, 0.0], [60.0, 0.0]]), count=2)
+    stacks = [cls(preset.kind, preset.params, path) for cls in (FusedControl, SharedControl)]
+    for stack in stacks:
+        stack.reset(_scalar.Vec2(0.0, 0.0), 0.0)
+    far = np.full(24, 50.0)
+    for k in range(40):
+        tick = k % 5 == 0
+        action = FORCE_OPEN + (k // 5) % 5 if k < 20 else (k // 5) % 5
+        position, heading = (0.1 * k, 0.02 * k), 0.01 * k
+        fast, shared = (s.step(far, 50.0, position, heading, 1.0, action, tick) for s in stacks)
+        assert fast == shared, (k, fast, shared)
+        assert stacks[0].state() == stacks[1].state()
+    assert stacks[0].state().closed_ticks == 4.0  # forced for four ticks, then closed for four

@@ -52,7 +52,11 @@ tracks before it is taken (``jaxnav.lookahead``, the same function the simulator
 ``CheckConfig`` runs): 13 plans predicted with the vehicle's own stack over the preset's
 horizon (5 s ground robot, 10 s vessels), the agent's action kept while a plan that starts
 with it keeps ``check_margin_m`` clear of every tracked obstacle, else the best plan's.
-``out["checked"]`` says whether the check replaced the agent's action at this call.
+At a tick with the gate closed the check predicts the path follower's course too and,
+where it collides before the gate would open (an obstacle beside or behind the hull),
+opens the gate for the best plan's first action (``lookahead.check_closed``;
+``check_closed=False``: off). ``out["checked"]`` says whether the check replaced the
+agent's action, or opened the gate, at this call.
 """
 
 from __future__ import annotations
@@ -66,8 +70,8 @@ import numpy as np
 from .. import AGENT_BEAMS, CONTROL_DT_S
 from .. import _scalar, geo
 from .._scalar import Vec2
-from ..autonomy import (blend_fix, fix_weight, initial_history, push_history, resample_scan, scan_sectors, sector_plan,
-                        water_returns)
+from ..autonomy import (FORCE_OPEN, blend_fix, fix_weight, initial_history, push_history, resample_scan,
+                        scan_sectors, sector_plan, water_returns)
 from ..ilos import ILOS, Path
 from ..policy_file import agent_period_steps, check_observation, load_policy
 from ..presets import get_preset
@@ -159,7 +163,8 @@ class Autonomy:
     obstacles (``lookahead.with_remembered``; None: ``lookahead.MEMORY_TICKS`` with the
     check, 0: none); check_velocity: how a vessel's check reads
     its velocity from ``ground_velocity`` (``evaluator.CheckConfig.velocity``: "ground",
-    "sway" or "drift").
+    "sway" or "drift"); check_closed: at ticks with the gate closed, the path follower's
+    course checked too (``evaluator.CheckConfig.closed``).
     """
 
     def __init__(self, agent: Agent | None, vehicle: str, mission, loop: bool = False, laps: int = 1,
@@ -168,7 +173,7 @@ class Autonomy:
                  dt: float = CONTROL_DT_S, lidar_height_m: float | None = None, scan_memory: int | None = None,
                  fused: bool = True, track_obstacles: int = 0, track_max_speed_mps: float | None = None,
                  fix_time_constant_s: float | None = None, check: bool = False, check_margin_m: float | None = None,
-                 check_memory: int | None = None, check_velocity: str = "drift"):
+                 check_memory: int | None = None, check_velocity: str = "drift", check_closed: bool = True):
         self.preset = get_preset(vehicle)
         self.fused = bool(fused)
         self.agent = agent
@@ -235,6 +240,7 @@ class Autonomy:
             raise ValueError(f"check_velocity must be one of {', '.join(LA.VELOCITY_READINGS)}, "
                              f"got {check_velocity!r}")
         self.check_velocity = check_velocity
+        self.check_closed = bool(check_closed)
         self.drift = np.zeros(2)  # the water's motion the check assumes ("drift")
         self.drift_time = None
         self.last_clusters = None  # the last tracker step's returns and clusters, for the check
@@ -457,15 +463,22 @@ class Autonomy:
         closest = float(sectors[nearest])
         # Algorithm 1's gate (``autonomy.gate_open``): the agent is consulted at a tick only.
         checked = False
-        if tick and self.policy is not None and closest <= self.params.autonomy.safety_threshold:
+        taken = self.action  # + FORCE_OPEN where the check opens a closed gate, at this tick only
+        gate = closest <= self.params.autonomy.safety_threshold
+        if tick and self.policy is not None and gate:
             obs = self.policy.observe(sectors, nearest, position, yaw, control.objective(), self.history)
             self.action, q = self.policy.act(obs)
             if self.check and self.last_clusters is not None:
                 self.action, checked = self._checked(self.action, yaw, speed, ground_velocity, yaw_rate_dps, t)
+            taken = self.action
+        elif tick and self.check and self.check_closed and self.last_clusters is not None:
+            opened, checked = self._checked(None, yaw, speed, ground_velocity, yaw_rate_dps, t)
+            if checked:
+                self.action, taken = opened - FORCE_OPEN, opened
         self.last_yaw = (t, yaw)
         if tick and self.scan_history:
             self.history = push_history(self.history, sectors, np)
-        command, desired, xte, active = control.step(sectors, closest, position, yaw, speed, self.action, tick)
+        command, desired, xte, active = control.step(sectors, closest, position, yaw, speed, taken, tick)
         temp = None
         if active:
             temp = list(self.geodesy.to_geodetic(*control.temp_waypoint()) if self.frame == "geodetic"
@@ -498,9 +511,11 @@ class Autonomy:
                                    np.concatenate([v for _, v in self.check_memory])[None])
             self.check_memory.appendleft((points, valid))
 
-    def _checked(self, proposal: int, yaw: float, speed: float, ground_velocity, yaw_rate_dps, t: float):
+    def _checked(self, proposal: int | None, yaw: float, speed: float, ground_velocity, yaw_rate_dps, t: float):
         """``lookahead.check_action`` on the agent's ``proposal``, in the tracker's frame (the
-        dead-reckoned one) -> (the action to take, whether it replaced the proposal)."""
+        dead-reckoned one) -> (the action to take, whether it replaced the proposal); with
+        ``proposal`` None (the gate closed) ``lookahead.check_closed``'s (the action that
+        opens the gate, whether it does)."""
         points, valid, clusters = self.last_clusters
         here = np.array(self.odometry, np.float64)
         obstacles = LA.perceived_world(points, valid, clusters, here, self.check_params.obstacles, np,
@@ -532,6 +547,10 @@ class Autonomy:
                          release_ticks=np.float64(autonomy.closing_release_ticks if state.closing
                                                   else autonomy.release_ticks))
         objective = np.array(self.control.objective(), np.float64) + to_odometry
+        if proposal is None:
+            action, forced = LA.check_closed(self.preset.kind, self.params, self.check_params, start, obstacles,
+                                             objective, self.check_horizon, self.check_period_steps, self.dt, np)
+            return int(action), bool(forced)
         action, overridden = LA.check_action(self.preset.kind, self.params, self.check_params, start, obstacles,
                                              proposal, objective, self.check_horizon, self.check_period_steps,
                                              self.dt, np)

@@ -133,14 +133,15 @@ def _track_errors(tracks, world, auto: Autonomy, geodetic: bool):
     return errors
 
 
-def check_options(check_memory: int | None, check_velocity: str | None) -> dict:
+def check_options(check_memory: int | None, check_velocity: str | None, check_closed: bool | None = None) -> dict:
     """``Autonomy``'s check keywords the command line gave (None: the defaults)."""
-    return {k: v for k, v in (("check_memory", check_memory), ("check_velocity", check_velocity)) if v is not None}
+    return {k: v for k, v in (("check_memory", check_memory), ("check_velocity", check_velocity),
+                              ("check_closed", check_closed)) if v is not None}
 
 
 def selftest(agent, scenario_spec: str | None, vehicle: str | None, track_obstacles: int = 0,
              lidar_beams: int | None = None, check: bool = False, check_memory: int | None = None,
-             check_velocity: str | None = None) -> dict:
+             check_velocity: str | None = None, check_closed: bool | None = None) -> dict:
     """Closed loop in NumPy: simulated vehicle + LiDAR -> Autonomy (geodetic) -> commands."""
     default = "builtin:agv_square_clear" if vehicle in (None, "agv") else "builtin:asv_course_clear"
     scenario = load_scenario(scenario_spec or default)
@@ -156,7 +157,7 @@ def selftest(agent, scenario_spec: str | None, vehicle: str | None, track_obstac
     def fly(mission, tracking=False):
         auto = Autonomy(agent, vehicle, np.stack([lat, lon], 1), origin=origin, lidar_height_m=sensors.lidar_height_m,
                         track_obstacles=track_obstacles if tracking else 0, check=check,
-                        **check_options(check_memory, check_velocity))
+                        **check_options(check_memory, check_velocity, check_closed))
         result = simulate(auto, mission, waves=waves, raw_beams=lidar_beams)
         summary = {"completed": result["completed"], "collided": result["collided"], "steps": result["steps"],
                    "sim_time_s": round(result["steps"] * auto.dt, 1)}
@@ -199,7 +200,7 @@ def crossing_encounter(scenario, vehicle: str):
 
 
 def replay(agent, path: str, track_obstacles: int = 0, check: bool = False, check_memory: int | None = None,
-           check_velocity: str | None = None):
+           check_velocity: str | None = None, check_closed: bool | None = None):
     with open(path) as f:
         lines = [line for line in f if line.strip()]
     if not lines:
@@ -209,7 +210,7 @@ def replay(agent, path: str, track_obstacles: int = 0, check: bool = False, chec
         auto = Autonomy(agent, header.get("vehicle", "wamv"), header["mission"], loop=header.get("loop", False),
                         laps=header.get("laps", 1), lidar_height_m=header.get("lidar_height_m"),
                         track_obstacles=track_obstacles, fix_time_constant_s=header.get("fix_time_constant_s"),
-                        check=check, **check_options(check_memory, check_velocity))
+                        check=check, **check_options(check_memory, check_velocity, check_closed))
     except (json.JSONDecodeError, KeyError, TypeError) as err:
         raise ValueError(f"{path}:1: bad header ({err}); expected {{\"vehicle\", \"mission\": [[lat, lon], ...]}}")
     for number, line in enumerate(lines[1:], start=2):
@@ -240,19 +241,26 @@ def main(argv=None) -> int:
                              "(Autonomy(check_memory=K); 0: none)")
     parser.add_argument("--check-velocity", default=None, choices=LA.VELOCITY_READINGS,
                         help="--check: how a vessel's check reads its velocity over ground (Autonomy(check_velocity))")
+    parser.add_argument("--check-open-only", action="store_true",
+                        help="--check: only at ticks with the gate open (Autonomy(check_closed=False); default: "
+                             "at ticks with it closed too, the gate opened where the path follower's course collides)")
     parser.add_argument("--lidar-beams", type=int, default=None, metavar="N",
                         help="--selftest: the simulated LiDAR's beams over its field of view (default: the agent's "
                              "24 at its sectors' centres; tracking wants a real LiDAR's ~1 degree)")
     args = parser.parse_args(argv)
+    closed = False if args.check_open_only else None
     try:
+        if args.check_open_only and not args.check:
+            raise ValueError("--check-open-only goes with --check")
         agent = None if args.policy == "none" else Agent(args.policy)
         if args.selftest:
             if args.lidar_beams is not None and args.lidar_beams < 1:
                 raise ValueError(f"--lidar-beams must be >= 1, got {args.lidar_beams}")
             print(json.dumps(selftest(agent, args.scenario, args.vehicle, args.track_obstacles, args.lidar_beams,
-                                      args.check, args.check_memory, args.check_velocity)))
+                                      args.check, args.check_memory, args.check_velocity, closed)))
         elif args.replay:
-            replay(agent, args.replay, args.track_obstacles, args.check, args.check_memory, args.check_velocity)
+            replay(agent, args.replay, args.track_obstacles, args.check, args.check_memory, args.check_velocity,
+                   closed)
         else:
             raise ValueError("give --replay LOG.jsonl or --selftest")
     except (PolicyError, ScenarioError, ValueError, OSError) as err:

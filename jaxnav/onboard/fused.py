@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from .. import _scalar, geo
-from ..autonomy import (ACTION_OFFSETS_RAD, DISTANCE_SCALE, NO_RETURN_M, OBS_HEADER, SAME_OBSTACLE_RAD,
+from ..autonomy import (ACTION_OFFSETS_RAD, DISTANCE_SCALE, FORCE_OPEN, NO_RETURN_M, OBS_HEADER, SAME_OBSTACLE_RAD,
                         AutonomyState, autonomy_init, build_observation, control_step, objective_waypoint,
                         observation_size)
 from ..geo import EARTH_RADIUS_M
@@ -188,7 +188,9 @@ class FusedControl:
 
     def step(self, ranges, closest: float, position, heading: float, speed: float, action: int, tick: bool):
         x, y = position
-        gate = closest <= self.threshold
+        forced = action >= FORCE_OPEN
+        action = action - FORCE_OPEN if forced else action
+        gate = closest <= self.threshold or forced
         self.since_tick += self.dt
         if tick:
             if gate:
