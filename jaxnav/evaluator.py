@@ -297,8 +297,8 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             # With the gate closed what left the view moves on: its returns coast at their
             # tracks' velocities (static, they cost the plans of an open gate, README).
             age = period_s * jnp.arange(1, memory[0].shape[0] + 1, dtype=points.dtype)[:, None]
-            closed_world = LA.with_remembered(obstacles, memory[0], memory[1], pose, lidar.fov, check.remembered,
-                                              jnp, memory[2], age)
+            closed_world = LA.with_remembered(obstacles, memory[0], memory[1], pose, lidar.fov,
+                                              LA.CLOSED_REMEMBERED, jnp, memory[2], age, per_beam=True)
             obstacles = LA.with_remembered(obstacles, memory[0], memory[1], pose, lidar.fov, check.remembered, jnp)
             memory = LA.remember(memory[0], memory[1], points, valid, jnp, memory[2], return_velocity)
         return tracks, memory, obstacles, closed_world, pose
@@ -313,10 +313,10 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         return LA.check_closed(kind, params.vehicle, check_params, start, obstacles, objective, horizon,
                                env.agent_period_steps, CONTROL_DT_S, jnp)
 
-    def mission_hit(state, obstacles, pose, ground, drift, params):
+    def course_gap(state, obstacles, pose, ground, drift, params):
         start, _ = check_start(state, pose, ground, drift, params)
-        return LA.mission_hit(kind, params.vehicle, start, obstacles, horizon, env.agent_period_steps, CONTROL_DT_S,
-                              jnp)
+        return LA.mission_course(kind, params.vehicle, start, obstacles, horizon, env.agent_period_steps,
+                                 CONTROL_DT_S, jnp)[0]
 
     def check_start(state, pose, ground, drift, params):
         """(lookahead.Start, objective (2,)) of one episode, in the tracker's frame."""
@@ -389,8 +389,8 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             forced = jnp.zeros(episodes, bool)
             if check.closed:  # the path follower's course first, the plans only where it collides
                 idle = ~consulted & ~done
-                hit = jax.vmap(mission_hit, (0, 0, 0, 0, 0, None))(state, closed_world, pose, ground, drift, params)
-                flagged = idle & (hit < LA.NO_HIT)
+                gap = jax.vmap(course_gap, (0, 0, 0, 0, 0, None))(state, closed_world, pose, ground, drift, params)
+                flagged = idle & (gap < check_params.margin_m)
                 opened, forced = checked_where(closed_action, flagged, state, closed_world, pose, ground, drift,
                                                proposal, params)
                 forced = flagged & forced

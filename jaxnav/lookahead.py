@@ -50,6 +50,9 @@ from .vehicles import step as vehicle_step
 # 10 ticks or 20 (README, "The check's blind sides and its velocity reading").
 REMEMBERED_RETURNS = 16
 MEMORY_TICKS = 10
+# With the gate closed (``check_closed``), each beam's newest remembered return out of view,
+# coasted at its track's velocity, this many of the nearest: a receding box's face.
+CLOSED_REMEMBERED = 32
 RETURN_RADIUS_M = 0.05  # a lone return's disc (the oracle's): beams 5 deg apart leave no gap a hull passes
 NO_HIT = 1e9  # a plan's collision time when it never collides, s
 
@@ -195,7 +198,7 @@ def remember(memory_points, memory_valid, points, valid, xp=None, memory_velocit
 
 
 def with_remembered(obstacles: Obstacles, memory_points, memory_valid, pose, fov, count: int,
-                    xp=None, memory_velocity=None, memory_age_s=None) -> Obstacles:
+                    xp=None, memory_velocity=None, memory_age_s=None, per_beam: bool = False) -> Obstacles:
     """``obstacles`` and the ``count`` nearest remembered returns (``remember``'s, before
     this decision's) that lie outside the field of view about ``pose`` (3,) now, as
     ``RETURN_RADIUS_M`` discs: what the scan no longer shows beside and behind the hull,
@@ -203,17 +206,24 @@ def with_remembered(obstacles: Obstacles, memory_points, memory_valid, pose, fov
     present scan stands for itself. Static where they were seen; with ``memory_velocity``
     (K, B, 2) m/s and ``memory_age_s`` (s, broadcast to ``memory_valid``'s (K, B): how long
     ago each was seen) coasted on at their track's velocity since, and moving on at it.
-    -> Obstacles with ``count`` more circles."""
+    per_beam: only each beam's newest remembered return out of view is a candidate (the
+    nearest of K scans are otherwise one corner seen K times, where the face beside it is
+    what a turning hull meets). -> Obstacles with ``count`` more circles."""
     xp = xp or namespace(memory_points, pose)
-    flat, flat_valid = memory_points.reshape((-1, 2)), memory_valid.reshape((-1,))
     moving = memory_velocity is not None
-    flat_velocity = memory_velocity.reshape((-1, 2)) if moving else xp.zeros_like(flat)
+    velocity = memory_velocity if moving else xp.zeros_like(memory_points)
+    points = memory_points
     if moving:
-        age = xp.broadcast_to(xp.asarray(memory_age_s, flat.dtype), memory_valid.shape).reshape((-1,))
-        flat = flat + age[:, None] * flat_velocity
+        age = xp.broadcast_to(xp.asarray(memory_age_s, memory_points.dtype), memory_valid.shape)
+        points = memory_points + age[..., None] * velocity
+    unseen = memory_valid & ~_in_view(points[..., 0] - pose[0], points[..., 1] - pose[1], pose[2], fov, xp)
+    if per_beam:  # (K, B) -> (B,): the first (newest) row each beam has one in
+        newest = xp.argmax(unseen, axis=0)
+        pick = lambda a: xp.take_along_axis(a, newest.reshape((1, -1) + (1,) * (a.ndim - 2)), 0)[0]  # noqa: E731
+        points, velocity, unseen = pick(points), pick(velocity), xp.any(unseen, axis=0)
+    flat, flat_velocity, unseen = points.reshape((-1, 2)), velocity.reshape((-1, 2)), unseen.reshape((-1,))
     count = min(int(count), flat.shape[0])
     dx, dy = flat[:, 0] - pose[0], flat[:, 1] - pose[1]
-    unseen = flat_valid & ~_in_view(dx, dy, pose[2], fov, xp)
     reach = xp.where(unseen, dx * dx + dy * dy, xp.inf)
     order = _smallest(reach, count, xp)
     dtype = obstacles.circle_center.dtype
@@ -464,14 +474,16 @@ def _speed_along_heading(kind, vehicle: VehicleState, current, xp):
     return c * (c * u - s * v + current[0]) + s * (s * u + c * v + current[1])
 
 
-def mission_hit(kind: str, params, start: Start, obstacles: Obstacles, horizon: int, period_steps: int, dt: float,
-                xp=None):
-    """When the path follower's course from ``start``, a tick with the gate closed, first
-    collides (() s, ``NO_HIT`` where it keeps clear until the predicted gate opens or the
-    horizon ends): ``predict(..., from_closed=True)`` of one plan."""
+def mission_course(kind: str, params, start: Start, obstacles: Obstacles, horizon: int, period_steps: int,
+                   dt: float, xp=None):
+    """The path follower's course from ``start``, a tick with the gate closed, until the
+    predicted gate opens or the horizon ends: ``predict(..., from_closed=True)`` of one
+    plan -> (its smallest clearance () m, its first collision time () s or ``NO_HIT``,
+    its final position (2,) m)."""
     xp = xp or namespace(start.pose)
-    return predict(kind, params, start, obstacles, xp.full((1, horizon), 2, xp.int32), period_steps, dt, xp,
-                   from_closed=True)[1][0]
+    gap, hit, end = predict(kind, params, start, obstacles, xp.full((1, horizon), 2, xp.int32), period_steps, dt,
+                            xp, from_closed=True)
+    return gap[0], hit[0], end[:, 0]
 
 
 def check_closed(kind: str, params, check: LookaheadParams, start: Start, obstacles: Obstacles, objective,
@@ -479,15 +491,17 @@ def check_closed(kind: str, params, check: LookaheadParams, start: Start, obstac
     """The look-ahead check at a tick with the gate closed, where the agent has no say:
     the action that opens the gate (() int32, ``autonomy.FORCE_OPEN`` + the best plan's
     first action) and whether it does (() bool). It does only where the path follower's
-    course collides before the gate would open (``mission_hit``: an obstacle beside or
-    behind the hull, out of the scan's view) and the best plan collides later or not at
-    all. objective (2,): as ``check_action``'s."""
+    course (``mission_course``) comes within ``margin_m`` of an obstacle before the gate
+    would open (one beside or behind the hull, out of the scan's view) and the best plan
+    ranks above that course. objective (2,): as ``check_action``'s."""
     xp = xp or namespace(start.pose, objective)
-    hit = mission_hit(kind, params, start, obstacles, horizon, period_steps, dt, xp)
+    course_gap, course_hit, course_end = mission_course(kind, params, start, obstacles, horizon, period_steps, dt, xp)
     candidates = xp.asarray(plans(horizon))
-    gap, plan_hit, end = predict(kind, params, start, obstacles, candidates, period_steps, dt, xp)
-    best = xp.argmax(_plan_score(check, gap, plan_hit, end, objective, xp))
-    forced = (hit < NO_HIT) & (plan_hit[best] > hit)
+    gap, hit, end = predict(kind, params, start, obstacles, candidates, period_steps, dt, xp)
+    score = _plan_score(check, gap, hit, end, objective, xp)
+    best = xp.argmax(score)
+    course = _plan_score(check, course_gap, course_hit, course_end[:, None], objective, xp)
+    forced = (course_gap < check.margin_m) & (score[best] > course[0])
     return (candidates[best, 0] + FORCE_OPEN).astype(xp.int32), forced
 
 

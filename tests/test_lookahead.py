@@ -393,7 +393,7 @@ def test_the_three_vehicle_readings_rebuild_the_velocity_over_ground():
 def test_the_path_followers_course_counts_only_until_the_gate_would_open():
     """A WAM-V on its leg towards a buoy 12 m ahead, the gate closed at the start: with a
     2 m threshold the hull (bow 2.45 m from the LiDAR) touches the buoy before the gate
-    opens, so ``mission_hit`` reports the collision time (the hull at 1.5 m/s closes the
+    opens, so ``mission_course`` reports the collision (the hull at 1.5 m/s closes the
     8.55 m in 5.7 s) and ``check_closed`` opens the gate for the plan that collides latest
     (none keeps clear: the 2 m gate closes after the first tick and hands the hull back to
     the leg); with
@@ -404,14 +404,17 @@ def test_the_path_followers_course_counts_only_until_the_gate_would_open():
     start = start_of((0.0, 0.0, 0.0), 1.5, "wamv", leg_end=(200.0, 0.0))
     ahead = obstacles(circles=[((12.0, 0.0), 1.0, (0.0, 0.0))])
     objective = np.array([200.0, 0.0])
-    hit = LA.mission_hit(VESSEL, tight, start, ahead, 20, 5, 0.1, np)
-    assert 5.0 <= hit <= 6.5
+    gap, hit, _ = LA.mission_course(VESSEL, tight, start, ahead, 20, 5, 0.1, np)
+    assert 5.0 <= hit <= 6.5 and gap <= 0.0
     action, forced = LA.check_closed(VESSEL, tight, LA.LookaheadParams(margin_m=1.0), start, ahead, objective, 20, 5,
                                      0.1, np)
     assert forced and action >= LA.FORCE_OPEN and action - LA.FORCE_OPEN != 2
     gap, plan_hit, _ = LA.predict(VESSEL, tight, start, ahead, LA.plans(20), 5, 0.1, np)
     assert plan_hit[LA.plans(20)[:, 0] == action - LA.FORCE_OPEN].max() == plan_hit.max() > hit
-    assert LA.mission_hit(VESSEL, params, start, ahead, 20, 5, 0.1, np) >= LA.NO_HIT
+    gap, hit, _ = LA.mission_course(VESSEL, params, start, ahead, 20, 5, 0.1, np)
+    assert hit >= LA.NO_HIT and 6.5 < gap < 7.5  # counted only for the first second, before the gate opens
+    assert not LA.check_closed(VESSEL, params, LA.LookaheadParams(margin_m=1.0), start, ahead, objective, 20, 5, 0.1,
+                               np)[1]
     aside = obstacles(circles=[((8.0, 9.0), 1.0, (0.0, 0.0))])
     assert not LA.check_closed(VESSEL, tight, LA.LookaheadParams(margin_m=1.0), start, aside, objective, 20, 5, 0.1,
                                np)[1]
@@ -422,3 +425,21 @@ def test_the_path_followers_course_counts_only_until_the_gate_would_open():
                                                jnp.asarray(objective, jnp.float32), 20, 5, 0.1, jnp))(
         f32(start), f32(ahead))
     assert int(got[0]) == int(action) and bool(got[1])
+
+
+def test_per_beam_memory_keeps_each_beams_newest_return_out_of_view():
+    """``with_remembered(per_beam=True)``: of two remembered scans (newest first), each beam
+    offers its newest return that lies out of view now, so a beam seen in view last tick
+    offers the tick before's; the nearest of the K scans' returns pick otherwise (here the
+    same spot twice). NumPy and JAX alike."""
+    fov = math.radians(120.0)
+    points = np.array([[[-2.0, 0.5], [3.0, 0.0], [0.0, 0.0]], [[-2.0, 1.0], [-3.0, 0.0], [-1.0, -2.0]]])
+    valid = np.array([[True, True, False], [True, True, True]])
+    pose = np.zeros(3)
+    for xp in (np, jnp):
+        got = LA.with_remembered(jax.tree.map(xp.asarray, obstacles()), xp.asarray(points), xp.asarray(valid),
+                                 xp.asarray(pose), fov, 3, xp, per_beam=True)
+        picked = np.asarray(got.circle_center[-3:])[np.asarray(got.circle_valid[-3:])]
+        assert {tuple(p) for p in picked.tolist()} == {(-2.0, 0.5), (-3.0, 0.0), (-1.0, -2.0)}
+    nearest = LA.with_remembered(obstacles(), points, valid, pose, fov, 3, np)
+    assert {tuple(p) for p in nearest.circle_center[-3:].tolist()} == {(-2.0, 0.5), (-2.0, 1.0), (-1.0, -2.0)}

@@ -488,3 +488,39 @@ def test_onboard_check_remembers_the_last_ticks_returns_and_estimates_the_drift(
     assert auto.drift[1] > 0.0 and abs(auto.drift[0]) < 1e-12
     with pytest.raises(ValueError, match="check_velocity must be one of"):
         Autonomy(agent, "wamv", [(0.0, 0.0), (200.0, 0.0)], frame="enu", check=True, check_velocity="log")
+
+
+def _wall_ranges(position, yaw, fov, beams, x=4.0, y=(-2.0, 1.0)):
+    """A 121-beam scan (m, inf: no echo) of the wall x = ``x`` between ``y`` from ``position``."""
+    out = np.full(beams, np.inf)
+    for i, offset in enumerate(-fov / 2 + np.arange(beams) * fov / (beams - 1)):
+        c, s = math.cos(yaw + offset), math.sin(yaw + offset)
+        r = (x - position[0]) / c if abs(c) > 1e-9 else -1.0
+        if r > 0.0 and y[0] <= position[1] + r * s <= y[1]:
+            out[i] = r
+    return out
+
+
+@pytest.mark.parametrize("closed", [True, False])
+def test_onboard_check_opens_the_closed_gate_before_a_wall_left_out_of_view(closed):
+    """A WAM-V sees a wall 2.2 m to the west while heading north-west (the gate open), then
+    heads north with the wall beside and behind it, out of its 120-degree view (the gate
+    closed), its mission leg running east: the path follower's hard turn to starboard
+    swings the stern into the wall, so the check opens the gate for one of the agent's
+    offsets (``check_closed``); with ``check_closed=False`` the path follower steers on."""
+    from jaxnav.onboard import Agent, Autonomy
+
+    agent = Agent(os.path.join(ROOT, "tests", "data", "agv_policy_s0.npz"))
+    auto = Autonomy(agent, "wamv", [(0.0, 0.0), (100.0, 0.0)], frame="enu", check=True, check_closed=closed)
+    fov, beams, period = auto.params.lidar.fov, 121, auto.agent_period_s
+    for tick, compass in enumerate((315.0, 315.0, 0.0)):
+        yaw = math.radians(90.0 - compass)
+        ranges = _wall_ranges((0.0, 0.0), yaw, fov, beams, x=-2.2, y=(-4.0, 1.0))
+        assert np.isfinite(ranges).any() == (tick < 2)
+        out = auto.step(tick * period, 0.0, 0.0, compass, 1.5, ranges, -fov / 2, fov / (beams - 1), None,
+                        ground_velocity=(0.0, 0.0))
+    assert auto.remembered_moving[0].shape == (2, beams, 2)
+    np.testing.assert_allclose(auto.remembered_moving[3][:, 0], [period, 2 * period])
+    assert out["checked"] == closed and out["mode"] == ("avoid" if closed else "mission")
+    if closed:  # its waypoint, not the leg's turn (here straight on, north: the stern clears)
+        assert out["action"] in range(5) and out["temp_waypoint"] is not None

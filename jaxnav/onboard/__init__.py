@@ -236,6 +236,7 @@ class Autonomy:
             raise ValueError(f"check_memory must be >= 0 and goes with check=True, got {check_memory!r}")
         self.check_memory = collections.deque(maxlen=int(check_memory)) if check_memory else None
         self.remembered = None  # the returns remembered before this tick's, for the check
+        self.remembered_moving = None  # and with their tracks' velocities and ages, for the closed gate
         if check_velocity not in LA.VELOCITY_READINGS:
             raise ValueError(f"check_velocity must be one of {', '.join(LA.VELOCITY_READINGS)}, "
                              f"got {check_velocity!r}")
@@ -501,15 +502,26 @@ class Autonomy:
         # The first tick only starts tracks; its period is never used (no track to predict).
         period = self.agent_period_s if self.last_track_time is None else max(t - self.last_track_time, 1e-3)
         scale = (self.check_scale.cluster_gap_m, self.check_scale.fit_max_radius_m) if self.check else ()
-        self.tracks, _, clusters = track_step(self.tracks, points, valid, period, self.track_max_speed, TRACK_MEMORY,
-                                              CHECK_FIT_RESIDUAL_M if self.check else None, np, *scale)
+        self.tracks, velocity, clusters = track_step(self.tracks, points, valid, period, self.track_max_speed,
+                                                     TRACK_MEMORY, CHECK_FIT_RESIDUAL_M if self.check else None, np,
+                                                     *scale)
         self.last_clusters = (points, valid, clusters)
         self.last_track_time = t
         if self.check_memory is not None:
             if self.check_memory:
-                self.remembered = (np.concatenate([p for p, _ in self.check_memory])[None],
-                                   np.concatenate([v for _, v in self.check_memory])[None])
-            self.check_memory.appendleft((points, valid))
+                ticks = list(self.check_memory)
+                self.remembered = (np.concatenate([m[0] for m in ticks])[None],
+                                   np.concatenate([m[1] for m in ticks])[None])
+                # The closed gate's memory (``lookahead.with_remembered(per_beam=True)``): the
+                # ticks as rows (K, B) where every scan had the same beams, else one row.
+                rows = len({m[1].shape for m in ticks}) == 1
+                join = np.stack if rows else np.concatenate
+                ages = np.array([[t - m[3]] for m in ticks]) if rows else np.concatenate(
+                    [np.full(m[1].shape, t - m[3]) for m in ticks])[None]
+                self.remembered_moving = tuple(a if rows else a[None] for a in (
+                    join([m[0] for m in ticks]), join([m[1] for m in ticks]),
+                    join([m[2] for m in ticks]))) + (ages,)
+            self.check_memory.appendleft((points, valid, velocity, t))
 
     def _checked(self, proposal: int | None, yaw: float, speed: float, ground_velocity, yaw_rate_dps, t: float):
         """``lookahead.check_action`` on the agent's ``proposal``, in the tracker's frame (the
@@ -520,10 +532,16 @@ class Autonomy:
         here = np.array(self.odometry, np.float64)
         obstacles = LA.perceived_world(points, valid, clusters, here, self.check_params.obstacles, np,
                                        self.check_scale.shape)
-        if self.check_memory is not None:
+        pose = np.array([here[0], here[1], yaw])
+        if self.check_memory is not None and proposal is None:  # as the simulator's closed gate
+            remembered = self.remembered_moving or (np.zeros((1, 1, 2)), np.zeros((1, 1), bool), np.zeros((1, 1, 2)),
+                                                    np.zeros((1, 1)))
+            obstacles = LA.with_remembered(obstacles, *remembered[:2], pose, self.params.lidar.fov,
+                                           LA.CLOSED_REMEMBERED, np, *remembered[2:], per_beam=True)
+        elif self.check_memory is not None:
             remembered = self.remembered or (np.zeros((1, 1, 2)), np.zeros((1, 1), bool))
-            obstacles = LA.with_remembered(obstacles, *remembered, np.array([here[0], here[1], yaw]),
-                                           self.params.lidar.fov, LA.REMEMBERED_RETURNS, np)
+            obstacles = LA.with_remembered(obstacles, *remembered, pose, self.params.lidar.fov,
+                                           LA.REMEMBERED_RETURNS, np)
         state = self.control.state()
         to_odometry = here - np.array(self.position, np.float64)
         current, sway = np.zeros(2), 0.0

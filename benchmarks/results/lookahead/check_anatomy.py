@@ -8,7 +8,8 @@ For each collision with the check: the decision it happened in, how many decisio
 the check last overrode the agent and last saw it (gate open), and whether the agent alone
 collided in the same episode. A collision a decision or two after an override followed the
 check's own choice; one long after the last consultation happened with the path follower
-driving (the gate closed), where the check has no say.
+driving (the gate closed), where only the check of the closed gate (``CheckConfig.closed``)
+has a say; ``since_forced``: decisions since it last opened the gate.
 """
 import json
 import sys
@@ -53,13 +54,16 @@ def main():
                      if checked.check_last_overridden[i] >= 0 else None,
                      "since_consulted": decision - int(checked.check_last_consulted[i])
                      if checked.check_last_consulted[i] >= 0 else None,
-                     "alone_collided": bool(alone_hit[i])})
+                     "alone_collided": bool(alone_hit[i]),
+                     **({"since_forced": decision - int(checked.check_last_forced[i])
+                         if checked.check_last_forced[i] >= 0 else None} if check.closed else {})})
     summary = summarize(checked, CONTROL_DT_S)
     out = {"command": " ".join(["python"] + sys.argv), "condition": name, "episodes": episodes, "check": check._asdict(),
            "alone_collisions": int(alone_hit.sum()), "alone_collided_episodes": np.flatnonzero(alone_hit).tolist(),
            "checked_collisions": summary["collisions"], "checked_ci95": summary["collision_ci95"],
            "checked_mean_xte_m": round(summary["mean_xte_m"], 3),
-           "check_overridden_share": summary["check_overridden_share"], "checked_wall_s": round(wall, 1),
+           "check_overridden_share": summary["check_overridden_share"], "check_forced": summary["check_forced"],
+           "check_consulted": summary["check_consulted"], "checked_wall_s": round(wall, 1),
            "collisions": rows}
     print(json.dumps(out, indent=1))
     if outputs:
