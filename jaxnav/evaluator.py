@@ -154,8 +154,9 @@ class CheckConfig(NamedTuple):
     memory then adds nothing); cluster_gap_m, fit_max_radius_m: ``tracking.track_step``'s
     gap and max_radius (0: ``lookahead.check_scale`` of the vehicle's kind); shape:
     ``lookahead.perceived_world``'s (``""``: the kind's); closed: at a decision with the gate
-    closed, the path follower's course checked too, the gate opened where it collides out
-    of the view (``lookahead.check_closed``). The tracker's
+    closed (and no waypoint kept through the release), the path follower's course checked
+    too, the gate opened where it comes within the margin out of the view
+    (``lookahead.check_closed``). The tracker's
     scan is the level, noise-free plane of ``lidar.scan``, its returns placed in the
     dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""
 
@@ -388,7 +389,11 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             action = jnp.where(consulted, action, proposal)
             forced = jnp.zeros(episodes, bool)
             if check.closed:  # the path follower's course first, the plans only where it collides
-                idle = ~consulted & ~done
+                auto, limits = state.sim.autonomy, params.vehicle.autonomy
+                # A tick that keeps the last waypoint (the release) is left to it.
+                holding = auto.has_temp & (auto.closed_ticks + 1.0 <= jnp.where(
+                    auto.closing, limits.closing_release_ticks, limits.release_ticks))
+                idle = ~consulted & ~done & ~holding
                 gap = jax.vmap(course_gap, (0, 0, 0, 0, 0, None))(state, closed_world, pose, ground, drift, params)
                 flagged = idle & (gap < check_params.margin_m)
                 opened, forced = checked_where(closed_action, flagged, state, closed_world, pose, ground, drift,

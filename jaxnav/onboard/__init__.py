@@ -472,7 +472,7 @@ class Autonomy:
             if self.check and self.last_clusters is not None:
                 self.action, checked = self._checked(self.action, yaw, speed, ground_velocity, yaw_rate_dps, t)
             taken = self.action
-        elif tick and self.check and self.check_closed and self.last_clusters is not None:
+        elif tick and self.check and self.check_closed and self.last_clusters is not None and not self._holding():
             opened, checked = self._checked(None, yaw, speed, ground_velocity, yaw_rate_dps, t)
             if checked:
                 self.action, taken = opened - FORCE_OPEN, opened
@@ -522,6 +522,12 @@ class Autonomy:
                     join([m[0] for m in ticks]), join([m[1] for m in ticks]),
                     join([m[2] for m in ticks]))) + (ages,)
             self.check_memory.appendleft((points, valid, velocity, t))
+
+    def _holding(self) -> bool:
+        """Whether this tick, the gate closed, keeps the last waypoint (the release)."""
+        state, autonomy = self.control.state(), self.params.autonomy
+        release = autonomy.closing_release_ticks if state.closing else autonomy.release_ticks
+        return bool(state.has_temp) and state.closed_ticks + 1.0 <= release
 
     def _checked(self, proposal: int | None, yaw: float, speed: float, ground_velocity, yaw_rate_dps, t: float):
         """``lookahead.check_action`` on the agent's ``proposal``, in the tracker's frame (the
