@@ -10,8 +10,10 @@ encounter's outcome beside it.
 --vessel-scale times the vessels' check at another ``lookahead.CheckScale`` (session 27's:
 ``0.3 1.5 0.2 faces``).
 
-The check runs only at agent ticks with the gate open (2 Hz at most); each call predicts 13
-plans over the preset's horizon (50 control steps for the ground robot, 100 for a vessel).
+The check runs at agent ticks (2 Hz at most): with the gate open each call predicts 13 plans
+over the preset's horizon (50 control steps for the ground robot, 100 for a vessel); with it
+closed (``closed_*``) the path follower's course, and the 13 plans only where it comes
+within the margin.
 """
 
 import argparse
@@ -46,13 +48,13 @@ def main(argv=None):
             ap.error(f"--vessel-scale SHAPE must be one of {', '.join(LA.SHAPES)}, got {shape!r}")
         LA.CHECK_SCALE[LA.VESSEL] = LA.CheckScale(float(gap), float(fit), float(margin), shape)
     agent = onboard.Agent(args.policy)
-    durations = []
+    durations, closed = [], []
     check = onboard.Autonomy._checked  # the perceived world, the memory's discs and check_action
 
-    def timed(self, *a, **k):
+    def timed(self, proposal, *a, **k):
         start = time.perf_counter()
-        result = check(self, *a, **k)
-        durations.append(time.perf_counter() - start)
+        result = check(self, proposal, *a, **k)
+        (closed if proposal is None else durations).append(time.perf_counter() - start)
         return result
 
     onboard.Autonomy._checked = timed
@@ -60,11 +62,15 @@ def main(argv=None):
     for vehicle in args.vehicles:
         for memory in args.check_memory:
             durations.clear()
+            closed.clear()
             out = selftest(agent, None, vehicle, 0, 120, True, memory)["drifting"]
-            ms = np.asarray(durations) * 1e3
+            ms, shut = np.asarray(durations) * 1e3, np.asarray(closed) * 1e3
             row = {"vehicle": vehicle, "check_memory": memory, "checks": int(ms.size),
                    "p50_ms": round(float(np.median(ms)), 1), "p99_ms": round(float(np.percentile(ms, 99)), 1),
-                   "max_ms": round(float(ms.max()), 1), "encounter": out}
+                   "max_ms": round(float(ms.max()), 1), "closed_checks": int(shut.size),
+                   **({"closed_p50_ms": round(float(np.median(shut)), 1),
+                       "closed_p99_ms": round(float(np.percentile(shut, 99)), 1)} if shut.size else {}),
+                   "encounter": out}
             rows.append(row)
             print(json.dumps(row), flush=True)
     if args.json:

@@ -153,7 +153,8 @@ class CheckConfig(NamedTuple):
     simulator's obstacles whole at their true velocities, a diagnostic no vehicle has; the
     memory then adds nothing); cluster_gap_m, fit_max_radius_m: ``tracking.track_step``'s
     gap and max_radius (0: ``lookahead.check_scale`` of the vehicle's kind); shape:
-    ``lookahead.perceived_world``'s (``""``: the kind's); closed: at a decision with the gate
+    ``lookahead.perceived_world``'s (``""``: the kind's); closed (None: the kind's
+    ``lookahead.CheckScale.closed``, vessels on): at a decision with the gate
     closed (and no waypoint kept through the release), the path follower's course checked
     too, the gate opened where it comes within the margin out of the view
     (``lookahead.check_closed``). The tracker's
@@ -175,7 +176,7 @@ class CheckConfig(NamedTuple):
     cluster_gap_m: float = 0.0
     fit_max_radius_m: float = 0.0
     shape: str = ""
-    closed: bool = True
+    closed: bool | None = None
 
 
 VELOCITY_READINGS = LA.VELOCITY_READINGS + ("truth",)
@@ -267,6 +268,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     gap = check.cluster_gap_m or scale.cluster_gap_m
     max_radius = check.fit_max_radius_m or scale.fit_max_radius_m
     shape = check.shape or scale.shape
+    closed = scale.closed if check.closed is None else bool(check.closed)
     check_params = LA.LookaheadParams(margin_m=margin, obstacles=check.obstacles,
                                       defer_when_tight=float(check.defer_when_tight))
 
@@ -388,7 +390,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
                                                proposal, params)
             action = jnp.where(consulted, action, proposal)
             forced = jnp.zeros(episodes, bool)
-            if check.closed:  # the path follower's course first, the plans only where it collides
+            if closed:  # the path follower's course first, the plans only where it collides
                 auto, limits = state.sim.autonomy, params.vehicle.autonomy
                 # A tick that keeps the last waypoint (the release) is left to it.
                 holding = auto.has_temp & (auto.closed_ticks + 1.0 <= jnp.where(

@@ -77,21 +77,24 @@ HORIZON_S = {"diff_drive": 5.0, VESSEL: 10.0}
 
 class CheckScale(NamedTuple):
     """What sizes a vehicle kind's check: the tracker's cluster gap and widest fitted circle
-    (``tracking.track_step``'s gap and max_radius, m), the clearance a plan keeps (m) and
-    how a cluster with no circle is drawn (``perceived_world``'s shape)."""
+    (``tracking.track_step``'s gap and max_radius, m), the clearance a plan keeps (m), how
+    a cluster with no circle is drawn (``perceived_world``'s shape) and whether ticks with
+    the gate closed are checked too (``check_closed``)."""
 
     cluster_gap_m: float
     fit_max_radius_m: float
     margin_m: float
     shape: str = "faces"
+    closed: bool = False
 
 
 # Vessels: returns up to 0.6 m apart one cluster (a face 15 m off), circles to 5 m (their
 # buoys), a 1.0 m margin, clusters as chains of returns. Two faces instead cost the WAM-V's
 # static layouts 7 collisions of 1,000 against the chains' 4 (README, "The check's
-# perceived world on the water", sessions 28-29).
+# perceived world on the water", sessions 28-29). The closed gate checked on vessels only:
+# the ground robot's rows were not measured with it (README, session 30).
 CHECK_SCALE = {"diff_drive": CheckScale(CLUSTER_GAP_M, FIT_MAX_RADIUS_M, 0.2),
-               VESSEL: CheckScale(0.6, 5.0, 1.0, "polyline")}
+               VESSEL: CheckScale(0.6, 5.0, 1.0, "polyline", closed=True)}
 
 
 def check_scale(kind: str) -> CheckScale:
@@ -496,6 +499,8 @@ def check_closed(kind: str, params, check: LookaheadParams, start: Start, obstac
     ranks above that course. objective (2,): as ``check_action``'s."""
     xp = xp or namespace(start.pose, objective)
     course_gap, course_hit, course_end = mission_course(kind, params, start, obstacles, horizon, period_steps, dt, xp)
+    if not is_traced(xp) and course_gap >= check.margin_m:  # the vehicle: no plans where the course is clear
+        return np.int32(FORCE_OPEN + 2), False
     candidates = xp.asarray(plans(horizon))
     gap, hit, end = predict(kind, params, start, obstacles, candidates, period_steps, dt, xp)
     score = _plan_score(check, gap, hit, end, objective, xp)

@@ -54,8 +54,8 @@ horizon (5 s ground robot, 10 s vessels), the agent's action kept while a plan t
 with it keeps ``check_margin_m`` clear of every tracked obstacle, else the best plan's.
 At a tick with the gate closed the check predicts the path follower's course too and,
 where it collides before the gate would open (an obstacle beside or behind the hull),
-opens the gate for the best plan's first action (``lookahead.check_closed``;
-``check_closed=False``: off). ``out["checked"]`` says whether the check replaced the
+opens the gate for the best plan's first action (``lookahead.check_closed``; on for
+vessels, ``check_closed`` True or False to choose). ``out["checked"]`` says whether the check replaced the
 agent's action, or opened the gate, at this call.
 """
 
@@ -164,7 +164,8 @@ class Autonomy:
     check, 0: none); check_velocity: how a vessel's check reads
     its velocity from ``ground_velocity`` (``evaluator.CheckConfig.velocity``: "ground",
     "sway" or "drift"); check_closed: at ticks with the gate closed, the path follower's
-    course checked too (``evaluator.CheckConfig.closed``).
+    course checked too (``evaluator.CheckConfig.closed``; None: the kind's
+    ``lookahead.CheckScale.closed``, vessels on).
     """
 
     def __init__(self, agent: Agent | None, vehicle: str, mission, loop: bool = False, laps: int = 1,
@@ -173,7 +174,8 @@ class Autonomy:
                  dt: float = CONTROL_DT_S, lidar_height_m: float | None = None, scan_memory: int | None = None,
                  fused: bool = True, track_obstacles: int = 0, track_max_speed_mps: float | None = None,
                  fix_time_constant_s: float | None = None, check: bool = False, check_margin_m: float | None = None,
-                 check_memory: int | None = None, check_velocity: str = "drift", check_closed: bool = True):
+                 check_memory: int | None = None, check_velocity: str = "drift",
+                 check_closed: bool | None = None):
         self.preset = get_preset(vehicle)
         self.fused = bool(fused)
         self.agent = agent
@@ -241,7 +243,7 @@ class Autonomy:
             raise ValueError(f"check_velocity must be one of {', '.join(LA.VELOCITY_READINGS)}, "
                              f"got {check_velocity!r}")
         self.check_velocity = check_velocity
-        self.check_closed = bool(check_closed)
+        self.check_closed = self.check and (self.check_scale.closed if check_closed is None else bool(check_closed))
         self.drift = np.zeros(2)  # the water's motion the check assumes ("drift")
         self.drift_time = None
         self.last_clusters = None  # the last tracker step's returns and clusters, for the check

@@ -242,8 +242,9 @@ def main(argv=None) -> int:
     parser.add_argument("--check-velocity", default=None, choices=LA.VELOCITY_READINGS,
                         help="--check: how a vessel's check reads its velocity over ground (Autonomy(check_velocity))")
     parser.add_argument("--check-open-only", action="store_true",
-                        help="--check: only at ticks with the gate open (Autonomy(check_closed=False); default: "
-                             "at ticks with it closed too, the gate opened where the path follower's course collides)")
+                        help="--check: only at ticks with the gate open (Autonomy(check_closed=False); default on "
+                             "vessels: at ticks with it closed too, the gate opened where the path follower's course "
+                             "comes within the margin)")
     parser.add_argument("--lidar-beams", type=int, default=None, metavar="N",
                         help="--selftest: the simulated LiDAR's beams over its field of view (default: the agent's "
                              "24 at its sectors' centres; tracking wants a real LiDAR's ~1 degree)")

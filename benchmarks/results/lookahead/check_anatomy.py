@@ -35,7 +35,7 @@ def main():
     policy, name, episodes = sys.argv[1], sys.argv[2], int(sys.argv[3])
     fields = dict(a.split("=", 1) for a in sys.argv[4:] if "=" in a)
     outputs = [a for a in sys.argv[4:] if "=" not in a]
-    types = {k: type(v) for k, v in CheckConfig()._asdict().items()}
+    types = {k: bool if v is None else type(v) for k, v in CheckConfig()._asdict().items()}  # None: closed
     read = lambda k, v: v.lower() in ("1", "true", "yes") if types[k] is bool else types[k](v)  # noqa: E731
     check = CheckConfig(**{k: read(k, v) for k, v in fields.items()})
     weights, manifest = load_policy(policy)
@@ -55,8 +55,8 @@ def main():
                      "since_consulted": decision - int(checked.check_last_consulted[i])
                      if checked.check_last_consulted[i] >= 0 else None,
                      "alone_collided": bool(alone_hit[i]),
-                     **({"since_forced": decision - int(checked.check_last_forced[i])
-                         if checked.check_last_forced[i] >= 0 else None} if check.closed else {})})
+                     "since_forced": decision - int(checked.check_last_forced[i])
+                     if checked.check_last_forced[i] >= 0 else None})
     summary = summarize(checked, CONTROL_DT_S)
     out = {"command": " ".join(["python"] + sys.argv), "condition": name, "episodes": episodes, "check": check._asdict(),
            "alone_collisions": int(alone_hit.sum()), "alone_collided_episodes": np.flatnonzero(alone_hit).tolist(),
