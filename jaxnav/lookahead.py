@@ -498,6 +498,8 @@ def check_closed(kind: str, params, check: LookaheadParams, start: Start, obstac
     would open (one beside or behind the hull, out of the scan's view) and the best plan
     ranks above that course. objective (2,): as ``check_action``'s."""
     xp = xp or namespace(start.pose, objective)
+    if not is_traced(xp) and _out_of_reach(params, start, obstacles, horizon * period_steps * dt, check.margin_m):
+        return np.int32(FORCE_OPEN + 2), False  # the vehicle: nothing it could meet, no prediction
     course_gap, course_hit, course_end = mission_course(kind, params, start, obstacles, horizon, period_steps, dt, xp)
     if not is_traced(xp) and course_gap >= check.margin_m:  # the vehicle: no plans where the course is clear
         return np.int32(FORCE_OPEN + 2), False
@@ -508,6 +510,27 @@ def check_closed(kind: str, params, check: LookaheadParams, start: Start, obstac
     course = _plan_score(check, course_gap, course_hit, course_end[:, None], objective, xp)
     forced = (course_gap < check.margin_m) & (score[best] > course[0])
     return (candidates[best, 0] + FORCE_OPEN).astype(xp.int32), forced
+
+
+def _out_of_reach(params, start: Start, obstacles: Obstacles, horizon_s: float, margin_m: float) -> bool:
+    """Whether no obstacle can come within ``margin_m`` of the hull in ``horizon_s`` (NumPy):
+    every valid primitive farther from the start than both can close at twice the cruise
+    speed and the primitive's own, plus the footprint."""
+    dynamics = params.dynamics
+    reach = getattr(dynamics, "half_length", 0.0) + dynamics.radius + margin_m
+    closing = 2.0 * params.frontseat.cruise_speed + np.abs(start.current).sum()
+    position = start.pose[:2]
+    near = []
+    if obstacles.circle_valid.any():
+        ok = obstacles.circle_valid
+        gap = np.linalg.norm(obstacles.circle_center[ok] - position, axis=1) - obstacles.circle_radius[ok]
+        near.append(gap - horizon_s * (closing + np.linalg.norm(obstacles.circle_velocity[ok], axis=1)))
+    if obstacles.seg_valid.any():
+        ok = obstacles.seg_valid
+        a, b = obstacles.seg_start[ok], obstacles.seg_end[ok]
+        gap = _to_segment(position[0], position[1], a[:, 0], a[:, 1], b[:, 0], b[:, 1], np)
+        near.append(gap - horizon_s * (closing + np.linalg.norm(obstacles.seg_velocity[ok], axis=1)))
+    return not near or float(min(n.min() for n in near)) > reach
 
 
 def _plan_score(check: LookaheadParams, gap, hit, end, objective, xp):

@@ -443,3 +443,26 @@ def test_per_beam_memory_keeps_each_beams_newest_return_out_of_view():
         assert {tuple(p) for p in picked.tolist()} == {(-2.0, 0.5), (-3.0, 0.0), (-1.0, -2.0)}
     nearest = LA.with_remembered(obstacles(), points, valid, pose, fov, 3, np)
     assert {tuple(p) for p in nearest.circle_center[-3:].tolist()} == {(-2.0, 0.5), (-2.0, 1.0), (-1.0, -2.0)}
+
+
+def test_the_vehicle_skips_the_closed_gates_course_only_where_nothing_can_reach_it():
+    """``check_closed`` on NumPy predicts nothing where every obstacle is out of reach
+    (``_out_of_reach``: farther than both can close at twice the cruise speed and its own
+    over the horizon). Wherever it says so, the course it skips keeps the margin."""
+    params = get_preset("wamv").params
+    start = start_of((0.0, 0.0, 0.3), 1.5, "wamv", leg_end=(200.0, -20.0))
+    rng = np.random.default_rng(11)
+    skipped = 0
+    for _ in range(40):
+        centre = rng.uniform(-40, 40, 2)
+        velocity = rng.uniform(-0.5, 0.5, 2)
+        end = centre + rng.uniform(-3, 3, 2)
+        world = obstacles(circles=[(tuple(centre), 1.0, tuple(velocity))],
+                          segments=[(tuple(centre + 2.0), tuple(end + 2.0), tuple(velocity))])
+        if LA._out_of_reach(params, start, world, 10.0, 1.0):
+            skipped += 1
+            assert LA.mission_course(VESSEL, params, start, world, 20, 5, 0.1, np)[0] >= 1.0
+            assert not LA.check_closed(VESSEL, params, LA.LookaheadParams(margin_m=1.0), start, world,
+                                       np.array([200.0, -20.0]), 20, 5, 0.1, np)[1]
+    assert 5 <= skipped <= 35
+    assert LA._out_of_reach(params, start, obstacles(), 10.0, 1.0)  # an empty world
