@@ -18,7 +18,10 @@ were seen (``with_remembered``: beside and behind the hull, where the scan is bl
 proposal stands while some plan that starts with it keeps ``margin_m`` of clearance over
 the horizon; otherwise the best plan's first action replaces it (plans that collide rank
 by how late they do; the others by their clearance, capped at ``safe_clearance_m``, then
-by how near their end lies to the objective).
+by how near their end lies to the objective). On vessels the check also runs at ticks with
+the gate closed, where the agent has no say (``check_closed``): the path follower's course
+predicted, and the gate opened for the best plan where that course comes within the margin
+(of what left the view above all: each beam's newest remembered return, coasted).
 
 The oracle of ``benchmarks/encounter_oracle.py --agent`` measured what such a check
 buys with the full simulator as its model (README, "The search as a check of the agent's
