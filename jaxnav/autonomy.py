@@ -56,8 +56,8 @@ DISTANCE_SCALE = 20.0
 OBS_HEADER = ("theta_goal", "dist_goal", "theta_obstacle", "dist_obstacle")
 ACTION_OFFSETS_RAD = tuple(math.radians(a) for a in ACTION_OFFSETS_DEG)
 # ``control_step``'s action plus FORCE_OPEN opens the gate at its tick whatever the scan
-# reads: the look-ahead check's hold where the path follower's course collides out of the
-# view (``lookahead.check_closed``). The agent's own actions are 0..4.
+# reads: the look-ahead check's, where the path follower's course comes too near what
+# left the view (``lookahead.check_closed``). The agent's own actions are 0..4.
 FORCE_OPEN = len(ACTION_OFFSETS_DEG)
 
 

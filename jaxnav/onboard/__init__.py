@@ -53,10 +53,10 @@ tracks before it is taken (``jaxnav.lookahead``, the same function the simulator
 horizon (5 s ground robot, 10 s vessels), the agent's action kept while a plan that starts
 with it keeps ``check_margin_m`` clear of every tracked obstacle, else the best plan's.
 At a tick with the gate closed the check predicts the path follower's course too and,
-where it collides before the gate would open (an obstacle beside or behind the hull),
-opens the gate for the best plan's first action (``lookahead.check_closed``; on for
-vessels, ``check_closed`` True or False to choose). ``out["checked"]`` says whether the check replaced the
-agent's action, or opened the gate, at this call.
+where it comes within the margin before the gate would open (an obstacle beside or behind
+the hull), opens the gate for the best plan's first action (``lookahead.check_closed``; on
+for vessels, ``check_closed`` True or False to choose). ``out["checked"]`` says whether
+the check replaced the agent's action, or opened the gate, at this call.
 """
 
 from __future__ import annotations
