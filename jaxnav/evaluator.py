@@ -149,7 +149,9 @@ class CheckConfig(NamedTuple):
     ``LookaheadParams.defer_when_tight``; world: what the plans are checked against,
     ``"perceived"`` (the tracker's primitives, as on the vehicle), ``"true_velocity"``
     (the same shapes at their true obstacles' velocities, a diagnostic), ``"truth_seen"``
-    (the true obstacles the present scan hits, whole) or ``"truth"`` (the
+    (the true obstacles the present scan hits, whole), ``"truth_remembered"`` (those hit
+    in the last ``memory`` decisions, whole, where they are now: a perfect object memory)
+    or ``"truth"`` (the
     simulator's obstacles whole at their true velocities, a diagnostic no vehicle has; the
     memory then adds nothing); cluster_gap_m, fit_max_radius_m: ``tracking.track_step``'s
     gap and max_radius (0: ``lookahead.check_scale`` of the vehicle's kind); shape:
@@ -177,10 +179,11 @@ class CheckConfig(NamedTuple):
     fit_max_radius_m: float = 0.0
     shape: str = ""
     closed: bool | None = None
+    match_chains: bool | None = None
 
 
 VELOCITY_READINGS = LA.VELOCITY_READINGS + ("truth",)
-CHECK_WORLDS = ("perceived", "true_velocity", "truth_seen", "truth")
+CHECK_WORLDS = ("perceived", "true_velocity", "truth_seen", "truth_remembered", "truth")
 SEEN_WITHIN_M = 0.02  # a return this near a true primitive's surface hit it (``truth_seen``)
 
 
@@ -269,8 +272,11 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     max_radius = check.fit_max_radius_m or scale.fit_max_radius_m
     shape = check.shape or scale.shape
     closed = scale.closed if check.closed is None else bool(check.closed)
+    match_chains = scale.match_chains if check.match_chains is None else bool(check.match_chains)
     check_params = LA.LookaheadParams(margin_m=margin, obstacles=check.obstacles,
                                       defer_when_tight=float(check.defer_when_tight))
+
+    depth = max(int(check.memory), 1)
 
     def perceive(state, tracks, memory, params):
         lidar = params.vehicle.lidar
@@ -286,15 +292,22 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         max_speed = 2.0 * params.vehicle.frontseat.cruise_speed
         tracks, return_velocity, clusters = track_step(tracks, points, valid, period_s, max_speed,
                                                        check.track_memory, check.max_fit_residual_m, jnp, gap,
-                                                       max_radius)
+                                                       max_radius, match_chains)
         obstacles = LA.perceived_world(points, valid, clusters, pose[:2], check.obstacles, jnp, shape)
         if check.world == "true_velocity":  # before the remembered returns, which stand still
             obstacles = _at_true_velocities(obstacles, state.sim.world, true_pose, pose)
         closed_world = obstacles
-        if check.world in ("truth", "truth_seen"):
+        if check.world in ("truth", "truth_seen", "truth_remembered"):
             obstacles = _true_obstacles(state.sim.world, true_pose, pose)
             if check.world == "truth_seen":
                 obstacles = _seen_only(obstacles, points, valid)
+            if check.world == "truth_remembered":  # what a perfect object memory would hold
+                hit = _seen_only(obstacles, points, valid)
+                since_circle = jnp.where(hit.circle_valid, 0, memory[3] + 1)
+                since_seg = jnp.where(hit.seg_valid, 0, memory[4] + 1)
+                memory = memory[:3] + (since_circle, since_seg)
+                obstacles = obstacles._replace(circle_valid=obstacles.circle_valid & (since_circle < depth),
+                                               seg_valid=obstacles.seg_valid & (since_seg < depth))
             closed_world = obstacles
         elif check.memory:
             # With the gate closed what left the view moves on: its returns coast at their
@@ -303,7 +316,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             closed_world = LA.with_remembered(obstacles, memory[0], memory[1], pose, lidar.fov,
                                               LA.CLOSED_REMEMBERED, jnp, memory[2], age, per_beam=True)
             obstacles = LA.with_remembered(obstacles, memory[0], memory[1], pose, lidar.fov, check.remembered, jnp)
-            memory = LA.remember(memory[0], memory[1], points, valid, jnp, memory[2], return_velocity)
+            memory = LA.remember(memory[0], memory[1], points, valid, jnp, memory[2], return_velocity) + memory[3:]
         return tracks, memory, obstacles, closed_world, pose
 
     def checked_action(state, obstacles, pose, ground, drift, proposal, params):
@@ -365,10 +378,12 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         obs, state, k_loop = _reset_episodes(env, episodes, key, params, layout, batched)
         step = vec.batch_step_env
         tracks = jax.vmap(lambda _: empty_tracks(check.beams, jnp, jnp.float32))(jnp.arange(episodes))
-        depth = max(int(check.memory), 1)
+        never = jnp.iinfo(jnp.int32).max // 2  # decisions since a true primitive was hit (``truth_remembered``)
         memory = (jnp.zeros((episodes, depth, check.beams, 2), jnp.float32),
                   jnp.zeros((episodes, depth, check.beams), bool), jnp.zeros((episodes, depth, check.beams, 2),
-                                                                           jnp.float32))
+                                                                           jnp.float32),
+                  jnp.full(state.sim.world.circle_valid.shape, never, jnp.int32),
+                  jnp.full(state.sim.world.seg_valid.shape, never, jnp.int32))
         counts = jnp.zeros((3, episodes), jnp.int32)
 
         def cond(carry):

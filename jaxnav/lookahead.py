@@ -81,14 +81,16 @@ HORIZON_S = {"diff_drive": 5.0, VESSEL: 10.0}
 class CheckScale(NamedTuple):
     """What sizes a vehicle kind's check: the tracker's cluster gap and widest fitted circle
     (``tracking.track_step``'s gap and max_radius, m), the clearance a plan keeps (m), how
-    a cluster with no circle is drawn (``perceived_world``'s shape) and whether ticks with
-    the gate closed are checked too (``check_closed``)."""
+    a cluster with no circle is drawn (``perceived_world``'s shape), whether ticks with
+    the gate closed are checked too (``check_closed``) and whether the tracks' velocities
+    are measured on their returns (``tracking.track_step``'s match_chains)."""
 
     cluster_gap_m: float
     fit_max_radius_m: float
     margin_m: float
     shape: str = "faces"
     closed: bool = False
+    match_chains: bool = False
 
 
 # Vessels: returns up to 0.6 m apart one cluster (a face 15 m off), circles to 5 m (their
@@ -97,7 +99,7 @@ class CheckScale(NamedTuple):
 # perceived world on the water", sessions 28-29). The closed gate checked on vessels only:
 # the ground robot's rows were not measured with it (README, session 30).
 CHECK_SCALE = {"diff_drive": CheckScale(CLUSTER_GAP_M, FIT_MAX_RADIUS_M, 0.2),
-               VESSEL: CheckScale(0.6, 5.0, 1.0, "polyline", closed=True)}
+               VESSEL: CheckScale(0.6, 5.0, 1.0, "polyline", closed=True, match_chains=True)}
 
 
 def check_scale(kind: str) -> CheckScale:

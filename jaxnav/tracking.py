@@ -10,7 +10,10 @@ module estimates from the returns of successive decisions, as the vehicle would:
   centre moves with it, whichever arc of it is seen), or its centroid where no circle fits;
 - ``cluster_faces``: each cluster as at most two straight faces (a box or a triangle);
 - ``track_step``: one decision of a gated nearest-neighbour tracker whose tracks are the
-  constant-velocity least-squares (expanding-memory) filter of those centres.
+  constant-velocity least-squares (expanding-memory) filter of those centres;
+- ``chain_displacement``: a track's displacement measured on its returns instead (ICP of
+  this decision's returns against the last one's surfaces), which a centre sliding as the
+  part in view changes does not fool (``track_step(..., match_chains=True)``, vessels).
 
 Written once over an array namespace, like the rest of the autonomy tier: the simulator
 runs it under ``jax.numpy`` (jit and vmap friendly: fixed shapes, masks), the vehicle
@@ -183,20 +186,116 @@ def cluster_faces(points, valid, cluster, xp=None):
 # ------------------------------------------------------------------ tracks
 
 class Tracks(NamedTuple):
-    """Per track slot (K,): a constant-velocity track of one cluster's centre in ENU. A
-    NamedTuple is a JAX pytree without importing JAX."""
+    """Per track slot (K,): a constant-velocity track of one cluster's centre in ENU, and
+    the last decision's returns with their tracks (P of them), which ``track_step`` matches
+    the next decision's against (``chain_displacement``). A NamedTuple is a JAX pytree
+    without importing JAX."""
 
     position: object  # (K, 2) m, at the last decision
     velocity: object  # (K, 2) m/s
     count: object  # (K,) int32 measurements taken (0: a free slot)
     missed: object  # (K,) int32 decisions since the last
+    last_points: object  # (P, 2) m: the last decision's returns
+    last_valid: object  # (P,) bool
+    last_track: object  # (P,) int32: each one's track slot (K: none)
 
 
-def empty_tracks(slots: int, xp, dtype=None) -> Tracks:
-    """``slots`` free track slots of float ``dtype`` (default float32)."""
+def empty_tracks(slots: int, xp, dtype=None, beams: int | None = None) -> Tracks:
+    """``slots`` free track slots of float ``dtype`` (default float32), with room for a
+    scan of ``beams`` returns (default ``slots``; under JAX the scan's B, under NumPy any)."""
     dtype = dtype or xp.float32
+    beams = slots if beams is None else int(beams)
     return Tracks(xp.zeros((slots, 2), dtype), xp.zeros((slots, 2), dtype), xp.zeros(slots, xp.int32),
-                  xp.zeros(slots, xp.int32))
+                  xp.zeros(slots, xp.int32), xp.zeros((beams, 2), dtype), xp.zeros(beams, bool),
+                  xp.full(beams, slots, xp.int32))
+
+
+OBSERVABLE_SHARE = 0.1  # a direction is measured where this share of the matches' normals lie along it
+
+
+def _shift(values, step: int, fill, xp):
+    """``values`` (P, ...) moved ``step`` places along the first axis (+1: element j holds
+    j-1's), ``fill`` at the end left open."""
+    pad = xp.full((abs(step),) + values.shape[1:], fill, values.dtype)
+    return xp.concatenate([pad, values[:-step]]) if step > 0 else xp.concatenate([values[-step:], pad])
+
+
+def chain_displacement(previous_points, previous_valid, previous_track, points, valid, track, predicted, fallback,
+                       gate: float, xp=None, iterations: int = 2):
+    """Each track's displacement since the last decision (K, 2) m, measured on its returns:
+    translation-only ICP of this decision's returns against the last decision's chain of
+    the same track, each return matched to the nearest one there and its residual taken
+    along that one's normal (its neighbours' chord; a lone return: point to point). The
+    match may lie on another track's returns (a cluster that split or joined since).
+
+    A cluster's centre moves as the part of it in view changes (a static box passed by
+    slides its centroid along its face); a surface does not. Where the matched surfaces
+    leave a direction unmeasured (one straight face: along it) that component is the
+    ``fallback`` displacement's (K, 2): the centres' (what the tracker measured before).
+
+    previous_points (P, 2), previous_valid (P,), previous_track (P,) int (K: none): the
+    last decision's returns; points (B, 2), valid (B,), track (B,) int (K: none, or a track
+    new at this decision): this one's; predicted (K, 2): the displacement the tracks
+    predict (the starting guess); gate (m): a match farther than this (after the shift) is
+    another surface, newly in view, and does not count. iterations: ICP passes."""
+    xp = xp or namespace(points, previous_points)
+    slots = predicted.shape[0]
+    own = xp.minimum(track, slots - 1)
+    dtype = points.dtype
+    q = previous_points.astype(dtype)
+    same_next = previous_valid[1:] & previous_valid[:-1] & (previous_track[1:] == previous_track[:-1])
+    has_next = xp.concatenate([same_next, xp.zeros(1, bool)])
+    has_prior = xp.concatenate([xp.zeros(1, bool), same_next])
+    after = xp.where(has_next[:, None], _shift(q, -1, 0.0, xp), q)
+    before = xp.where(has_prior[:, None], _shift(q, 1, 0.0, xp), q)
+    tangent = after - before
+    length = _norm(tangent, xp)
+    on_chain = length > 1e-9
+    normal = xp.stack([-tangent[:, 1], tangent[:, 0]], -1) / xp.maximum(length, 1e-9)[:, None]
+    usable = valid & (track < slots)
+    if not is_traced(xp):  # the vehicle: only the returns there are (a real scan has ~1,000 beams)
+        rows, columns = xp.flatnonzero(usable), xp.flatnonzero(previous_valid)
+        if rows.size == 0 or columns.size == 0:
+            return fallback
+        points, own, usable = points[rows], own[rows], usable[rows]
+        q, normal, on_chain, previous_valid = q[columns], normal[columns], on_chain[columns], previous_valid[columns]
+    candidates = usable[:, None] & previous_valid[None, :]
+    displacement = predicted
+    for _ in range(iterations):
+        # Each return against the whole last scan moved by its own track's displacement.
+        back = points - displacement[own]
+        gaps = xp.sum((back[:, None, :] - q[None, :, :]) ** 2, -1)
+        gaps = xp.where(candidates, gaps, xp.inf)
+        nearest = xp.argmin(gaps, axis=1)
+        matched = usable & (xp.min(gaps, axis=1) <= gate * gate)
+        residual = back - q[nearest]
+        n = normal[nearest]
+        line = on_chain[nearest]
+        # Point to line: n n^T and n (n . r); point to point: I and r.
+        nn = xp.where(line[:, None], xp.stack([n[:, 0] * n[:, 0], n[:, 0] * n[:, 1], n[:, 1] * n[:, 1]], -1),
+                      xp.asarray([1.0, 0.0, 1.0], dtype))
+        along = xp.sum(n * residual, -1)
+        nr = xp.where(line[:, None], n * along[:, None], residual)
+        weight = matched.astype(dtype)
+        ids = xp.where(matched, own, slots)
+        a = _segment_sum(nn * weight[:, None], ids, slots, xp)
+        b = _segment_sum(nr * weight[:, None], ids, slots, xp)
+        matches = _segment_sum(weight, ids, slots, xp)
+        # The 2x2 symmetric system by its eigenvectors: only the directions it measures.
+        half_trace, diff = 0.5 * (a[:, 0] + a[:, 2]), 0.5 * (a[:, 0] - a[:, 2])
+        root = xp.sqrt(diff * diff + a[:, 1] * a[:, 1])
+        big, small = half_trace + root, half_trace - root
+        angle = 0.5 * xp.arctan2(2.0 * a[:, 1], a[:, 0] - a[:, 2])
+        e1 = xp.stack([xp.cos(angle), xp.sin(angle)], -1)
+        e2 = xp.stack([-e1[:, 1], e1[:, 0]], -1)
+        floor = OBSERVABLE_SHARE * matches
+        seen1 = (big > floor) & (matches > 0)
+        seen2 = (small > floor) & (matches > 0)
+        step1 = xp.where(seen1, xp.sum(e1 * b, -1) / xp.maximum(big, 1e-9), 0.0)
+        step2 = xp.where(seen2, xp.sum(e2 * b, -1) / xp.maximum(small, 1e-9), 0.0)
+        displacement = displacement + step1[:, None] * e1 + step2[:, None] * e2
+    unmeasured = lambda e, seen: xp.where(seen, 0.0, xp.sum(e * (fallback - displacement), -1))[:, None] * e  # noqa: E731
+    return displacement + unmeasured(e1, seen1) + unmeasured(e2, seen2)
 
 
 def filter_gains(count, max_count: int, xp, dtype=None):
@@ -211,7 +310,7 @@ def filter_gains(count, max_count: int, xp, dtype=None):
 
 def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float, max_count: int,
                max_residual: float | None = None, xp=None, gap: float = CLUSTER_GAP_M,
-               max_radius: float = FIT_MAX_RADIUS_M):
+               max_radius: float = FIT_MAX_RADIUS_M, match_chains: bool = False):
     """One decision of the tracker over this decision's returns (B, 2) and their validity (B,).
 
     Every track is predicted ``period_s`` ahead; each cluster's centre (``cluster_circles``)
@@ -219,7 +318,10 @@ def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float,
     cluster per track (the nearest keeps it); matched tracks are corrected with
     ``filter_gains`` and their speed capped at ``max_speed`` (m/s); each unmatched cluster
     starts a track in the first free slot; tracks unseen for more than ``TRACK_COAST``
-    decisions are dropped. gap, max_radius: ``cluster_circles``'.
+    decisions are dropped. gap, max_radius: ``cluster_circles``'. match_chains: a matched
+    track's velocity is the running mean (over up to ``max_count`` - 1 decisions) of its
+    displacements measured on its returns (``chain_displacement``, matches within ``gap``)
+    instead of the filter's update from its centre.
 
     -> (new tracks, each return's velocity (B, 2) m/s: its cluster's track's, 0 until that
     track has two measurements; and per cluster, ``(cluster id (B,), velocity (B, 2), centre
@@ -244,7 +346,17 @@ def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float,
     residual = _set(xp.zeros((slots, 2), dtype), track_of, centre - predicted[xp.minimum(track_of, slots - 1)], xp)
     hit = _set(xp.zeros(slots, bool), track_of, True, xp)
     position = xp.where(hit[:, None], predicted + alpha[:, None] * residual, predicted)
-    velocity = xp.where(hit[:, None], tracks.velocity + (beta / period_s)[:, None] * residual, tracks.velocity)
+    if match_chains:
+        track_of_return = xp.where(matched[cluster], track_of[cluster], slots)
+        moved = chain_displacement(tracks.last_points, tracks.last_valid, tracks.last_track, points, valid,
+                                   track_of_return, period_s * tracks.velocity, period_s * tracks.velocity + residual,
+                                   gap, xp)
+        # The mean of the k - 1 displacements of k measurements (the first sets it, gain 1).
+        gain = 1.0 / xp.maximum(xp.minimum(tracks.count, max_count - 1), 1).astype(dtype)
+        velocity = xp.where(hit[:, None], tracks.velocity + gain[:, None] * (moved / period_s - tracks.velocity),
+                            tracks.velocity)
+    else:
+        velocity = xp.where(hit[:, None], tracks.velocity + (beta / period_s)[:, None] * residual, tracks.velocity)
     speed = xp.linalg.norm(velocity, axis=-1, keepdims=True)
     velocity = velocity * xp.minimum(1.0, max_speed / xp.maximum(speed, 1e-9))
     count = xp.where(hit, tracks.count + 1, tracks.count)
@@ -265,5 +377,7 @@ def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float,
     track_of = xp.where(matched, track_of, new_slot)
     own = xp.minimum(track_of, slots - 1)
     cluster_velocity = xp.where(((track_of < slots) & (count[own] >= 2))[:, None], velocity[own], 0.0)
-    return (Tracks(position, velocity.astype(dtype), count, missed), cluster_velocity[cluster],
+    returns_track = xp.where(valid, track_of[cluster], slots).astype(xp.int32)
+    return (Tracks(position, velocity.astype(dtype), count, missed, points, valid, returns_track),
+            cluster_velocity[cluster],
             (cluster, cluster_velocity, centre, radius, fitted & present))

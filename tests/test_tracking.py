@@ -332,3 +332,69 @@ def test_the_vehicle_tracks_with_numpy_alone():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "0.2"
+
+
+def box_scans(positions, centres, half=0.75, yaw=0.3):
+    """The returns (points (BEAMS, 2), valid) of a box seen from each of ``positions``
+    (heading 0), the box's centre at each decision ``centres``."""
+    scans = []
+    for position, centre in zip(positions, centres):
+        ranges, _ = cast_box(np.asarray(centre, float) - np.asarray(position, float), half, yaw)
+        scans.append(points_of(ranges, position))
+    return scans
+
+
+def track_boxes(scans, match_chains, xp=np, dtype=np.float64, period=0.5):
+    """The one track's velocity at the last decision, at the vessels' cluster gap."""
+    tracks = T.empty_tracks(8, xp, dtype, beams=BEAMS)
+    for points, valid in scans:
+        tracks, _, _ = T.track_step(tracks, xp.asarray(points, dtype), xp.asarray(valid), period, 3.0, 12, xp=xp,
+                                    gap=0.6, max_radius=5.0, match_chains=match_chains)
+    live = np.flatnonzero(np.asarray(tracks.count) > 0)
+    assert len(live) == 1
+    return np.asarray(tracks.velocity)[live[0]]
+
+
+def test_a_static_box_passed_by_reads_still_on_its_returns_not_on_its_centre():
+    """The hull passes a box at 1.5 m/s: the part in view changes, so the cluster's centre
+    slides (the centre tracker reads it moving), while its faces stay where they are."""
+    positions = [(0.75 * t, 0.0) for t in range(4)]
+    scans = box_scans(positions, [(5.0, 2.5)] * 4, half=1.5, yaw=0.0)
+    assert np.linalg.norm(track_boxes(scans, match_chains=False)) > 0.1
+    assert np.linalg.norm(track_boxes(scans, match_chains=True)) < 0.02
+
+
+@pytest.mark.parametrize("velocity", [(-0.5, 0.0), (-0.35, 0.35), (0.0, 0.5)])
+def test_a_moving_box_seen_at_a_corner_reads_its_velocity(velocity):
+    """Head-on, oblique and crossing: seen on two faces, both components are measured."""
+    period = 0.5
+    centres = [np.array([6.0, 0.5]) + t * period * np.asarray(velocity) for t in range(5)]
+    scans = box_scans([(0.0, 0.0)] * 5, centres, yaw=math.radians(40.0))
+    np.testing.assert_allclose(track_boxes(scans, match_chains=True, period=period), velocity, atol=0.02)
+
+
+def test_chain_displacement_falls_back_to_the_centre_along_a_single_face():
+    """A face seen square on moving along itself: its returns cannot tell, so that
+    component is the centre's; across it, the returns' own."""
+    period = 0.5
+    velocity = np.array([-0.2, 0.3])  # toward the hull and along the face
+    centres = [np.array([5.0, 0.0]) + t * period * velocity for t in range(2)]
+    (p0, v0), (p1, v1) = box_scans([(0.0, 0.0)] * 2, centres, half=0.5, yaw=0.0)
+    track0, track1 = np.where(v0, 0, 8), np.where(v1, 0, 8)
+    fallback = np.array([[0.05, 0.7]] + [[0.0, 0.0]] * 7)  # a made-up centre displacement
+    moved = T.chain_displacement(p0, v0, track0, p1, v1, track1, np.zeros((8, 2)), fallback, 0.3, np)
+    np.testing.assert_allclose(moved[0], [period * velocity[0], 0.7], atol=1e-9)
+
+
+def test_chain_velocities_numpy_and_jit_jax_alike():
+    period = 0.5
+    centres = [np.array([6.0, 0.5]) + t * period * np.array([-0.35, 0.35]) for t in range(4)]
+    scans = box_scans([(0.0, 0.0)] * 4, centres, yaw=math.radians(40.0))
+    want = track_boxes(scans, True)
+    step = jax.jit(lambda tr, p, v: T.track_step(tr, p, v, period, 3.0, 12, gap=0.6, max_radius=5.0,
+                                                 match_chains=True))
+    tracks = T.empty_tracks(8, jnp, jnp.float32, beams=BEAMS)
+    for points, valid in scans:
+        tracks, _, _ = step(tracks, jnp.asarray(points, jnp.float32), jnp.asarray(valid))
+    live = np.flatnonzero(np.asarray(tracks.count) > 0)
+    np.testing.assert_allclose(np.asarray(tracks.velocity)[live[0]], want, atol=2e-3)

@@ -253,7 +253,7 @@ class Autonomy:
         if not (_finite(self.track_max_speed) and float(self.track_max_speed) > 0.0):
             raise ValueError(f"track_max_speed_mps must be a finite number > 0, got {track_max_speed_mps!r}")
         self.track_max_speed = float(self.track_max_speed)
-        self.tracks = empty_tracks(int(track_obstacles), np, np.float64) if track_obstacles else None
+        self.tracks = empty_tracks(int(track_obstacles), np, np.float64, beams=1) if track_obstacles else None
         self.last_track_time = None
         self.fresh_raw_scan = None  # this call's accepted raw scan (m, inf: no return), for the tracker
         points = np.asarray(mission, np.float64)
@@ -503,7 +503,8 @@ class Autonomy:
                                       self.params.lidar.max_range, np)
         # The first tick only starts tracks; its period is never used (no track to predict).
         period = self.agent_period_s if self.last_track_time is None else max(t - self.last_track_time, 1e-3)
-        scale = (self.check_scale.cluster_gap_m, self.check_scale.fit_max_radius_m) if self.check else ()
+        scale = (self.check_scale.cluster_gap_m, self.check_scale.fit_max_radius_m,
+                 self.check_scale.match_chains) if self.check else ()
         self.tracks, velocity, clusters = track_step(self.tracks, points, valid, period, self.track_max_speed,
                                                      TRACK_MEMORY, CHECK_FIT_RESIDUAL_M if self.check else None, np,
                                                      *scale)
