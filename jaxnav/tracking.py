@@ -221,7 +221,7 @@ def _shift(values, step: int, fill, xp):
 
 
 def chain_displacement(previous_points, previous_valid, previous_track, points, valid, track, predicted, fallback,
-                       gate: float, xp=None, iterations: int = 2):
+                       gate: float, xp=None, iterations: int = 2, trust_fallback=None):
     """Each track's displacement since the last decision (K, 2) m, measured on its returns:
     translation-only ICP of this decision's returns against the last decision's chain of
     the same track, each return matched to the nearest one there and its residual taken
@@ -231,7 +231,10 @@ def chain_displacement(previous_points, previous_valid, previous_track, points, 
     A cluster's centre moves as the part of it in view changes (a static box passed by
     slides its centroid along its face); a surface does not. Where the matched surfaces
     leave a direction unmeasured (one straight face: along it) that component is the
-    ``fallback`` displacement's (K, 2): the centres' (what the tracker measured before).
+    ``fallback`` displacement's (K, 2), the centres' (what the tracker measured before),
+    for the tracks ``trust_fallback`` (K,) bool (None: all) names, and none for the others
+    (a face's centroid slides along it as its part in view changes: a static wall passed
+    by reads static so); a track with no match takes the fallback whole.
 
     previous_points (P, 2), previous_valid (P,), previous_track (P,) int (K: none): the
     last decision's returns; points (B, 2), valid (B,), track (B,) int (K: none, or a track
@@ -256,7 +259,7 @@ def chain_displacement(previous_points, previous_valid, previous_track, points, 
     if not is_traced(xp):  # the vehicle: only the returns there are (a real scan has ~1,000 beams)
         rows, columns = xp.flatnonzero(usable), xp.flatnonzero(previous_valid)
         if rows.size == 0 or columns.size == 0:
-            return fallback
+            return fallback  # no match: the fallback whole
         points, own, usable = points[rows], own[rows], usable[rows]
         q, normal, on_chain, previous_valid = q[columns], normal[columns], on_chain[columns], previous_valid[columns]
     candidates = usable[:, None] & previous_valid[None, :]
@@ -294,7 +297,8 @@ def chain_displacement(previous_points, previous_valid, previous_track, points, 
         step1 = xp.where(seen1, xp.sum(e1 * b, -1) / xp.maximum(big, 1e-9), 0.0)
         step2 = xp.where(seen2, xp.sum(e2 * b, -1) / xp.maximum(small, 1e-9), 0.0)
         displacement = displacement + step1[:, None] * e1 + step2[:, None] * e2
-    unmeasured = lambda e, seen: xp.where(seen, 0.0, xp.sum(e * (fallback - displacement), -1))[:, None] * e  # noqa: E731
+    trusted = xp.ones(slots, bool) if trust_fallback is None else trust_fallback | (matches == 0)
+    unmeasured = lambda e, seen: xp.where(seen | ~trusted, 0.0, xp.sum(e * (fallback - displacement), -1))[:, None] * e  # noqa: E731
     return displacement + unmeasured(e1, seen1) + unmeasured(e2, seen2)
 
 
@@ -348,9 +352,11 @@ def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float,
     position = xp.where(hit[:, None], predicted + alpha[:, None] * residual, predicted)
     if match_chains:
         track_of_return = xp.where(matched[cluster], track_of[cluster], slots)
+        # A fitted circle's centre does not slide as the arc in view changes; a face's centroid does.
+        circle_track = _set(xp.zeros(slots, bool), track_of, fitted & present, xp)
         moved = chain_displacement(tracks.last_points, tracks.last_valid, tracks.last_track, points, valid,
                                    track_of_return, period_s * tracks.velocity, period_s * tracks.velocity + residual,
-                                   gap, xp)
+                                   gap, xp, trust_fallback=circle_track)
         # The mean of the k - 1 displacements of k measurements (the first sets it, gain 1).
         gain = 1.0 / xp.maximum(xp.minimum(tracks.count, max_count - 1), 1).astype(dtype)
         velocity = xp.where(hit[:, None], tracks.velocity + gain[:, None] * (moved / period_s - tracks.velocity),

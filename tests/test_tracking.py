@@ -384,6 +384,14 @@ def test_chain_displacement_falls_back_to_the_centre_along_a_single_face():
     fallback = np.array([[0.05, 0.7]] + [[0.0, 0.0]] * 7)  # a made-up centre displacement
     moved = T.chain_displacement(p0, v0, track0, p1, v1, track1, np.zeros((8, 2)), fallback, 0.3, np)
     np.testing.assert_allclose(moved[0], [period * velocity[0], 0.7], atol=1e-9)
+    # A face's centre is not trusted along it (it slides as the part in view changes): none there.
+    untrusted = T.chain_displacement(p0, v0, track0, p1, v1, track1, np.zeros((8, 2)), fallback, 0.3, np,
+                                     trust_fallback=np.zeros(8, bool))
+    np.testing.assert_allclose(untrusted[0], [period * velocity[0], 0.0], atol=1e-9)
+    # A track with no match at all takes the fallback whole, trusted or not.
+    unmatched = T.chain_displacement(p0, v0, track0, p1 + [30.0, 0.0], v1, track1, np.zeros((8, 2)), fallback, 0.3,
+                                     np, trust_fallback=np.zeros(8, bool))
+    np.testing.assert_allclose(unmatched[0], fallback[0], atol=1e-12)
 
 
 def test_chain_velocities_numpy_and_jit_jax_alike():
