@@ -179,6 +179,37 @@ def test_onboard_tracks_a_drifting_buoy_free_of_gps_noise(leeway):
             Autonomy(None, "bream", [(0.0, 0.0), (5.0, 0.0)], frame="enu", **bad)
 
 
+def test_onboard_check_reads_a_static_box_passed_by_as_still(policy_file):
+    """A BREAM passes a 3 m box at 1 m/s with the check on: its track's velocity, measured
+    on the returns (``CheckScale.match_chains``, vessels), stays under 0.01 m/s. On the
+    cluster's centre, which slides as the part in view changes, the same scale reads it
+    moving faster than 0.1 m/s (the check would plan against a box that is not there)."""
+    from jaxnav import lidar
+    from jaxnav.onboard import Agent, Autonomy
+    from jaxnav.world import pack_world
+
+    params = lidar.LidarParams(max_range=15.0, fov=math.pi)
+    angles = lidar.beam_angles(181, math.pi)
+    x0, x1, y0, y1 = 6.0, 9.0, 3.0, 6.0
+    world = pack_world([], [(x0, y0, x1, y0), (x1, y0, x1, y1), (x1, y1, x0, y1), (x0, y1, x0, y0)], 1, 4,
+                       np.float64)
+    speeds = {}
+    for match_chains in (True, False):
+        auto = Autonomy(Agent(policy_file[0]), "bream", [(0.0, 0.0), (50.0, 0.0)], frame="enu", track_obstacles=8,
+                        check=True)
+        assert auto.check_scale.match_chains
+        auto.check_scale = auto.check_scale._replace(match_chains=match_chains)
+        fastest = 0.0
+        for k in range(41):
+            t = 0.1 * k
+            scan = lidar.scan(world, np.array([t, 0.0]), 0.0, params, 181)
+            out = auto.step(t, t, 0.0, 90.0, 1.0, scan, angles[0], angles[1] - angles[0], ground_velocity=(1.0, 0.0))
+            fastest = max([fastest] + [float(np.linalg.norm(tr["velocity_mps"])) for tr in out["tracks"]
+                                       if tr["velocity_mps"] is not None])
+        speeds[match_chains] = fastest
+    assert speeds[True] < 0.01 < 0.1 < speeds[False], speeds
+
+
 def test_onboard_scan_memory_keeps_a_buoy_the_scan_lost(policy_file):
     """A buoy 5 m ahead (inside BREAM's 7 m gate) in one scan and gone from the next (the
     bow pitched up): with a memory of 2 ticks the agent is still consulted; without, the
