@@ -159,7 +159,9 @@ class CheckConfig(NamedTuple):
     ``lookahead.CheckScale.closed``, vessels on): at a decision with the gate
     closed (and no waypoint kept through the release), the path follower's course checked
     too, the gate opened where it comes within the margin out of the view
-    (``lookahead.check_closed``). The tracker's
+    (``lookahead.check_closed``); match_chains (None: the kind's
+    ``lookahead.CheckScale.match_chains``, vessels on): the tracks' velocities measured on
+    their returns (``tracking.chain_displacement``), not on their centres. The tracker's
     scan is the level, noise-free plane of ``lidar.scan``, its returns placed in the
     dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""
 

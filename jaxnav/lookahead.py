@@ -97,7 +97,9 @@ class CheckScale(NamedTuple):
 # buoys), a 1.0 m margin, clusters as chains of returns. Two faces instead cost the WAM-V's
 # static layouts 7 collisions of 1,000 against the chains' 4 (README, "The check's
 # perceived world on the water", sessions 28-29). The closed gate checked on vessels only:
-# the ground robot's rows were not measured with it (README, session 30).
+# the ground robot's rows were not measured with it (README, session 30). Vessels measure
+# their tracks' velocities on the returns: a face's centre slides as the hull passes it, and
+# the check planned against static boxes read at 0.4 m/s (README, session 31).
 CHECK_SCALE = {"diff_drive": CheckScale(CLUSTER_GAP_M, FIT_MAX_RADIUS_M, 0.2),
                VESSEL: CheckScale(0.6, 5.0, 1.0, "polyline", closed=True, match_chains=True)}
 
