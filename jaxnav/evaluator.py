@@ -160,8 +160,9 @@ class CheckConfig(NamedTuple):
     closed (and no waypoint kept through the release), the path follower's course checked
     too, the gate opened where it comes within the margin out of the view
     (``lookahead.check_closed``); match_chains (None: the kind's
-    ``lookahead.CheckScale.match_chains``, vessels on): the tracks' velocities measured on
-    their returns (``tracking.chain_displacement``), not on their centres. The tracker's
+    ``lookahead.CheckScale.match_chains``, off for every kind): the tracks' velocities
+    measured on their returns (``tracking.chain_displacement``), not on their centres;
+    trust_face_centres: ``tracking.track_step``'s. The tracker's
     scan is the level, noise-free plane of ``lidar.scan``, its returns placed in the
     dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""
 
@@ -182,6 +183,7 @@ class CheckConfig(NamedTuple):
     shape: str = ""
     closed: bool | None = None
     match_chains: bool | None = None
+    trust_face_centres: bool = False
 
 
 VELOCITY_READINGS = LA.VELOCITY_READINGS + ("truth",)
@@ -294,7 +296,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         max_speed = 2.0 * params.vehicle.frontseat.cruise_speed
         tracks, return_velocity, clusters = track_step(tracks, points, valid, period_s, max_speed,
                                                        check.track_memory, check.max_fit_residual_m, jnp, gap,
-                                                       max_radius, match_chains)
+                                                       max_radius, match_chains, check.trust_face_centres)
         obstacles = LA.perceived_world(points, valid, clusters, pose[:2], check.obstacles, jnp, shape)
         if check.world == "true_velocity":  # before the remembered returns, which stand still
             obstacles = _at_true_velocities(obstacles, state.sim.world, true_pose, pose)

@@ -97,11 +97,11 @@ class CheckScale(NamedTuple):
 # buoys), a 1.0 m margin, clusters as chains of returns. Two faces instead cost the WAM-V's
 # static layouts 7 collisions of 1,000 against the chains' 4 (README, "The check's
 # perceived world on the water", sessions 28-29). The closed gate checked on vessels only:
-# the ground robot's rows were not measured with it (README, session 30). Vessels measure
-# their tracks' velocities on the returns: a face's centre slides as the hull passes it, and
-# the check planned against static boxes read at 0.4 m/s (README, session 31).
+# the ground robot's rows were not measured with it (README, session 30). Velocities
+# measured on the returns (match_chains) cut the WAM-V's head-on collisions 122 -> 85 of
+# 1,000 but doubled crossing's, 32 -> 63 of 300 (README, session 31): off until both gain.
 CHECK_SCALE = {"diff_drive": CheckScale(CLUSTER_GAP_M, FIT_MAX_RADIUS_M, 0.2),
-               VESSEL: CheckScale(0.6, 5.0, 1.0, "polyline", closed=True, match_chains=True)}
+               VESSEL: CheckScale(0.6, 5.0, 1.0, "polyline", closed=True)}
 
 
 def check_scale(kind: str) -> CheckScale:

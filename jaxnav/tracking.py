@@ -13,7 +13,8 @@ module estimates from the returns of successive decisions, as the vehicle would:
   constant-velocity least-squares (expanding-memory) filter of those centres;
 - ``chain_displacement``: a track's displacement measured on its returns instead (ICP of
   this decision's returns against the last one's surfaces), which a centre sliding as the
-  part in view changes does not fool (``track_step(..., match_chains=True)``, vessels).
+  part in view changes does not fool (``track_step(..., match_chains=True)``; off by
+  default, README session 31).
 
 Written once over an array namespace, like the rest of the autonomy tier: the simulator
 runs it under ``jax.numpy`` (jit and vmap friendly: fixed shapes, masks), the vehicle
@@ -298,7 +299,9 @@ def chain_displacement(previous_points, previous_valid, previous_track, points, 
         step2 = xp.where(seen2, xp.sum(e2 * b, -1) / xp.maximum(small, 1e-9), 0.0)
         displacement = displacement + step1[:, None] * e1 + step2[:, None] * e2
     trusted = xp.ones(slots, bool) if trust_fallback is None else trust_fallback | (matches == 0)
-    unmeasured = lambda e, seen: xp.where(seen | ~trusted, 0.0, xp.sum(e * (fallback - displacement), -1))[:, None] * e  # noqa: E731
+    def unmeasured(e, seen):
+        return xp.where(seen | ~trusted, 0.0, xp.sum(e * (fallback - displacement), -1))[:, None] * e
+
     return displacement + unmeasured(e1, seen1) + unmeasured(e2, seen2)
 
 
@@ -314,7 +317,7 @@ def filter_gains(count, max_count: int, xp, dtype=None):
 
 def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float, max_count: int,
                max_residual: float | None = None, xp=None, gap: float = CLUSTER_GAP_M,
-               max_radius: float = FIT_MAX_RADIUS_M, match_chains: bool = False):
+               max_radius: float = FIT_MAX_RADIUS_M, match_chains: bool = False, trust_face_centres: bool = False):
     """One decision of the tracker over this decision's returns (B, 2) and their validity (B,).
 
     Every track is predicted ``period_s`` ahead; each cluster's centre (``cluster_circles``)
@@ -325,7 +328,8 @@ def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float,
     decisions are dropped. gap, max_radius: ``cluster_circles``'. match_chains: a matched
     track's velocity is the running mean (over up to ``max_count`` - 1 decisions) of its
     displacements measured on its returns (``chain_displacement``, matches within ``gap``)
-    instead of the filter's update from its centre.
+    instead of the filter's update from its centre; trust_face_centres: a face's centre
+    too fills the direction its returns leave unmeasured (else only a fitted circle's).
 
     -> (new tracks, each return's velocity (B, 2) m/s: its cluster's track's, 0 until that
     track has two measurements; and per cluster, ``(cluster id (B,), velocity (B, 2), centre
@@ -353,7 +357,7 @@ def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float,
     if match_chains:
         track_of_return = xp.where(matched[cluster], track_of[cluster], slots)
         # A fitted circle's centre does not slide as the arc in view changes; a face's centroid does.
-        circle_track = _set(xp.zeros(slots, bool), track_of, fitted & present, xp)
+        circle_track = _set(xp.zeros(slots, bool), track_of, (fitted | trust_face_centres) & present, xp)
         moved = chain_displacement(tracks.last_points, tracks.last_valid, tracks.last_track, points, valid,
                                    track_of_return, period_s * tracks.velocity, period_s * tracks.velocity + residual,
                                    gap, xp, trust_fallback=circle_track)

@@ -181,9 +181,9 @@ def test_onboard_tracks_a_drifting_buoy_free_of_gps_noise(leeway):
 
 def test_onboard_check_reads_a_static_box_passed_by_as_still(policy_file):
     """A BREAM passes a 3 m box at 1 m/s with the check on: its track's velocity, measured
-    on the returns (``CheckScale.match_chains``, vessels), stays under 0.01 m/s. On the
-    cluster's centre, which slides as the part in view changes, the same scale reads it
-    moving faster than 0.1 m/s (the check would plan against a box that is not there)."""
+    on the returns (``CheckScale.match_chains``), stays under 0.01 m/s. On the cluster's
+    centre (the vessels' default), which slides as the part in view changes, the same
+    scale reads it moving faster than 0.1 m/s."""
     from jaxnav import lidar
     from jaxnav.onboard import Agent, Autonomy
     from jaxnav.world import pack_world
@@ -197,7 +197,7 @@ def test_onboard_check_reads_a_static_box_passed_by_as_still(policy_file):
     for match_chains in (True, False):
         auto = Autonomy(Agent(policy_file[0]), "bream", [(0.0, 0.0), (50.0, 0.0)], frame="enu", track_obstacles=8,
                         check=True)
-        assert auto.check_scale.match_chains
+        assert not auto.check_scale.match_chains  # the default (README, session 31)
         auto.check_scale = auto.check_scale._replace(match_chains=match_chains)
         fastest = 0.0
         for k in range(41):
