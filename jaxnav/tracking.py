@@ -224,10 +224,11 @@ def _shift(values, step: int, fill, xp):
 def chain_displacement(previous_points, previous_valid, previous_track, points, valid, track, predicted, fallback,
                        gate: float, xp=None, iterations: int = 2, trust_fallback=None):
     """Each track's displacement since the last decision (K, 2) m, measured on its returns:
-    translation-only ICP of this decision's returns against the last decision's chain of
-    the same track, each return matched to the nearest one there and its residual taken
-    along that one's normal (its neighbours' chord; a lone return: point to point). The
-    match may lie on another track's returns (a cluster that split or joined since).
+    translation-only ICP of this decision's returns against the last decision's, each
+    return (moved back by its own track's displacement) matched to the nearest one there
+    and its residual taken along that one's normal (the chord through its neighbours on
+    the same track; a lone return: point to point). The match may lie on another track's
+    returns (a cluster that split or joined since).
 
     A cluster's centre moves as the part of it in view changes (a static box passed by
     slides its centroid along its face); a surface does not. Where the matched surfaces
@@ -299,6 +300,7 @@ def chain_displacement(previous_points, previous_valid, previous_track, points, 
         step2 = xp.where(seen2, xp.sum(e2 * b, -1) / xp.maximum(small, 1e-9), 0.0)
         displacement = displacement + step1[:, None] * e1 + step2[:, None] * e2
     trusted = xp.ones(slots, bool) if trust_fallback is None else trust_fallback | (matches == 0)
+
     def unmeasured(e, seen):
         return xp.where(seen | ~trusted, 0.0, xp.sum(e * (fallback - displacement), -1))[:, None] * e
 
