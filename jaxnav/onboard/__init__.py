@@ -504,7 +504,7 @@ class Autonomy:
         # The first tick only starts tracks; its period is never used (no track to predict).
         period = self.agent_period_s if self.last_track_time is None else max(t - self.last_track_time, 1e-3)
         scale = (self.check_scale.cluster_gap_m, self.check_scale.fit_max_radius_m,
-                 self.check_scale.match_chains) if self.check else ()
+                 self.check_scale.match_chains, self.check_scale.trust_face_centres) if self.check else ()
         self.tracks, velocity, clusters = track_step(self.tracks, points, valid, period, self.track_max_speed,
                                                      TRACK_MEMORY, CHECK_FIT_RESIDUAL_M if self.check else None, np,
                                                      *scale)
