@@ -196,9 +196,8 @@ def test_onboard_check_reads_a_static_box_passed_by_as_still(policy_file):
     speeds = {}
     for match_chains in (True, False):
         auto = Autonomy(Agent(policy_file[0]), "bream", [(0.0, 0.0), (50.0, 0.0)], frame="enu", track_obstacles=8,
-                        check=True)
-        assert not auto.check_scale.match_chains  # the default (README, session 31)
-        auto.check_scale = auto.check_scale._replace(match_chains=match_chains)
+                        check=True, check_match_chains=match_chains)
+        assert auto.check_scale.match_chains == match_chains
         fastest = 0.0
         for k in range(41):
             t = 0.1 * k
@@ -208,6 +207,8 @@ def test_onboard_check_reads_a_static_box_passed_by_as_still(policy_file):
                                        if tr["velocity_mps"] is not None])
         speeds[match_chains] = fastest
     assert speeds[True] < 0.01 < 0.1 < speeds[False], speeds
+    with pytest.raises(ValueError, match="go with check=True"):
+        Autonomy(Agent(policy_file[0]), "bream", [(0.0, 0.0), (50.0, 0.0)], frame="enu", check_match_chains=True)
 
 
 def test_onboard_scan_memory_keeps_a_buoy_the_scan_lost(policy_file):
@@ -248,6 +249,8 @@ def test_onboard_cli(policy_file, tmp_path):
     out = run("--policy", policy_file[0], "--replay", str(log))
     assert out.returncode == 2 and "fix_time_constant_s must be a finite number >= 0" in out.stderr
     assert "Traceback" not in out.stderr
+    out = run("--policy", policy_file[0], "--selftest", "--check-match-chains")
+    assert out.returncode == 2 and "--check-match-chains goes with --check" in out.stderr
     out = run("--policy", str(tmp_path / "missing.npz"), "--selftest")
     assert out.returncode == 2 and "no such policy file" in out.stderr and "Traceback" not in out.stderr
     malformed = os.path.join(ROOT, "tests", "data", "malformed_sensors.json")

@@ -165,7 +165,10 @@ class Autonomy:
     its velocity from ``ground_velocity`` (``evaluator.CheckConfig.velocity``: "ground",
     "sway" or "drift"); check_closed: at ticks with the gate closed, the path follower's
     course checked too (``evaluator.CheckConfig.closed``; None: the kind's
-    ``lookahead.CheckScale.closed``, vessels on).
+    ``lookahead.CheckScale.closed``, vessels on); check_match_chains and
+    check_trust_face_centres: the check's tracker measures its velocities on the returns,
+    with a face's centre trusted along the face (``tracking.track_step``'s match_chains and
+    trust_face_centres; None: the kind's ``lookahead.CheckScale``'s).
     """
 
     def __init__(self, agent: Agent | None, vehicle: str, mission, loop: bool = False, laps: int = 1,
@@ -175,7 +178,8 @@ class Autonomy:
                  fused: bool = True, track_obstacles: int = 0, track_max_speed_mps: float | None = None,
                  fix_time_constant_s: float | None = None, check: bool = False, check_margin_m: float | None = None,
                  check_memory: int | None = None, check_velocity: str = "drift",
-                 check_closed: bool | None = None):
+                 check_closed: bool | None = None, check_match_chains: bool | None = None,
+                 check_trust_face_centres: bool | None = None):
         self.preset = get_preset(vehicle)
         self.fused = bool(fused)
         self.agent = agent
@@ -224,6 +228,9 @@ class Autonomy:
             if agent is None:
                 raise ValueError("check=True checks the agent's choices: it needs an agent")
             self.check_scale = LA.check_scale(self.preset.kind)
+            chosen = {k: bool(v) for k, v in (("match_chains", check_match_chains),
+                                              ("trust_face_centres", check_trust_face_centres)) if v is not None}
+            self.check_scale = self.check_scale._replace(**chosen)
             if check_margin_m is None:
                 check_margin_m = self.check_scale.margin_m
             if not (_finite(check_margin_m) and float(check_margin_m) >= 0.0):
@@ -232,6 +239,8 @@ class Autonomy:
             self.check_params = LA.LookaheadParams(margin_m=float(check_margin_m))
             self.check_period_steps = max(1, int(round(self.agent_period_s / self.dt)))
             self.check_horizon = LA.default_horizon(self.preset.kind, self.check_period_steps, self.dt)
+        elif check_match_chains is not None or check_trust_face_centres is not None:
+            raise ValueError("check_match_chains and check_trust_face_centres go with check=True")
         if check_memory is None:
             check_memory = LA.MEMORY_TICKS if self.check else 0
         if int(check_memory) < 0 or (int(check_memory) and not self.check):

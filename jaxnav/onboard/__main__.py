@@ -133,16 +133,20 @@ def _track_errors(tracks, world, auto: Autonomy, geodetic: bool):
     return errors
 
 
-def check_options(check_memory: int | None, check_velocity: str | None, check_closed: bool | None = None) -> dict:
+def check_options(check_memory: int | None = None, check_velocity: str | None = None,
+                  check_closed: bool | None = None, check_match_chains: bool | None = None,
+                  check_trust_face_centres: bool | None = None) -> dict:
     """``Autonomy``'s check keywords the command line gave (None: the defaults)."""
-    return {k: v for k, v in (("check_memory", check_memory), ("check_velocity", check_velocity),
-                              ("check_closed", check_closed)) if v is not None}
+    given = {"check_memory": check_memory, "check_velocity": check_velocity, "check_closed": check_closed,
+             "check_match_chains": check_match_chains, "check_trust_face_centres": check_trust_face_centres}
+    return {k: v for k, v in given.items() if v is not None}
 
 
 def selftest(agent, scenario_spec: str | None, vehicle: str | None, track_obstacles: int = 0,
              lidar_beams: int | None = None, check: bool = False, check_memory: int | None = None,
-             check_velocity: str | None = None, check_closed: bool | None = None) -> dict:
-    """Closed loop in NumPy: simulated vehicle + LiDAR -> Autonomy (geodetic) -> commands."""
+             check_velocity: str | None = None, check_closed: bool | None = None, **check_kw) -> dict:
+    """Closed loop in NumPy: simulated vehicle + LiDAR -> Autonomy (geodetic) -> commands.
+    check_kw: ``check_options``'s other keywords (check_match_chains...)."""
     default = "builtin:agv_square_clear" if vehicle in (None, "agv") else "builtin:asv_course_clear"
     scenario = load_scenario(scenario_spec or default)
     vehicle = vehicle or scenario.vehicle
@@ -157,7 +161,7 @@ def selftest(agent, scenario_spec: str | None, vehicle: str | None, track_obstac
     def fly(mission, tracking=False):
         auto = Autonomy(agent, vehicle, np.stack([lat, lon], 1), origin=origin, lidar_height_m=sensors.lidar_height_m,
                         track_obstacles=track_obstacles if tracking else 0, check=check,
-                        **check_options(check_memory, check_velocity, check_closed))
+                        **check_options(check_memory, check_velocity, check_closed, **check_kw))
         result = simulate(auto, mission, waves=waves, raw_beams=lidar_beams)
         summary = {"completed": result["completed"], "collided": result["collided"], "steps": result["steps"],
                    "sim_time_s": round(result["steps"] * auto.dt, 1)}
@@ -200,7 +204,7 @@ def crossing_encounter(scenario, vehicle: str):
 
 
 def replay(agent, path: str, track_obstacles: int = 0, check: bool = False, check_memory: int | None = None,
-           check_velocity: str | None = None, check_closed: bool | None = None):
+           check_velocity: str | None = None, check_closed: bool | None = None, **check_kw):
     with open(path) as f:
         lines = [line for line in f if line.strip()]
     if not lines:
@@ -210,7 +214,7 @@ def replay(agent, path: str, track_obstacles: int = 0, check: bool = False, chec
         auto = Autonomy(agent, header.get("vehicle", "wamv"), header["mission"], loop=header.get("loop", False),
                         laps=header.get("laps", 1), lidar_height_m=header.get("lidar_height_m"),
                         track_obstacles=track_obstacles, fix_time_constant_s=header.get("fix_time_constant_s"),
-                        check=check, **check_options(check_memory, check_velocity, check_closed))
+                        check=check, **check_options(check_memory, check_velocity, check_closed, **check_kw))
     except (json.JSONDecodeError, KeyError, TypeError) as err:
         raise ValueError(f"{path}:1: bad header ({err}); expected {{\"vehicle\", \"mission\": [[lat, lon], ...]}}")
     for number, line in enumerate(lines[1:], start=2):
@@ -245,6 +249,12 @@ def main(argv=None) -> int:
                         help="--check: only at ticks with the gate open (Autonomy(check_closed=False); default on "
                              "vessels: at ticks with it closed too, the gate opened where the path follower's course "
                              "comes within the margin)")
+    parser.add_argument("--check-match-chains", action=argparse.BooleanOptionalAction, default=None,
+                        help="--check: the check's tracker measures velocities on the returns "
+                             "(Autonomy(check_match_chains); default: the vehicle kind's)")
+    parser.add_argument("--check-trust-face-centres", action=argparse.BooleanOptionalAction, default=None,
+                        help="--check --check-match-chains: a face's centre gives its velocity along the face "
+                             "(Autonomy(check_trust_face_centres); default: the vehicle kind's)")
     parser.add_argument("--lidar-beams", type=int, default=None, metavar="N",
                         help="--selftest: the simulated LiDAR's beams over its field of view (default: the agent's "
                              "24 at its sectors' centres; tracking wants a real LiDAR's ~1 degree)")
@@ -253,15 +263,20 @@ def main(argv=None) -> int:
     try:
         if args.check_open_only and not args.check:
             raise ValueError("--check-open-only goes with --check")
+        for flag in ("match_chains", "trust_face_centres"):
+            if getattr(args, "check_" + flag) is not None and not args.check:
+                raise ValueError(f"--check-{flag.replace('_', '-')} goes with --check")
+        tracker = {"check_match_chains": args.check_match_chains,
+                   "check_trust_face_centres": args.check_trust_face_centres}
         agent = None if args.policy == "none" else Agent(args.policy)
         if args.selftest:
             if args.lidar_beams is not None and args.lidar_beams < 1:
                 raise ValueError(f"--lidar-beams must be >= 1, got {args.lidar_beams}")
             print(json.dumps(selftest(agent, args.scenario, args.vehicle, args.track_obstacles, args.lidar_beams,
-                                      args.check, args.check_memory, args.check_velocity, closed)))
+                                      args.check, args.check_memory, args.check_velocity, closed, **tracker)))
         elif args.replay:
             replay(agent, args.replay, args.track_obstacles, args.check, args.check_memory, args.check_velocity,
-                   closed)
+                   closed, **tracker)
         else:
             raise ValueError("give --replay LOG.jsonl or --selftest")
     except (PolicyError, ScenarioError, ValueError, OSError) as err:
