@@ -162,7 +162,8 @@ class CheckConfig(NamedTuple):
     (``lookahead.check_closed``); match_chains (None: the kind's
     ``lookahead.CheckScale.match_chains``, off for every kind): the tracks' velocities
     measured on their returns (``tracking.chain_displacement``), not on their centres;
-    trust_face_centres (None: the kind's, off for every kind): ``tracking.track_step``'s.
+    trust_face_centres, measure_births (None: the kind's, off for every kind):
+    ``tracking.track_step``'s.
     The tracker's
     scan is the level, noise-free plane of ``lidar.scan``, its returns placed in the
     dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""
@@ -185,6 +186,7 @@ class CheckConfig(NamedTuple):
     closed: bool | None = None
     match_chains: bool | None = None
     trust_face_centres: bool | None = None
+    measure_births: bool | None = None
 
 
 VELOCITY_READINGS = LA.VELOCITY_READINGS + ("truth",)
@@ -280,6 +282,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     match_chains = scale.match_chains if check.match_chains is None else bool(check.match_chains)
     trust_face_centres = (scale.trust_face_centres if check.trust_face_centres is None
                           else bool(check.trust_face_centres))
+    measure_births = scale.measure_births if check.measure_births is None else bool(check.measure_births)
     check_params = LA.LookaheadParams(margin_m=margin, obstacles=check.obstacles,
                                       defer_when_tight=float(check.defer_when_tight))
 
@@ -299,7 +302,8 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         max_speed = 2.0 * params.vehicle.frontseat.cruise_speed
         tracks, return_velocity, clusters = track_step(tracks, points, valid, period_s, max_speed,
                                                        check.track_memory, check.max_fit_residual_m, jnp, gap,
-                                                       max_radius, match_chains, trust_face_centres)
+                                                       max_radius, match_chains, trust_face_centres,
+                                                       measure_births)
         obstacles = LA.perceived_world(points, valid, clusters, pose[:2], check.obstacles, jnp, shape)
         if check.world == "true_velocity":  # before the remembered returns, which stand still
             obstacles = _at_true_velocities(obstacles, state.sim.world, true_pose, pose)

@@ -83,8 +83,8 @@ class CheckScale(NamedTuple):
     (``tracking.track_step``'s gap and max_radius, m), the clearance a plan keeps (m), how
     a cluster with no circle is drawn (``perceived_world``'s shape), whether ticks with
     the gate closed are checked too (``check_closed``) and whether the tracks' velocities
-    are measured on their returns (``tracking.track_step``'s match_chains and
-    trust_face_centres)."""
+    are measured on their returns (``tracking.track_step``'s match_chains,
+    trust_face_centres and measure_births)."""
 
     cluster_gap_m: float
     fit_max_radius_m: float
@@ -93,6 +93,7 @@ class CheckScale(NamedTuple):
     closed: bool = False
     match_chains: bool = False
     trust_face_centres: bool = False
+    measure_births: bool = False
 
 
 # Vessels: returns up to 0.6 m apart one cluster (a face 15 m off), circles to 5 m (their

@@ -212,6 +212,7 @@ def empty_tracks(slots: int, xp, dtype=None, beams: int | None = None) -> Tracks
 
 
 OBSERVABLE_SHARE = 0.1  # a direction is measured where this share of the matches' normals lie along it
+BIRTH_MATCHES = 2  # a new track's returns matched to the last scan's for its displacement to count
 
 
 def _shift(values, step: int, fill, xp):
@@ -222,7 +223,7 @@ def _shift(values, step: int, fill, xp):
 
 
 def chain_displacement(previous_points, previous_valid, previous_track, points, valid, track, predicted, fallback,
-                       gate: float, xp=None, iterations: int = 2, trust_fallback=None):
+                       gate: float, xp=None, iterations: int = 2, trust_fallback=None, with_matches: bool = False):
     """Each track's displacement since the last decision (K, 2) m, measured on its returns:
     translation-only ICP of this decision's returns against the last decision's, each
     return (moved back by its own track's displacement) matched to the nearest one there
@@ -242,7 +243,8 @@ def chain_displacement(previous_points, previous_valid, previous_track, points, 
     last decision's returns; points (B, 2), valid (B,), track (B,) int (K: none, or a track
     new at this decision): this one's; predicted (K, 2): the displacement the tracks
     predict (the starting guess); gate (m): a match farther than this (after the shift) is
-    another surface, newly in view, and does not count. iterations: ICP passes."""
+    another surface, newly in view, and does not count. iterations: ICP passes.
+    with_matches: also return each track's matched returns (K,) of the last pass."""
     xp = xp or namespace(points, previous_points)
     slots = predicted.shape[0]
     own = xp.minimum(track, slots - 1)
@@ -260,8 +262,8 @@ def chain_displacement(previous_points, previous_valid, previous_track, points, 
     usable = valid & (track < slots)
     if not is_traced(xp):  # the vehicle: only the returns there are (a real scan has ~1,000 beams)
         rows, columns = xp.flatnonzero(usable), xp.flatnonzero(previous_valid)
-        if rows.size == 0 or columns.size == 0:
-            return fallback  # no match: the fallback whole
+        if rows.size == 0 or columns.size == 0:  # no match: the fallback whole
+            return (fallback, xp.zeros(slots, dtype)) if with_matches else fallback
         points, own, usable = points[rows], own[rows], usable[rows]
         q, normal, on_chain, previous_valid = q[columns], normal[columns], on_chain[columns], previous_valid[columns]
     candidates = usable[:, None] & previous_valid[None, :]
@@ -304,7 +306,8 @@ def chain_displacement(previous_points, previous_valid, previous_track, points, 
     def unmeasured(e, seen):
         return xp.where(seen | ~trusted, 0.0, xp.sum(e * (fallback - displacement), -1))[:, None] * e
 
-    return displacement + unmeasured(e1, seen1) + unmeasured(e2, seen2)
+    displacement = displacement + unmeasured(e1, seen1) + unmeasured(e2, seen2)
+    return (displacement, matches) if with_matches else displacement
 
 
 def filter_gains(count, max_count: int, xp, dtype=None):
@@ -317,9 +320,35 @@ def filter_gains(count, max_count: int, xp, dtype=None):
     return 2 * (2 * k - 1) / (k * (k + 1)), 6 / (k * (k + 1))
 
 
+def _velocity_on_returns(tracks: Tracks, points, valid, cluster, track_of, hit, born, residual, trusted, period_s,
+                         max_count: int, gap: float, xp):
+    """``track_step``'s velocities (K, 2) m/s with match_chains: the tracks ``hit`` (K,)
+    bool update the running mean of their displacements measured on the returns
+    (``chain_displacement``), the tracks ``born`` (K,) bool this decision start from theirs
+    where at least ``BIRTH_MATCHES`` of their returns matched the last scan's; the others
+    keep their velocity. track_of (B,) int: each cluster's track (K: none); residual (K, 2)
+    m: the centres' innovation; trusted (B,) bool: the clusters whose centre fills the
+    directions their returns leave unmeasured. -> (velocity, born tracks measured (K,) bool)."""
+    slots = tracks.count.shape[0]
+    dtype = points.dtype
+    expected = xp.where(born[:, None], 0.0, period_s * tracks.velocity)
+    fallback = xp.where(born[:, None], 0.0, expected + residual)
+    trust = _set(xp.zeros(slots, bool), track_of, trusted, xp) & ~born
+    moved, matches = chain_displacement(tracks.last_points, tracks.last_valid, tracks.last_track, points, valid,
+                                        track_of[cluster], expected, fallback, gap, xp, trust_fallback=trust,
+                                        with_matches=True)
+    # The mean of the k - 1 displacements of k measurements (the first sets it, gain 1).
+    gain = 1.0 / xp.maximum(xp.minimum(tracks.count, max_count - 1), 1).astype(dtype)
+    velocity = xp.where(hit[:, None], tracks.velocity + gain[:, None] * (moved / period_s - tracks.velocity),
+                        tracks.velocity)
+    measured = born & (matches >= BIRTH_MATCHES)
+    return xp.where(measured[:, None], moved / period_s, velocity), measured
+
+
 def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float, max_count: int,
                max_residual: float | None = None, xp=None, gap: float = CLUSTER_GAP_M,
-               max_radius: float = FIT_MAX_RADIUS_M, match_chains: bool = False, trust_face_centres: bool = False):
+               max_radius: float = FIT_MAX_RADIUS_M, match_chains: bool = False, trust_face_centres: bool = False,
+               measure_births: bool = False):
     """One decision of the tracker over this decision's returns (B, 2) and their validity (B,).
 
     Every track is predicted ``period_s`` ahead; each cluster's centre (``cluster_circles``)
@@ -331,7 +360,10 @@ def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float,
     track's velocity is the running mean (over up to ``max_count`` - 1 decisions) of its
     displacements measured on its returns (``chain_displacement``, matches within ``gap``)
     instead of the filter's update from its centre; trust_face_centres: a face's centre
-    too fills the direction its returns leave unmeasured (else only a fitted circle's).
+    too fills the direction its returns leave unmeasured (else only a fitted circle's);
+    measure_births (with match_chains): a new track whose returns match the last scan's
+    (a cluster split off, a centre that jumped past the gate) starts with the displacement
+    measured on them, its velocity reported at once.
 
     -> (new tracks, each return's velocity (B, 2) m/s: its cluster's track's, 0 until that
     track has two measurements; and per cluster, ``(cluster id (B,), velocity (B, 2), centre
@@ -356,21 +388,6 @@ def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float,
     residual = _set(xp.zeros((slots, 2), dtype), track_of, centre - predicted[xp.minimum(track_of, slots - 1)], xp)
     hit = _set(xp.zeros(slots, bool), track_of, True, xp)
     position = xp.where(hit[:, None], predicted + alpha[:, None] * residual, predicted)
-    if match_chains:
-        track_of_return = xp.where(matched[cluster], track_of[cluster], slots)
-        # A fitted circle's centre does not slide as the arc in view changes; a face's centroid does.
-        circle_track = _set(xp.zeros(slots, bool), track_of, (fitted | trust_face_centres) & present, xp)
-        moved = chain_displacement(tracks.last_points, tracks.last_valid, tracks.last_track, points, valid,
-                                   track_of_return, period_s * tracks.velocity, period_s * tracks.velocity + residual,
-                                   gap, xp, trust_fallback=circle_track)
-        # The mean of the k - 1 displacements of k measurements (the first sets it, gain 1).
-        gain = 1.0 / xp.maximum(xp.minimum(tracks.count, max_count - 1), 1).astype(dtype)
-        velocity = xp.where(hit[:, None], tracks.velocity + gain[:, None] * (moved / period_s - tracks.velocity),
-                            tracks.velocity)
-    else:
-        velocity = xp.where(hit[:, None], tracks.velocity + (beta / period_s)[:, None] * residual, tracks.velocity)
-    speed = xp.linalg.norm(velocity, axis=-1, keepdims=True)
-    velocity = velocity * xp.minimum(1.0, max_speed / xp.maximum(speed, 1e-9))
     count = xp.where(hit, tracks.count + 1, tracks.count)
     missed = xp.where(hit, 0, tracks.missed + 1)
     keep = (count > 0) & (missed <= TRACK_COAST)
@@ -383,9 +400,22 @@ def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float,
     rank = xp.cumsum(fresh) - 1
     new_slot = xp.where(fresh & (rank < slots), slot_of_rank[xp.minimum(rank, slots - 1)], slots)
     position = _set(position, new_slot, centre, xp)
-    velocity = _set(velocity, new_slot, 0.0, xp)
-    count = _set(count, new_slot, 1, xp).astype(xp.int32)
     missed = _set(missed, new_slot, 0, xp).astype(xp.int32)
+    born = _set(xp.zeros(slots, bool), new_slot, True, xp)
+    if match_chains:
+        measured_tracks = xp.where(matched, track_of, new_slot) if measure_births else track_of
+        velocity, born_measured = _velocity_on_returns(
+            tracks, points, valid, cluster, measured_tracks, hit, born & measure_births, residual,
+            (fitted | trust_face_centres) & present & matched, period_s, max_count, gap, xp)
+    else:
+        velocity = xp.where(hit[:, None], tracks.velocity + (beta / period_s)[:, None] * residual, tracks.velocity)
+        born_measured = xp.zeros(slots, bool)
+    velocity = xp.where(born[:, None] & ~born_measured[:, None], 0.0, velocity)
+    speed = xp.linalg.norm(velocity, axis=-1, keepdims=True)
+    velocity = velocity * xp.minimum(1.0, max_speed / xp.maximum(speed, 1e-9))
+    # A track born on returns matched to the last scan's (a cluster split off, or its centre
+    # jumped past the gate) has one displacement measured: two measurements' worth.
+    count = _set(count, new_slot, 1, xp).astype(xp.int32) + born_measured.astype(xp.int32)
     track_of = xp.where(matched, track_of, new_slot)
     own = xp.minimum(track_of, slots - 1)
     cluster_velocity = xp.where(((track_of < slots) & (count[own] >= 2))[:, None], velocity[own], 0.0)

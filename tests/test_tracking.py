@@ -4,6 +4,7 @@ algebraic equations, the tracker's filter against the least-squares line through
 measurements, and the NumPy (vehicle) and JAX (simulator, jit + vmap) runs against each
 other."""
 
+import functools
 import math
 
 import jax
@@ -406,3 +407,34 @@ def test_chain_velocities_numpy_and_jit_jax_alike():
         tracks, _, _ = step(tracks, jnp.asarray(points, jnp.float32), jnp.asarray(valid))
     live = np.flatnonzero(np.asarray(tracks.count) > 0)
     np.testing.assert_allclose(np.asarray(tracks.velocity)[live[0]], want, atol=2e-3)
+
+
+def face_split_scans(period=0.5, speed=0.5):
+    """A 6 m face 5 m ahead closing at ``speed``: whole in the first scan; in the second
+    its middle 2 m hidden, so two clusters whose centres are 2 m off the old one's."""
+    xs = np.linspace(-3.0, 3.0, 31)
+    whole = np.stack([xs, np.full_like(xs, 5.0)], -1)
+    split = whole - [0.0, speed * period]
+    kept = np.abs(xs) > 1.05
+    return [(whole, np.ones(31, bool)), (split, kept)]
+
+
+@pytest.mark.parametrize("xp", [np, "jax"])
+def test_a_track_born_on_matched_returns_starts_with_their_displacement(xp):
+    """A face's middle hidden: its two halves' centres jump past the association gate and
+    start new tracks. With measure_births their returns, matched to the last scan's, give
+    both the face's closing speed at once; without, they read as still until measured."""
+    period, speed = 0.5, 0.5
+    got = {}
+    for births in (False, True):
+        step = functools.partial(T.track_step, period_s=period, max_speed=1.0, max_count=12, gap=0.6,
+                                 max_radius=5.0, match_chains=True, measure_births=births)
+        namespace, step = (jnp, jax.jit(step)) if xp == "jax" else (np, functools.partial(step, xp=np))
+        tracks = T.empty_tracks(4, namespace, namespace.float32, beams=31)
+        for points, valid in face_split_scans(period, speed):
+            tracks, velocity, _ = step(tracks, namespace.asarray(points, namespace.float32), namespace.asarray(valid))
+        velocity, valid = np.asarray(velocity), face_split_scans()[1][1]
+        assert np.asarray(tracks.count).tolist() == [1, 1 + births, 1 + births, 0]  # the old one coasts
+        got[births] = velocity[valid]
+    np.testing.assert_allclose(got[False], 0.0)
+    np.testing.assert_allclose(got[True], np.broadcast_to([0.0, -speed], got[True].shape), atol=1e-5)

@@ -165,10 +165,11 @@ class Autonomy:
     its velocity from ``ground_velocity`` (``evaluator.CheckConfig.velocity``: "ground",
     "sway" or "drift"); check_closed: at ticks with the gate closed, the path follower's
     course checked too (``evaluator.CheckConfig.closed``; None: the kind's
-    ``lookahead.CheckScale.closed``, vessels on); check_match_chains and
-    check_trust_face_centres: the check's tracker measures its velocities on the returns,
-    with a face's centre trusted along the face (``tracking.track_step``'s match_chains and
-    trust_face_centres; None: the kind's ``lookahead.CheckScale``'s).
+    ``lookahead.CheckScale.closed``, vessels on); check_match_chains,
+    check_trust_face_centres, check_measure_births: the check's tracker measures its
+    velocities on the returns, with a face's centre trusted along the face, and a new
+    track's on its first returns (``tracking.track_step``'s match_chains,
+    trust_face_centres, measure_births; None: the kind's ``lookahead.CheckScale``'s).
     """
 
     def __init__(self, agent: Agent | None, vehicle: str, mission, loop: bool = False, laps: int = 1,
@@ -179,7 +180,7 @@ class Autonomy:
                  fix_time_constant_s: float | None = None, check: bool = False, check_margin_m: float | None = None,
                  check_memory: int | None = None, check_velocity: str = "drift",
                  check_closed: bool | None = None, check_match_chains: bool | None = None,
-                 check_trust_face_centres: bool | None = None):
+                 check_trust_face_centres: bool | None = None, check_measure_births: bool | None = None):
         self.preset = get_preset(vehicle)
         self.fused = bool(fused)
         self.agent = agent
@@ -228,8 +229,9 @@ class Autonomy:
             if agent is None:
                 raise ValueError("check=True checks the agent's choices: it needs an agent")
             self.check_scale = LA.check_scale(self.preset.kind)
-            chosen = {k: bool(v) for k, v in (("match_chains", check_match_chains),
-                                              ("trust_face_centres", check_trust_face_centres)) if v is not None}
+            tracker = {"match_chains": check_match_chains, "trust_face_centres": check_trust_face_centres,
+                       "measure_births": check_measure_births}
+            chosen = {k: bool(v) for k, v in tracker.items() if v is not None}
             self.check_scale = self.check_scale._replace(**chosen)
             if check_margin_m is None:
                 check_margin_m = self.check_scale.margin_m
@@ -239,8 +241,9 @@ class Autonomy:
             self.check_params = LA.LookaheadParams(margin_m=float(check_margin_m))
             self.check_period_steps = max(1, int(round(self.agent_period_s / self.dt)))
             self.check_horizon = LA.default_horizon(self.preset.kind, self.check_period_steps, self.dt)
-        elif check_match_chains is not None or check_trust_face_centres is not None:
-            raise ValueError("check_match_chains and check_trust_face_centres go with check=True")
+        elif any(v is not None for v in (check_match_chains, check_trust_face_centres, check_measure_births)):
+            raise ValueError("check_match_chains, check_trust_face_centres and check_measure_births go with "
+                             "check=True")
         if check_memory is None:
             check_memory = LA.MEMORY_TICKS if self.check else 0
         if int(check_memory) < 0 or (int(check_memory) and not self.check):
@@ -513,7 +516,8 @@ class Autonomy:
         # The first tick only starts tracks; its period is never used (no track to predict).
         period = self.agent_period_s if self.last_track_time is None else max(t - self.last_track_time, 1e-3)
         scale = (self.check_scale.cluster_gap_m, self.check_scale.fit_max_radius_m,
-                 self.check_scale.match_chains, self.check_scale.trust_face_centres) if self.check else ()
+                 self.check_scale.match_chains, self.check_scale.trust_face_centres,
+                 self.check_scale.measure_births) if self.check else ()
         self.tracks, velocity, clusters = track_step(self.tracks, points, valid, period, self.track_max_speed,
                                                      TRACK_MEMORY, CHECK_FIT_RESIDUAL_M if self.check else None, np,
                                                      *scale)

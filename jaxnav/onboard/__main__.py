@@ -135,10 +135,11 @@ def _track_errors(tracks, world, auto: Autonomy, geodetic: bool):
 
 def check_options(check_memory: int | None = None, check_velocity: str | None = None,
                   check_closed: bool | None = None, check_match_chains: bool | None = None,
-                  check_trust_face_centres: bool | None = None) -> dict:
+                  check_trust_face_centres: bool | None = None, check_measure_births: bool | None = None) -> dict:
     """``Autonomy``'s check keywords the command line gave (None: the defaults)."""
     given = {"check_memory": check_memory, "check_velocity": check_velocity, "check_closed": check_closed,
-             "check_match_chains": check_match_chains, "check_trust_face_centres": check_trust_face_centres}
+             "check_match_chains": check_match_chains, "check_trust_face_centres": check_trust_face_centres,
+             "check_measure_births": check_measure_births}
     return {k: v for k, v in given.items() if v is not None}
 
 
@@ -255,6 +256,9 @@ def main(argv=None) -> int:
     parser.add_argument("--check-trust-face-centres", action=argparse.BooleanOptionalAction, default=None,
                         help="--check --check-match-chains: a face's centre gives its velocity along the face "
                              "(Autonomy(check_trust_face_centres); default: the vehicle kind's)")
+    parser.add_argument("--check-measure-births", action=argparse.BooleanOptionalAction, default=None,
+                        help="--check --check-match-chains: a new track's velocity measured on its first returns "
+                             "(Autonomy(check_measure_births); default: the vehicle kind's)")
     parser.add_argument("--lidar-beams", type=int, default=None, metavar="N",
                         help="--selftest: the simulated LiDAR's beams over its field of view (default: the agent's "
                              "24 at its sectors' centres; tracking wants a real LiDAR's ~1 degree)")
@@ -263,11 +267,11 @@ def main(argv=None) -> int:
     try:
         if args.check_open_only and not args.check:
             raise ValueError("--check-open-only goes with --check")
-        for flag in ("match_chains", "trust_face_centres"):
+        for flag in ("match_chains", "trust_face_centres", "measure_births"):
             if getattr(args, "check_" + flag) is not None and not args.check:
                 raise ValueError(f"--check-{flag.replace('_', '-')} goes with --check")
-        tracker = {"check_match_chains": args.check_match_chains,
-                   "check_trust_face_centres": args.check_trust_face_centres}
+        tracker = {"check_" + k: getattr(args, "check_" + k)
+                   for k in ("match_chains", "trust_face_centres", "measure_births")}
         agent = None if args.policy == "none" else Agent(args.policy)
         if args.selftest:
             if args.lidar_beams is not None and args.lidar_beams < 1:
