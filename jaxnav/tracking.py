@@ -266,15 +266,29 @@ def chain_displacement(previous_points, previous_valid, previous_track, points, 
             return (fallback, xp.zeros(slots, dtype)) if with_matches else fallback
         points, own, usable = points[rows], own[rows], usable[rows]
         q, normal, on_chain, previous_valid = q[columns], normal[columns], on_chain[columns], previous_valid[columns]
-    candidates = usable[:, None] & previous_valid[None, :]
+        # |a - b|^2 as |a|^2 + |b|^2 - 2 a.b, one matrix product, about the last scan's mean
+        # (float64, metres: no cancellation that matters): the (B, P, 2) differences cost
+        # 28 ms a decision at 1,080 beams here, this 8 (README, session 32).
+        origin = q.mean(axis=0)
+        q_about = q - origin
+        q_squared = xp.sum(q_about * q_about, -1)
+    else:
+        candidates = usable[:, None] & previous_valid[None, :]
     displacement = predicted
     for _ in range(iterations):
         # Each return against the whole last scan moved by its own track's displacement.
         back = points - displacement[own]
-        gaps = xp.sum((back[:, None, :] - q[None, :, :]) ** 2, -1)
-        gaps = xp.where(candidates, gaps, xp.inf)
-        nearest = xp.argmin(gaps, axis=1)
-        matched = usable & (xp.min(gaps, axis=1) <= gate * gate)
+        if is_traced(xp):
+            gaps = xp.sum((back[:, None, :] - q[None, :, :]) ** 2, -1)
+            gaps = xp.where(candidates, gaps, xp.inf)
+            nearest = xp.argmin(gaps, axis=1)
+            closest = xp.min(gaps, axis=1)
+        else:
+            back_about = back - origin
+            gaps = xp.sum(back_about * back_about, -1)[:, None] + q_squared[None, :] - 2.0 * (back_about @ q_about.T)
+            nearest = xp.argmin(gaps, axis=1)
+            closest = gaps[xp.arange(gaps.shape[0]), nearest]
+        matched = usable & (closest <= gate * gate)
         residual = back - q[nearest]
         n = normal[nearest]
         line = on_chain[nearest]
