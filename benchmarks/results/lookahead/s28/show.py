@@ -14,7 +14,8 @@ import sys
 # records margin_m -1 and cluster_gap_m / fit_max_radius_m 0 (the vehicle kind's).
 DEFAULTS = {"world": "perceived", "velocity": "drift", "margin_m": 0.2, "cluster_gap_m": 0.3,
             "fit_max_radius_m": 1.5, "obstacles": 8, "memory": 10, "velocity_spread": 0.0, "complete_faces": False,
-            "shape": "faces", "shadow_m": 0.0, "coast_memory": False, "closed": False}
+            "shape": "faces", "shadow_m": 0.0, "coast_memory": False, "closed": False,
+            "match_chains": None, "trust_face_centres": None, "measure_births": None}
 KIND_DEFAULT = {"margin_m": -1.0, "cluster_gap_m": 0.0, "fit_max_radius_m": 0.0, "shape": "", "closed": None}
 
 print("| file | check (beyond session 27's) | collisions of N (Wilson 95 %) | replaced | gate opened | "
