@@ -160,10 +160,10 @@ class CheckConfig(NamedTuple):
     closed (and no waypoint kept through the release), the path follower's course checked
     too, the gate opened where it comes within the margin out of the view
     (``lookahead.check_closed``); match_chains (None: the kind's
-    ``lookahead.CheckScale.match_chains``, off for every kind): the tracks' velocities
+    ``lookahead.CheckScale.match_chains``, vessels on): the tracks' velocities
     measured on their returns (``tracking.chain_displacement``), not on their centres;
-    trust_face_centres, measure_births (None: the kind's, off for every kind):
-    ``tracking.track_step``'s.
+    trust_face_centres, measure_births (None: the kind's; vessels trust face centres, no
+    kind measures births): ``tracking.track_step``'s.
     The tracker's
     scan is the level, noise-free plane of ``lidar.scan``, its returns placed in the
     dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""

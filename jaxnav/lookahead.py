@@ -101,10 +101,12 @@ class CheckScale(NamedTuple):
 # static layouts 7 collisions of 1,000 against the chains' 4 (README, "The check's
 # perceived world on the water", sessions 28-29). The closed gate checked on vessels only:
 # the ground robot's rows were not measured with it (README, session 30). Velocities
-# measured on the returns (match_chains) cut the WAM-V's head-on collisions 122 -> 85 of
-# 1,000 but doubled crossing's, 32 -> 63 of 300 (README, session 31): off until both gain.
+# measured on the returns with a face's centre kept along the face: WAM-V crossing 101 ->
+# 67 of 1,000, head-on 42 -> 23 of the first 300, static 4 -> 2 (README, sessions 31-32);
+# the ground robot's rows were not measured with them.
 CHECK_SCALE = {"diff_drive": CheckScale(CLUSTER_GAP_M, FIT_MAX_RADIUS_M, 0.2),
-               VESSEL: CheckScale(0.6, 5.0, 1.0, "polyline", closed=True)}
+               VESSEL: CheckScale(0.6, 5.0, 1.0, "polyline", closed=True, match_chains=True,
+                                  trust_face_centres=True)}
 
 
 def check_scale(kind: str) -> CheckScale:
