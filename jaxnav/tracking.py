@@ -418,6 +418,7 @@ def track_step(tracks: Tracks, points, valid, period_s: float, max_speed: float,
     born = _set(xp.zeros(slots, bool), new_slot, True, xp)
     if match_chains:
         measured_tracks = xp.where(matched, track_of, new_slot) if measure_births else track_of
+        # A fitted circle's centre does not slide as the arc in view changes; a face's centroid does.
         velocity, born_measured = _velocity_on_returns(
             tracks, points, valid, cluster, measured_tracks, hit, born & measure_births, residual,
             (fitted | trust_face_centres) & present & matched, period_s, max_count, gap, xp)
