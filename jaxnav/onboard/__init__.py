@@ -225,14 +225,13 @@ class Autonomy:
         if int(track_obstacles) < 0:
             raise ValueError(f"track_obstacles must be >= 0, got {track_obstacles}")
         self.check = bool(check)
+        tracker = {"match_chains": check_match_chains, "trust_face_centres": check_trust_face_centres,
+                   "measure_births": check_measure_births}
+        chosen = {k: bool(v) for k, v in tracker.items() if v is not None}
         if self.check:
             if agent is None:
                 raise ValueError("check=True checks the agent's choices: it needs an agent")
-            self.check_scale = LA.check_scale(self.preset.kind)
-            tracker = {"match_chains": check_match_chains, "trust_face_centres": check_trust_face_centres,
-                       "measure_births": check_measure_births}
-            chosen = {k: bool(v) for k, v in tracker.items() if v is not None}
-            self.check_scale = self.check_scale._replace(**chosen)
+            self.check_scale = LA.check_scale(self.preset.kind)._replace(**chosen)
             if check_margin_m is None:
                 check_margin_m = self.check_scale.margin_m
             if not (_finite(check_margin_m) and float(check_margin_m) >= 0.0):
@@ -241,7 +240,7 @@ class Autonomy:
             self.check_params = LA.LookaheadParams(margin_m=float(check_margin_m))
             self.check_period_steps = max(1, int(round(self.agent_period_s / self.dt)))
             self.check_horizon = LA.default_horizon(self.preset.kind, self.check_period_steps, self.dt)
-        elif any(v is not None for v in (check_match_chains, check_trust_face_centres, check_measure_births)):
+        elif chosen:
             raise ValueError("check_match_chains, check_trust_face_centres and check_measure_births go with "
                              "check=True")
         if check_memory is None:

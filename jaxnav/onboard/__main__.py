@@ -267,11 +267,11 @@ def main(argv=None) -> int:
     try:
         if args.check_open_only and not args.check:
             raise ValueError("--check-open-only goes with --check")
-        for flag in ("match_chains", "trust_face_centres", "measure_births"):
-            if getattr(args, "check_" + flag) is not None and not args.check:
-                raise ValueError(f"--check-{flag.replace('_', '-')} goes with --check")
         tracker = {"check_" + k: getattr(args, "check_" + k)
                    for k in ("match_chains", "trust_face_centres", "measure_births")}
+        for key, value in tracker.items():
+            if value is not None and not args.check:
+                raise ValueError(f"--{key.replace('_', '-')} goes with --check")
         agent = None if args.policy == "none" else Agent(args.policy)
         if args.selftest:
             if args.lidar_beams is not None and args.lidar_beams < 1:
