@@ -163,7 +163,9 @@ class CheckConfig(NamedTuple):
     ``lookahead.CheckScale.match_chains``, vessels on): the tracks' velocities
     measured on their returns (``tracking.chain_displacement``), not on their centres;
     trust_face_centres, measure_births (None: the kind's; vessels trust face centres, no
-    kind measures births): ``tracking.track_step``'s.
+    kind measures births): ``tracking.track_step``'s; course_grace_ticks,
+    closed_hold_ticks (< 0: the kind's ``lookahead.CheckScale``'s):
+    ``lookahead.LookaheadParams``'.
     The tracker's
     scan is the level, noise-free plane of ``lidar.scan``, its returns placed in the
     dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""
@@ -187,6 +189,8 @@ class CheckConfig(NamedTuple):
     match_chains: bool | None = None
     trust_face_centres: bool | None = None
     measure_births: bool | None = None
+    course_grace_ticks: float = -1.0
+    closed_hold_ticks: float = -1.0
 
 
 VELOCITY_READINGS = LA.VELOCITY_READINGS + ("truth",)
@@ -283,8 +287,10 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     trust_face_centres = (scale.trust_face_centres if check.trust_face_centres is None
                           else bool(check.trust_face_centres))
     measure_births = scale.measure_births if check.measure_births is None else bool(check.measure_births)
-    check_params = LA.LookaheadParams(margin_m=margin, obstacles=check.obstacles,
-                                      defer_when_tight=float(check.defer_when_tight))
+    check_params = LA.LookaheadParams(
+        margin_m=margin, obstacles=check.obstacles, defer_when_tight=float(check.defer_when_tight),
+        course_grace_ticks=scale.course_grace_ticks if check.course_grace_ticks < 0 else check.course_grace_ticks,
+        closed_hold_ticks=scale.closed_hold_ticks if check.closed_hold_ticks < 0 else check.closed_hold_ticks)
 
     depth = max(int(check.memory), 1)
 
@@ -343,7 +349,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     def course_gap(state, obstacles, pose, ground, drift, params):
         start, _ = check_start(state, pose, ground, drift, params)
         return LA.mission_course(kind, params.vehicle, start, obstacles, horizon, env.agent_period_steps,
-                                 CONTROL_DT_S, jnp)[0]
+                                 CONTROL_DT_S, jnp, check_params.course_grace_ticks)[0]
 
     def check_start(state, pose, ground, drift, params):
         """(lookahead.Start, objective (2,)) of one episode, in the tracker's frame."""

@@ -70,6 +70,13 @@ class LookaheadParams(NamedTuple):
     # Where no plan keeps the margin, a proposal with a plan that does not collide stands
     # (1.0) instead of giving way to the plan a few centimetres wider (0.0).
     defer_when_tight: float = 0.0
+    # With the gate closed (``check_closed``): agent ticks of the path follower's course
+    # that still count once its predicted gate opens (``mission_course``; 0: none, the
+    # agent and the check take over there), and ticks each plan's actions are carried
+    # through a closed gate (1: its first; the check opens the gate again at each tick
+    # where the course stays flagged).
+    course_grace_ticks: float = 0.0
+    closed_hold_ticks: float = 1.0
 
 
 # How far ahead the plans run: the oracle's (benchmarks/encounter_oracle.py) horizons, 5 s
@@ -84,7 +91,8 @@ class CheckScale(NamedTuple):
     a cluster with no circle is drawn (``perceived_world``'s shape), whether ticks with
     the gate closed are checked too (``check_closed``) and whether the tracks' velocities
     are measured on their returns (``tracking.track_step``'s match_chains,
-    trust_face_centres and measure_births)."""
+    trust_face_centres and measure_births); with the gate closed,
+    ``LookaheadParams.course_grace_ticks`` and ``closed_hold_ticks``."""
 
     cluster_gap_m: float
     fit_max_radius_m: float
@@ -94,6 +102,8 @@ class CheckScale(NamedTuple):
     match_chains: bool = False
     trust_face_centres: bool = False
     measure_births: bool = False
+    course_grace_ticks: float = 0.0
+    closed_hold_ticks: float = 1.0
 
 
 # Vessels: returns up to 0.6 m apart one cluster (a face 15 m off), circles to 5 m (their
@@ -384,14 +394,16 @@ def _fori(count: int, body, carry, xp):
 
 
 def predict(kind: str, params, start: Start, obstacles: Obstacles, actions, period_steps: int, dt: float,
-            xp=None, from_closed: bool = False):
+            xp=None, from_closed: bool = False, grace_ticks=0.0, forced_ticks=1.0):
     """Each plan of ``actions`` (P, H) run from ``start`` for H agent ticks of
     ``period_steps`` control steps of ``dt`` s -> (each plan's smallest clearance less the
     footprint radius (P,) m, its first collision time (P,) s or ``NO_HIT``, its final
     position (2, P) m). params: the vehicle's ``presets.VehicleParams``. from_closed
     (static): the start's tick has the gate closed and no temporary waypoint (the path
-    follower steers), and only what comes before the predicted gate first opens counts:
-    from then on the agent and the check choose again."""
+    follower steers), and only what comes before the predicted gate first opens counts,
+    and ``grace_ticks`` agent ticks after: from then on the agent and the check choose
+    again. forced_ticks (not from_closed): the agent ticks from the start on which the
+    plan's action is taken whatever the predicted gate (the check holds it open)."""
     xp = xp or namespace(start.pose, actions)
     count = actions.shape[0]
     dtype = start.pose.dtype
@@ -408,15 +420,17 @@ def predict(kind: str, params, start: Start, obstacles: Obstacles, actions, peri
     guidance = params.guidance
 
     def body(n, carry):
-        vehicle, fs, temp_start, temp_wp, has_temp, closed, gap, hit, counts = carry
+        vehicle, fs, temp_start, temp_wp, has_temp, closed, gap, hit, opened = carry
         tick = (n % period_steps) == 0
         action = ticks[xp.minimum(n // period_steps, ticks.shape[0] - 1)]
         position, heading = vehicle.pose[:2], vehicle.pose[2]
         # Algorithm 1 as ``autonomy.control_step`` runs it, with the gate read off the
         # predicted obstacles instead of a simulated scan; open at the check's own tick.
         gate = gate_proxy(obstacles, vehicle.pose, n * dt, autonomy, xp) <= autonomy.safety_threshold
-        gate = gate if from_closed else (n == 0) | gate
-        counts = counts & ~(tick & gate) if from_closed else counts
+        gate = gate if from_closed else (n < forced_ticks * period_steps) | gate
+        if from_closed:  # ticks since the predicted gate first opened, 0 before it does
+            opened = xp.where(tick & ((opened > 0.0) | gate), opened + 1.0, opened)
+            counts = (opened <= 0.0) | (opened <= grace_ticks)
         set_now = tick & gate
         fresh = temporary_waypoint(position, heading, action, autonomy.waypoint_distance, xp)
         temp_wp = xp.where(set_now, fresh, temp_wp)
@@ -436,11 +450,11 @@ def predict(kind: str, params, start: Start, obstacles: Obstacles, actions, peri
         if from_closed:
             clear = xp.where(counts, clear, 1e9)
         hit = xp.where((clear <= 0.0) & (hit >= NO_HIT), time_s, hit)
-        return vehicle, fs, temp_start, temp_wp, has_temp, closed, xp.minimum(gap, clear), hit, counts
+        return vehicle, fs, temp_start, temp_wp, has_temp, closed, xp.minimum(gap, clear), hit, opened
 
     carry = (vehicle, fs0, wide(start.pose[:2]), wide(start.pose[:2]), xp.full((count,), not from_closed),
              xp.zeros((count,), dtype), xp.full((count,), 1e9, dtype), xp.full((count,), NO_HIT, dtype),
-             xp.ones((count,), bool))
+             xp.zeros((count,), dtype))
     vehicle, _, _, _, _, _, gap, hit, _ = _fori(ticks.shape[0] * period_steps, body, carry, xp)
     return gap, hit, vehicle.pose[:2]
 
@@ -490,14 +504,14 @@ def _speed_along_heading(kind, vehicle: VehicleState, current, xp):
 
 
 def mission_course(kind: str, params, start: Start, obstacles: Obstacles, horizon: int, period_steps: int,
-                   dt: float, xp=None):
-    """The path follower's course from ``start``, a tick with the gate closed, until the
-    predicted gate opens or the horizon ends: ``predict(..., from_closed=True)`` of one
-    plan -> (its smallest clearance () m, its first collision time () s or ``NO_HIT``,
-    its final position (2,) m)."""
+                   dt: float, xp=None, grace_ticks=0.0):
+    """The path follower's course from ``start``, a tick with the gate closed, until
+    ``grace_ticks`` agent ticks after the predicted gate opens or the horizon ends:
+    ``predict(..., from_closed=True)`` of one plan -> (its smallest clearance () m, its
+    first collision time () s or ``NO_HIT``, its final position (2,) m)."""
     xp = xp or namespace(start.pose)
     gap, hit, end = predict(kind, params, start, obstacles, xp.full((1, horizon), 2, xp.int32), period_steps, dt,
-                            xp, from_closed=True)
+                            xp, from_closed=True, grace_ticks=grace_ticks)
     return gap[0], hit[0], end[:, 0]
 
 
@@ -507,16 +521,19 @@ def check_closed(kind: str, params, check: LookaheadParams, start: Start, obstac
     the action that opens the gate (() int32, ``autonomy.FORCE_OPEN`` + the best plan's
     first action) and whether it does (() bool). It does only where the path follower's
     course (``mission_course``) comes within ``margin_m`` of an obstacle before the gate
-    would open (one beside or behind the hull, out of the scan's view) and the best plan
-    ranks above that course. objective (2,): as ``check_action``'s."""
+    would open (one beside or behind the hull, out of the scan's view; ``course_grace_ticks``
+    after) and the best plan (its actions carried through the closed gate for
+    ``closed_hold_ticks``) ranks above that course. objective (2,): as ``check_action``'s."""
     xp = xp or namespace(start.pose, objective)
     if not is_traced(xp) and _out_of_reach(params, start, obstacles, horizon * period_steps * dt, check.margin_m):
         return np.int32(FORCE_OPEN + 2), False  # the vehicle: nothing it could meet, no prediction
-    course_gap, course_hit, course_end = mission_course(kind, params, start, obstacles, horizon, period_steps, dt, xp)
+    course_gap, course_hit, course_end = mission_course(kind, params, start, obstacles, horizon, period_steps, dt, xp,
+                                                        check.course_grace_ticks)
     if not is_traced(xp) and course_gap >= check.margin_m:  # the vehicle: no plans where the course is clear
         return np.int32(FORCE_OPEN + 2), False
     candidates = xp.asarray(plans(horizon))
-    gap, hit, end = predict(kind, params, start, obstacles, candidates, period_steps, dt, xp)
+    gap, hit, end = predict(kind, params, start, obstacles, candidates, period_steps, dt, xp,
+                            forced_ticks=check.closed_hold_ticks)
     score = _plan_score(check, gap, hit, end, objective, xp)
     best = xp.argmax(score)
     course = _plan_score(check, course_gap, course_hit, course_end[:, None], objective, xp)

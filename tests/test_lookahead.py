@@ -466,3 +466,64 @@ def test_the_vehicle_skips_the_closed_gates_course_only_where_nothing_can_reach_
                                        np.array([200.0, -20.0]), 20, 5, 0.1, np)[1]
     assert 5 <= skipped <= 35
     assert LA._out_of_reach(params, start, obstacles(), 10.0, 1.0)  # an empty world
+
+
+def test_the_courses_grace_counts_the_ticks_after_the_gate_would_open():
+    """The buoy 12 m ahead of the WAM-V with the preset's 10 m gate (above: nothing counts
+    after the first second): ``grace_ticks`` 2 counts a second more (the gap 1.5 m/s x 1 s
+    narrower, still clear), a grace over the horizon counts the whole course and meets the
+    buoy as the tight gate's course does; 0 is the course as before, bit for bit."""
+    params = get_preset("wamv").params
+    start = start_of((0.0, 0.0, 0.0), 1.5, "wamv", leg_end=(200.0, 0.0))
+    ahead = obstacles(circles=[((12.0, 0.0), 1.0, (0.0, 0.0))])
+    none = LA.mission_course(VESSEL, params, start, ahead, 20, 5, 0.1, np)
+    assert [float(x) for x in LA.mission_course(VESSEL, params, start, ahead, 20, 5, 0.1, np, 0.0)[:2]] == \
+        [float(none[0]), float(none[1])]
+    gap, hit, _ = LA.mission_course(VESSEL, params, start, ahead, 20, 5, 0.1, np, 2.0)
+    assert hit >= LA.NO_HIT and none[0] - 1.8 < gap < none[0] - 1.2
+    gap, hit, _ = LA.mission_course(VESSEL, params, start, ahead, 20, 5, 0.1, np, 40.0)
+    assert 5.0 <= hit <= 6.5 and gap <= 0.0
+    wide = LA.LookaheadParams(margin_m=1.0, course_grace_ticks=40.0)
+    assert LA.check_closed(VESSEL, params, wide, start, ahead, np.array([200.0, 0.0]), 20, 5, 0.1, np)[1]
+    # JAX (float32) runs the grace and the carried plans as NumPy does.
+    f32 = lambda t: jax.tree.map(lambda x: jnp.asarray(x, jnp.float32) if np.asarray(x).dtype.kind == "f"  # noqa: E731
+                                 else jnp.asarray(x), t)
+    got = jax.jit(lambda p, s, o: LA.mission_course(VESSEL, p, s, o, 20, 5, 0.1, jnp, 2.0))(
+        f32(params), f32(start), f32(ahead))
+    np.testing.assert_allclose(float(got[0]), float(LA.mission_course(VESSEL, params, start, ahead, 20, 5, 0.1, np,
+                                                                      2.0)[0]), atol=1e-3)
+    tight = params._replace(autonomy=params.autonomy._replace(safety_threshold=2.0))
+    want = LA.predict(VESSEL, tight, start, ahead, LA.plans(20), 5, 0.1, np, forced_ticks=8.0)
+    got = jax.jit(lambda p, s, o: LA.predict(VESSEL, p, s, o, jnp.asarray(LA.plans(20)), 5, 0.1, jnp,
+                                             forced_ticks=8.0))(f32(tight), f32(start), f32(ahead))
+    np.testing.assert_allclose(np.asarray(got[0]), want[0], atol=1e-3)
+    np.testing.assert_array_equal(np.asarray(got[1]) < LA.NO_HIT, want[1] < LA.NO_HIT)
+
+
+def test_plans_carried_through_a_closed_gate_are_plans_with_the_gate_held_open():
+    """``predict``'s forced_ticks: for that many ticks the plan's actions are taken whatever
+    the predicted gate. Over the whole horizon that is the gate held open (an infinite
+    threshold), to the last bit; 1 is the plans as before. With the WAM-V's 2 m gate and
+    the buoy ahead, no plan of one forced tick keeps clear (the gate closes and hands the
+    hull back to the leg), while a turn carried for 8 ticks does, and ``check_closed``
+    with ``closed_hold_ticks`` 8 opens the gate for one that clears."""
+    params = get_preset("wamv").params
+    tight = params._replace(autonomy=params.autonomy._replace(safety_threshold=2.0))
+    always = params._replace(autonomy=params.autonomy._replace(safety_threshold=math.inf))
+    start = start_of((0.0, 0.0, 0.0), 1.5, "wamv", leg_end=(200.0, 0.0))
+    ahead = obstacles(circles=[((12.0, 0.0), 1.0, (0.0, 0.0))])
+    actions = LA.plans(20)
+    held = LA.predict(VESSEL, tight, start, ahead, actions, 5, 0.1, np, forced_ticks=20.0)
+    opened = LA.predict(VESSEL, always, start, ahead, actions, 5, 0.1, np)
+    for a, b in zip(held, opened):
+        np.testing.assert_array_equal(a, b)
+    default = LA.predict(VESSEL, tight, start, ahead, actions, 5, 0.1, np)
+    for a, b in zip(default, LA.predict(VESSEL, tight, start, ahead, actions, 5, 0.1, np, forced_ticks=1.0)):
+        np.testing.assert_array_equal(a, b)
+    assert np.all(default[1] < LA.NO_HIT)
+    gap8, hit8, _ = LA.predict(VESSEL, tight, start, ahead, actions, 5, 0.1, np, forced_ticks=8.0)
+    assert np.any((hit8 >= LA.NO_HIT) & (gap8 >= 1.0))
+    check = LA.LookaheadParams(margin_m=1.0, closed_hold_ticks=8.0)
+    action, forced = LA.check_closed(VESSEL, tight, check, start, ahead, np.array([200.0, 0.0]), 20, 5, 0.1, np)
+    chosen = actions[:, 0] == action - LA.FORCE_OPEN
+    assert forced and np.any(chosen & (hit8 >= LA.NO_HIT) & (gap8 >= 1.0))

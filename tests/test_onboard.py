@@ -211,6 +211,28 @@ def test_onboard_check_reads_a_static_box_passed_by_as_still(policy_file):
         Autonomy(Agent(policy_file[0]), "bream", [(0.0, 0.0), (50.0, 0.0)], frame="enu", check_match_chains=True)
 
 
+def test_onboard_check_closed_gate_options_reach_its_parameters(policy_file):
+    """``Autonomy(check_course_grace_ticks=, check_closed_hold_ticks=)`` set the check's
+    ``LookaheadParams`` (unset: the kind's ``CheckScale``'s); out of range or without the
+    check they are refused by name."""
+    from jaxnav import lookahead as LA
+    from jaxnav.onboard import Agent, Autonomy
+
+    with pytest.raises(ValueError, match="check_course_grace_ticks.*go with check=True"):
+        Autonomy(Agent(policy_file[0]), "bream", [(0.0, 0.0), (50.0, 0.0)], frame="enu", check_course_grace_ticks=2)
+    with pytest.raises(ValueError, match="check_course_grace_ticks must be a finite number >= 0"):
+        Autonomy(Agent(policy_file[0]), "bream", [(0.0, 0.0), (50.0, 0.0)], frame="enu", check=True,
+                 check_course_grace_ticks=float("nan"))
+    # The closed gate's numbers reach the check's parameters; unset, they are the kind's.
+    kind = Autonomy(Agent(policy_file[0]), "bream", [(0.0, 0.0), (50.0, 0.0)], frame="enu", check=True)
+    scale = LA.check_scale(kind.preset.kind)
+    assert (kind.check_params.course_grace_ticks, kind.check_params.closed_hold_ticks) == \
+        (scale.course_grace_ticks, scale.closed_hold_ticks)
+    given = Autonomy(Agent(policy_file[0]), "bream", [(0.0, 0.0), (50.0, 0.0)], frame="enu", check=True,
+                     check_course_grace_ticks=3, check_closed_hold_ticks=2)
+    assert (given.check_params.course_grace_ticks, given.check_params.closed_hold_ticks) == (3.0, 2.0)
+
+
 def test_onboard_scan_memory_keeps_a_buoy_the_scan_lost(policy_file):
     """A buoy 5 m ahead (inside BREAM's 7 m gate) in one scan and gone from the next (the
     bow pitched up): with a memory of 2 ticks the agent is still consulted; without, the
@@ -251,6 +273,9 @@ def test_onboard_cli(policy_file, tmp_path):
     assert "Traceback" not in out.stderr
     out = run("--policy", policy_file[0], "--selftest", "--check-match-chains")
     assert out.returncode == 2 and "--check-match-chains goes with --check" in out.stderr
+    out = run("--policy", policy_file[0], "--selftest", "--check", "--check-closed-hold-ticks", "0.5")
+    assert out.returncode == 2 and "check_closed_hold_ticks must be a finite number >= 1" in out.stderr
+    assert "Traceback" not in out.stderr
     out = run("--policy", str(tmp_path / "missing.npz"), "--selftest")
     assert out.returncode == 2 and "no such policy file" in out.stderr and "Traceback" not in out.stderr
     malformed = os.path.join(ROOT, "tests", "data", "malformed_sensors.json")

@@ -169,7 +169,11 @@ class Autonomy:
     check_trust_face_centres, check_measure_births: the check's tracker measures its
     velocities on the returns, with a face's centre trusted along the face, and a new
     track's on its first returns (``tracking.track_step``'s match_chains,
-    trust_face_centres, measure_births; None: the kind's ``lookahead.CheckScale``'s).
+    trust_face_centres, measure_births; None: the kind's ``lookahead.CheckScale``'s);
+    check_course_grace_ticks, check_closed_hold_ticks: with the gate closed, the agent
+    ticks of the path follower's course that count once its predicted gate opens, and
+    those a plan is carried through the closed gate (``lookahead.LookaheadParams``;
+    None: the kind's ``lookahead.CheckScale``'s).
     """
 
     def __init__(self, agent: Agent | None, vehicle: str, mission, loop: bool = False, laps: int = 1,
@@ -180,7 +184,8 @@ class Autonomy:
                  fix_time_constant_s: float | None = None, check: bool = False, check_margin_m: float | None = None,
                  check_memory: int | None = None, check_velocity: str = "drift",
                  check_closed: bool | None = None, check_match_chains: bool | None = None,
-                 check_trust_face_centres: bool | None = None, check_measure_births: bool | None = None):
+                 check_trust_face_centres: bool | None = None, check_measure_births: bool | None = None,
+                 check_course_grace_ticks: float | None = None, check_closed_hold_ticks: float | None = None):
         self.preset = get_preset(vehicle)
         self.fused = bool(fused)
         self.agent = agent
@@ -228,6 +233,12 @@ class Autonomy:
         tracker = {"match_chains": check_match_chains, "trust_face_centres": check_trust_face_centres,
                    "measure_births": check_measure_births}
         chosen = {k: bool(v) for k, v in tracker.items() if v is not None}
+        closed_gate = {"course_grace_ticks": (check_course_grace_ticks, 0.0),
+                       "closed_hold_ticks": (check_closed_hold_ticks, 1.0)}
+        for key, (value, least) in closed_gate.items():
+            if value is not None and not (_finite(value) and float(value) >= least):
+                raise ValueError(f"check_{key} must be a finite number >= {least:g}, got {value!r}")
+        chosen.update({k: float(v) for k, (v, _) in closed_gate.items() if v is not None})
         if self.check:
             if agent is None:
                 raise ValueError("check=True checks the agent's choices: it needs an agent")
@@ -237,12 +248,13 @@ class Autonomy:
             if not (_finite(check_margin_m) and float(check_margin_m) >= 0.0):
                 raise ValueError(f"check_margin_m must be a finite number >= 0, got {check_margin_m!r}")
             track_obstacles = int(track_obstacles) or CHECK_TRACKS
-            self.check_params = LA.LookaheadParams(margin_m=float(check_margin_m))
+            self.check_params = LA.LookaheadParams(margin_m=float(check_margin_m),
+                                                   course_grace_ticks=self.check_scale.course_grace_ticks,
+                                                   closed_hold_ticks=self.check_scale.closed_hold_ticks)
             self.check_period_steps = max(1, int(round(self.agent_period_s / self.dt)))
             self.check_horizon = LA.default_horizon(self.preset.kind, self.check_period_steps, self.dt)
         elif chosen:
-            raise ValueError("check_match_chains, check_trust_face_centres and check_measure_births go with "
-                             "check=True")
+            raise ValueError(f"the check's options ({', '.join('check_' + k for k in chosen)}) go with check=True")
         if check_memory is None:
             check_memory = LA.MEMORY_TICKS if self.check else 0
         if int(check_memory) < 0 or (int(check_memory) and not self.check):

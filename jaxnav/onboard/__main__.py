@@ -135,11 +135,13 @@ def _track_errors(tracks, world, auto: Autonomy, geodetic: bool):
 
 def check_options(check_memory: int | None = None, check_velocity: str | None = None,
                   check_closed: bool | None = None, check_match_chains: bool | None = None,
-                  check_trust_face_centres: bool | None = None, check_measure_births: bool | None = None) -> dict:
+                  check_trust_face_centres: bool | None = None, check_measure_births: bool | None = None,
+                  check_course_grace_ticks: float | None = None, check_closed_hold_ticks: float | None = None) -> dict:
     """``Autonomy``'s check keywords the command line gave (None: the defaults)."""
     given = {"check_memory": check_memory, "check_velocity": check_velocity, "check_closed": check_closed,
              "check_match_chains": check_match_chains, "check_trust_face_centres": check_trust_face_centres,
-             "check_measure_births": check_measure_births}
+             "check_measure_births": check_measure_births, "check_course_grace_ticks": check_course_grace_ticks,
+             "check_closed_hold_ticks": check_closed_hold_ticks}
     return {k: v for k, v in given.items() if v is not None}
 
 
@@ -259,6 +261,13 @@ def main(argv=None) -> int:
     parser.add_argument("--check-measure-births", action=argparse.BooleanOptionalAction, default=None,
                         help="--check --check-match-chains: a new track's velocity measured on its first returns "
                              "(Autonomy(check_measure_births); default: the vehicle kind's)")
+    parser.add_argument("--check-course-grace-ticks", type=float, default=None, metavar="T",
+                        help="--check: with the gate closed, agent ticks of the path follower's course that still "
+                             "count once its predicted gate opens (Autonomy(check_course_grace_ticks); default: the "
+                             "vehicle kind's)")
+    parser.add_argument("--check-closed-hold-ticks", type=float, default=None, metavar="T",
+                        help="--check: with the gate closed, agent ticks each plan is carried through it "
+                             "(Autonomy(check_closed_hold_ticks); default: the vehicle kind's)")
     parser.add_argument("--lidar-beams", type=int, default=None, metavar="N",
                         help="--selftest: the simulated LiDAR's beams over its field of view (default: the agent's "
                              "24 at its sectors' centres; tracking wants a real LiDAR's ~1 degree)")
@@ -267,9 +276,10 @@ def main(argv=None) -> int:
     try:
         if args.check_open_only and not args.check:
             raise ValueError("--check-open-only goes with --check")
-        tracker = {"check_" + k: getattr(args, "check_" + k)
-                   for k in ("match_chains", "trust_face_centres", "measure_births")}
-        for key, value in tracker.items():
+        check_kw = {"check_" + k: getattr(args, "check_" + k)
+                   for k in ("match_chains", "trust_face_centres", "measure_births", "course_grace_ticks",
+                             "closed_hold_ticks")}
+        for key, value in check_kw.items():
             if value is not None and not args.check:
                 raise ValueError(f"--{key.replace('_', '-')} goes with --check")
         agent = None if args.policy == "none" else Agent(args.policy)
@@ -277,10 +287,10 @@ def main(argv=None) -> int:
             if args.lidar_beams is not None and args.lidar_beams < 1:
                 raise ValueError(f"--lidar-beams must be >= 1, got {args.lidar_beams}")
             print(json.dumps(selftest(agent, args.scenario, args.vehicle, args.track_obstacles, args.lidar_beams,
-                                      args.check, args.check_memory, args.check_velocity, closed, **tracker)))
+                                      args.check, args.check_memory, args.check_velocity, closed, **check_kw)))
         elif args.replay:
             replay(agent, args.replay, args.track_obstacles, args.check, args.check_memory, args.check_velocity,
-                   closed, **tracker)
+                   closed, **check_kw)
         else:
             raise ValueError("give --replay LOG.jsonl or --selftest")
     except (PolicyError, ScenarioError, ValueError, OSError) as err:
