@@ -5,7 +5,7 @@ scratch worktree, run from the repository root with that worktree first on PYTHO
     PYTHONPATH=/tmp/trace python /tmp/trace/benchmarks/results/lookahead/s33/trace_run.py POLICY asv:head_on 100 OUT.pkl world=truth
     TRACE_PASSIVE=1 ...   # the check predicts at every decision but never acts: the agent alone, with the check's predictions
 
-Then show_window.py OUT.pkl EPISODE FIRST LAST, show_trace.py OUT.pkl EPISODES [BACK], all_collide.py OUT.pkl.
+Then show_trace.py OUT.pkl EPISODES [BACK | --window FIRST LAST] and all_collide.py OUT.pkl.
 """
 import os, sys, pickle, numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..'))
