@@ -430,7 +430,7 @@ def predict(kind: str, params, start: Start, obstacles: Obstacles, actions, peri
         gate = gate if from_closed else (n < forced_ticks * period_steps) | gate
         if from_closed:  # ticks since the predicted gate first opened, 0 before it does
             opened = xp.where(tick & ((opened > 0.0) | gate), opened + 1.0, opened)
-            counts = (opened <= 0.0) | (opened <= grace_ticks)
+            counts = opened <= grace_ticks
         set_now = tick & gate
         fresh = temporary_waypoint(position, heading, action, autonomy.waypoint_distance, xp)
         temp_wp = xp.where(set_now, fresh, temp_wp)
