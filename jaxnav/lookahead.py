@@ -114,9 +114,12 @@ class CheckScale(NamedTuple):
 # measured on the returns with a face's centre kept along the face: WAM-V crossing 101 ->
 # 67 of 1,000, head-on 42 -> 23 of the first 300, static 4 -> 2 (README, sessions 31-32);
 # on the ground robot no row changed significantly (crossing 26 -> 19, overtaking 33 -> 36).
+# The closed gate's course counted 2 ticks past its predicted gate opening: WAM-V head-on
+# 84 -> 74 of 1,000 (p = 0.006), the first 300 crossings 23 -> 21, static and drifting
+# unchanged (README, session 33).
 CHECK_SCALE = {"diff_drive": CheckScale(CLUSTER_GAP_M, FIT_MAX_RADIUS_M, 0.2),
                VESSEL: CheckScale(0.6, 5.0, 1.0, "polyline", closed=True, match_chains=True,
-                                  trust_face_centres=True)}
+                                  trust_face_centres=True, course_grace_ticks=2.0)}
 
 
 def check_scale(kind: str) -> CheckScale:
