@@ -165,7 +165,7 @@ class CheckConfig(NamedTuple):
     trust_face_centres, measure_births (None: the kind's; vessels trust face centres, no
     kind measures births): ``tracking.track_step``'s; course_grace_ticks,
     closed_hold_ticks (< 0: the kind's ``lookahead.CheckScale``'s):
-    ``lookahead.LookaheadParams``'.
+    the same fields of ``lookahead.LookaheadParams``.
     The tracker's
     scan is the level, noise-free plane of ``lidar.scan``, its returns placed in the
     dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""
