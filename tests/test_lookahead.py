@@ -527,3 +527,44 @@ def test_plans_carried_through_a_closed_gate_are_plans_with_the_gate_held_open()
     action, forced = LA.check_closed(VESSEL, tight, check, start, ahead, np.array([200.0, 0.0]), 20, 5, 0.1, np)
     chosen = actions[:, 0] == action - LA.FORCE_OPEN
     assert forced and np.any(chosen & (hit8 >= LA.NO_HIT) & (gap8 >= 1.0))
+
+
+@pytest.mark.parametrize("vehicle", ["agv", "wamv"])
+def test_primitives_the_hull_already_overlaps_are_left_out_only_when_asked(vehicle):
+    """A stale return under the hull (a moving obstacle's, remembered where it was) makes
+    every plan collide at the first step, so the check's ranking means nothing and it
+    overrides a clear proposal. ``drop_overlapping`` leaves out exactly the primitives
+    within the footprint at the start (disc and segment alike, the hull's spine for a
+    vessel: geometry by hand below), and the proposal stands; off, the check is as
+    before, bit for bit, and JAX drops what NumPy drops."""
+    params = get_preset(vehicle).params
+    kind = "diff_drive" if vehicle == "agv" else VESSEL
+    radius, half = params.dynamics.radius, (params.dynamics.half_length if kind == VESSEL else 0.0)
+    speed, horizon = (0.5, 10) if vehicle == "agv" else (1.5, 20)
+    start = start_of((0.0, 0.0, 0.0), speed, vehicle)
+    aside = 6.0 if vehicle == "agv" else 40.0  # a real obstacle well off the leg
+    inside = 0.9 * radius  # off the spine by less than the footprint radius: overlapping
+    world = obstacles(circles=[((half, inside), 0.01, (0.0, 0.0)),
+                               ((-half, radius + 0.05), 0.01, (0.0, 0.0)), ((aside, aside), 0.5, (0.0, 0.0))],
+                      segments=[((-0.5 * half, -inside), (0.5 * half, -inside), (0.0, 0.0)),
+                                ((aside, -aside), (aside + 1.0, -aside), (0.0, 0.0))])
+    kept = LA.without_overlapping(kind, params, start, world, np)
+    assert kept.circle_valid.tolist() == [False, True, True] and kept.seg_valid.tolist() == [False, True]
+    world = world._replace(circle_valid=np.array([True, False, True]))  # the plans: no return just outside
+    kept = LA.without_overlapping(kind, params, start, world, np)
+    objective = np.array([100.0, 0.0])
+    off = LA.LookaheadParams(margin_m=0.2)
+    on = off._replace(drop_overlapping=1.0)
+    _, hit, _ = LA.predict(kind, params, start, world, LA.plans(horizon), 5, 0.1, np)
+    assert np.all(hit <= 0.1 + 1e-9)  # every plan "collides" at once
+    assert LA.check_action(kind, params, off, start, world, 2, objective, horizon, 5, 0.1, np) != (2, False)
+    action, overridden = LA.check_action(kind, params, on, start, world, 2, objective, horizon, 5, 0.1, np)
+    assert (int(action), bool(overridden)) == (2, False)
+    clean = world._replace(circle_valid=kept.circle_valid, seg_valid=kept.seg_valid)
+    assert [int(x) for x in LA.check_action(kind, params, off, start, clean, 2, objective, horizon, 5, 0.1, np)] \
+        == [int(action), int(overridden)]
+    f32 = lambda t: jax.tree.map(lambda x: jnp.asarray(x, jnp.float32) if np.asarray(x).dtype.kind == "f"  # noqa: E731
+                                 else jnp.asarray(x), t)
+    got = jax.jit(lambda p, s, o: LA.without_overlapping(kind, p, s, o, jnp))(f32(params), f32(start), f32(world))
+    np.testing.assert_array_equal(np.asarray(got.circle_valid), kept.circle_valid)
+    np.testing.assert_array_equal(np.asarray(got.seg_valid), kept.seg_valid)
