@@ -165,8 +165,7 @@ class CheckConfig(NamedTuple):
     trust_face_centres, measure_births (None: the kind's; vessels trust face centres, no
     kind measures births): ``tracking.track_step``'s; course_grace_ticks,
     closed_hold_ticks (< 0: the kind's ``lookahead.CheckScale``'s):
-    the same fields of ``lookahead.LookaheadParams``; drop_overlapping (None: the kind's):
-    ``LookaheadParams.drop_overlapping``.
+    the same fields of ``lookahead.LookaheadParams``.
     The tracker's
     scan is the level, noise-free plane of ``lidar.scan``, its returns placed in the
     dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""
@@ -192,7 +191,6 @@ class CheckConfig(NamedTuple):
     measure_births: bool | None = None
     course_grace_ticks: float = -1.0
     closed_hold_ticks: float = -1.0
-    drop_overlapping: bool | None = None
 
 
 VELOCITY_READINGS = LA.VELOCITY_READINGS + ("truth",)
@@ -292,8 +290,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     check_params = LA.LookaheadParams(
         margin_m=margin, obstacles=check.obstacles, defer_when_tight=float(check.defer_when_tight),
         course_grace_ticks=scale.course_grace_ticks if check.course_grace_ticks < 0 else check.course_grace_ticks,
-        closed_hold_ticks=scale.closed_hold_ticks if check.closed_hold_ticks < 0 else check.closed_hold_ticks,
-        drop_overlapping=float(scale.drop_overlapping if check.drop_overlapping is None else check.drop_overlapping))
+        closed_hold_ticks=scale.closed_hold_ticks if check.closed_hold_ticks < 0 else check.closed_hold_ticks)
 
     depth = max(int(check.memory), 1)
 

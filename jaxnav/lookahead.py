@@ -77,9 +77,6 @@ class LookaheadParams(NamedTuple):
     # where the course stays flagged).
     course_grace_ticks: float = 0.0
     closed_hold_ticks: float = 1.0
-    # 1.0: the primitives the footprint overlaps at the start are left out of the plans
-    # (``without_overlapping``): the vehicle is not in contact, so they are stale.
-    drop_overlapping: float = 0.0
 
 
 # How far ahead the plans run: the oracle's (benchmarks/encounter_oracle.py) horizons, 5 s
@@ -95,8 +92,7 @@ class CheckScale(NamedTuple):
     the gate closed are checked too (``check_closed``) and whether the tracks' velocities
     are measured on their returns (``tracking.track_step``'s match_chains,
     trust_face_centres and measure_births); with the gate closed,
-    ``LookaheadParams.course_grace_ticks`` and ``closed_hold_ticks``; whether primitives
-    the footprint overlaps are left out (``LookaheadParams.drop_overlapping``)."""
+    ``LookaheadParams.course_grace_ticks`` and ``closed_hold_ticks``."""
 
     cluster_gap_m: float
     fit_max_radius_m: float
@@ -108,7 +104,6 @@ class CheckScale(NamedTuple):
     measure_births: bool = False
     course_grace_ticks: float = 0.0
     closed_hold_ticks: float = 1.0
-    drop_overlapping: bool = False
 
 
 # Vessels: returns up to 0.6 m apart one cluster (a face 15 m off), circles to 5 m (their
@@ -360,14 +355,6 @@ def plan_clearance(obstacles: Obstacles, pose, time_s, half_length, xp):
     """Clearance (P,) m from the footprint's spine at ``pose`` (3, P) to the obstacles
     moved on by ``time_s``: a point for a disc (``half_length`` 0), else the hull's
     spine (``world.footprint_clearance``'s geometry). Masked primitives count as far."""
-    to_circle, to_segment = _primitive_clearances(obstacles, pose, time_s, half_length, xp)
-    far = 1e9
-    return xp.minimum(xp.min(xp.where(obstacles.circle_valid[:, None], to_circle, far), axis=0),
-                      xp.min(xp.where(obstacles.seg_valid[:, None], to_segment, far), axis=0))
-
-
-def _primitive_clearances(obstacles: Obstacles, pose, time_s, half_length, xp):
-    """``plan_clearance`` per primitive, masks ignored: circles (C, P) and segments (S, P) m."""
     cx, cy, sx0, sy0, sx1, sy1 = _moved(obstacles, time_s)
     hx, hy = half_length * xp.cos(pose[2]), half_length * xp.sin(pose[2])
     ax, ay, bx, by = pose[0] - hx, pose[1] - hy, pose[0] + hx, pose[1] + hy  # (P,) each: stern, bow
@@ -377,21 +364,10 @@ def _primitive_clearances(obstacles: Obstacles, pose, time_s, half_length, xp):
     ends = xp.minimum(spine_ends, segment_ends)
     crossing = ((_cross(ax, ay, bx, by, sx0, sy0) * _cross(ax, ay, bx, by, sx1, sy1) < 0.0)
                 & (_cross(sx0, sy0, sx1, sy1, ax, ay) * _cross(sx0, sy0, sx1, sy1, bx, by) < 0.0))
-    return to_circle, xp.where(crossing, 0.0, ends)
-
-
-def without_overlapping(kind: str, params, start: Start, obstacles: Obstacles, xp=None) -> Obstacles:
-    """``obstacles`` less the primitives the footprint already overlaps at ``start``. The
-    vehicle is not in contact (the simulator ends an episode there), so such a primitive is
-    a stale or misplaced perception: a moving obstacle's returns remembered where it was,
-    which the hull now sits on. Kept, it makes every plan collide at the first step and
-    the plans' ranking meaningless (README, session 34)."""
-    xp = xp or namespace(start.pose)
-    half_length = params.dynamics.half_length if kind == VESSEL else 0.0
-    to_circle, to_segment = _primitive_clearances(obstacles, start.pose[:, None], 0.0, half_length, xp)
-    radius = params.dynamics.radius
-    return obstacles._replace(circle_valid=obstacles.circle_valid & (to_circle[:, 0] > radius),
-                              seg_valid=obstacles.seg_valid & (to_segment[:, 0] > radius))
+    to_segment = xp.where(crossing, 0.0, ends)  # (S, P)
+    far = 1e9
+    return xp.minimum(xp.min(xp.where(obstacles.circle_valid[:, None], to_circle, far), axis=0),
+                      xp.min(xp.where(obstacles.seg_valid[:, None], to_segment, far), axis=0))
 
 
 # ------------------------------------------------------------------ the plans' futures
@@ -552,7 +528,6 @@ def check_closed(kind: str, params, check: LookaheadParams, start: Start, obstac
     after) and the best plan (its actions carried through the closed gate for
     ``closed_hold_ticks``) ranks above that course. objective (2,): as ``check_action``'s."""
     xp = xp or namespace(start.pose, objective)
-    obstacles = _kept(kind, params, check, start, obstacles, xp)
     if not is_traced(xp) and _out_of_reach(params, start, obstacles, horizon * period_steps * dt, check.margin_m):
         return np.int32(FORCE_OPEN + 2), False  # the vehicle: nothing it could meet, no prediction
     course_gap, course_hit, course_end = mission_course(kind, params, start, obstacles, horizon, period_steps, dt, xp,
@@ -567,14 +542,6 @@ def check_closed(kind: str, params, check: LookaheadParams, start: Start, obstac
     course = _plan_score(check, course_gap, course_hit, course_end[:, None], objective, xp)
     forced = (course_gap < check.margin_m) & (score[best] > course[0])
     return (candidates[best, 0] + FORCE_OPEN).astype(xp.int32), forced
-
-
-def _kept(kind: str, params, check: LookaheadParams, start: Start, obstacles: Obstacles, xp) -> Obstacles:
-    """``obstacles``, less those ``without_overlapping`` drops where ``check.drop_overlapping``."""
-    dropped = without_overlapping(kind, params, start, obstacles, xp)
-    on = xp.asarray(check.drop_overlapping) > 0.5
-    return obstacles._replace(circle_valid=xp.where(on, dropped.circle_valid, obstacles.circle_valid),
-                              seg_valid=xp.where(on, dropped.seg_valid, obstacles.seg_valid))
 
 
 def _out_of_reach(params, start: Start, obstacles: Obstacles, horizon_s: float, margin_m: float) -> bool:
@@ -611,7 +578,6 @@ def check_action(kind: str, params, check: LookaheadParams, start: Start, obstac
     """The action to take (() int32) and whether it overrides ``proposal`` (() bool).
     objective (2,): the mission waypoint the vehicle heads for (ties between clear plans)."""
     xp = xp or namespace(start.pose, proposal)
-    obstacles = _kept(kind, params, check, start, obstacles, xp)
     candidates = xp.asarray(plans(horizon))
     gap, hit, end = predict(kind, params, start, obstacles, candidates, period_steps, dt, xp)
     collides = hit < NO_HIT

@@ -250,8 +250,7 @@ class Autonomy:
             track_obstacles = int(track_obstacles) or CHECK_TRACKS
             self.check_params = LA.LookaheadParams(margin_m=float(check_margin_m),
                                                    course_grace_ticks=self.check_scale.course_grace_ticks,
-                                                   closed_hold_ticks=self.check_scale.closed_hold_ticks,
-                                                   drop_overlapping=float(self.check_scale.drop_overlapping))
+                                                   closed_hold_ticks=self.check_scale.closed_hold_ticks)
             self.check_period_steps = max(1, int(round(self.agent_period_s / self.dt)))
             self.check_horizon = LA.default_horizon(self.preset.kind, self.check_period_steps, self.dt)
         elif chosen:
