@@ -11,7 +11,7 @@ encounter's outcome beside it.
 ``0.3 1.5 0.2 faces``).
 
 The check runs at agent ticks (2 Hz at most): with the gate open each call predicts 13 plans
-over the preset's horizon (50 control steps for the ground robot, 100 for a vessel); with it
+over the preset's horizon (100 control steps, 10 s); with it
 closed (``closed_*``) the path follower's course, and the 13 plans only where it comes
 within the margin.
 """

@@ -160,9 +160,9 @@ class CheckConfig(NamedTuple):
     closed (and no waypoint kept through the release), the path follower's course checked
     too, the gate opened where it comes within the margin out of the view
     (``lookahead.check_closed``); match_chains (None: the kind's
-    ``lookahead.CheckScale.match_chains``, vessels on): the tracks' velocities
+    ``lookahead.CheckScale.match_chains``, on for every kind): the tracks' velocities
     measured on their returns (``tracking.chain_displacement``), not on their centres;
-    trust_face_centres, measure_births (None: the kind's; vessels trust face centres, no
+    trust_face_centres, measure_births (None: the kind's; every kind trusts face centres, no
     kind measures births): ``tracking.track_step``'s; course_grace_ticks,
     closed_hold_ticks (< 0: the kind's ``lookahead.CheckScale``'s):
     the same fields of ``lookahead.LookaheadParams``.

@@ -79,10 +79,11 @@ class LookaheadParams(NamedTuple):
     closed_hold_ticks: float = 1.0
 
 
-# How far ahead the plans run: the oracle's (benchmarks/encounter_oracle.py) horizons, 5 s
-# for the ground robot (its 3 m LiDAR at 0.5 m/s plus a 0.2 m/s obstacle's approach) and
-# 10 s for the vessels (wind_current collided in 3 of 400 at 10 s).
-HORIZON_S = {"diff_drive": 5.0, VESSEL: 10.0}
+# How far ahead the plans run: 10 s for the vessels, the oracle's (benchmarks/encounter_oracle.py;
+# wind_current collided in 3 of 400 at 10 s), and 10 s for the ground robot too: the oracle's
+# 5 s does not reach the path follower turning the robot back into an obstacle that left the
+# view (ground crossing against the true world 11 -> 1 of 1,000; README, session 34).
+HORIZON_S = {"diff_drive": 10.0, VESSEL: 10.0}
 
 
 class CheckScale(NamedTuple):
@@ -113,11 +114,14 @@ class CheckScale(NamedTuple):
 # the ground robot's rows were not measured with it (README, session 30). Velocities
 # measured on the returns with a face's centre kept along the face: WAM-V crossing 101 ->
 # 67 of 1,000, head-on 42 -> 23 of the first 300, static 4 -> 2 (README, sessions 31-32);
-# on the ground robot no row changed significantly (crossing 26 -> 19, overtaking 33 -> 36).
+# on the ground robot no row changed significantly at a 5 s horizon (crossing 26 -> 19,
+# overtaking 33 -> 36); at 10 s, crossing 17 -> 10 (19 -> 10 against 5 s, p = 0.049), so
+# the ground robot measures them too since session 34 (README).
 # The closed gate's course counted 2 ticks past its predicted gate opening: WAM-V head-on
 # 84 -> 74 of 1,000 (p = 0.006), the first 300 crossings 23 -> 21, static and drifting
 # unchanged (README, session 33).
-CHECK_SCALE = {"diff_drive": CheckScale(CLUSTER_GAP_M, FIT_MAX_RADIUS_M, 0.2),
+CHECK_SCALE = {"diff_drive": CheckScale(CLUSTER_GAP_M, FIT_MAX_RADIUS_M, 0.2, match_chains=True,
+                                        trust_face_centres=True),
                VESSEL: CheckScale(0.6, 5.0, 1.0, "polyline", closed=True, match_chains=True,
                                   trust_face_centres=True, course_grace_ticks=2.0)}
 

@@ -154,7 +154,7 @@ def test_the_gps_filter_override_reaches_the_episodes_params():
 def test_the_check_turns_a_straight_only_agent_away_from_an_oncoming_obstacle(agent):
     """An agent that always says straight ahead (every weight 0 but the head's bias) meets a
     buoy coming down its leg at 0.2 m/s: alone it collides in every episode; with its
-    choices checked (``CheckConfig``: tracked from a 120-beam scan, predicted 5 s ahead) it
+    choices checked (``CheckConfig``: tracked from a 120-beam scan, predicted 10 s ahead) it
     completes the mission in every one, and the rows say how often the check stepped in."""
     from jaxnav.evaluator import CheckConfig, Evaluator
 

@@ -49,7 +49,8 @@ def test_plans_hold_each_action_one_two_or_every_tick_then_go_straight():
     for row in p:
         held = np.argmax(row != row[0]) if np.any(row != row[0]) else len(row)
         assert held in (1, 2, 10) and np.all(row[held:] == 2)
-    assert LA.default_horizon("diff_drive", 5, 0.1) == 10 and LA.default_horizon(VESSEL, 5, 0.1) == 20
+    assert LA.default_horizon("diff_drive", 5, 0.1) == 20 and LA.default_horizon(VESSEL, 5, 0.1) == 20
+    assert LA.default_horizon("diff_drive", 10, 0.1) == 10  # a slower agent: fewer ticks, the same 10 s
 
 
 @pytest.mark.parametrize("vehicle, horizon, tolerance", [("agv", 4, 1e-3), ("wamv", 6, 0.03)])

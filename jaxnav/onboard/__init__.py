@@ -50,7 +50,7 @@ With ``check=True`` (default off; it needs an agent, and tracks 32 slots unless
 ``track_obstacles`` says otherwise) each of the agent's choices is checked against the
 tracks before it is taken (``jaxnav.lookahead``, the same function the simulator's
 ``CheckConfig`` runs): 13 plans predicted with the vehicle's own stack over the preset's
-horizon (5 s ground robot, 10 s vessels), the agent's action kept while a plan that starts
+horizon (10 s, ``lookahead.HORIZON_S``), the agent's action kept while a plan that starts
 with it keeps ``check_margin_m`` clear of every tracked obstacle, else the best plan's.
 At a tick with the gate closed the check predicts the path follower's course too and,
 where it comes within the margin before the gate would open (an obstacle beside or behind
