@@ -88,7 +88,7 @@ def _parser():
                         help="--check: what the plans are checked against (default 'perceived', the tracked "
                              "scan; 'truth' is the simulator's obstacles whole, which no vehicle has)")
     parser.add_argument("--check-open-only", action="store_true",
-                        help="--check: only at decisions with the gate open (default on vessels: at those with "
+                        help="--check: only at decisions with the gate open (default: at those with "
                              "it closed too, the path follower's course checked and the gate opened where it comes "
                              "within the margin; as onboard.Autonomy(check_closed=False))")
     parser.add_argument("--nominal", action="store_true",

@@ -156,7 +156,7 @@ class CheckConfig(NamedTuple):
     memory then adds nothing); cluster_gap_m, fit_max_radius_m: ``tracking.track_step``'s
     gap and max_radius (0: ``lookahead.check_scale`` of the vehicle's kind); shape:
     ``lookahead.perceived_world``'s (``""``: the kind's); closed (None: the kind's
-    ``lookahead.CheckScale.closed``, vessels on): at a decision with the gate
+    ``lookahead.CheckScale.closed``, on for every kind): at a decision with the gate
     closed (and no waypoint kept through the release), the path follower's course checked
     too, the gate opened where it comes within the margin out of the view
     (``lookahead.check_closed``); match_chains (None: the kind's

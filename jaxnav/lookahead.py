@@ -18,10 +18,11 @@ were seen (``with_remembered``: beside and behind the hull, where the scan is bl
 proposal stands while some plan that starts with it keeps ``margin_m`` of clearance over
 the horizon; otherwise the best plan's first action replaces it (plans that collide rank
 by how late they do; the others by their clearance, capped at ``safe_clearance_m``, then
-by how near their end lies to the objective). On vessels the check also runs at ticks with
-the gate closed, where the agent has no say (``check_closed``): the path follower's course
-predicted, and the gate opened for the best plan where that course comes within the margin
-(of what left the view above all: each beam's newest remembered return, coasted).
+by how near their end lies to the objective). The check also runs at ticks with the
+gate closed (``CheckScale.closed``, every kind), where the agent has no say
+(``check_closed``): the path follower's course predicted, and the gate opened for the
+best plan where that course comes within the margin (of what left the view above all:
+each beam's newest remembered return, coasted).
 
 The oracle of ``benchmarks/encounter_oracle.py --agent`` measured what such a check
 buys with the full simulator as its model (README, "The search as a check of the agent's
@@ -110,8 +111,10 @@ class CheckScale(NamedTuple):
 # Vessels: returns up to 0.6 m apart one cluster (a face 15 m off), circles to 5 m (their
 # buoys), a 1.0 m margin, clusters as chains of returns. Two faces instead cost the WAM-V's
 # static layouts 7 collisions of 1,000 against the chains' 4 (README, "The check's
-# perceived world on the water", sessions 28-29). The closed gate checked on vessels only:
-# the ground robot's rows were not measured with it (README, session 30). Velocities
+# perceived world on the water", sessions 28-29). The closed gate checked on vessels (README,
+# session 30) and since session 35 on the ground robot: there the path follower turned the
+# robot back into an obstacle it was overtaking, beside it out of view (ground overtaking
+# 33 -> 20 of 1,000, p = 0.0002; no ground row worse). Velocities
 # measured on the returns with a face's centre kept along the face: WAM-V crossing 101 ->
 # 67 of 1,000, head-on 42 -> 23 of the first 300, static 4 -> 2 (README, sessions 31-32);
 # on the ground robot no row changed significantly at a 5 s horizon (crossing 26 -> 19,
@@ -120,7 +123,7 @@ class CheckScale(NamedTuple):
 # The closed gate's course counted 2 ticks past its predicted gate opening: WAM-V head-on
 # 84 -> 74 of 1,000 (p = 0.006), the first 300 crossings 23 -> 21, static and drifting
 # unchanged (README, session 33).
-CHECK_SCALE = {"diff_drive": CheckScale(CLUSTER_GAP_M, FIT_MAX_RADIUS_M, 0.2, match_chains=True,
+CHECK_SCALE = {"diff_drive": CheckScale(CLUSTER_GAP_M, FIT_MAX_RADIUS_M, 0.2, closed=True, match_chains=True,
                                         trust_face_centres=True),
                VESSEL: CheckScale(0.6, 5.0, 1.0, "polyline", closed=True, match_chains=True,
                                   trust_face_centres=True, course_grace_ticks=2.0)}

@@ -583,3 +583,25 @@ def test_onboard_check_opens_the_closed_gate_before_a_wall_left_out_of_view(clos
     assert out["checked"] == closed and out["mode"] == ("avoid" if closed else "mission")
     if closed:  # its waypoint, not the leg's turn (here straight on, north: the stern clears)
         assert out["action"] in range(5) and out["temp_waypoint"] is not None
+
+
+@pytest.mark.parametrize("closed", [None, False])
+def test_onboard_ground_check_opens_the_closed_gate_before_a_wall_beside_it(closed):
+    """The ground robot sees a wall 0.5 m to the east while heading north-east (the gate
+    open), then heads north with the wall beside it, out of its 120-degree view, for two
+    ticks (the first keeps the last waypoint, the release): its mission leg runs east, so
+    the path follower would turn it into the wall, and the check opens the gate for one of
+    the agent's offsets, by default since session 35 (``CheckScale.closed``); with
+    ``check_closed=False`` the path follower steers on."""
+    from jaxnav.onboard import Agent, Autonomy
+
+    agent = Agent(os.path.join(ROOT, "tests", "data", "agv_policy_s0.npz"))
+    auto = Autonomy(agent, "agv", [(0.0, 0.0), (10.0, 0.0)], frame="enu", check=True, check_closed=closed)
+    fov, beams, period = auto.params.lidar.fov, 121, auto.agent_period_s
+    for tick, compass in enumerate((45.0, 45.0, 0.0, 0.0)):
+        yaw = math.radians(90.0 - compass)
+        ranges = _wall_ranges((0.0, 0.0), yaw, fov, beams, x=0.5, y=(-2.0, 0.2))
+        assert np.isfinite(ranges).any() == (tick < 2)
+        out = auto.step(tick * period, 0.0, 0.0, compass, 0.0, ranges, -fov / 2, fov / (beams - 1), None)
+    assert auto.check_closed == (closed is None)
+    assert out["checked"] == (closed is None) and out["mode"] == ("avoid" if closed is None else "mission")

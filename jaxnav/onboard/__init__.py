@@ -165,7 +165,7 @@ class Autonomy:
     its velocity from ``ground_velocity`` (``evaluator.CheckConfig.velocity``: "ground",
     "sway" or "drift"); check_closed: at ticks with the gate closed, the path follower's
     course checked too (``evaluator.CheckConfig.closed``; None: the kind's
-    ``lookahead.CheckScale.closed``, vessels on); check_match_chains,
+    ``lookahead.CheckScale.closed``, on for every kind); check_match_chains,
     check_trust_face_centres, check_measure_births: the check's tracker measures its
     velocities on the returns, with a face's centre trusted along the face, and a new
     track's on its first returns (``tracking.track_step``'s match_chains,

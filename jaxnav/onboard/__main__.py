@@ -249,8 +249,8 @@ def main(argv=None) -> int:
     parser.add_argument("--check-velocity", default=None, choices=LA.VELOCITY_READINGS,
                         help="--check: how a vessel's check reads its velocity over ground (Autonomy(check_velocity))")
     parser.add_argument("--check-open-only", action="store_true",
-                        help="--check: only at ticks with the gate open (Autonomy(check_closed=False); default on "
-                             "vessels: at ticks with it closed too, the gate opened where the path follower's course "
+                        help="--check: only at ticks with the gate open (Autonomy(check_closed=False); default: "
+                             "at ticks with it closed too, the gate opened where the path follower's course "
                              "comes within the margin)")
     parser.add_argument("--check-match-chains", action=argparse.BooleanOptionalAction, default=None,
                         help="--check: the check's tracker measures velocities on the returns "
