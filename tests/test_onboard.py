@@ -591,7 +591,7 @@ def test_onboard_ground_check_opens_the_closed_gate_before_a_wall_beside_it(clos
     open), then heads north with the wall beside it, out of its 120-degree view, for two
     ticks (the first keeps the last waypoint, the release): its mission leg runs east, so
     the path follower would turn it into the wall, and the check opens the gate for one of
-    the agent's offsets, by default since session 35 (``CheckScale.closed``); with
+    the agent's offsets, by default (``CheckScale.closed``); with
     ``check_closed=False`` the path follower steers on."""
     from jaxnav.onboard import Agent, Autonomy
 
