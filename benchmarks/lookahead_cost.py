@@ -46,7 +46,10 @@ def main(argv=None):
         gap, fit, margin, shape = args.vessel_scale
         if shape not in LA.SHAPES:
             ap.error(f"--vessel-scale SHAPE must be one of {', '.join(LA.SHAPES)}, got {shape!r}")
-        LA.CHECK_SCALE[LA.VESSEL] = LA.CheckScale(float(gap), float(fit), float(margin), shape)
+        # Only these four: the shipped scale's other fields (the closed gate, the velocities
+        # on the returns, the course's grace) stay as they are.
+        LA.CHECK_SCALE[LA.VESSEL] = LA.CHECK_SCALE[LA.VESSEL]._replace(
+            cluster_gap_m=float(gap), fit_max_radius_m=float(fit), margin_m=float(margin), shape=shape)
     agent = onboard.Agent(args.policy)
     durations, closed = [], []
     check = onboard.Autonomy._checked  # the perceived world, the memory's discs and check_action
