@@ -7,8 +7,8 @@ encounter's outcome beside it.
     python benchmarks/lookahead_cost.py --policy P.npz [--vehicles agv wamv bream] [--check-memory 0 10]
         [--vessel-scale GAP FIT MARGIN SHAPE] [--json OUT]
 
---vessel-scale times the vessels' check at another ``lookahead.CheckScale`` (session 27's:
-``0.3 1.5 0.2 faces``).
+--vessel-scale times the vessels' check with four of its ``lookahead.CheckScale`` numbers
+replaced (session 27's: ``0.3 1.5 0.2 faces``); the others stay the shipped ones.
 
 The check runs at agent ticks (2 Hz at most): with the gate open each call predicts 13 plans
 over the preset's horizon (100 control steps, 10 s); with it
