@@ -17,21 +17,22 @@ import sys
 
 import numpy as np
 
+from jaxnav.evaluator import CheckConfig
+from jaxnav.lookahead import _to_segment
+
 
 def main():
     path, episode = sys.argv[1], int(sys.argv[2])
     first = int(sys.argv[3]) if len(sys.argv) > 3 else 0
     within = float(sys.argv[4]) if len(sys.argv) > 4 else 0.6
     trace = pickle.load(open(path, "rb"))["trace"]
+    fitted = lone = CheckConfig().obstacles  # that many fitted circles, then lone returns (the trace's default)
     for tag, t, row, pose, cc, cr, cv, cval, ss, se, sv, sval in trace["obs"]:
         if row != episode or t < first:
             continue
-        fitted = lone = 8  # CheckConfig.obstacles: that many fitted circles, then lone returns
         p = pose[:2]
         to_circle = np.linalg.norm(cc - p, axis=1) - cr
-        e = se - ss
-        along = np.clip(((p - ss) * e).sum(1) / np.maximum((e * e).sum(1), 1e-12), 0.0, 1.0)
-        to_segment = np.linalg.norm(ss + along[:, None] * e - p, axis=1)
+        to_segment = _to_segment(p[0], p[1], ss[:, 0], ss[:, 1], se[:, 0], se[:, 1], np)
         print(f"decision {t} ({'gate open' if tag == 0 else 'gate closed'}) pose {np.round(pose, 2)}")
         for i in np.flatnonzero(cval & (to_circle < within)):
             origin = "fitted" if i < fitted else "lone return" if i < fitted + lone else "remembered"
