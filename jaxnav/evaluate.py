@@ -73,8 +73,8 @@ def _parser():
                              "fix_time_constant_s=S); default: the vehicle preset's (vessels 2, ground robot 0); "
                              "0: off)")
     parser.add_argument("--check", action="store_true",
-                        help="check each of the agent's choices against the obstacles tracked from a 120-beam scan "
-                             "before it is taken (jaxnav.lookahead; as onboard.Autonomy(check=True))")
+                        help="check each of the agent's choices against the obstacles tracked from the LiDAR's "
+                             "scan at 1 degree before it is taken (jaxnav.lookahead; as onboard.Autonomy(check=True))")
     parser.add_argument("--check-margin", type=float, default=None, metavar="M",
                         help="--check: the clearance (m) a plan must keep for the agent's choice to stand "
                              "(default lookahead.check_scale's for the vehicle: ground robot 0.2, vessels 1.0)")
@@ -87,6 +87,9 @@ def _parser():
     parser.add_argument("--check-world", default=None, choices=CHECK_WORLDS,
                         help="--check: what the plans are checked against (default 'perceived', the tracked "
                              "scan; 'truth' is the simulator's obstacles whole, which no vehicle has)")
+    parser.add_argument("--check-scan-fov", type=float, default=None, metavar="DEG",
+                        help="--check: the field of view (deg) of the scan the check's tracker reads (default "
+                             "lookahead.check_scale's for the vehicle: the LiDAR's whole 270 deg; 120: the agent's own)")
     parser.add_argument("--check-open-only", action="store_true",
                         help="--check: only at decisions with the gate open (default: at those with "
                              "it closed too, the path follower's course checked and the gate opened where it comes "
@@ -113,9 +116,12 @@ def _check(args):
         raise EvalError(f"--fix-time-constant must be a finite number >= 0, got {args.fix_time_constant}")
     for flag, value in (("--check-margin", args.check_margin), ("--check-memory", args.check_memory),
                         ("--check-velocity", args.check_velocity), ("--check-world", args.check_world),
+                        ("--check-scan-fov", args.check_scan_fov),
                         ("--check-open-only", args.check_open_only or None)):
         if value is not None and not args.check:
             raise EvalError(f"{flag} goes with --check")
+    if args.check_scan_fov is not None and not (math.isfinite(args.check_scan_fov) and 0 < args.check_scan_fov <= 360):
+        raise EvalError(f"--check-scan-fov must lie in (0, 360] degrees, got {args.check_scan_fov}")
     if args.check_memory is not None and args.check_memory < 0:
         raise EvalError(f"--check-memory must be >= 0, got {args.check_memory}")
     if args.check_margin is not None and not (math.isfinite(args.check_margin) and args.check_margin >= 0):
@@ -143,7 +149,7 @@ def _check_config(args):
         return None
     given = {"margin_m": None if args.check_margin is None else float(args.check_margin),
              "memory": args.check_memory, "velocity": args.check_velocity, "world": args.check_world,
-             "closed": False if args.check_open_only else None}
+             "closed": False if args.check_open_only else None, "scan_fov_deg": args.check_scan_fov}
     return CheckConfig(**{k: v for k, v in given.items() if v is not None})
 
 

@@ -32,7 +32,7 @@ from . import generator as G
 from . import lookahead as LA
 from .autonomy import gate_open, history_for_width, objective_waypoint
 from .ilos import active_leg
-from .lidar import beam_angles, scan
+from .lidar import DEFAULT_FOV_RAD, beam_angles, scan
 from .tracking import empty_tracks, track_step
 from .disturb import disturbance_params, perturb_layout
 from .env import EpisodeMetrics, NavEnv
@@ -127,8 +127,10 @@ def make_evaluator(vec: VecEnv, episodes: int):
 class CheckConfig(NamedTuple):
     """The look-ahead check of the agent's choices (``jaxnav.lookahead``) in evaluation.
 
-    beams: the LiDAR beams over the agent's field of view that the tracker reads (a real
-    LiDAR's ~120 there; the agent's own 24 track too coarsely, README); horizon: agent
+    beams: the LiDAR beams over its scan that the tracker reads (0: one a degree, a real
+    LiDAR's spacing; the agent's own 24 over 120 deg track too coarsely, README);
+    scan_fov_deg: that scan's field of view about the bow (0: ``lookahead.check_scale``'s
+    of the vehicle's kind; 120: the agent's own); horizon: agent
     ticks predicted (0: ``lookahead.default_horizon`` of the vehicle); margin_m: the
     clearance a plan must keep (< 0: ``lookahead.check_scale`` of the vehicle's kind);
     obstacles: the nearest tracked clusters checked against; track_memory: decisions the
@@ -170,7 +172,8 @@ class CheckConfig(NamedTuple):
     scan is the level, noise-free plane of ``lidar.scan``, its returns placed in the
     dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""
 
-    beams: int = 120
+    beams: int = 0
+    scan_fov_deg: float = 0.0
     horizon: int = 0
     margin_m: float = -1.0
     obstacles: int = 8
@@ -272,6 +275,11 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     if check.shape and check.shape not in LA.SHAPES:
         raise EvalError(f"CheckConfig.shape must be one of {', '.join(LA.SHAPES)} (or '' for the vehicle "
                         f"kind's), got {check.shape!r}")
+    if not 0.0 <= float(check.scan_fov_deg) <= 360.0:
+        raise EvalError(f"CheckConfig.scan_fov_deg must lie in (0, 360] (0: the vehicle kind's), "
+                        f"got {check.scan_fov_deg}")
+    if int(check.beams) < 0:
+        raise EvalError(f"CheckConfig.beams must be >= 0 (0: one a degree of the scan), got {check.beams}")
     if int(check.batch) < 0:
         raise EvalError(f"CheckConfig.batch must be >= 0 (0: a quarter of the episodes), got {check.batch}")
     env = vec.env
@@ -287,6 +295,9 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     trust_face_centres = (scale.trust_face_centres if check.trust_face_centres is None
                           else bool(check.trust_face_centres))
     measure_births = scale.measure_births if check.measure_births is None else bool(check.measure_births)
+    scan_fov = math.radians(float(check.scan_fov_deg or scale.scan_fov_deg))
+    beams = int(check.beams) or max(1, int(round(math.degrees(scan_fov))))
+    wide_as_agent = abs(scan_fov - DEFAULT_FOV_RAD) < 1e-9  # the agent's own view: the params' leaf as it is
     check_params = LA.LookaheadParams(
         margin_m=margin, obstacles=check.obstacles, defer_when_tight=float(check.defer_when_tight),
         course_grace_ticks=scale.course_grace_ticks if check.course_grace_ticks < 0 else check.course_grace_ticks,
@@ -295,13 +306,17 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     depth = max(int(check.memory), 1)
 
     def perceive(state, tracks, memory, params):
+        # The LiDAR's whole scan, where the agent reads its front (Eq. 6); what lies out of
+        # this view is what the memory stands for.
         lidar = params.vehicle.lidar
+        if not wide_as_agent:
+            lidar = lidar._replace(fov=jnp.asarray(scan_fov, jnp.float32))
         # The dead-reckoned frame the vehicle tracks in (free of GPS noise; its heading the compass's).
         position, heading = env._odometry(state.sim, state.nav_error)
         pose = jnp.concatenate([position, jnp.reshape(heading, (1,))])
         true_pose = state.sim.vehicle.pose
-        ranges = scan(state.sim.world, true_pose[:2], true_pose[2], lidar, check.beams)
-        bearing = pose[2] + beam_angles(check.beams, lidar.fov, jnp)
+        ranges = scan(state.sim.world, true_pose[:2], true_pose[2], lidar, beams)
+        bearing = pose[2] + beam_angles(beams, lidar.fov, jnp)
         points = pose[:2] + ranges[:, None] * jnp.stack([jnp.cos(bearing), jnp.sin(bearing)], -1)
         valid = ranges < lidar.max_range
         period_s = env.agent_period_steps * CONTROL_DT_S
@@ -394,10 +409,10 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     def run(weights, key, params, layout, max_decisions, batched):
         obs, state, k_loop = _reset_episodes(env, episodes, key, params, layout, batched)
         step = vec.batch_step_env
-        tracks = jax.vmap(lambda _: empty_tracks(check.beams, jnp, jnp.float32))(jnp.arange(episodes))
+        tracks = jax.vmap(lambda _: empty_tracks(beams, jnp, jnp.float32))(jnp.arange(episodes))
         never = jnp.iinfo(jnp.int32).max // 2  # decisions since a true primitive was hit (``truth_remembered``)
-        memory = (jnp.zeros((episodes, depth, check.beams, 2), jnp.float32),
-                  jnp.zeros((episodes, depth, check.beams), bool), jnp.zeros((episodes, depth, check.beams, 2),
+        memory = (jnp.zeros((episodes, depth, beams, 2), jnp.float32),
+                  jnp.zeros((episodes, depth, beams), bool), jnp.zeros((episodes, depth, beams, 2),
                                                                            jnp.float32),
                   jnp.full(state.sim.world.circle_valid.shape, never, jnp.int32),
                   jnp.full(state.sim.world.seg_valid.shape, never, jnp.int32))

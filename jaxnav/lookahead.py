@@ -78,6 +78,7 @@ class LookaheadParams(NamedTuple):
     # where the course stays flagged).
     course_grace_ticks: float = 0.0
     closed_hold_ticks: float = 1.0
+    scan_fov_deg: float = 120.0
 
 
 # How far ahead the plans run: 10 s for the vessels, the oracle's (benchmarks/encounter_oracle.py;
@@ -94,7 +95,9 @@ class CheckScale(NamedTuple):
     the gate closed are checked too (``check_closed``) and whether the tracks' velocities
     are measured on their returns (``tracking.track_step``'s match_chains,
     trust_face_centres and measure_births); with the gate closed,
-    ``LookaheadParams.course_grace_ticks`` and ``closed_hold_ticks``."""
+    ``LookaheadParams.course_grace_ticks`` and ``closed_hold_ticks``; scan_fov_deg: the
+    field of view (deg, about the bow) of the scan the check's tracker reads, the LiDAR's
+    whole scan where the agent reads its front 120 deg (Eq. 6)."""
 
     cluster_gap_m: float
     fit_max_radius_m: float
@@ -106,6 +109,7 @@ class CheckScale(NamedTuple):
     measure_births: bool = False
     course_grace_ticks: float = 0.0
     closed_hold_ticks: float = 1.0
+    scan_fov_deg: float = 120.0
 
 
 # Vessels: returns up to 0.6 m apart one cluster (a face 15 m off), circles to 5 m (their
@@ -123,8 +127,11 @@ class CheckScale(NamedTuple):
 # The closed gate's course counted 2 ticks past its predicted gate opening: WAM-V head-on
 # 84 -> 74 of 1,000 (p = 0.006), the first 300 crossings 23 -> 21, static and drifting
 # unchanged (README, session 33).
+# The ground robot's tracker reads the LiDAR's whole 270 deg scan (the paper's Hokuyo
+# UTM-30LX-EW), not the agent's 120: what draws level beside it stays in view (ground
+# overtaking 20 -> 4 of 1,000, p = 0.0015; crossing 7 -> 1, head-on 8 -> 0; README, session 37).
 CHECK_SCALE = {"diff_drive": CheckScale(CLUSTER_GAP_M, FIT_MAX_RADIUS_M, 0.2, closed=True, match_chains=True,
-                                        trust_face_centres=True),
+                                        trust_face_centres=True, scan_fov_deg=270.0),
                VESSEL: CheckScale(0.6, 5.0, 1.0, "polyline", closed=True, match_chains=True,
                                   trust_face_centres=True, course_grace_ticks=2.0)}
 

@@ -180,7 +180,8 @@ def test_the_true_world_diagnostic_keeps_every_obstacle_where_the_vehicle_sees_i
     """``CheckConfig(world="truth")`` hands the check the simulator's obstacles in the frame
     it plans in (the compass's heading, an offset position): each primitive's range and
     bearing from the vehicle, and its velocity relative to the heading, are those of the true
-    world (plane geometry, 1e-5); an unknown world or shape is refused by name."""
+    world (plane geometry, 1e-5); an unknown world or shape, a scan's field of view or beam
+    count out of range are refused by name."""
     from jaxnav.evaluator import CheckConfig, EvalError, _at_true_velocities, _true_obstacles, make_checked_evaluator
     from jaxnav.world import pack_world
 
@@ -231,3 +232,7 @@ def test_the_true_world_diagnostic_keeps_every_obstacle_where_the_vehicle_sees_i
         make_checked_evaluator(None, 1, CheckConfig(world="oracle"))
     with pytest.raises(EvalError, match="CheckConfig.shape"):
         make_checked_evaluator(None, 1, CheckConfig(shape="hull"))
+    with pytest.raises(EvalError, match="CheckConfig.scan_fov_deg"):
+        make_checked_evaluator(None, 1, CheckConfig(scan_fov_deg=400.0))
+    with pytest.raises(EvalError, match="CheckConfig.beams"):
+        make_checked_evaluator(None, 1, CheckConfig(beams=-1))

@@ -221,6 +221,7 @@ class Autonomy:
                 autonomy=self.params.autonomy._replace(fix_time_constant=float(fix_time_constant_s)))
         self.water_check = math.isfinite(self.params.lidar.mount_height)
         self.raw_angles = None
+        self.scan_view = self.params.lidar.fov  # rad about the bow: the last scan's (``_scan``)
         scan_memory = self.preset.scan_memory if scan_memory is None else scan_memory
         if int(scan_memory) < 0:
             raise ValueError(f"scan_memory must be >= 0, got {scan_memory}")
@@ -400,6 +401,10 @@ class Autonomy:
                 self.sector = sector_plan(scan_sectors(ranges.size, geometry[1], geometry[2], self.num_beams,
                                                        p.autonomy.fov, np), self.num_beams)
                 self.raw_angles = geometry[1] + geometry[2] * np.arange(ranges.size)
+                # What the check's memory stands in for is what this scan does not cover (its
+                # outermost beams' span); one no wider than the agent's view counts as that view.
+                span = min(math.tau, (ranges.size - 1) * abs(geometry[2]))
+                self.scan_view = span if span > p.lidar.fov + 1e-6 else p.lidar.fov
             ranges = self._reject_water(ranges, pitch_deg, roll_deg, diag)
             self.fresh_raw_scan = ranges
             sectors, d = resample_scan(ranges, angle_min, angle_increment, self.num_beams, p.autonomy.fov,
@@ -569,11 +574,11 @@ class Autonomy:
         if self.check_memory is not None and proposal is None:  # as the simulator's closed gate
             remembered = self.remembered_moving or (np.zeros((1, 1, 2)), np.zeros((1, 1), bool), np.zeros((1, 1, 2)),
                                                     np.zeros((1, 1)))
-            obstacles = LA.with_remembered(obstacles, *remembered[:2], pose, self.params.lidar.fov,
+            obstacles = LA.with_remembered(obstacles, *remembered[:2], pose, self.scan_view,
                                            LA.CLOSED_REMEMBERED, np, *remembered[2:], per_beam=True)
         elif self.check_memory is not None:
             remembered = self.remembered or (np.zeros((1, 1, 2)), np.zeros((1, 1), bool))
-            obstacles = LA.with_remembered(obstacles, *remembered, pose, self.params.lidar.fov,
+            obstacles = LA.with_remembered(obstacles, *remembered, pose, self.scan_view,
                                            LA.REMEMBERED_RETURNS, np)
         state = self.control.state()
         to_odometry = here - np.array(self.position, np.float64)

@@ -61,9 +61,10 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
     a vessel's true velocity over ground (its GPS's).
     waves: a ``lidar.Waves`` sea: the scan is wave-pitched (the preset's mount height and
     the obstacles' heights) and ``auto`` gets the true pitch and roll as its IMU's.
-    raw_beams: the LiDAR's beams over its field of view (default the agent's, at the
-    sectors' centres, as the simulator casts them; a real LiDAR has about 1 degree, which
-    the runtime resamples into the agent's sectors).
+    raw_beams: the LiDAR's beams over the agent's field of view (default the agent's, at
+    the sectors' centres, as the simulator casts them; a real LiDAR has about 1 degree, which
+    the runtime resamples into the agent's sectors); with the check, its whole scan
+    (``lookahead.CheckScale.scan_fov_deg``) at that spacing.
 
     Returns completed, collided, steps and ``poses`` (T, 3): the vehicle pose (x, y m, yaw
     rad ENU) after each control step that was taken, ``active`` (T,) bool, and
@@ -77,10 +78,17 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
     world = scenario.world(circles, segments)
     state = vehicles.initial_state(np.asarray(scenario.start_position, np.float64),
                                    np.float64(math.radians(scenario.start_heading_deg)), np)
-    # By default the simulated scan has the agent's own beams at the sector centres.
+    # By default the simulated scan has the agent's own beams at the sector centres; with the
+    # check, over the whole scan its tracker reads (``lookahead.CheckScale.scan_fov_deg``) at
+    # the same spacing, so that the agent's sectors still read the same beams.
     beams = auto.num_beams if raw_beams is None else int(raw_beams)
-    step_angle = params.lidar.fov / beams
-    angle_min = -params.lidar.fov / 2 + step_angle / 2
+    fov = params.lidar.fov
+    if auto.check and auto.check_scale.scan_fov_deg > math.degrees(fov) + 1e-6:
+        beams = int(round(beams * math.radians(auto.check_scale.scan_fov_deg) / fov))
+        fov = math.radians(auto.check_scale.scan_fov_deg)
+    step_angle = fov / beams
+    angle_min = -fov / 2 + step_angle / 2
+    sensor = params.lidar._replace(fov=fov)
     wind, current = np.asarray(scenario.wind, float), np.asarray(scenario.current, float)
     steps = int(round(scenario.time_limit_s / auto.dt)) if steps is None else int(steps)
     collided, out, poses, active, track_errors, checked = False, {}, [], [], [], 0
@@ -88,7 +96,7 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
         t = k * auto.dt
         pose = state.pose
         attitude = None if waves is None else lidar.attitude(waves, params.lidar.tilt, t, np)
-        ranges = lidar.scan(world, pose[:2], pose[2], params.lidar, beams, attitude)
+        ranges = lidar.scan(world, pose[:2], pose[2], sensor, beams, attitude)
         imu = (None, None) if attitude is None else (math.degrees(attitude[0] - params.lidar.tilt),
                                                       math.degrees(attitude[1]))
         fix = geo.enu_to_geodetic(pose[0], pose[1], *auto.origin) if geodetic else (pose[0], pose[1])
@@ -269,8 +277,9 @@ def main(argv=None) -> int:
                         help="--check: with the gate closed, agent ticks each plan is carried through it "
                              "(Autonomy(check_closed_hold_ticks); default: the vehicle kind's)")
     parser.add_argument("--lidar-beams", type=int, default=None, metavar="N",
-                        help="--selftest: the simulated LiDAR's beams over its field of view (default: the agent's "
-                             "24 at its sectors' centres; tracking wants a real LiDAR's ~1 degree)")
+                        help="--selftest: the simulated LiDAR's beams over the agent's 120 deg (default: the agent's "
+                             "24 at its sectors' centres; tracking wants a real LiDAR's ~1 degree); with --check "
+                             "the scan covers the check's field of view at that spacing")
     args = parser.parse_args(argv)
     closed = False if args.check_open_only else None
     try:
