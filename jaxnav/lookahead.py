@@ -78,7 +78,6 @@ class LookaheadParams(NamedTuple):
     # where the course stays flagged).
     course_grace_ticks: float = 0.0
     closed_hold_ticks: float = 1.0
-    scan_fov_deg: float = 120.0
 
 
 # How far ahead the plans run: 10 s for the vessels, the oracle's (benchmarks/encounter_oracle.py;
