@@ -89,7 +89,8 @@ def _parser():
                              "scan; 'truth' is the simulator's obstacles whole, which no vehicle has)")
     parser.add_argument("--check-scan-fov", type=float, default=None, metavar="DEG",
                         help="--check: the field of view (deg) of the scan the check's tracker reads (default "
-                             "lookahead.check_scale's for the vehicle: the LiDAR's whole 270 deg; 120: the agent's own)")
+                             "lookahead.check_scale's for the vehicle: the LiDAR's whole 270 deg; 120: the "
+                             "agent's own)")
     parser.add_argument("--check-open-only", action="store_true",
                         help="--check: only at decisions with the gate open (default: at those with "
                              "it closed too, the path follower's course checked and the gate opened where it comes "

@@ -126,11 +126,10 @@ class CheckScale(NamedTuple):
 # The closed gate's course counted 2 ticks past its predicted gate opening: WAM-V head-on
 # 84 -> 74 of 1,000 (p = 0.006), the first 300 crossings 23 -> 21, static and drifting
 # unchanged (README, session 33).
-# The ground robot's tracker reads the LiDAR's whole 270 deg scan (the paper's Hokuyo
-# UTM-30LX-EW), not the agent's 120: what draws level beside it stays in view (ground
-# overtaking 20 -> 4 of 1,000, p = 0.0015; crossing 7 -> 1, head-on 8 -> 0; README, session 37);
-# the vessels' since session 38 (the boat's LiDAR is the same; WAM-V crossing 21 -> 10 of the
-# first 300, p = 0.027, head-on 74 -> 57 of 1,000, p = 0.0046, static 0 -> 0 of the first 300; README, session 38).
+# Both kinds' trackers read the LiDAR's whole 270 deg scan (the paper's Hokuyo UTM-30LX-EW,
+# on the robot and the boat alike), not the agent's 120: what draws level beside the vehicle
+# stays in view (ground overtaking 20 -> 4 of 1,000, p = 0.0015, session 37; WAM-V head-on
+# 74 -> 57 of 1,000, p = 0.0046, session 38; README).
 CHECK_SCALE = {"diff_drive": CheckScale(CLUSTER_GAP_M, FIT_MAX_RADIUS_M, 0.2, closed=True, match_chains=True,
                                         trust_face_centres=True, scan_fov_deg=270.0),
                VESSEL: CheckScale(0.6, 5.0, 1.0, "polyline", closed=True, match_chains=True,
