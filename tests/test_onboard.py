@@ -605,6 +605,31 @@ def test_onboard_check_reads_the_lidar_s_whole_scan(scan_deg):
     assert out["checked"] == (scan_deg == 270) and out["mode"] == ("avoid" if scan_deg == 270 else "mission")
 
 
+@pytest.mark.parametrize("vehicle", ["agv", "wamv"])
+def test_onboard_check_tracks_a_360_deg_scan_within_its_scale_s_fov(vehicle):
+    """A 360 deg scan (angles from -pi) is read by the check's tracker only within
+    ``CheckScale.scan_fov_deg`` about the bow, as the simulator's tracker reads it: returns
+    at bearings 100-130 deg are tracked, returns at 140-180 deg are not, and the memory's
+    view (``scan_view``) is the tracked span, not the whole circle."""
+    from jaxnav.lookahead import check_scale
+    from jaxnav.onboard import Agent, Autonomy
+
+    agent = Agent(os.path.join(ROOT, "tests", "data", "agv_policy_s0.npz"))
+    half = math.radians(check_scale(Autonomy(agent, vehicle, [(0.0, 0.0), (10.0, 0.0)], frame="enu")
+                                    .preset.kind).scan_fov_deg) / 2
+    angles = -math.pi + np.arange(360) * math.tau / 360
+    bearing = np.degrees(np.abs(angles))
+    for band, tracked in (((100.0, 130.0), True), ((140.0, 180.0), False)):
+        auto = Autonomy(agent, vehicle, [(0.0, 0.0), (10.0, 0.0)], frame="enu", check=True, check_memory=0)
+        ranges = np.where((bearing >= band[0]) & (bearing <= band[1]), 1.0, np.inf)
+        for tick in range(2):
+            auto.step(tick * auto.agent_period_s, 0.0, 0.0, 90.0, 0.0, ranges, -math.pi, math.tau / 360, None)
+        points, valid, _ = auto.last_clusters
+        assert bool(np.any(valid)) == tracked
+        assert len(valid.reshape(-1)) == int(np.count_nonzero(np.abs(angles) <= half + 1e-9))
+        assert auto.scan_view == pytest.approx(2 * half, abs=math.tau / 360)
+
+
 @pytest.mark.parametrize("closed", [None, False])
 def test_onboard_ground_check_opens_the_closed_gate_before_a_wall_beside_it(closed):
     """The ground robot sees a wall 0.5 m to the east while heading north-east (the gate

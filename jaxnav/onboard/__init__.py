@@ -221,6 +221,7 @@ class Autonomy:
                 autonomy=self.params.autonomy._replace(fix_time_constant=float(fix_time_constant_s)))
         self.water_check = math.isfinite(self.params.lidar.mount_height)
         self.raw_angles = None
+        self.tracked_beams = None  # (N,) bool: the raw beams the tracker reads (``_scan``)
         self.scan_view = self.params.lidar.fov  # rad about the bow: the last scan's (``_scan``)
         scan_memory = self.preset.scan_memory if scan_memory is None else scan_memory
         if int(scan_memory) < 0:
@@ -401,9 +402,15 @@ class Autonomy:
                 self.sector = sector_plan(scan_sectors(ranges.size, geometry[1], geometry[2], self.num_beams,
                                                        p.autonomy.fov, np), self.num_beams)
                 self.raw_angles = geometry[1] + geometry[2] * np.arange(ranges.size)
-                # What the check's memory stands in for is what this scan does not cover (its
-                # outermost beams' span); one no wider than the agent's view counts as that view.
-                span = min(math.tau, (ranges.size - 1) * abs(geometry[2]))
+                # The check's tracker reads the beams within its scale's field of view about the
+                # bow, as the simulator's does (a 360 deg scan is read as the UTM-30LX's 270 deg).
+                bearing = np.abs(np.remainder(self.raw_angles + math.pi, math.tau) - math.pi)
+                self.tracked_beams = (bearing <= math.radians(self.check_scale.scan_fov_deg) / 2 + 1e-9
+                                      if self.check else np.ones(ranges.size, bool))
+                # What the check's memory stands in for is what the tracked beams do not cover
+                # (their outermost beams' span); one no wider than the agent's view counts as that view.
+                tracked = int(np.count_nonzero(self.tracked_beams))
+                span = min(math.tau, max(tracked - 1, 0) * abs(geometry[2]))
                 self.scan_view = span if span > p.lidar.fov + 1e-6 else p.lidar.fov
             ranges = self._reject_water(ranges, pitch_deg, roll_deg, diag)
             self.fresh_raw_scan = ranges
@@ -525,9 +532,10 @@ class Autonomy:
 
     def _track(self, t, yaw):
         """One tracker step on this call's raw scan, in the dead-reckoned frame."""
-        raw = self.fresh_raw_scan
+        raw = self.fresh_raw_scan[self.tracked_beams]
         raw = np.where(np.isfinite(raw) & (raw > 0.0), raw, np.inf)
-        points, valid = return_points(raw, np.array(self.odometry, np.float64), yaw, self.raw_angles,
+        points, valid = return_points(raw, np.array(self.odometry, np.float64), yaw,
+                                      self.raw_angles[self.tracked_beams],
                                       self.params.lidar.max_range, np)
         # The first tick only starts tracks; its period is never used (no track to predict).
         period = self.agent_period_s if self.last_track_time is None else max(t - self.last_track_time, 1e-3)
