@@ -34,6 +34,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from jaxnav import CONTROL_DT_S
 from jaxnav import suite as S
@@ -535,7 +536,9 @@ def main(argv=None):
                "policy": f"{args.agent} checked by the oracle" if args.agent else "oracle",
                **perception._asdict(), "circles_only": args.circles_only,
                "check_margin": args.check_margin, "horizon": args.horizon, "safe_clearance": args.safe_clearance,
-               **summarize(metrics, CONTROL_DT_S), "wall_s": round(time.perf_counter() - start, 1)}
+               **summarize(metrics, CONTROL_DT_S), "wall_s": round(time.perf_counter() - start, 1),
+               # Which episodes, to set beside another policy's on the same layouts.
+               "collided_episodes": np.flatnonzero(np.asarray(metrics.collided)).tolist()}
         if diagnostics["returns_on_moving_obstacles"] or args.agent:
             row["diagnostics"] = diagnostics
         rows.append(row)
