@@ -630,6 +630,20 @@ def test_onboard_check_tracks_a_360_deg_scan_within_its_scale_s_fov(vehicle):
         assert auto.scan_view == pytest.approx(2 * half, abs=math.tau / 360)
 
 
+def test_onboard_check_tracks_every_beam_of_a_float32_270_deg_scan():
+    """The UTM-30LX's ROS scan (angle_min -2.35619449615 rad, 0.25 deg apart, 1,081 beams)
+    arrives in float32 fields: its first beam lies a few nanoradians outside 135 deg, and
+    the check's tracker still reads all 1,081 beams."""
+    from jaxnav.onboard import Agent, Autonomy
+
+    agent = Agent(os.path.join(ROOT, "tests", "data", "agv_policy_s0.npz"))
+    auto = Autonomy(agent, "agv", [(0.0, 0.0), (10.0, 0.0)], frame="enu", check=True, check_memory=0)
+    angle_min, increment = float(np.float32(-2.35619449615)), float(np.float32(0.00436332309619))
+    assert abs(angle_min) > math.radians(135.0)
+    auto.step(0.0, 0.0, 0.0, 90.0, 0.0, np.full(1081, 3.0), angle_min, increment, None)
+    assert int(np.count_nonzero(auto.tracked_beams)) == 1081
+
+
 @pytest.mark.parametrize("closed", [None, False])
 def test_onboard_ground_check_opens_the_closed_gate_before_a_wall_beside_it(closed):
     """The ground robot sees a wall 0.5 m to the east while heading north-east (the gate

@@ -403,10 +403,11 @@ class Autonomy:
                                                        p.autonomy.fov, np), self.num_beams)
                 self.raw_angles = geometry[1] + geometry[2] * np.arange(ranges.size)
                 # The check's tracker reads the beams within its scale's field of view about the
-                # bow, as the simulator's does (a 360 deg scan is read as the UTM-30LX's 270 deg).
+                # bow, as the simulator's does (a 360 deg scan is read as the UTM-30LX's 270 deg);
+                # half a beam's spacing of slack keeps the edge beams of a float32 scan message.
                 bearing = np.abs(np.remainder(self.raw_angles + math.pi, math.tau) - math.pi)
-                self.tracked_beams = (bearing <= math.radians(self.check_scale.scan_fov_deg) / 2 + 1e-9
-                                      if self.check else np.ones(ranges.size, bool))
+                edge = math.radians(self.check_scale.scan_fov_deg) / 2 + 0.5 * abs(geometry[2])
+                self.tracked_beams = bearing <= edge if self.check else np.ones(ranges.size, bool)
                 # What the check's memory stands in for is what the tracked beams do not cover
                 # (their outermost beams' span); one no wider than the agent's view counts as that view.
                 tracked = int(np.count_nonzero(self.tracked_beams))
