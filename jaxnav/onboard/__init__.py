@@ -406,8 +406,9 @@ class Autonomy:
                 # bow, as the simulator's does (a 360 deg scan is read as the UTM-30LX's 270 deg);
                 # half a beam's spacing of slack keeps the edge beams of a float32 scan message.
                 bearing = np.abs(np.remainder(self.raw_angles + math.pi, math.tau) - math.pi)
-                edge = math.radians(self.check_scale.scan_fov_deg) / 2 + 0.5 * abs(geometry[2])
-                self.tracked_beams = bearing <= edge if self.check else np.ones(ranges.size, bool)
+                edge = (math.radians(self.check_scale.scan_fov_deg) / 2 + 0.5 * abs(geometry[2]) if self.check
+                        else math.inf)
+                self.tracked_beams = bearing <= edge
                 # What the check's memory stands in for is what the tracked beams do not cover
                 # (their outermost beams' span); one no wider than the agent's view counts as that view.
                 tracked = int(np.count_nonzero(self.tracked_beams))
