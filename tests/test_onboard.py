@@ -611,16 +611,14 @@ def test_onboard_check_tracks_a_360_deg_scan_within_its_scale_s_fov(vehicle):
     ``CheckScale.scan_fov_deg`` about the bow, as the simulator's tracker reads it: returns
     at bearings 100-130 deg are tracked, returns at 140-180 deg are not, and the memory's
     view (``scan_view``) is the tracked span, not the whole circle."""
-    from jaxnav.lookahead import check_scale
     from jaxnav.onboard import Agent, Autonomy
 
     agent = Agent(os.path.join(ROOT, "tests", "data", "agv_policy_s0.npz"))
-    half = math.radians(check_scale(Autonomy(agent, vehicle, [(0.0, 0.0), (10.0, 0.0)], frame="enu")
-                                    .preset.kind).scan_fov_deg) / 2
     angles = -math.pi + np.arange(360) * math.tau / 360
     bearing = np.degrees(np.abs(angles))
     for band, tracked in (((100.0, 130.0), True), ((140.0, 180.0), False)):
         auto = Autonomy(agent, vehicle, [(0.0, 0.0), (10.0, 0.0)], frame="enu", check=True, check_memory=0)
+        half = math.radians(auto.check_scale.scan_fov_deg) / 2
         ranges = np.where((bearing >= band[0]) & (bearing <= band[1]), 1.0, np.inf)
         for tick in range(2):
             auto.step(tick * auto.agent_period_s, 0.0, 0.0, 90.0, 0.0, ranges, -math.pi, math.tau / 360, None)

@@ -70,6 +70,7 @@ import numpy as np
 from .. import AGENT_BEAMS, CONTROL_DT_S
 from .. import _scalar, geo
 from .._scalar import Vec2
+from .._xp import wrap_angle
 from ..autonomy import (FORCE_OPEN, blend_fix, fix_weight, initial_history, push_history, resample_scan,
                         scan_sectors, sector_plan, water_returns)
 from ..ilos import ILOS, Path
@@ -405,7 +406,7 @@ class Autonomy:
                 # The check's tracker reads the beams within its scale's field of view about the
                 # bow, as the simulator's does (a 360 deg scan is read as the UTM-30LX's 270 deg);
                 # half a beam's spacing of slack keeps the edge beams of a float32 scan message.
-                bearing = np.abs(np.remainder(self.raw_angles + math.pi, math.tau) - math.pi)
+                bearing = np.abs(wrap_angle(self.raw_angles, np))
                 edge = (math.radians(self.check_scale.scan_fov_deg) / 2 + 0.5 * abs(geometry[2]) if self.check
                         else math.inf)
                 self.tracked_beams = bearing <= edge
