@@ -5,7 +5,7 @@ At an agent tick with Algorithm 1's gate open the agent proposes one of the five
 The check predicts where each of 13 plans takes the vehicle over the next ``horizon``
 agent ticks (each action held for 1, 2 or every tick, then straight ahead): with the
 vehicle's own stack from the state the autonomy sees: at each tick Algorithm 1's gate
-(read off the predicted obstacles, ``gate_proxy``, in place of a scan), the temporary
+(read off the agent's 24 beams cast at the predicted obstacles, ``gate_range``), the temporary
 waypoint (``autonomy.temporary_waypoint``) and its release once the gate closes, the LOS
 heading to it or the path follower's ILOS heading along the mission leg, the frontseat's
 PID loops (switched gains as in ``autonomy.control_step``) and the vehicle's dynamics
@@ -41,9 +41,11 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import AGENT_BEAMS
 from ._xp import is_traced, namespace, wrap_angle
 from .autonomy import FORCE_OPEN, temporary_waypoint
 from .ilos import leg_geometry, lookahead_distance, los_heading
+from .lidar import _circle_t, _segment_t, beam_angles
 from .pid import FrontseatState, PIDState, frontseat_step
 from .tracking import CLUSTER_GAP_M, FIT_MAX_RADIUS_M, _segment_extreme, _segment_sum, _set, cluster_faces
 from .vehicles import VESSEL, VehicleState, vessel_step
@@ -436,24 +438,10 @@ def predict(kind: str, params, start: Start, obstacles: Obstacles, actions, peri
 
     guidance = params.guidance
 
-    def body(n, carry):
-        vehicle, fs, temp_start, temp_wp, has_temp, closed, gap, hit, opened = carry
-        tick = (n % period_steps) == 0
-        action = ticks[xp.minimum(n // period_steps, ticks.shape[0] - 1)]
+    def control_step(n, carry, temp_start, temp_wp, has_temp, counts):
+        """Control step ``n`` within a tick whose gate is decided: guidance, PID, dynamics."""
+        vehicle, fs, gap, hit = carry
         position, heading = vehicle.pose[:2], vehicle.pose[2]
-        # Algorithm 1 as ``autonomy.control_step`` runs it, with the gate read off the
-        # predicted obstacles instead of a simulated scan; open at the check's own tick.
-        gate = gate_proxy(obstacles, vehicle.pose, n * dt, autonomy, xp) <= autonomy.safety_threshold
-        gate = gate if from_closed else (n < forced_ticks * period_steps) | gate
-        if from_closed:  # ticks since the predicted gate first opened, 0 before it does
-            opened = xp.where(tick & ((opened > 0.0) | gate), opened + 1.0, opened)
-            counts = opened <= grace_ticks
-        set_now = tick & gate
-        fresh = temporary_waypoint(position, heading, action, autonomy.waypoint_distance, xp)
-        temp_wp = xp.where(set_now, fresh, temp_wp)
-        temp_start = xp.where(set_now, position, temp_start)
-        closed = xp.where(tick, xp.where(gate, 0.0, closed + 1.0), closed)
-        has_temp = xp.where(tick, gate | (has_temp & (closed <= start.release_ticks)), has_temp)
         psi_temp = los_heading(temp_start, temp_wp, position, autonomy.temp_lookahead, xp)
         desired = xp.where(has_temp, psi_temp, _mission_heading(guidance, start, position, xp))
         speed = _speed_along_heading(kind, vehicle, start.current, xp)
@@ -467,12 +455,33 @@ def predict(kind: str, params, start: Start, obstacles: Obstacles, actions, peri
         if from_closed:
             clear = xp.where(counts, clear, 1e9)
         hit = xp.where((clear <= 0.0) & (hit >= NO_HIT), time_s, hit)
-        return vehicle, fs, temp_start, temp_wp, has_temp, closed, xp.minimum(gap, clear), hit, opened
+        return vehicle, fs, xp.minimum(gap, clear), hit
+
+    def tick_body(k, carry):
+        vehicle, fs, temp_start, temp_wp, has_temp, closed, gap, hit, opened = carry
+        action = ticks[k]
+        position, heading = vehicle.pose[:2], vehicle.pose[2]
+        # Algorithm 1 as ``autonomy.control_step`` runs it at the tick, its gate read off
+        # the agent's scan of the predicted obstacles; open at the check's own tick.
+        gate = gate_range(obstacles, vehicle.pose, k * period_steps * dt, autonomy, xp) <= autonomy.safety_threshold
+        gate = gate if from_closed else (k < forced_ticks) | gate
+        counts = None
+        if from_closed:  # ticks since the predicted gate first opened, 0 before it does
+            opened = xp.where((opened > 0.0) | gate, opened + 1.0, opened)
+            counts = opened <= grace_ticks
+        fresh = temporary_waypoint(position, heading, action, autonomy.waypoint_distance, xp)
+        temp_wp = xp.where(gate, fresh, temp_wp)
+        temp_start = xp.where(gate, position, temp_start)
+        closed = xp.where(gate, 0.0, closed + 1.0)
+        has_temp = gate | (has_temp & (closed <= start.release_ticks))
+        steps = lambda j, c: control_step(k * period_steps + j, c, temp_start, temp_wp, has_temp, counts)  # noqa: E731
+        vehicle, fs, gap, hit = _fori(period_steps, steps, (vehicle, fs, gap, hit), xp)
+        return vehicle, fs, temp_start, temp_wp, has_temp, closed, gap, hit, opened
 
     carry = (vehicle, fs0, wide(start.pose[:2]), wide(start.pose[:2]), xp.full((count,), not from_closed),
              xp.zeros((count,), dtype), xp.full((count,), 1e9, dtype), xp.full((count,), NO_HIT, dtype),
              xp.zeros((count,), dtype))
-    vehicle, _, _, _, _, _, gap, hit, _ = _fori(ticks.shape[0] * period_steps, body, carry, xp)
+    vehicle, _, _, _, _, _, gap, hit, _ = _fori(ticks.shape[0], tick_body, carry, xp)
     return gap, hit, vehicle.pose[:2]
 
 
@@ -484,25 +493,22 @@ def _mission_heading(guidance, start: Start, position, xp):
     return wrap_angle(pi_h - xp.arctan((y_e + guidance.kappa * start.y_int) / delta), xp)
 
 
-def gate_proxy(obstacles: Obstacles, pose, time_s, autonomy, xp):
-    """(P,) m: the nearest predicted obstacle surface within the field of view, what the
-    LiDAR's smallest range would read (each primitive's nearest point counts where it lies
-    inside the view; beyond the LiDAR's range it reads as far)."""
-    px, py, yaw = pose[0], pose[1], pose[2]
-    cx, cy, ax, ay, bx, by = _moved(obstacles, time_s)
-    dx, dy = cx - px, cy - py
-    centre = xp.sqrt(dx * dx + dy * dy)
-    to_circle = centre - obstacles.circle_radius[:, None]
-    circle_seen = _in_view(dx, dy, yaw, autonomy.fov, xp) & obstacles.circle_valid[:, None]
-    ex, ey = bx - ax, by - ay
-    t = xp.clip(((px - ax) * ex + (py - ay) * ey) / xp.maximum(ex * ex + ey * ey, 1e-12), 0.0, 1.0)
-    nx, ny = ax + t * ex - px, ay + t * ey - py
-    to_segment = xp.sqrt(nx * nx + ny * ny)
-    segment_seen = _in_view(nx, ny, yaw, autonomy.fov, xp) & obstacles.seg_valid[:, None]
-    far = 1e9
-    nearest = xp.minimum(xp.min(xp.where(circle_seen, to_circle, far), axis=0),
-                         xp.min(xp.where(segment_seen, to_segment, far), axis=0))
-    return xp.where(nearest <= autonomy.max_range, nearest, far)
+def gate_range(obstacles: Obstacles, pose, time_s, autonomy, xp, num_beams: int = AGENT_BEAMS):
+    """(P,) m: the smallest range the agent's scan (``num_beams`` beams over
+    ``autonomy.fov``, what Algorithm 1's gate reads) would return from each pose (3, P) of
+    the obstacles moved on by ``time_s``; 1e9 where nothing lies within ``autonomy.max_range``.
+    The beams themselves, not the nearest surface's bearing: a hull turning away from a
+    wide obstacle still sees its flank after its nearest point has left the view, and
+    the simulator's gate stays open there (WAM-V head-on, README session 40)."""
+    cx, cy, ax, ay, bx, by = (v[:, :, None] for v in _moved(obstacles, time_s))  # (N, 1, 1)
+    angle = pose[2][None, :] + beam_angles(num_beams, autonomy.fov, xp)[:, None]  # (B, P)
+    dx, dy = xp.cos(angle)[None], xp.sin(angle)[None]  # (1, B, P)
+    px, py = pose[0], pose[1]
+    t_circle = _circle_t(dx, dy, cx - px, cy - py, obstacles.circle_radius[:, None, None],
+                         obstacles.circle_valid[:, None, None], xp)
+    t_segment = _segment_t(dx, dy, ax - px, ay - py, bx - ax, by - ay, obstacles.seg_valid[:, None, None], xp)
+    nearest = xp.minimum(xp.min(t_circle, axis=(0, 1)), xp.min(t_segment, axis=(0, 1)))
+    return xp.where(nearest <= autonomy.max_range, nearest, 1e9)
 
 
 def _in_view(dx, dy, yaw, fov, xp):

@@ -87,6 +87,55 @@ def test_predicted_futures_are_the_simulators_with_the_gate_held_open(vehicle, h
             np.testing.assert_allclose(end[:, plan], np.asarray(s.sim.vehicle.pose[:2]), atol=tolerance)
 
 
+@pytest.mark.parametrize("centre, radius", [((30.0, 6.0), 4.0), ((30.0, -5.0), 3.0)])
+def test_predicted_futures_are_the_simulators_with_algorithm_1s_gate(centre, radius):
+    """The WAM-V meeting one buoy on its leg, from the tick its gate first opens: every
+    plan through the real environment (its gate read off the scan, released as the
+    preset says) and through ``predict`` (its gate off ``gate_range``). A plan the
+    simulator runs clear ends where predicted, to 0.1 m over 10 s (the nearest-surface
+    gate this replaced closed early on the turns away and missed by 0.5-2.9 m, README
+    session 40); one it runs into the buoy is predicted to collide, within 0.2 s."""
+    env = NavEnv("wamv", builtins=[])
+    scenario = parse_scenario({"name": "buoy", "domain": "asv", "vehicle": "wamv", "waypoints": [[0, 0], [300, 0]],
+                               "obstacles": [{"type": "circle", "center": list(centre), "radius": radius}]})
+    params = env.make_params(ask_always=0.0, max_control_steps=5000)
+    _, state = env.reset_to(jax.random.key(0), params, *env.scenario_arrays(scenario))
+    step = jax.jit(lambda k, s, a: env.step_env(k, s, a, params)[1])
+    gate = float(params.vehicle.autonomy.safety_threshold)
+    for i in range(200):
+        if float(state.ranges.min()) <= gate:
+            break
+        state = step(jax.random.key(i), state, jnp.int32(2))
+    horizon = LA.default_horizon(env.kind, env.agent_period_steps, 0.1)
+    actions = LA.plans(horizon)
+    preset = jax.tree.map(np.asarray, get_preset("wamv").params)
+    vehicle, auto, world = state.sim.vehicle, state.sim.autonomy, state.sim.world
+    f64 = lambda x: np.asarray(x, np.float64)  # noqa: E731
+    start = LA.Start(pose=f64(vehicle.pose), velocity=f64(vehicle.velocity),
+                     frontseat=jax.tree.map(f64, auto.frontseat), current=np.zeros(2), leg_start=np.zeros(2),
+                     leg_end=np.array([300.0, 0.0]), y_int=f64(auto.guidance.y_int),
+                     release_ticks=f64(preset.autonomy.release_ticks))
+    obs = LA.Obstacles(f64(world.circle_center), f64(world.circle_radius), f64(world.circle_velocity),
+                       np.asarray(world.circle_valid), f64(world.seg_start), f64(world.seg_end),
+                       f64(world.seg_velocity), np.asarray(world.seg_valid))
+    _, hit, end = LA.predict(env.kind, preset, start, obs, actions, env.agent_period_steps, 0.1, np)
+    outcomes = set()
+    for plan, action_row in enumerate(actions):
+        s = state
+        for t in range(horizon):
+            s = step(jax.random.key(100 + t), s, jnp.int32(action_row[t]))
+            if bool(s.metrics.collided):  # an ended episode is not stepped on
+                break
+        if bool(s.metrics.collided):
+            outcomes.add("hit")
+            assert hit[plan] == pytest.approx(0.1 * float(s.metrics.length - state.metrics.length), abs=0.2)
+        else:
+            outcomes.add("clear")
+            assert hit[plan] >= LA.NO_HIT
+            np.testing.assert_allclose(end[:, plan], np.asarray(s.sim.vehicle.pose[:2]), atol=0.1)
+    assert outcomes == {"hit", "clear"}  # the buoy is met: both kinds of plan are tested
+
+
 def test_vessels_side_by_side_step_as_one_at_a_time():
     """``vehicles.vessel_step`` over a plan axis (3, P) equals P separate steps."""
     params = get_preset("wamv").params.dynamics
@@ -122,20 +171,36 @@ def test_batched_clearance_equals_world_footprint_clearance(half_length):
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
 
 
-def test_gate_proxy_reads_what_the_scan_reads_for_circles_in_view():
-    """Circles whose nearest point lies well inside the view: the proxy's nearest surface
-    equals the 720-beam scan's smallest range (to the scan's angular resolution)."""
-    params = get_preset("agv").params
-    params = params._replace(lidar=params.lidar._replace(max_range=5.0))
-    autonomy = params.autonomy._replace(max_range=5.0)
-    for centre, radius in (((1.5, 0.2), 0.3), ((2.0, -0.6), 0.5), ((0.9, 0.4), 0.2)):
-        obs = obstacles(circles=[(centre, radius, (0.0, 0.0))])
-        proxy = LA.gate_proxy(obs, np.zeros((3, 1)), 0.0, autonomy, np)[0]
-        world = pack_world([(*centre, radius, 0.0, 0.0)], [], 1, 1, np.float64)
-        scanned = lidar.scan(world, np.zeros(2), 0.0, params.lidar, 720).min()
-        assert proxy == pytest.approx(float(scanned), abs=2e-3)
-    behind = obstacles(circles=[((-1.0, 0.0), 0.3, (0.0, 0.0))])
-    assert LA.gate_proxy(behind, np.zeros((3, 1)), 0.0, autonomy, np)[0] >= 1e8
+def test_gate_range_is_the_agents_scan_of_the_moved_obstacles_from_each_pose():
+    """``gate_range`` of moving circles and segments from 40 poses at once equals
+    ``lidar.scan``'s smallest range (the agent's 24 beams over the autonomy's field of
+    view) of the same obstacles moved on, one pose at a time, to 1e-9 m; beyond the
+    range it reads far."""
+    params = get_preset("wamv").params
+    autonomy = params.autonomy
+    lidar_params = params.lidar._replace(fov=autonomy.fov, max_range=autonomy.max_range)
+    obs = obstacles(circles=[((6.0, 2.0), 1.5, (0.3, -0.2)), ((-4.0, 7.0), 0.6, (0.0, 0.0))],
+                    segments=[((2.0, -8.0), (9.0, -5.0), (0.0, 0.4)), ((12.0, 0.0), (12.0, 6.0), (-0.5, 0.0))])
+    poses = np.stack([RNG.uniform(-6, 10, 40), RNG.uniform(-8, 8, 40), RNG.uniform(-np.pi, np.pi, 40)])
+    for time_s in (0.0, 3.5):
+        got = LA.gate_range(obs, poses, time_s, autonomy, np)
+        world = _world_of(obs, time_s)
+        want = np.array([lidar.scan(world, poses[:2, i], poses[2, i], lidar_params, 24).min() for i in range(40)])
+        want = np.where(want < autonomy.max_range, want, 1e9)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+    assert np.any(got < 1e8) and np.any(got >= 1e8)
+
+
+def test_gate_range_sees_a_wide_obstacles_flank_after_its_nearest_point_left_the_view():
+    """A 4 m circle whose nearest point lies 70 deg off the bow, outside the 120 deg view,
+    while its flank reaches into it: the scan, and so the gate, still reads it (the old
+    nearest-surface proxy read far there, and the predicted gate closed where the
+    simulator's stays open)."""
+    autonomy = get_preset("wamv").params.autonomy
+    bearing, distance, radius = math.radians(70.0), 8.0, 4.0
+    obs = obstacles(circles=[((distance * math.cos(bearing), distance * math.sin(bearing)), radius, (0.0, 0.0))])
+    reading = LA.gate_range(obs, np.zeros((3, 1)), 0.0, autonomy, np)[0]
+    assert distance - radius < reading < autonomy.safety_threshold
 
 
 def test_check_overrides_straight_into_an_oncoming_obstacle_and_keeps_a_clear_choice():
