@@ -6,15 +6,17 @@ truth: the true world, pose, velocity through the water and current) and by the 
 simulator (``NavEnv.control_steps`` / ``step_env`` over the same decisions, as
 ``benchmarks/encounter_oracle.py`` scores them). What differs is only the model.
 
-    PYTHONPATH=. python benchmarks/results/lookahead/s40/model_fidelity.py POLICY asv:head_on 100 OUT.json \
-        [substeps=2] [gate=scan] [integral=1]
+    PYTHONPATH=. python benchmarks/results/lookahead/s40/model_fidelity.py POLICY asv:head_on 300 OUT.json \
+        [driver=agent|model|truth] [substeps=2]
 
-Variants (monkeypatched here, not in the package): ``substeps=2`` the vessel's two RK4
-stages a step (the simulator's), ``gate=scan`` Algorithm 1's gate read off the agent's
-24-beam scan of the predicted world (the simulator's) instead of ``gate_proxy``'s nearest
-surface. Printed and saved: the confusion of "collides within the horizon" between model
-and truth, the plans the model calls clear by the margin that truly collide, and what the
-always-best rule (the oracle's) gets from the model's scores against the truth's.
+driver: who steers the episodes: the agent alone (default), the oracle's always-best rule on
+the model's scores (``model``: the check with the true world, consulted with the gate open
+only), or on the truth's (``truth``: the oracle). ``substeps=2`` (monkeypatched here): the
+vessel's two RK4 stages a step, the simulator's. Printed and saved (OUT.json, and OUT.npz
+with every consulted decision's 13 plans): the confusion of "collides within the horizon"
+between model and truth, the plans the model calls clear by the margin that truly collide,
+and what the always-best rule gets from the model's scores against the truth's. The runs
+before ``lookahead.gate_range`` are from a copy of commit 08be757 (``git archive 08be757``).
 """
 import json
 import sys
@@ -30,11 +32,8 @@ from jaxnav import suite as S
 from jaxnav.autonomy import gate_open, objective_waypoint
 from jaxnav.evaluator import shared_evaluator
 from jaxnav.ilos import active_leg
-from jaxnav.lidar import scan
 from jaxnav.policy_file import agent_period_steps, load_policy
 from jaxnav.qnet import q_values
-from jaxnav.vehicles import VESSEL
-from jaxnav.world import World, footprint_clearance
 
 
 def main():
@@ -53,25 +52,10 @@ def main():
     scale = LA.check_scale(kind)
     check = LA.LookaheadParams(margin_m=scale.margin_m)
     vp = params.vehicle
-    half_length = vp.dynamics.half_length if kind == VESSEL else 0.0
-    radius = vp.dynamics.radius
 
     if opts.get("substeps") == "2":
         plain = LA.vessel_step
         LA.vessel_step = lambda d, v, c, w, cur, dt, substeps=1: plain(d, v, c, w, cur, dt, substeps=2)
-    if opts.get("gate") == "scan":
-        def gate_scan(obstacles, pose, time_s, autonomy, xp):
-            cx, cy, ax, ay, bx, by = (v[:, 0] for v in LA._moved(obstacles, time_s))  # one world for all plans
-            c, s = obstacles.circle_radius.shape[0], obstacles.seg_valid.shape[0]
-            world = World(circle_center=jnp.stack([cx, cy], -1), circle_radius=obstacles.circle_radius,
-                          circle_velocity=jnp.zeros((c, 2)), circle_valid=obstacles.circle_valid,
-                          seg_start=jnp.stack([ax, ay], -1), seg_end=jnp.stack([bx, by], -1),
-                          seg_valid=obstacles.seg_valid, seg_velocity=jnp.zeros((s, 2)),
-                          circle_height=jnp.full((c,), 1e3), seg_height=jnp.full((s,), 1e3))
-            nearest = jax.vmap(lambda p: jnp.min(scan(world, p[:2], p[2], vp.lidar, env.num_beams)))(pose.T)
-            return jnp.where(nearest < vp.lidar.max_range, nearest, 1e9)
-        LA.gate_proxy = gate_scan
-
     def model(state):
         sim = state.sim
         auto = sim.autonomy

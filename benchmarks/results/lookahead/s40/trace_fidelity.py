@@ -1,6 +1,6 @@
 """One decision of a ``model_fidelity.py driver=model`` run, one plan, model against truth,
 tick by tick: the position, heading, Algorithm 1's gate and its reading (the model's
-``gate_proxy`` against the simulator's 24-beam scan), and the clearance.
+``gate_range`` against the simulator's 24-beam scan), and the clearance.
 
     PYTHONPATH=. python benchmarks/results/lookahead/s40/trace_fidelity.py POLICY asv:head_on EPISODE DECISION PLAN
 """
@@ -17,8 +17,6 @@ from jaxnav.autonomy import objective_waypoint
 from jaxnav.evaluator import shared_evaluator
 from jaxnav.ilos import active_leg
 from jaxnav.policy_file import agent_period_steps, load_policy
-from jaxnav.vehicles import VESSEL
-from jaxnav.world import footprint_clearance
 
 
 def main():
@@ -35,7 +33,6 @@ def main():
     horizon = LA.default_horizon(kind, env.agent_period_steps, CONTROL_DT_S)
     candidates = jnp.asarray(LA.plans(horizon))
     check = LA.LookaheadParams(margin_m=LA.check_scale(kind).margin_m)
-    half_length = vp.dynamics.half_length if kind == VESSEL else 0.0
 
     def start_of(state):
         sim, auto = state.sim, state.sim.autonomy
@@ -103,7 +100,7 @@ def main():
     print(" tick |  truth x      y    yaw  scan_min  gap  |  model x      y    yaw   proxy")
     for t in range(horizon):
         tp, smin, tgap, coll = truth[t]
-        mt, mp, mv = seen[t * env.agent_period_steps]
+        mt, mp, mv = seen[t]  # gate_range runs once a tick
         print(f" {t:3d}  | {tp[0]:7.2f} {tp[1]:7.2f} {np.degrees(tp[2]):6.1f} {smin:6.2f} {tgap:6.2f}{'*' if coll else ' '}|"
               f" {mp[0]:7.2f} {mp[1]:7.2f} {np.degrees(mp[2]):6.1f} {min(mv, 99):6.2f}")
 
