@@ -588,7 +588,10 @@ def test_onboard_check_opens_the_closed_gate_before_a_wall_left_out_of_view(clos
 @pytest.mark.parametrize("scan_deg", [120, 270])
 def test_onboard_check_reads_the_lidar_s_whole_scan(scan_deg):
     """With no memory of returns (``check_memory=0``) the ground robot's check knows of a
-    wall 0.5 m beside it, out of the agent's 120 deg, only where its LiDAR's scan covers it:
+    wall 0.5 m beside it and behind, ending level with it, out of the agent's 120 deg (any
+    part of it, since the predicted gate reads the agent's beams: a wall reaching ahead
+    of the robot enters that view early in the turn, and the gate opens in time), only
+    where its LiDAR's scan covers it:
     a 270 deg scan (the paper's Hokuyo UTM-30LX-EW) shows it live and, the mission leg
     running east into it, the check opens the closed gate; a 120 deg scan leaves the path
     follower to steer. The memory's view is the scan's (``scan_view``)."""
@@ -598,7 +601,7 @@ def test_onboard_check_reads_the_lidar_s_whole_scan(scan_deg):
     auto = Autonomy(agent, "agv", [(0.0, 0.0), (10.0, 0.0)], frame="enu", check=True, check_memory=0)
     fov, beams, period = math.radians(scan_deg), scan_deg + 1, auto.agent_period_s
     for tick in range(3):
-        ranges = _wall_ranges((0.0, 0.0), math.radians(90.0), fov, beams, x=0.5, y=(-2.0, 0.2))
+        ranges = _wall_ranges((0.0, 0.0), math.radians(90.0), fov, beams, x=0.5, y=(-2.0, 0.0))
         assert np.isfinite(ranges).any() == (scan_deg == 270)
         out = auto.step(tick * period, 0.0, 0.0, 0.0, 0.0, ranges, -fov / 2, fov / (beams - 1), None)
     assert auto.scan_view == pytest.approx(fov if scan_deg == 270 else auto.params.lidar.fov)
