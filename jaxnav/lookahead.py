@@ -5,10 +5,10 @@ At an agent tick with Algorithm 1's gate open the agent proposes one of the five
 The check predicts where each of 13 plans takes the vehicle over the next ``horizon``
 agent ticks (each action held for 1, 2 or every tick, then straight ahead): with the
 vehicle's own stack from the state the autonomy sees: at each tick Algorithm 1's gate
-(read off the agent's 24 beams cast at the predicted obstacles, ``gate_range``), the temporary
-waypoint (``autonomy.temporary_waypoint``) and its release once the gate closes, the LOS
-heading to it or the path follower's ILOS heading along the mission leg, the frontseat's
-PID loops (switched gains as in ``autonomy.control_step``) and the vehicle's dynamics
+(read off the predicted obstacles: the agent's 24 beams cast at them, ``gate_range``, or
+their nearest surface in view, ``gate_nearest``, by kind), the temporary waypoint
+(``autonomy.temporary_waypoint``) and its release once the gate closes, the LOS heading to
+it or the path follower's ILOS heading along the mission leg, the frontseat's PID loops (switched gains as in ``autonomy.control_step``) and the vehicle's dynamics
 (``vehicles``; one RK4 stage a step for a vessel, where the simulator takes two).
 Each obstacle the tracker holds moves on at its track's velocity (``perceived_world``:
 fitted circles whole, other clusters as their faces or, on vessels, the chain of their
@@ -98,7 +98,9 @@ class CheckScale(NamedTuple):
     trust_face_centres and measure_births); with the gate closed,
     ``LookaheadParams.course_grace_ticks`` and ``closed_hold_ticks``; scan_fov_deg: the
     field of view (deg, about the bow) of the scan the check's tracker reads, the LiDAR's
-    whole scan where the agent reads its front 120 deg (Eq. 6)."""
+    whole scan where the agent reads its front 120 deg (Eq. 6); gate: how ``predict``
+    reads Algorithm 1's gate off the predicted obstacles (``GATES``: the agent's beams,
+    ``gate_range``, or the nearest surface, ``gate_nearest``)."""
 
     cluster_gap_m: float
     fit_max_radius_m: float
@@ -111,6 +113,7 @@ class CheckScale(NamedTuple):
     course_grace_ticks: float = 0.0
     closed_hold_ticks: float = 1.0
     scan_fov_deg: float = 120.0
+    gate: str = "beams"
 
 
 # Vessels: returns up to 0.6 m apart one cluster (a face 15 m off), circles to 5 m (their
@@ -132,8 +135,13 @@ class CheckScale(NamedTuple):
 # on the robot and the boat alike), not the agent's 120: what draws level beside the vehicle
 # stays in view (ground overtaking 20 -> 4 of 1,000, p = 0.0015, session 37; WAM-V head-on
 # 74 -> 57 of 1,000, p = 0.0046, session 38; README).
+# The predicted gate read off the agent's beams on the vessels (session 40: WAM-V head-on 15 ->
+# 9 of the first 300, p = 0.07; with the true world and the oracle's rule 14 -> 5, the oracle
+# 4), the nearest surface on the ground robot, whose perceived world draws single returns as
+# 5 cm discs the beams pass between (with the beams: crossing 1 -> 3, overtaking 4 -> 8 of
+# 1,000; README, session 40).
 CHECK_SCALE = {"diff_drive": CheckScale(CLUSTER_GAP_M, FIT_MAX_RADIUS_M, 0.2, closed=True, match_chains=True,
-                                        trust_face_centres=True, scan_fov_deg=270.0),
+                                        trust_face_centres=True, scan_fov_deg=270.0, gate="nearest"),
                VESSEL: CheckScale(0.6, 5.0, 1.0, "polyline", closed=True, match_chains=True,
                                   trust_face_centres=True, course_grace_ticks=2.0, scan_fov_deg=270.0)}
 
@@ -437,6 +445,7 @@ def predict(kind: str, params, start: Start, obstacles: Obstacles, actions, peri
     ticks = xp.asarray(actions).T  # (H, P)
 
     guidance = params.guidance
+    reading = GATES[check_scale(kind).gate]
 
     def control_step(n, carry, temp_start, temp_wp, has_temp, counts):
         """Control step ``n`` within a tick whose gate is decided: guidance, PID, dynamics."""
@@ -463,7 +472,7 @@ def predict(kind: str, params, start: Start, obstacles: Obstacles, actions, peri
         position, heading = vehicle.pose[:2], vehicle.pose[2]
         # Algorithm 1 as ``autonomy.control_step`` runs it at the tick, its gate read off
         # the agent's scan of the predicted obstacles; open at the check's own tick.
-        gate = gate_range(obstacles, vehicle.pose, k * period_steps * dt, autonomy, xp) <= autonomy.safety_threshold
+        gate = reading(obstacles, vehicle.pose, k * period_steps * dt, autonomy, xp) <= autonomy.safety_threshold
         gate = gate if from_closed else (k < forced_ticks) | gate
         counts = None
         if from_closed:  # ticks since the predicted gate first opened, 0 before it does
@@ -509,6 +518,32 @@ def gate_range(obstacles: Obstacles, pose, time_s, autonomy, xp, num_beams: int 
     t_segment = _segment_t(dx, dy, ax - px, ay - py, bx - ax, by - ay, obstacles.seg_valid[:, None, None], xp)
     nearest = xp.minimum(xp.min(t_circle, axis=(0, 1)), xp.min(t_segment, axis=(0, 1)))
     return xp.where(nearest <= autonomy.max_range, nearest, 1e9)
+
+
+def gate_nearest(obstacles: Obstacles, pose, time_s, autonomy, xp):
+    """(P,) m: ``gate_range``'s reading from the nearest predicted obstacle surface instead
+    of beams: each primitive counts where its nearest point lies inside the view, at that
+    distance; 1e9 beyond ``autonomy.max_range``. The ground robot's predicted gate
+    (``CheckScale.gate``): its perceived world draws single returns as 5 cm discs, which
+    the agent's beams, 5 deg apart, pass between."""
+    px, py, yaw = pose[0], pose[1], pose[2]
+    cx, cy, ax, ay, bx, by = _moved(obstacles, time_s)
+    dx, dy = cx - px, cy - py
+    centre = xp.sqrt(dx * dx + dy * dy)
+    to_circle = centre - obstacles.circle_radius[:, None]
+    circle_seen = _in_view(dx, dy, yaw, autonomy.fov, xp) & obstacles.circle_valid[:, None]
+    ex, ey = bx - ax, by - ay
+    t = xp.clip(((px - ax) * ex + (py - ay) * ey) / xp.maximum(ex * ex + ey * ey, 1e-12), 0.0, 1.0)
+    nx, ny = ax + t * ex - px, ay + t * ey - py
+    to_segment = xp.sqrt(nx * nx + ny * ny)
+    segment_seen = _in_view(nx, ny, yaw, autonomy.fov, xp) & obstacles.seg_valid[:, None]
+    far = 1e9
+    nearest = xp.minimum(xp.min(xp.where(circle_seen, to_circle, far), axis=0),
+                         xp.min(xp.where(segment_seen, to_segment, far), axis=0))
+    return xp.where(nearest <= autonomy.max_range, nearest, far)
+
+
+GATES = {"beams": gate_range, "nearest": gate_nearest}  # ``CheckScale.gate``
 
 
 def _in_view(dx, dy, yaw, fov, xp):

@@ -191,6 +191,25 @@ def test_gate_range_is_the_agents_scan_of_the_moved_obstacles_from_each_pose():
     assert np.any(got < 1e8) and np.any(got >= 1e8)
 
 
+def test_gate_nearest_reads_what_the_scan_reads_for_circles_in_view():
+    """``gate_nearest`` (the ground robot's predicted gate): circles whose nearest point
+    lies well inside the view read as the 720-beam scan's smallest range (to the scan's
+    angular resolution); one behind reads far. The vessels read beams, the ground robot
+    its nearest surface (``CheckScale.gate``)."""
+    params = get_preset("agv").params
+    params = params._replace(lidar=params.lidar._replace(max_range=5.0))
+    autonomy = params.autonomy._replace(max_range=5.0)
+    for centre, radius in (((1.5, 0.2), 0.3), ((2.0, -0.6), 0.5), ((0.9, 0.4), 0.2)):
+        obs = obstacles(circles=[(centre, radius, (0.0, 0.0))])
+        reading = LA.gate_nearest(obs, np.zeros((3, 1)), 0.0, autonomy, np)[0]
+        world = pack_world([(*centre, radius, 0.0, 0.0)], [], 1, 1, np.float64)
+        scanned = lidar.scan(world, np.zeros(2), 0.0, params.lidar, 720).min()
+        assert reading == pytest.approx(float(scanned), abs=2e-3)
+    behind = obstacles(circles=[((-1.0, 0.0), 0.3, (0.0, 0.0))])
+    assert LA.gate_nearest(behind, np.zeros((3, 1)), 0.0, autonomy, np)[0] >= 1e8
+    assert LA.check_scale("diff_drive").gate == "nearest" and LA.check_scale(VESSEL).gate == "beams"
+
+
 def test_gate_range_sees_a_wide_obstacles_flank_after_its_nearest_point_left_the_view():
     """A 4 m circle whose nearest point lies 70 deg off the bow, outside the 120 deg view,
     while its flank reaches into it: the scan, and so the gate, still reads it (the old
