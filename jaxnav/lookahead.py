@@ -137,9 +137,9 @@ class CheckScale(NamedTuple):
 # 74 -> 57 of 1,000, p = 0.0046, session 38; README).
 # The predicted gate read off the agent's beams on the vessels (session 40: WAM-V head-on 15 ->
 # 9 of the first 300, p = 0.07; with the true world and the oracle's rule 14 -> 5, the oracle
-# 4), the nearest surface on the ground robot, whose perceived world draws single returns as
-# 5 cm discs the beams pass between (with the beams: crossing 1 -> 3, overtaking 4 -> 8 of
-# 1,000; README, session 40).
+# 4); the nearest surface on the ground robot, where the beams measured worse (crossing 1 -> 3,
+# overtaking 4 -> 8 of 1,000; not significant, cause not established: its perceived world draws
+# single returns as 5 cm discs, which beams 5 deg apart can pass between; README, session 40).
 CHECK_SCALE = {"diff_drive": CheckScale(CLUSTER_GAP_M, FIT_MAX_RADIUS_M, 0.2, closed=True, match_chains=True,
                                         trust_face_centres=True, scan_fov_deg=270.0, gate="nearest"),
                VESSEL: CheckScale(0.6, 5.0, 1.0, "polyline", closed=True, match_chains=True,
@@ -524,8 +524,7 @@ def gate_nearest(obstacles: Obstacles, pose, time_s, autonomy, xp):
     """(P,) m: ``gate_range``'s reading from the nearest predicted obstacle surface instead
     of beams: each primitive counts where its nearest point lies inside the view, at that
     distance; 1e9 beyond ``autonomy.max_range``. The ground robot's predicted gate
-    (``CheckScale.gate``): its perceived world draws single returns as 5 cm discs, which
-    the agent's beams, 5 deg apart, pass between."""
+    (``CheckScale.gate``; README, session 40)."""
     px, py, yaw = pose[0], pose[1], pose[2]
     cx, cy, ax, ay, bx, by = _moved(obstacles, time_s)
     dx, dy = cx - px, cy - py
