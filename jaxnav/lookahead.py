@@ -8,7 +8,8 @@ vehicle's own stack from the state the autonomy sees: at each tick Algorithm 1's
 (read off the predicted obstacles: the agent's 24 beams cast at them, ``gate_range``, or
 their nearest surface in view, ``gate_nearest``, by kind), the temporary waypoint
 (``autonomy.temporary_waypoint``) and its release once the gate closes, the LOS heading to
-it or the path follower's ILOS heading along the mission leg, the frontseat's PID loops (switched gains as in ``autonomy.control_step``) and the vehicle's dynamics
+it or the path follower's ILOS heading along the mission leg, the frontseat's PID loops
+(switched gains as in ``autonomy.control_step``) and the vehicle's dynamics
 (``vehicles``; one RK4 stage a step for a vessel, where the simulator takes two).
 Each obstacle the tracker holds moves on at its track's velocity (``perceived_world``:
 fitted circles whole, other clusters as their faces or, on vessels, the chain of their
