@@ -167,7 +167,10 @@ class CheckConfig(NamedTuple):
     trust_face_centres, measure_births (None: the kind's; every kind trusts face centres, no
     kind measures births): ``tracking.track_step``'s; course_grace_ticks,
     closed_hold_ticks (< 0: the kind's ``lookahead.CheckScale``'s):
-    the same fields of ``lookahead.LookaheadParams``.
+    the same fields of ``lookahead.LookaheadParams``; wind (vessels): ``"none"`` (the
+    plans feel none: its push is read as the drift) or ``"truth"`` (the episode's wind,
+    as an anemometer would give it: the plans feel it, ``lookahead.Start.wind``, and the
+    drift estimate leaves out the leeway it causes, ``lookahead.steady_leeway``).
     The tracker's
     scan is the level, noise-free plane of ``lidar.scan``, its returns placed in the
     dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""
@@ -194,10 +197,12 @@ class CheckConfig(NamedTuple):
     measure_births: bool | None = None
     course_grace_ticks: float = -1.0
     closed_hold_ticks: float = -1.0
+    wind: str = "none"
 
 
 VELOCITY_READINGS = LA.VELOCITY_READINGS + ("truth",)
 CHECK_WORLDS = ("perceived", "true_velocity", "truth_seen", "truth_remembered", "truth")
+CHECK_WINDS = ("none", "truth")
 SEEN_WITHIN_M = 0.02  # a return this near a true primitive's surface hit it (``truth_seen``)
 
 
@@ -268,6 +273,8 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     (``lookahead.check_action`` against the obstacles ``tracking.track_step`` holds) ->
     the same ``run``, returning ``CheckedMetrics``. Needs an agent (weights not None)."""
     capacity = min(int(check.batch), episodes) if check.batch > 0 else max(1, -(-episodes // 4))
+    if check.wind not in CHECK_WINDS:
+        raise EvalError(f"CheckConfig.wind must be one of {', '.join(CHECK_WINDS)}, got {check.wind!r}")
     if check.velocity not in VELOCITY_READINGS:
         raise EvalError(f"CheckConfig.velocity must be one of {', '.join(VELOCITY_READINGS)}, got {check.velocity!r}")
     if check.world not in CHECK_WORLDS:
@@ -383,7 +390,8 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
         start = LA.Start(pose=pose, velocity=jnp.stack([speed, sway, vehicle.velocity[2]]),
                          frontseat=auto.frontseat, current=current, leg_start=leg_start + to_odometry,
                          leg_end=leg_end + to_odometry, y_int=auto.guidance.y_int,
-                         release_ticks=jnp.where(auto.closing, limits.closing_release_ticks, limits.release_ticks))
+                         release_ticks=jnp.where(auto.closing, limits.closing_release_ticks, limits.release_ticks),
+                         wind=state.env.wind if kind == VESSEL and check.wind == "truth" else None)
         objective = objective_waypoint(state.path, state.sim.autonomy.guidance, jnp) + to_odometry
         return start, objective
 
@@ -431,8 +439,12 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             # The velocity over ground a GPS reports, read once a decision for the drift and the check.
             ground = jax.vmap(ground_velocity)(state.sim.vehicle, state.env.current)
             if kind == VESSEL and check.velocity == "drift":
-                drift = jax.vmap(LA.drift_estimate, (0, 0, 0, None))(drift, ground, pose[:, 2],
-                                                                     env.agent_period_steps * CONTROL_DT_S)
+                leeway = None
+                if check.wind == "truth":
+                    leeway = jax.vmap(LA.steady_leeway, (None, 0, 0, 0))(params.vehicle.dynamics, state.env.wind,
+                                                                          ground, pose[:, 2])
+                drift = jax.vmap(LA.drift_estimate, (0, 0, 0, None, None, 0))(
+                    drift, ground, pose[:, 2], env.agent_period_steps * CONTROL_DT_S, jnp, leeway)
             action, overridden = checked_where(checked_action, consulted, state, obstacles, pose, ground, drift,
                                                proposal, params)
             action = jnp.where(consulted, action, proposal)

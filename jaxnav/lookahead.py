@@ -31,9 +31,10 @@ choice"). This one needs no simulated LiDAR, so that the vehicle can run it: wri
 over an array namespace like the autonomy tier, the plans side by side along the last
 axis of every array (``pose`` (3, P) ...), so that NumPy runs them as one vectorised loop
 and JAX as one fori_loop, the same code. A vessel's plans start from its velocity over
-ground less a drift estimated from it (``drift_estimate``, ``water_velocity``). Not
-modelled: wind (the water's motion is the start's ``current``), mission legs beyond the
-start's, the ILOS integral's growth.
+ground less a drift estimated from it (``drift_estimate``, ``water_velocity``), and the
+wind where the vessel measures it (``Start.wind``; otherwise the wind's push is taken for
+the water's ``current``). Not modelled: mission legs beyond the start's, the ILOS
+integral's growth.
 """
 
 from __future__ import annotations
@@ -308,17 +309,38 @@ def _smallest(values, count: int, xp):
 DRIFT_TIME_CONSTANT_S = 20.0
 
 
-def drift_estimate(estimate, ground_velocity, heading, elapsed_s, xp=None):
+def drift_estimate(estimate, ground_velocity, heading, elapsed_s, xp=None, leeway=None):
     """The water's motion (2,) m/s ENU as the vessel can estimate it from a GPS velocity over
     ground (2,) and its compass ``heading`` (rad): the part of the velocity across the
-    heading, averaged with time constant ``DRIFT_TIME_CONSTANT_S`` (weight
-    1 - exp(-elapsed / tau)) into ``estimate``. Only that part: along the heading, a
+    heading, less the hull's own ``leeway`` through the water where the wind is known
+    (``steady_leeway``, (2,) ENU), averaged with time constant ``DRIFT_TIME_CONSTANT_S``
+    (weight 1 - exp(-elapsed / tau)) into ``estimate``. Only that part: along the heading, a
     current and the hull's own speed look alike without a log."""
     xp = xp or namespace(estimate, ground_velocity)
     across = xp.stack([-xp.sin(heading), xp.cos(heading)])
     lateral = (ground_velocity[0] * across[0] + ground_velocity[1] * across[1]) * across
+    if leeway is not None:
+        lateral = lateral - leeway
     weight = 1.0 - xp.exp(-elapsed_s / DRIFT_TIME_CONSTANT_S)
     return estimate + weight * (lateral - estimate)
+
+
+def steady_leeway(dynamics, wind, ground_velocity, heading, xp=None):
+    """The sway through the water (2,) m/s ENU, across the ``heading`` (rad), at which a
+    vessel's linear and quadratic sway damping balance the wind's side force
+    (``vehicles.wind_forces`` on the wind (2,) m/s ENU relative to the velocity over ground
+    (2,) m/s ENU): the part of its drift across the heading that is its own, not the
+    water's. Without it a known wind counts twice in the plans, once as the current the
+    drift estimate took it for and once as the force (a 10 m/s beam wind holds a WAM-V at
+    1.25 m/s of sway)."""
+    xp = xp or namespace(wind, ground_velocity)
+    across = xp.stack([-xp.sin(heading), xp.cos(heading)])
+    relative = (wind[0] - ground_velocity[0]) * across[0] + (wind[1] - ground_velocity[1]) * across[1]
+    force = dynamics.wind_coefficients[1] * relative * xp.abs(relative)
+    linear, quadratic = dynamics.damping_linear[1], dynamics.damping_quadratic[1]
+    # |v| solves quadratic v^2 + linear v = |force|: the positive root, written to stay finite at quadratic = 0.
+    speed = 2.0 * xp.abs(force) / (linear + xp.sqrt(linear * linear + 4.0 * quadratic * xp.abs(force)))
+    return xp.sign(force) * speed * across
 
 
 def water_velocity(ground_velocity, heading, drift, xp=None):
@@ -408,6 +430,7 @@ class Start(NamedTuple):
     leg_end: object  # (2,) m
     y_int: object  # () m: the ILOS integral (held over the horizon)
     release_ticks: object  # () agent ticks the last temporary waypoint is held once the gate closes
+    wind: object = None  # (2,) m/s ENU: the true wind on a vessel's hull (None: none modelled)
 
 
 def _fori(count: int, body, carry, xp):
@@ -440,7 +463,7 @@ def predict(kind: str, params, start: Start, obstacles: Obstacles, actions, peri
     autonomy, frontseat = params.autonomy, params.frontseat
     radius = params.dynamics.radius
     half_length = params.dynamics.half_length if kind == VESSEL else 0.0
-    zero_wind = xp.zeros((2,), dtype)
+    wind = xp.zeros((2,), dtype) if start.wind is None else xp.asarray(start.wind, dtype)
     fs0 = FrontseatState(*(PIDState(*(xp.asarray(f, dtype) * ones for f in pid)) for pid in start.frontseat))
     vehicle = VehicleState(pose=wide(start.pose), velocity=wide(start.velocity))
     ticks = xp.asarray(actions).T  # (H, P)
@@ -457,9 +480,9 @@ def predict(kind: str, params, start: Start, obstacles: Obstacles, actions, peri
         speed = _speed_along_heading(kind, vehicle, start.current, xp)
         command, fs = frontseat_step(kind, frontseat, fs, desired, heading, speed, dt, has_temp, xp=xp)
         if kind == VESSEL:  # one RK4 stage a step (the simulator takes two): half the vehicle's cost
-            vehicle = vessel_step(params.dynamics, vehicle, command, zero_wind, start.current, dt, substeps=1)
+            vehicle = vessel_step(params.dynamics, vehicle, command, wind, start.current, dt, substeps=1)
         else:
-            vehicle = vehicle_step(kind, params.dynamics, vehicle, command, zero_wind, start.current, dt)
+            vehicle = vehicle_step(kind, params.dynamics, vehicle, command, wind, start.current, dt)
         time_s = (n + 1) * dt
         clear = plan_clearance(obstacles, vehicle.pose, time_s, half_length, xp) - radius
         if from_closed:

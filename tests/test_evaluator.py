@@ -236,3 +236,5 @@ def test_the_true_world_diagnostic_keeps_every_obstacle_where_the_vehicle_sees_i
         make_checked_evaluator(None, 1, CheckConfig(scan_fov_deg=400.0))
     with pytest.raises(EvalError, match="CheckConfig.beams"):
         make_checked_evaluator(None, 1, CheckConfig(beams=-1))
+    with pytest.raises(EvalError, match="CheckConfig.wind"):
+        make_checked_evaluator(None, 1, CheckConfig(wind="anemometer"))

@@ -433,6 +433,75 @@ def test_the_drift_estimate_settles_on_the_current_across_the_heading_and_water_
     np.testing.assert_allclose(estimate, share * (current @ across) * across, atol=1e-12)
 
 
+@pytest.mark.parametrize("vehicle", ["wamv", "bream"])
+def test_steady_leeway_is_the_sway_a_hull_settles_at_in_a_wind_and_leaves_the_current_to_the_drift(vehicle):
+    """A hull holding its heading (a PD loop on its thrusters' difference) in a steady wind
+    and current, integrated by ``vehicles.vessel_step`` for 300 s until it settles (the
+    WAM-V's linear sway damping, BREAM's quadratic too): ``steady_leeway`` of its wind and
+    velocity over ground is its sway through the water (closed form against the integrated
+    model, to 1e-6 m/s), and the drift estimate less it settles on the current's part
+    across the heading alone (without it, on the current and the leeway: 0.4-1 m/s off)."""
+    from jaxnav.vehicles import ground_velocity, vessel_step
+
+    dynamics = get_preset(vehicle).params.dynamics
+    wind, current = np.array([3.0, -8.0]), np.array([0.2, -0.1])
+    state = VehicleState(pose=np.array([0.0, 0.0, 0.7]), velocity=np.zeros(3))
+    for _ in range(3000):
+        turn = 200.0 * (0.7 - state.pose[2]) - 100.0 * state.velocity[2]
+        state = vessel_step(dynamics, state, np.array([60.0 - turn, 60.0 + turn]), wind, current, 0.1)
+    assert abs(state.velocity[2]) < 1e-9  # settled
+    heading = state.pose[2]
+    ground = ground_velocity(state, current)
+    across = np.array([-math.sin(heading), math.cos(heading)])
+    leeway = LA.steady_leeway(dynamics, wind, ground, heading)
+    np.testing.assert_allclose(leeway, state.velocity[1] * across, atol=1e-6)
+    assert abs(state.velocity[1]) > 0.1  # the wind does push the hull sideways
+    with_leeway, without = np.zeros(2), np.zeros(2)
+    for _ in range(2000):  # 1,000 s: 50 time constants
+        with_leeway = LA.drift_estimate(with_leeway, ground, heading, 0.5, leeway=leeway)
+        without = LA.drift_estimate(without, ground, heading, 0.5)
+    np.testing.assert_allclose(with_leeway, (current @ across) * across, atol=1e-6)
+    assert np.linalg.norm(without - (current @ across) * across) > 0.1
+
+
+@pytest.mark.parametrize("known", [True, False])
+def test_predicted_futures_in_a_wind_are_the_simulators_where_the_wind_is_known(known):
+    """The WAM-V at cruise on a clear leg in a 10 m/s quartering wind and a 0.3 m/s current,
+    every plan through the real environment and through ``predict`` with the gate held
+    open, from the true velocity and current: given the wind (``Start.wind``) the plans end
+    within 0.1 m of the simulator's over 6 s; without it (session 43's model) they miss by
+    more than 0.5 m (session 44: the oracle's rule on that model collided in 53 of 300
+    ``wind_current`` episodes, against the agent's 51 alone)."""
+    wind, current = [6.0, 8.0], [0.0, -0.3]
+    env = NavEnv("wamv", builtins=[])
+    scenario = parse_scenario({"name": "line", "domain": "asv", "vehicle": "wamv", "waypoints": [[0, 0], [300, 0]],
+                               "obstacles": [], "wind": wind, "current": current})
+    params = env.make_params(ask_always=1.0, max_control_steps=5000)
+    _, state = env.reset_to(jax.random.key(0), params, *env.scenario_arrays(scenario))
+    step = jax.jit(lambda k, s, a: env.step_env(k, s, a, params)[1])
+    for i in range(20):
+        state = step(jax.random.key(i), state, jnp.int32(2))
+    horizon = 6
+    actions = LA.plans(horizon)
+    preset = get_preset("wamv").params
+    always = preset._replace(autonomy=preset.autonomy._replace(safety_threshold=math.inf))
+    vehicle = state.sim.vehicle
+    f64 = lambda x: np.asarray(x, np.float64)  # noqa: E731
+    start = LA.Start(pose=f64(vehicle.pose), velocity=f64(vehicle.velocity),
+                     frontseat=jax.tree.map(f64, state.sim.autonomy.frontseat), current=f64(current),
+                     leg_start=np.zeros(2), leg_end=np.array([300.0, 0.0]),
+                     y_int=f64(state.sim.autonomy.guidance.y_int), release_ticks=np.float64(1.0),
+                     wind=f64(wind) if known else None)
+    _, _, end = LA.predict(env.kind, always, start, obstacles(), actions, env.agent_period_steps, 0.1, np)
+    worst = 0.0
+    for plan, action_row in enumerate(actions):
+        s = state
+        for t in range(horizon):
+            s = step(jax.random.key(100 + t), s, jnp.int32(action_row[t]))
+        worst = max(worst, float(np.linalg.norm(end[:, plan] - np.asarray(s.sim.vehicle.pose[:2]))))
+    assert worst < 0.1 if known else worst > 0.5
+
+
 def test_where_no_plan_keeps_the_margin_a_clear_proposal_stands_only_when_deferring(monkeypatch):
     """The decision rule alone, on made-up plan outcomes (``predict`` replaced): every plan
     but one of the proposal's (action 1) collides or keeps less than the margin. The

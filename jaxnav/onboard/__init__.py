@@ -25,6 +25,8 @@ Defined behaviour on bad sensor data (every case is counted in ``out["diagnostic
 - heading outside [0, 360): wrapped; a non-finite heading reuses the last one.
 - a ``ground_velocity`` that is not two finite numbers: the dead reckoning falls back to
   the speed along the heading for that call (``velocity_invalid``).
+- a ``wind`` that is not two finite numbers: the check assumes no wind known for that
+  call (``wind_invalid``).
 - water rejection (a LiDAR at a finite ``lidar_height_m``): with the IMU's ``pitch_deg``
   and ``roll_deg`` (REP-103: bow down, starboard down positive) a raw return within the
   window of the water's predicted echo for its beam reads as no return (counted in
@@ -79,6 +81,7 @@ from ..presets import get_preset
 from ..qnet import layers, q_values
 from .. import lookahead as LA
 from ..tracking import empty_tracks, return_points, track_step
+from ..vehicles import VESSEL
 from .fused import decision_path
 from .memory import ScanMemoryBuffer
 
@@ -123,6 +126,7 @@ class Diagnostics(NamedTuple):
     no_attitude: bool = False
     velocity_invalid: bool = False
     no_yaw_rate: bool = False
+    wind_invalid: bool = False
 
 
 _CLEAN = Diagnostics()._asdict()
@@ -271,6 +275,7 @@ class Autonomy:
         self.check_velocity = check_velocity
         self.check_closed = self.check and (self.check_scale.closed if check_closed is None else bool(check_closed))
         self.drift = np.zeros(2)  # the water's motion the check assumes ("drift")
+        self.wind = None  # the true wind (2,) m/s ENU the last call gave (vessels), or None
         self.drift_time = None
         self.last_clusters = None  # the last tracker step's returns and clusters, for the check
         self.last_yaw = None
@@ -431,7 +436,8 @@ class Autonomy:
     # ------------------------------------------------------------------ one call
 
     def step(self, t, lat_or_x, lon_or_y, compass_deg, speed, ranges, angle_min, angle_increment,
-             scan_time=None, pitch_deg=None, roll_deg=None, ground_velocity=None, yaw_rate_dps=None) -> dict:
+             scan_time=None, pitch_deg=None, roll_deg=None, ground_velocity=None, yaw_rate_dps=None,
+             wind=None) -> dict:
         """t: seconds; fix in the mission frame; compass_deg clockwise from north; speed m/s
         along the heading; ranges (N,) metres with beam i at angle_min + i * angle_increment
         (rad, CCW from the bow); pitch_deg, roll_deg: the IMU's hull attitude (REP-103),
@@ -441,7 +447,11 @@ class Autonomy:
         a vessel's leeway and its sway in turns); yaw_rate_dps: the IMU's yaw rate
         (REP-103: counter-clockwise seen from above positive), which the compass filter
         dead-reckons the heading with (None: each compass reading as it comes, and
-        ``no_yaw_rate`` says so where the filter is on). Returns mode, command, desired
+        ``no_yaw_rate`` says so where the filter is on); wind: (east, north) m/s, the true
+        wind (toward which the air moves; a weather station's, the vessel's own motion taken
+        out of the anemometer's apparent wind): a vessel's check then predicts its push on
+        the hull and leaves its leeway out of the drift estimate (``evaluator.CheckConfig.wind``
+        "truth"; None: its push is taken for the water's). Returns mode, command, desired
         heading/speed, temporary waypoint, action, tracks and diagnostics."""
         diag = dict(_CLEAN)
         t = float(t)
@@ -464,6 +474,14 @@ class Autonomy:
             except (TypeError, ValueError):
                 ground_velocity = None
             diag["velocity_invalid"] = ground_velocity is None
+        if wind is not None:
+            try:
+                east, north = wind
+                wind = np.array([float(east), float(north)]) if _finite(east) and _finite(north) else None
+            except (TypeError, ValueError):
+                wind = None
+            diag["wind_invalid"] = wind is None
+        self.wind = wind if self.preset.kind == VESSEL else None
         if self.memory is not None or self.tracks is not None:
             if ground_velocity is not None:
                 self.odometry = self.odometry + Vec2(ground_velocity[0] * self.dt, ground_velocity[1] * self.dt)
@@ -496,7 +514,9 @@ class Autonomy:
         if tick and self.check and self.check_velocity == "drift" and ground_velocity is not None:
             # Once a tick, as the simulator's check updates it at each decision.
             elapsed = self.agent_period_s if self.drift_time is None else t - self.drift_time
-            self.drift = LA.drift_estimate(self.drift, np.asarray(ground_velocity, np.float64), yaw, elapsed, np)
+            ground = np.asarray(ground_velocity, np.float64)
+            leeway = None if self.wind is None else LA.steady_leeway(self.params.dynamics, self.wind, ground, yaw, np)
+            self.drift = LA.drift_estimate(self.drift, ground, yaw, elapsed, np, leeway)
             self.drift_time = t
         if tick and self.history is None:
             self.history = initial_history(sectors, self.scan_history, np)
@@ -612,7 +632,7 @@ class Autonomy:
                          leg_end=np.array(self.path.points[leg], np.float64) + to_odometry,
                          y_int=np.float64(state.guidance.y_int),
                          release_ticks=np.float64(autonomy.closing_release_ticks if state.closing
-                                                  else autonomy.release_ticks))
+                                                  else autonomy.release_ticks), wind=self.wind)
         objective = np.array(self.control.objective(), np.float64) + to_odometry
         if proposal is None:
             action, forced = LA.check_closed(self.preset.kind, self.params, self.check_params, start, obstacles,

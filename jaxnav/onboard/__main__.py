@@ -17,14 +17,17 @@ then one line per control step (10 Hz):
      the dead reckoning of the scan memory, the tracks and the GPS filter; without it,
      speed along the heading),
      "yaw_rate_dps": deg/s (optional: the IMU's, REP-103 counter-clockwise +, for the
-     compass filter; without it, each compass reading as it comes)}
+     compass filter; without it, each compass reading as it comes),
+     "wind": [east, north] m/s (optional: the true wind a weather station gives, toward
+     which the air moves; a vessel's check then predicts its push)}
 Prints one JSON line of commands per input line.
 
 ``--selftest`` flies the mission of a scenario (default builtin:asv_course_clear for
 vessels, builtin:agv_square_clear for the ground robot) in a NumPy simulation of the
 vehicle and LiDAR (wave-pitched, with the IMU's attitude, when the scenario has a sea
 state: ``sensors.waves`` and ``lidar_height_m``), feeding the runtime geodetic fixes and
-compass headings (and, for a vessel, its velocity over ground), and prints a summary
+compass headings (and, for a vessel, its velocity over ground and the scenario's wind, as
+a weather station would give it), and prints a summary
 (completed, collided, steps); then, under ``drifting``, the same mission with one
 obstacle crossing its first leg at 40 % of the vehicle's cruise speed, timed to meet it
 (a moving obstacle, what the scan history is for). The simulated LiDAR casts the agent's
@@ -108,7 +111,8 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
         ground = vehicles.ground_velocity(state, current, np) if kind != vehicles.DIFF_DRIVE else None
         out = auto.step(t, fix[0], fix[1], geo.yaw_to_compass(pose[2]), speed, ranges, angle_min, step_angle, None,
                         *imu, ground_velocity=None if ground is None else tuple(map(float, ground)),
-                        yaw_rate_dps=math.degrees(float(state.velocity[2])))
+                        yaw_rate_dps=math.degrees(float(state.velocity[2])),
+                        wind=None if ground is None else tuple(map(float, wind)))
         track_errors += _track_errors(out.get("tracks"), world, auto, geodetic)
         checked += bool(out.get("checked"))
         if out["mission_done"]:
@@ -233,7 +237,8 @@ def replay(agent, path: str, track_obstacles: int = 0, check: bool = False, chec
             r = json.loads(line)
             out = auto.step(r["t"], r["lat"], r["lon"], r["heading_deg"], r.get("speed", 0.0), r.get("ranges"),
                             r.get("angle_min", 0.0), r.get("angle_increment", 0.0), r.get("scan_time"),
-                            r.get("pitch_deg"), r.get("roll_deg"), r.get("ground_velocity"), r.get("yaw_rate_dps"))
+                            r.get("pitch_deg"), r.get("roll_deg"), r.get("ground_velocity"), r.get("yaw_rate_dps"),
+                            r.get("wind"))
         except (json.JSONDecodeError, KeyError, TypeError) as err:
             out = {"mode": "bad_record", "error": f"line {number}: {type(err).__name__}: {err}"}
         print(json.dumps(dict(out, t=r.get("t") if isinstance(r, dict) else None)), flush=True)

@@ -7,12 +7,13 @@ simulator (``NavEnv.control_steps`` / ``step_env`` over the same decisions, as
 ``benchmarks/encounter_oracle.py`` scores them). What differs is only the model.
 
     PYTHONPATH=. python benchmarks/results/lookahead/s40/model_fidelity.py POLICY asv:head_on 300 OUT.json \
-        [driver=agent|model|truth] [substeps=2]
+        [driver=agent|model|truth] [substeps=2] [wind=truth]
 
 driver: who steers the episodes: the agent alone (default), the oracle's always-best rule on
 the model's scores (``model``: the check with the true world, consulted with the gate open
 only), or on the truth's (``truth``: the oracle). ``substeps=2`` (monkeypatched here): the
-vessel's two RK4 stages a step, the simulator's. Printed and saved (OUT.json, and OUT.npz
+vessel's two RK4 stages a step, the simulator's. ``wind=truth`` (session 44): the model is
+given the episode's true wind too (without it, none). Printed and saved (OUT.json, and OUT.npz
 with every consulted decision's 13 plans): the confusion of "collides within the horizon"
 between model and truth, the plans the model calls clear by the margin that truly collide,
 and what the always-best rule gets from the model's scores against the truth's. The runs
@@ -64,7 +65,8 @@ def main():
         start = LA.Start(pose=sim.vehicle.pose, velocity=sim.vehicle.velocity, frontseat=auto.frontseat,
                          current=state.env.current, leg_start=leg_start, leg_end=leg_end,
                          y_int=auto.guidance.y_int,
-                         release_ticks=jnp.where(auto.closing, limits.closing_release_ticks, limits.release_ticks))
+                         release_ticks=jnp.where(auto.closing, limits.closing_release_ticks, limits.release_ticks),
+                         wind=state.env.wind if opts.get("wind") == "truth" else None)
         w = sim.world
         obstacles = LA.Obstacles(w.circle_center, w.circle_radius, w.circle_velocity, w.circle_valid,
                                  w.seg_start, w.seg_end, w.seg_velocity, w.seg_valid)
