@@ -24,7 +24,7 @@ import sys
 import time
 
 from . import CONTROL_DT_S, DEFAULT_VEHICLE, DOMAINS, VEHICLES, compile_cache, suite
-from .evaluator import CHECK_WORLDS, VELOCITY_READINGS, CheckConfig, EvalError, episode_records, shared_evaluator
+from .evaluator import CHECK_WINDS, CHECK_WORLDS, VELOCITY_READINGS, CheckConfig, EvalError, episode_records, shared_evaluator
 from .plots import plot_scenarios
 from .policy_file import PolicyError, agent_period_steps, check_observation, load_policy, observed_beams
 from .scenarios import ScenarioError, builtin_names, load_scenario
@@ -84,6 +84,10 @@ def _parser():
     parser.add_argument("--check-velocity", default=None, choices=VELOCITY_READINGS,
                         help="--check: how a vessel's check reads its velocity (default "
                              f"{CheckConfig().velocity!r}; 'truth' is the simulator's, which no vehicle has)")
+    parser.add_argument("--check-wind", default=None, choices=CHECK_WINDS,
+                        help="--check: the wind a vessel's plans feel (default 'none': its push is read as the "
+                             "drift; 'truth': the episode's, as a weather station gives it, as "
+                             "onboard.Autonomy.step(wind=...))")
     parser.add_argument("--check-world", default=None, choices=CHECK_WORLDS,
                         help="--check: what the plans are checked against (default 'perceived', the tracked "
                              "scan; 'truth' is the simulator's obstacles whole, which no vehicle has)")
@@ -117,6 +121,7 @@ def _check(args):
         raise EvalError(f"--fix-time-constant must be a finite number >= 0, got {args.fix_time_constant}")
     for flag, value in (("--check-margin", args.check_margin), ("--check-memory", args.check_memory),
                         ("--check-velocity", args.check_velocity), ("--check-world", args.check_world),
+                        ("--check-wind", args.check_wind),
                         ("--check-scan-fov", args.check_scan_fov),
                         ("--check-open-only", args.check_open_only or None)):
         if value is not None and not args.check:
@@ -150,7 +155,8 @@ def _check_config(args):
         return None
     given = {"margin_m": None if args.check_margin is None else float(args.check_margin),
              "memory": args.check_memory, "velocity": args.check_velocity, "world": args.check_world,
-             "closed": False if args.check_open_only else None, "scan_fov_deg": args.check_scan_fov}
+             "closed": False if args.check_open_only else None, "scan_fov_deg": args.check_scan_fov,
+             "wind": args.check_wind}
     return CheckConfig(**{k: v for k, v in given.items() if v is not None})
 
 

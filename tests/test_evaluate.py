@@ -118,8 +118,20 @@ def test_bad_command_lines_are_refused(tmp_path, capsys):
                           (["--policy", POLICY, "--check-memory", "4"], "--check-memory goes with --check"),
                           (["--policy", POLICY, "--check", "--check-memory", "-2"], "--check-memory must be >= 0"),
                           (["--policy", POLICY, "--check-world", "truth"], "--check-world goes with --check"),
+                          (["--policy", POLICY, "--check-wind", "truth"], "--check-wind goes with --check"),
                           (["--policy", POLICY, "--check-open-only"], "--check-open-only goes with --check")]:
         assert message in _refused(argv, capsys), argv
+
+
+def test_check_flags_reach_the_check_config():
+    """``--check-wind truth`` (and the other ``--check-*`` flags) land in the
+    ``CheckConfig`` the evaluation runs; those not given keep its defaults."""
+    from jaxnav.evaluator import CheckConfig
+
+    args = evaluate._parser().parse_args(["--policy", POLICY, "--check", "--check-wind", "truth",
+                                          "--check-velocity", "sway"])
+    assert evaluate._check_config(args) == CheckConfig(wind="truth", velocity="sway")
+    assert evaluate._check_config(evaluate._parser().parse_args(["--policy", POLICY, "--check"])) == CheckConfig()
 
 
 def test_suite_conditions_cover_both_domains():
