@@ -332,7 +332,7 @@ def steady_leeway(dynamics, wind, ground_velocity, heading, xp=None):
     (2,) m/s ENU): the part of its drift across the heading that is its own, not the
     water's. Without it a known wind counts twice in the plans, once as the current the
     drift estimate took it for and once as the force (a 10 m/s beam wind holds a WAM-V at
-    1.25 m/s of sway)."""
+    1.0 m/s of sway)."""
     xp = xp or namespace(wind, ground_velocity)
     across = xp.stack([-xp.sin(heading), xp.cos(heading)])
     relative = (wind[0] - ground_velocity[0]) * across[0] + (wind[1] - ground_velocity[1]) * across[1]
