@@ -132,6 +132,15 @@ class Diagnostics(NamedTuple):
 _CLEAN = Diagnostics()._asdict()
 
 
+def _finite_pair(value):
+    """(east, north) floats from a two-number reading, or None where it is not two finite numbers."""
+    try:
+        east, north = value
+    except (TypeError, ValueError):
+        return None
+    return (float(east), float(north)) if _finite(east) and _finite(north) else None
+
+
 def _finite(value) -> bool:
     """A real, finite number (None, strings and NaN/inf are not)."""
     try:
@@ -468,20 +477,12 @@ class Autonomy:
         # Dead reckoning, the scan memory's and the tracker's frame: exact over a few ticks,
         # free of GPS noise.
         if ground_velocity is not None:
-            try:
-                east, north = ground_velocity
-                ground_velocity = (float(east), float(north)) if _finite(east) and _finite(north) else None
-            except (TypeError, ValueError):
-                ground_velocity = None
+            ground_velocity = _finite_pair(ground_velocity)
             diag["velocity_invalid"] = ground_velocity is None
         if wind is not None:
-            try:
-                east, north = wind
-                wind = np.array([float(east), float(north)]) if _finite(east) and _finite(north) else None
-            except (TypeError, ValueError):
-                wind = None
+            wind = _finite_pair(wind)
             diag["wind_invalid"] = wind is None
-        self.wind = wind if self.preset.kind == VESSEL else None
+        self.wind = np.array(wind) if wind is not None and self.preset.kind == VESSEL else None
         if self.memory is not None or self.tracks is not None:
             if ground_velocity is not None:
                 self.odometry = self.odometry + Vec2(ground_velocity[0] * self.dt, ground_velocity[1] * self.dt)
