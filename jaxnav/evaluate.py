@@ -24,7 +24,8 @@ import sys
 import time
 
 from . import CONTROL_DT_S, DEFAULT_VEHICLE, DOMAINS, VEHICLES, compile_cache, suite
-from .evaluator import CHECK_WINDS, CHECK_WORLDS, VELOCITY_READINGS, CheckConfig, EvalError, episode_records, shared_evaluator
+from .evaluator import (CHECK_WINDS, CHECK_WORLDS, VELOCITY_READINGS, CheckConfig, EvalError, episode_records,
+                        shared_evaluator)
 from .plots import plot_scenarios
 from .policy_file import PolicyError, agent_period_steps, check_observation, load_policy, observed_beams
 from .scenarios import ScenarioError, builtin_names, load_scenario

@@ -169,7 +169,7 @@ class CheckConfig(NamedTuple):
     closed_hold_ticks (< 0: the kind's ``lookahead.CheckScale``'s):
     the same fields of ``lookahead.LookaheadParams``; wind (vessels): ``"none"`` (the
     plans feel none: its push is read as the drift) or ``"truth"`` (the episode's wind,
-    as an anemometer would give it: the plans feel it, ``lookahead.Start.wind``, and the
+    as a weather station would give it: the plans feel it, ``lookahead.Start.wind``, and the
     drift estimate leaves out the leeway it causes, ``lookahead.steady_leeway``).
     The tracker's
     scan is the level, noise-free plane of ``lidar.scan``, its returns placed in the

@@ -50,7 +50,7 @@ from .ilos import leg_geometry, lookahead_distance, los_heading
 from .lidar import _circle_t, _segment_t, beam_angles
 from .pid import FrontseatState, PIDState, frontseat_step
 from .tracking import CLUSTER_GAP_M, FIT_MAX_RADIUS_M, _segment_extreme, _segment_sum, _set, cluster_faces
-from .vehicles import VESSEL, VehicleState, vessel_step
+from .vehicles import VESSEL, VehicleState, vessel_step, wind_forces
 from .vehicles import step as vehicle_step
 
 # Remembered returns out of view the check counts (``with_remembered``), from this many
@@ -334,13 +334,14 @@ def steady_leeway(dynamics, wind, ground_velocity, heading, xp=None):
     drift estimate took it for and once as the force (a 10 m/s beam wind holds a WAM-V at
     1.0 m/s of sway)."""
     xp = xp or namespace(wind, ground_velocity)
-    across = xp.stack([-xp.sin(heading), xp.cos(heading)])
-    relative = (wind[0] - ground_velocity[0]) * across[0] + (wind[1] - ground_velocity[1]) * across[1]
-    force = dynamics.wind_coefficients[1] * relative * xp.abs(relative)
+    c, s = xp.cos(heading), xp.sin(heading)
+    ground_body = xp.stack([c * ground_velocity[0] + s * ground_velocity[1],
+                            -s * ground_velocity[0] + c * ground_velocity[1]])
+    force = wind_forces(dynamics, heading, ground_body, wind, xp)[1]  # the simulator's side force
     linear, quadratic = dynamics.damping_linear[1], dynamics.damping_quadratic[1]
     # |v| solves quadratic v^2 + linear v = |force|: the positive root, written to stay finite at quadratic = 0.
     speed = 2.0 * xp.abs(force) / (linear + xp.sqrt(linear * linear + 4.0 * quadratic * xp.abs(force)))
-    return xp.sign(force) * speed * across
+    return xp.sign(force) * speed * xp.stack([-s, c])
 
 
 def water_velocity(ground_velocity, heading, drift, xp=None):
