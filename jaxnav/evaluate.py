@@ -87,8 +87,18 @@ def _parser():
                              f"{CheckConfig().velocity!r}; 'truth' is the simulator's, which no vehicle has)")
     parser.add_argument("--check-wind", default=None, choices=CHECK_WINDS,
                         help="--check: the wind a vessel's plans feel (default 'none': its push is read as the "
-                             "drift; 'truth': the episode's, as a weather station gives it, as "
-                             "onboard.Autonomy.step(wind=...))")
+                             "drift; 'truth': the episode's, as a perfect weather station gives it, as "
+                             "onboard.Autonomy.step(wind=...); 'station': the same read with a station's errors)")
+    station = CheckConfig()
+    parser.add_argument("--check-wind-speed-error", type=float, default=None, metavar="FRACTION",
+                        help="--check-wind station: sigma of each episode's scale error on the wind speed "
+                             f"(default {station.wind_speed_error})")
+    parser.add_argument("--check-wind-direction-error", type=float, default=None, metavar="DEG",
+                        help="--check-wind station: sigma of each episode's error in the wind's direction "
+                             f"(default {station.wind_direction_error_deg})")
+    parser.add_argument("--check-wind-noise", type=float, default=None, metavar="M_PER_S",
+                        help="--check-wind station: sigma of each reading's white noise per axis "
+                             f"(default {station.wind_reading_noise})")
     parser.add_argument("--check-world", default=None, choices=CHECK_WORLDS,
                         help="--check: what the plans are checked against (default 'perceived', the tracked "
                              "scan; 'truth' is the simulator's obstacles whole, which no vehicle has)")
@@ -127,6 +137,15 @@ def _check(args):
                         ("--check-open-only", args.check_open_only or None)):
         if value is not None and not args.check:
             raise EvalError(f"{flag} goes with --check")
+    for flag, value in (("--check-wind-speed-error", args.check_wind_speed_error),
+                        ("--check-wind-direction-error", args.check_wind_direction_error),
+                        ("--check-wind-noise", args.check_wind_noise)):
+        if value is None:
+            continue
+        if args.check_wind != "station":
+            raise EvalError(f"{flag} goes with --check-wind station")
+        if not (math.isfinite(value) and value >= 0):
+            raise EvalError(f"{flag} must be a finite number >= 0, got {value}")
     if args.check_scan_fov is not None and not (math.isfinite(args.check_scan_fov) and 0 < args.check_scan_fov <= 360):
         raise EvalError(f"--check-scan-fov must lie in (0, 360] degrees, got {args.check_scan_fov}")
     if args.check_memory is not None and args.check_memory < 0:
@@ -157,7 +176,9 @@ def _check_config(args):
     given = {"margin_m": None if args.check_margin is None else float(args.check_margin),
              "memory": args.check_memory, "velocity": args.check_velocity, "world": args.check_world,
              "closed": False if args.check_open_only else None, "scan_fov_deg": args.check_scan_fov,
-             "wind": args.check_wind}
+             "wind": args.check_wind, "wind_speed_error": args.check_wind_speed_error,
+             "wind_direction_error_deg": args.check_wind_direction_error,
+             "wind_reading_noise": args.check_wind_noise}
     return CheckConfig(**{k: v for k, v in given.items() if v is not None})
 
 

@@ -168,9 +168,14 @@ class CheckConfig(NamedTuple):
     kind measures births): ``tracking.track_step``'s; course_grace_ticks,
     closed_hold_ticks (< 0: the kind's ``lookahead.CheckScale``'s):
     the same fields of ``lookahead.LookaheadParams``; wind (vessels): ``"none"`` (the
-    plans feel none: its push is read as the drift) or ``"truth"`` (the episode's wind,
-    as a weather station would give it: the plans feel it, ``lookahead.Start.wind``, and the
-    drift estimate leaves out the leeway it causes, ``lookahead.steady_leeway``).
+    plans feel none: its push is read as the drift), ``"truth"`` (the episode's wind,
+    as a perfect weather station would give it: the plans feel it, ``lookahead.Start.wind``,
+    and the drift estimate leaves out the leeway it causes, ``lookahead.steady_leeway``) or
+    ``"station"`` (the same from a station with errors: each episode's readings scaled by
+    1 + ``wind_speed_error`` N(0, 1) and turned by ``wind_direction_error_deg`` N(0, 1),
+    its calibration and the hull's flow distortion, plus ``wind_reading_noise`` m/s of white
+    noise per axis at each decision; the scale also stands for an error in the hull's wind
+    coefficients, which the force grows with as the speed squared).
     The tracker's
     scan is the level, noise-free plane of ``lidar.scan``, its returns placed in the
     dead-reckoned frame (``NavEnv._odometry``: free of GPS noise, as the vehicle tracks)."""
@@ -198,12 +203,45 @@ class CheckConfig(NamedTuple):
     course_grace_ticks: float = -1.0
     closed_hold_ticks: float = -1.0
     wind: str = "none"
+    wind_speed_error: float = 0.1
+    wind_direction_error_deg: float = 10.0
+    wind_reading_noise: float = 0.3
 
 
 VELOCITY_READINGS = LA.VELOCITY_READINGS + ("truth",)
 CHECK_WORLDS = ("perceived", "true_velocity", "truth_seen", "truth_remembered", "truth")
-CHECK_WINDS = ("none", "truth")
+CHECK_WINDS = ("none", "truth", "station")
 SEEN_WITHIN_M = 0.02  # a return this near a true primitive's surface hit it (``truth_seen``)
+
+
+class StationErrors(NamedTuple):
+    """A weather station's per-episode errors (``CheckConfig.wind`` ``"station"``): speed
+    scale (E,), the cosine and sine of its direction error (E,), and the key of its
+    readings' white noise."""
+
+    scale: object
+    cos_turn: object
+    sin_turn: object
+    noise_key: object
+
+
+def station_errors(key, episodes: int, check: CheckConfig) -> StationErrors:
+    """Each episode's station errors: scale 1 + ``wind_speed_error`` N(0, 1) (at least 0),
+    direction ``wind_direction_error_deg`` N(0, 1), counter-clockwise positive."""
+    k_scale, k_turn, k_noise = jax.random.split(key, 3)
+    scale = jnp.maximum(1.0 + check.wind_speed_error * jax.random.normal(k_scale, (episodes,)), 0.0)
+    turn = math.radians(check.wind_direction_error_deg) * jax.random.normal(k_turn, (episodes,))
+    return StationErrors(scale, jnp.cos(turn), jnp.sin(turn), k_noise)
+
+
+def station_wind(errors: StationErrors, wind, decision, noise_sigma: float):
+    """(E, 2) m/s ENU: the station's reading of the episodes' true ``wind`` (E, 2) at
+    ``decision`` (an int, one noise draw per decision): turned, scaled, plus white noise
+    of ``noise_sigma`` m/s per axis."""
+    c, s = errors.cos_turn, errors.sin_turn
+    turned = jnp.stack([c * wind[:, 0] - s * wind[:, 1], s * wind[:, 0] + c * wind[:, 1]], -1)
+    noise = noise_sigma * jax.random.normal(jax.random.fold_in(errors.noise_key, decision), wind.shape)
+    return (errors.scale[:, None] * turned + noise).astype(wind.dtype)
 
 
 def _true_obstacles(world, true_pose, pose) -> LA.Obstacles:
@@ -275,6 +313,12 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     capacity = min(int(check.batch), episodes) if check.batch > 0 else max(1, -(-episodes // 4))
     if check.wind not in CHECK_WINDS:
         raise EvalError(f"CheckConfig.wind must be one of {', '.join(CHECK_WINDS)}, got {check.wind!r}")
+    station_settings = (("wind_speed_error", check.wind_speed_error),
+                      ("wind_direction_error_deg", check.wind_direction_error_deg),
+                      ("wind_reading_noise", check.wind_reading_noise))
+    for name, value in station_settings:
+        if not (math.isfinite(float(value)) and float(value) >= 0):
+            raise EvalError(f"CheckConfig.{name} must be a finite number >= 0, got {value!r}")
     if check.velocity not in VELOCITY_READINGS:
         raise EvalError(f"CheckConfig.velocity must be one of {', '.join(VELOCITY_READINGS)}, got {check.velocity!r}")
     if check.world not in CHECK_WORLDS:
@@ -391,7 +435,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
                          frontseat=auto.frontseat, current=current, leg_start=leg_start + to_odometry,
                          leg_end=leg_end + to_odometry, y_int=auto.guidance.y_int,
                          release_ticks=jnp.where(auto.closing, limits.closing_release_ticks, limits.release_ticks),
-                         wind=state.env.wind if kind == VESSEL and check.wind == "truth" else None)
+                         wind=state.env.wind if kind == VESSEL and check.wind != "none" else None)
         objective = objective_waypoint(state.path, state.sim.autonomy.guidance, jnp) + to_odometry
         return start, objective
 
@@ -425,6 +469,11 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
                   jnp.full(state.sim.world.circle_valid.shape, never, jnp.int32),
                   jnp.full(state.sim.world.seg_valid.shape, never, jnp.int32))
         counts = jnp.zeros((3, episodes), jnp.int32)
+        station = None
+        if kind == VESSEL and check.wind == "station":
+            # Its own keys, so the episodes' other draws stay those of the truth's run.
+            k_loop, k_station = jax.random.split(k_loop)
+            station = station_errors(k_station, episodes, check)
 
         def cond(carry):
             return (~jnp.all(carry[2])) & (carry[3] < max_decisions)
@@ -438,14 +487,19 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             consulted = jax.vmap(lambda r: gate_open(params.vehicle.autonomy, r))(state.ranges) & ~done
             # The velocity over ground a GPS reports, read once a decision for the drift and the check.
             ground = jax.vmap(ground_velocity)(state.sim.vehicle, state.env.current)
+            # What the check reads of the episodes (the steps below run the true ``state``).
+            seen = state
+            if station is not None:
+                seen = state.replace(env=state.env._replace(
+                    wind=station_wind(station, state.env.wind, t, check.wind_reading_noise)))
             if kind == VESSEL and check.velocity == "drift":
                 leeway = None
-                if check.wind == "truth":
-                    leeway = jax.vmap(LA.steady_leeway, (None, 0, 0, 0))(params.vehicle.dynamics, state.env.wind,
+                if check.wind != "none":
+                    leeway = jax.vmap(LA.steady_leeway, (None, 0, 0, 0))(params.vehicle.dynamics, seen.env.wind,
                                                                           ground, pose[:, 2])
                 drift = jax.vmap(LA.drift_estimate, (0, 0, 0, None, None, 0))(
                     drift, ground, pose[:, 2], env.agent_period_steps * CONTROL_DT_S, jnp, leeway)
-            action, overridden = checked_where(checked_action, consulted, state, obstacles, pose, ground, drift,
+            action, overridden = checked_where(checked_action, consulted, seen, obstacles, pose, ground, drift,
                                                proposal, params)
             action = jnp.where(consulted, action, proposal)
             forced = jnp.zeros(episodes, bool)
@@ -455,9 +509,9 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
                 holding = auto.has_temp & (auto.closed_ticks + 1.0 <= jnp.where(
                     auto.closing, limits.closing_release_ticks, limits.release_ticks))
                 idle = ~consulted & ~done & ~holding
-                gap = jax.vmap(course_gap, (0, 0, 0, 0, 0, None))(state, closed_world, pose, ground, drift, params)
+                gap = jax.vmap(course_gap, (0, 0, 0, 0, 0, None))(seen, closed_world, pose, ground, drift, params)
                 flagged = idle & (gap < check_params.margin_m)
-                opened, forced = checked_where(closed_action, flagged, state, closed_world, pose, ground, drift,
+                opened, forced = checked_where(closed_action, flagged, seen, closed_world, pose, ground, drift,
                                                proposal, params)
                 forced = flagged & forced
                 action = jnp.where(forced, opened, action)

@@ -119,6 +119,11 @@ def test_bad_command_lines_are_refused(tmp_path, capsys):
                           (["--policy", POLICY, "--check", "--check-memory", "-2"], "--check-memory must be >= 0"),
                           (["--policy", POLICY, "--check-world", "truth"], "--check-world goes with --check"),
                           (["--policy", POLICY, "--check-wind", "truth"], "--check-wind goes with --check"),
+                          (["--policy", POLICY, "--check", "--check-wind", "truth", "--check-wind-noise", "0.5"],
+                           "--check-wind-noise goes with --check-wind station"),
+                          (["--policy", POLICY, "--check", "--check-wind", "station",
+                            "--check-wind-direction-error", "nan"],
+                           "--check-wind-direction-error must be a finite number >= 0"),
                           (["--policy", POLICY, "--check-open-only"], "--check-open-only goes with --check")]:
         assert message in _refused(argv, capsys), argv
 
@@ -132,6 +137,9 @@ def test_check_flags_reach_the_check_config():
                                           "--check-velocity", "sway"])
     assert evaluate._check_config(args) == CheckConfig(wind="truth", velocity="sway")
     assert evaluate._check_config(evaluate._parser().parse_args(["--policy", POLICY, "--check"])) == CheckConfig()
+    args = evaluate._parser().parse_args(["--policy", POLICY, "--check", "--check-wind", "station",
+                                          "--check-wind-speed-error", "0.2", "--check-wind-noise", "0"])
+    assert evaluate._check_config(args) == CheckConfig(wind="station", wind_speed_error=0.2, wind_reading_noise=0.0)
 
 
 def test_suite_conditions_cover_both_domains():

@@ -6,6 +6,7 @@ import math
 import os
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -238,3 +239,37 @@ def test_the_true_world_diagnostic_keeps_every_obstacle_where_the_vehicle_sees_i
         make_checked_evaluator(None, 1, CheckConfig(beams=-1))
     with pytest.raises(EvalError, match="CheckConfig.wind"):
         make_checked_evaluator(None, 1, CheckConfig(wind="anemometer"))
+    with pytest.raises(EvalError, match="CheckConfig.wind_speed_error must be a finite number >= 0"):
+        make_checked_evaluator(None, 1, CheckConfig(wind="station", wind_speed_error=-0.1))
+
+
+def test_station_wind_reading_is_the_true_wind_turned_scaled_and_noisy_as_configured():
+    """``CheckConfig(wind="station")``: with no errors the reading is the truth exactly;
+    the per-episode scale and direction errors and the readings' noise have the
+    configured spreads (20,000 episodes: each sample sigma within 3 %), and a turn is
+    counter-clockwise (the ENU frame's, a 90 deg error turning an east wind north)."""
+    from jaxnav.evaluator import CheckConfig, StationErrors, station_errors, station_wind
+
+    n = 20_000
+    wind = jnp.tile(jnp.array([[6.0, -2.0]], jnp.float32), (n, 1))
+    exact = station_errors(jax.random.PRNGKey(0), n, CheckConfig(wind="station", wind_speed_error=0.0,
+                                                                 wind_direction_error_deg=0.0))
+    np.testing.assert_array_equal(np.asarray(station_wind(exact, wind, 3, 0.0)), np.asarray(wind))
+    errors = station_errors(jax.random.PRNGKey(1), n, CheckConfig(wind="station", wind_speed_error=0.1,
+                                                                  wind_direction_error_deg=10.0))
+    turn = np.degrees(np.arctan2(np.asarray(errors.sin_turn), np.asarray(errors.cos_turn)))
+    assert abs(np.std(np.asarray(errors.scale)) / 0.1 - 1) < 0.03 and abs(np.mean(errors.scale) - 1) < 0.003
+    assert abs(np.std(turn) / 10.0 - 1) < 0.03
+    read = np.asarray(station_wind(errors, wind, 0, 0.0))
+    np.testing.assert_allclose(np.hypot(read[:, 0], read[:, 1]), np.asarray(errors.scale) * np.hypot(6.0, 2.0),
+                               rtol=1e-5)
+    heading_error = np.degrees(np.arctan2(read[:, 1], read[:, 0]) - np.arctan2(-2.0, 6.0))
+    np.testing.assert_allclose(heading_error, turn, atol=1e-3)
+    noisy = np.asarray(station_wind(exact, wind, 5, 0.3)) - np.asarray(wind)
+    assert np.all(np.abs(np.std(noisy, 0) / 0.3 - 1) < 0.03)
+    again, other = (np.asarray(station_wind(exact, wind, d, 0.3)) - np.asarray(wind) for d in (5, 6))
+    np.testing.assert_array_equal(noisy, again)  # one draw per decision, reproducible
+    assert abs(np.corrcoef(noisy[:, 0], other[:, 0])[0, 1]) < 0.05  # and fresh at the next
+    north = station_wind(StationErrors(jnp.ones(1), jnp.zeros(1), jnp.ones(1), exact.noise_key),
+                         jnp.array([[3.0, 0.0]]), 0, 0.0)
+    np.testing.assert_allclose(np.asarray(north), [[0.0, 3.0]], atol=1e-6)

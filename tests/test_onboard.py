@@ -584,6 +584,50 @@ def test_onboard_check_given_the_wind_feels_it_and_leaves_its_leeway_out_of_the_
         assert out["diagnostics"]["wind_invalid"] and auto.wind is None, bad
 
 
+def test_true_wind_from_an_anemometer_takes_the_hull_s_own_motion_out():
+    """``onboard.true_wind``, the anemometer's apparent wind made the true one, against
+    triangles drawn by hand and against the simulator's own relative wind
+    (``vehicles.wind_forces``' body-frame air velocity, the air an anemometer on the hull
+    feels), to 1e-9 m/s; and ``step(apparent_wind=...)`` hands the check that true wind."""
+    from jaxnav import vehicles
+    from jaxnav.onboard import Agent, Autonomy, true_wind
+
+    # Heading north at 3 m/s in still air: a 3 m/s wind from dead ahead.
+    np.testing.assert_allclose(true_wind(3.0, 0.0, 0.0, (0.0, 3.0)), (0.0, 0.0), atol=1e-12)
+    # Heading east at 2 m/s under a 4 m/s northerly (blowing south): the air meets the hull
+    # at (-2, -4), from 26.57 deg true, 63.43 deg on the port bow.
+    np.testing.assert_allclose(true_wind(math.hypot(2, 4), 360 - 63.434948822922, 90.0, (2.0, 0.0)),
+                               (0.0, -4.0), atol=1e-9)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        wind, ground = rng.normal(0, 5, 2), rng.normal(0, 2, 2)
+        yaw = rng.uniform(-math.pi, math.pi)
+        c, s = math.cos(yaw), math.sin(yaw)
+        ground_body = np.array([c * ground[0] + s * ground[1], -s * ground[0] + c * ground[1]])
+        # The simulator's relative air in the body frame, read back from its force law with unit coefficients.
+        unit = vehicles.WAMV._replace(wind_coefficients=(1.0, 1.0, 0.0))
+        force = vehicles.wind_forces(unit, yaw, ground_body, wind, np)
+        rel = np.sign(force[:2]) * np.sqrt(np.abs(force[:2]))  # (toward bow, toward port) m/s
+        # The anemometer's reading: from-angle clockwise from the bow.
+        angle = math.degrees(math.atan2(rel[1], -rel[0]))
+        compass = (90.0 - math.degrees(yaw)) % 360.0
+        np.testing.assert_allclose(true_wind(math.hypot(*rel), angle, compass, tuple(ground)), wind, atol=1e-9)
+
+    agent = Agent(os.path.join(ROOT, "tests", "data", "agv_policy_s0.npz"))
+    auto = Autonomy(agent, "wamv", [(0.0, 0.0), (200.0, 0.0)], frame="enu", check=True)
+    fov, beams = auto.params.lidar.fov, 121
+    out = auto.step(0.0, 0.0, 0.0, 90.0, 2.0, [np.inf] * beams, -fov / 2, fov / (beams - 1), None,
+                    ground_velocity=(2.0, 0.0), apparent_wind=(math.hypot(2, 4), 360 - 63.434948822922))
+    assert not out["diagnostics"]["wind_invalid"]
+    np.testing.assert_allclose(auto.wind, (0.0, -4.0), atol=1e-9)
+    out = auto.step(0.1, 0.0, 0.0, 90.0, 2.0, [np.inf] * beams, -fov / 2, fov / (beams - 1), None,
+                    apparent_wind=(math.nan, 10.0))
+    assert out["diagnostics"]["wind_invalid"] and auto.wind is None
+    with pytest.raises(ValueError, match="not both"):
+        auto.step(0.2, 0.0, 0.0, 90.0, 2.0, [np.inf] * beams, -fov / 2, fov / (beams - 1), None,
+                  wind=(1.0, 0.0), apparent_wind=(1.0, 0.0))
+
+
 def _wall_ranges(position, yaw, fov, beams, x=4.0, y=(-2.0, 1.0)):
     """A 121-beam scan (m, inf: no echo) of the wall x = ``x`` between ``y`` from ``position``."""
     out = np.full(beams, np.inf)

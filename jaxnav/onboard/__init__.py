@@ -25,8 +25,8 @@ Defined behaviour on bad sensor data (every case is counted in ``out["diagnostic
 - heading outside [0, 360): wrapped; a non-finite heading reuses the last one.
 - a ``ground_velocity`` that is not two finite numbers: the dead reckoning falls back to
   the speed along the heading for that call (``velocity_invalid``).
-- a ``wind`` that is not two finite numbers: the check assumes no wind known for that
-  call (``wind_invalid``).
+- a ``wind`` (or ``apparent_wind``) that is not two finite numbers: the check assumes no
+  wind known for that call (``wind_invalid``).
 - water rejection (a LiDAR at a finite ``lidar_height_m``): with the IMU's ``pitch_deg``
   and ``roll_deg`` (REP-103: bow down, starboard down positive) a raw return within the
   window of the water's predicted echo for its beam reads as no return (counted in
@@ -139,6 +139,19 @@ def _finite_pair(value):
     except (TypeError, ValueError):
         return None
     return (float(east), float(north)) if _finite(east) and _finite(north) else None
+
+
+def true_wind(apparent_speed, apparent_angle_deg, compass_deg, ground_velocity):
+    """An anemometer's apparent wind -> the true wind (east, north) m/s, toward which the air
+    moves over ground (what ``Autonomy.step(wind=...)`` takes).
+
+    apparent_speed: m/s; apparent_angle_deg: the direction it blows from, clockwise from
+    the bow (NMEA MWV, reference R); compass_deg: the hull's heading, clockwise from north;
+    ground_velocity: (east, north) m/s, the hull's velocity over ground. The air meets
+    the hull at the true wind less the hull's velocity, so that velocity is added back."""
+    from_bearing = math.radians(float(compass_deg) + float(apparent_angle_deg))
+    speed = float(apparent_speed)
+    return (ground_velocity[0] - speed * math.sin(from_bearing), ground_velocity[1] - speed * math.cos(from_bearing))
 
 
 def _finite(value) -> bool:
@@ -446,7 +459,7 @@ class Autonomy:
 
     def step(self, t, lat_or_x, lon_or_y, compass_deg, speed, ranges, angle_min, angle_increment,
              scan_time=None, pitch_deg=None, roll_deg=None, ground_velocity=None, yaw_rate_dps=None,
-             wind=None) -> dict:
+             wind=None, apparent_wind=None) -> dict:
         """t: seconds; fix in the mission frame; compass_deg clockwise from north; speed m/s
         along the heading; ranges (N,) metres with beam i at angle_min + i * angle_increment
         (rad, CCW from the bow); pitch_deg, roll_deg: the IMU's hull attitude (REP-103),
@@ -460,8 +473,13 @@ class Autonomy:
         wind (toward which the air moves; a weather station's, the vessel's own motion taken
         out of the anemometer's apparent wind): a vessel's check then predicts its push on
         the hull and leaves its leeway out of the drift estimate (``evaluator.CheckConfig.wind``
-        "truth"; None: its push is taken for the water's). Returns mode, command, desired
+        "truth"; None: its push is taken for the water's); apparent_wind: (speed m/s, angle
+        deg it blows from, clockwise from the bow), the anemometer's own reading (NMEA MWV,
+        relative), made the true wind with this call's heading and velocity over ground
+        (``true_wind``; give it or ``wind``, not both). Returns mode, command, desired
         heading/speed, temporary waypoint, action, tracks and diagnostics."""
+        if wind is not None and apparent_wind is not None:
+            raise ValueError("give the true wind or the anemometer's apparent_wind, not both")
         diag = dict(_CLEAN)
         t = float(t)
         self.fresh_raw_scan = None
@@ -479,7 +497,14 @@ class Autonomy:
         if ground_velocity is not None:
             ground_velocity = _finite_pair(ground_velocity)
             diag["velocity_invalid"] = ground_velocity is None
-        if wind is not None:
+        if apparent_wind is not None:
+            apparent_wind = _finite_pair(apparent_wind)
+            diag["wind_invalid"] = apparent_wind is None
+            if apparent_wind is not None:
+                over_ground = ground_velocity if ground_velocity is not None else (
+                    speed * math.cos(yaw), speed * math.sin(yaw))
+                wind = true_wind(apparent_wind[0], apparent_wind[1], self.yaw_to_compass(yaw), over_ground)
+        elif wind is not None:
             wind = _finite_pair(wind)
             diag["wind_invalid"] = wind is None
         self.wind = np.array(wind) if wind is not None and self.preset.kind == VESSEL else None

@@ -19,15 +19,17 @@ then one line per control step (10 Hz):
      "yaw_rate_dps": deg/s (optional: the IMU's, REP-103 counter-clockwise +, for the
      compass filter; without it, each compass reading as it comes),
      "wind": [east, north] m/s (optional: the true wind a weather station gives, toward
-     which the air moves; a vessel's check then predicts its push)}
+     which the air moves; a vessel's check then predicts its push),
+     "apparent_wind": [m/s, deg] (optional, in place of "wind": the anemometer's own
+     reading, the angle it blows from clockwise from the bow, NMEA MWV relative)}
 Prints one JSON line of commands per input line.
 
 ``--selftest`` flies the mission of a scenario (default builtin:asv_course_clear for
 vessels, builtin:agv_square_clear for the ground robot) in a NumPy simulation of the
 vehicle and LiDAR (wave-pitched, with the IMU's attitude, when the scenario has a sea
 state: ``sensors.waves`` and ``lidar_height_m``), feeding the runtime geodetic fixes and
-compass headings (and, for a vessel, its velocity over ground and the scenario's wind, as
-a weather station would give it), and prints a summary
+compass headings (and, for a vessel, its velocity over ground and the apparent wind an
+anemometer on its hull reads), and prints a summary
 (completed, collided, steps); then, under ``drifting``, the same mission with one
 obstacle crossing its first leg at 40 % of the vehicle's cruise speed, timed to meet it
 (a moving obstacle, what the scan history is for). The simulated LiDAR casts the agent's
@@ -109,10 +111,11 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
             g = vehicles.ground_velocity(state, current, np)
             speed = math.cos(pose[2]) * g[0] + math.sin(pose[2]) * g[1]
         ground = vehicles.ground_velocity(state, current, np) if kind != vehicles.DIFF_DRIVE else None
-        out = auto.step(t, fix[0], fix[1], geo.yaw_to_compass(pose[2]), speed, ranges, angle_min, step_angle, None,
+        compass = geo.yaw_to_compass(pose[2])
+        out = auto.step(t, fix[0], fix[1], compass, speed, ranges, angle_min, step_angle, None,
                         *imu, ground_velocity=None if ground is None else tuple(map(float, ground)),
                         yaw_rate_dps=math.degrees(float(state.velocity[2])),
-                        wind=None if ground is None else tuple(map(float, wind)))
+                        apparent_wind=None if ground is None else _anemometer(wind, ground, compass))
         track_errors += _track_errors(out.get("tracks"), world, auto, geodetic)
         checked += bool(out.get("checked"))
         if out["mission_done"]:
@@ -127,6 +130,14 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
     return {"completed": bool(out.get("mission_done")), "collided": collided, "steps": len(poses),
             "poses": np.array(poses).reshape(-1, 3), "active": np.array(active, bool), "track_errors": track_errors,
             "checked": checked}
+
+
+def _anemometer(wind, ground, compass_deg):
+    """What an anemometer on the hull reads (NMEA MWV, relative): (speed m/s, the angle the
+    air comes from, deg clockwise from the bow) of the true ``wind`` less the hull's
+    velocity over ``ground`` (both (east, north) m/s)."""
+    east, north = float(ground[0] - wind[0]), float(ground[1] - wind[1])  # toward where it comes from
+    return math.hypot(east, north), (math.degrees(math.atan2(east, north)) - compass_deg) % 360.0
 
 
 def _track_errors(tracks, world, auto: Autonomy, geodetic: bool):
@@ -238,8 +249,8 @@ def replay(agent, path: str, track_obstacles: int = 0, check: bool = False, chec
             out = auto.step(r["t"], r["lat"], r["lon"], r["heading_deg"], r.get("speed", 0.0), r.get("ranges"),
                             r.get("angle_min", 0.0), r.get("angle_increment", 0.0), r.get("scan_time"),
                             r.get("pitch_deg"), r.get("roll_deg"), r.get("ground_velocity"), r.get("yaw_rate_dps"),
-                            r.get("wind"))
-        except (json.JSONDecodeError, KeyError, TypeError) as err:
+                            r.get("wind"), r.get("apparent_wind"))
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
             out = {"mode": "bad_record", "error": f"line {number}: {type(err).__name__}: {err}"}
         print(json.dumps(dict(out, t=r.get("t") if isinstance(r, dict) else None)), flush=True)
 
