@@ -314,8 +314,8 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
     if check.wind not in CHECK_WINDS:
         raise EvalError(f"CheckConfig.wind must be one of {', '.join(CHECK_WINDS)}, got {check.wind!r}")
     station_settings = (("wind_speed_error", check.wind_speed_error),
-                      ("wind_direction_error_deg", check.wind_direction_error_deg),
-                      ("wind_reading_noise", check.wind_reading_noise))
+                        ("wind_direction_error_deg", check.wind_direction_error_deg),
+                        ("wind_reading_noise", check.wind_reading_noise))
     for name, value in station_settings:
         if not (math.isfinite(float(value)) and float(value) >= 0):
             raise EvalError(f"CheckConfig.{name} must be a finite number >= 0, got {value!r}")
