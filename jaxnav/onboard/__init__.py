@@ -492,29 +492,27 @@ class Autonomy:
                 diag["heading_wrapped"] = True
             yaw = self._heading(t, self.compass_to_yaw(compass_deg % 360.0), yaw_rate_dps, diag)
         speed = float(speed) if _finite(speed) else 0.0
-        # Dead reckoning, the scan memory's and the tracker's frame: exact over a few ticks,
-        # free of GPS noise.
         if ground_velocity is not None:
             ground_velocity = _finite_pair(ground_velocity)
             diag["velocity_invalid"] = ground_velocity is None
+        velocity = ground_velocity if ground_velocity is not None else (speed * math.cos(yaw), speed * math.sin(yaw))
         if apparent_wind is not None:
             apparent_wind = _finite_pair(apparent_wind)
             diag["wind_invalid"] = apparent_wind is None
             if apparent_wind is not None:
-                over_ground = ground_velocity if ground_velocity is not None else (
-                    speed * math.cos(yaw), speed * math.sin(yaw))
-                wind = true_wind(apparent_wind[0], apparent_wind[1], self.yaw_to_compass(yaw), over_ground)
+                wind = true_wind(apparent_wind[0], apparent_wind[1], self.yaw_to_compass(yaw), velocity)
         elif wind is not None:
             wind = _finite_pair(wind)
             diag["wind_invalid"] = wind is None
         self.wind = np.array(wind) if wind is not None and self.preset.kind == VESSEL else None
+        # Dead reckoning, the scan memory's and the tracker's frame: exact over a few ticks,
+        # free of GPS noise.
         if self.memory is not None or self.tracks is not None:
             if ground_velocity is not None:
                 self.odometry = self.odometry + Vec2(ground_velocity[0] * self.dt, ground_velocity[1] * self.dt)
             else:
                 step = speed * self.dt
                 self.odometry = self.odometry + Vec2(step * math.cos(yaw), step * math.sin(yaw))
-        velocity = ground_velocity if ground_velocity is not None else (speed * math.cos(yaw), speed * math.sin(yaw))
         self._position(t, lat_or_x, lon_or_y, speed, velocity, diag)
         self.heading = yaw
         position = self.position
