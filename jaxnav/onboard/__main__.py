@@ -105,12 +105,8 @@ def simulate(auto: Autonomy, scenario, steps: int | None = None, geodetic: bool 
         imu = (None, None) if attitude is None else (math.degrees(attitude[0] - params.lidar.tilt),
                                                       math.degrees(attitude[1]))
         fix = geo.enu_to_geodetic(pose[0], pose[1], *auto.origin) if geodetic else (pose[0], pose[1])
-        if kind == vehicles.DIFF_DRIVE:
-            speed = state.velocity[0]
-        else:
-            g = vehicles.ground_velocity(state, current, np)
-            speed = math.cos(pose[2]) * g[0] + math.sin(pose[2]) * g[1]
         ground = vehicles.ground_velocity(state, current, np) if kind != vehicles.DIFF_DRIVE else None
+        speed = state.velocity[0] if ground is None else math.cos(pose[2]) * ground[0] + math.sin(pose[2]) * ground[1]
         compass = geo.yaw_to_compass(pose[2])
         out = auto.step(t, fix[0], fix[1], compass, speed, ranges, angle_min, step_angle, None,
                         *imu, ground_velocity=None if ground is None else tuple(map(float, ground)),
