@@ -139,6 +139,8 @@ class CheckConfig(NamedTuple):
     how a vessel's model reads its velocity over ground (the GPS's), as ``onboard.Autonomy(check_velocity=...)`` does:
     - ``"drift"``: less a current estimated from the velocity across the heading
       (``lookahead.drift_estimate``), the rest in the body frame as surge and sway;
+    - ``"current"``: the same, the current from a Kalman filter that keeps what earlier
+      headings told (``lookahead.current_filter``);
     - ``"sway"``: all of it in the body frame as surge and sway, no current;
     - ``"ground"`` (session 26's): the speed along the heading as surge, no sway, the rest a
       steady current;
@@ -479,7 +481,7 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             return (~jnp.all(carry[2])) & (carry[3] < max_decisions)
 
         def body(carry):
-            obs, state, done, t, key, tracks, memory, drift, counts, last = carry
+            obs, state, done, t, key, tracks, memory, (drift, drift_cov), counts, last = carry
             key, k = jax.random.split(key)
             tracks, memory, obstacles, closed_world, pose = jax.vmap(perceive, (0, 0, 0, None))(state, tracks, memory,
                                                                                                params)
@@ -492,13 +494,18 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             if station is not None:
                 seen = state.replace(env=state.env._replace(
                     wind=station_wind(station, state.env.wind, t, check.wind_reading_noise)))
-            if kind == VESSEL and check.velocity == "drift":
+            if kind == VESSEL and check.velocity in ("drift", "current"):
                 leeway = None
                 if check.wind != "none":
                     leeway = jax.vmap(LA.steady_leeway, (None, 0, 0, 0))(params.vehicle.dynamics, seen.env.wind,
                                                                           ground, pose[:, 2])
-                drift = jax.vmap(LA.drift_estimate, (0, 0, 0, None, None, 0))(
-                    drift, ground, pose[:, 2], env.agent_period_steps * CONTROL_DT_S, jnp, leeway)
+                elapsed = env.agent_period_steps * CONTROL_DT_S
+                if check.velocity == "drift":
+                    drift = jax.vmap(LA.drift_estimate, (0, 0, 0, None, None, 0))(
+                        drift, ground, pose[:, 2], elapsed, jnp, leeway)
+                else:
+                    drift, drift_cov = jax.vmap(LA.current_filter, (0, 0, 0, 0, None, None, 0))(
+                        drift, drift_cov, ground, pose[:, 2], elapsed, jnp, leeway)
             action, overridden = checked_where(checked_action, consulted, seen, obstacles, pose, ground, drift,
                                                proposal, params)
             action = jnp.where(consulted, action, proposal)
@@ -523,10 +530,14 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             keep = lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b)
             state = jax.tree.map(keep, state, new_state)
             obs = keep(obs, new_obs)
-            return obs, state, done | terminated | truncated, t + 1, key, tracks, memory, drift, counts, last
+            return (obs, state, done | terminated | truncated, t + 1, key, tracks, memory, (drift, drift_cov), counts,
+                    last)
 
+        # The water's motion the vessels' check assumes, and (``"current"``) its filter's covariance.
+        drift0, cov0 = LA.current_prior(jnp, jnp.float32)
         init = (obs, state, jnp.zeros(episodes, bool), jnp.int32(0), k_loop, tracks, memory,
-                jnp.zeros((episodes, 2), jnp.float32), counts, counts - 1)
+                (jnp.broadcast_to(drift0, (episodes, 2)), jnp.broadcast_to(cov0, (episodes, 2, 2))), counts,
+                counts - 1)
         _, state, _, _, _, _, _, _, counts, last = jax.lax.while_loop(cond, body, init)
         return CheckedMetrics(*state.metrics, counts[0], counts[1], last[0], last[1], counts[2], last[2])
 

@@ -325,6 +325,42 @@ def drift_estimate(estimate, ground_velocity, heading, elapsed_s, xp=None, leewa
     return estimate + weight * (lateral - estimate)
 
 
+# The current filter (``current_filter``): the current's spread per axis before any reading;
+# how far it may wander, m/s per sqrt(s); a reading's own error, the hull's sway in turns
+# and the GPS velocity's noise. Their ratio gives a steady gain of about 0.025 a 0.5 s
+# decision on the heading's cross axis, the 20 s of ``drift_estimate``.
+CURRENT_PRIOR_MPS = 0.3
+CURRENT_WANDER_MPS = 0.007
+LATERAL_READING_MPS = 0.2
+
+
+def current_prior(xp=None, dtype=None):
+    """The current filter's start: estimate (2,) m/s ENU zero, covariance (2, 2)."""
+    xp = xp or np
+    return xp.zeros(2, dtype), CURRENT_PRIOR_MPS ** 2 * xp.eye(2, dtype=dtype)
+
+
+def current_filter(estimate, covariance, ground_velocity, heading, elapsed_s, xp=None, leeway=None):
+    """The water's motion (2,) m/s ENU and its covariance (2, 2), a Kalman filter on a
+    current that wanders slowly in ENU: each reading is the velocity over ground (2,) across
+    the compass ``heading`` (rad), less the hull's ``leeway`` where the wind is known
+    (``steady_leeway``, (2,) ENU), as in ``drift_estimate``. Unlike that average, a reading
+    moves only the cross axis of the heading it was taken on, so what earlier headings told
+    of the current along this one is kept: after a turn the filter knows the current whole.
+    -> (estimate (2,), covariance (2, 2))."""
+    xp = xp or namespace(estimate, ground_velocity)
+    across = xp.stack([-xp.sin(heading), xp.cos(heading)])
+    lateral = ground_velocity[0] * across[0] + ground_velocity[1] * across[1]
+    if leeway is not None:
+        lateral = lateral - (leeway[0] * across[0] + leeway[1] * across[1])
+    covariance = covariance + (CURRENT_WANDER_MPS ** 2 * elapsed_s) * xp.eye(2, dtype=covariance.dtype)
+    spread = covariance @ across
+    gain = spread / (across @ spread + LATERAL_READING_MPS ** 2)
+    estimate = estimate + gain * (lateral - across @ estimate)
+    covariance = covariance - gain[:, None] * spread[None, :]
+    return estimate, 0.5 * (covariance + covariance.T)
+
+
 def steady_leeway(dynamics, wind, ground_velocity, heading, xp=None):
     """The sway through the water (2,) m/s ENU, across the ``heading`` (rad), at which a
     vessel's linear and quadratic sway damping balance the wind's side force
@@ -353,17 +389,17 @@ def water_velocity(ground_velocity, heading, drift, xp=None):
     return c * rx + s * ry, -s * rx + c * ry
 
 
-VELOCITY_READINGS = ("ground", "sway", "drift")  # ``read_velocity``'s
+VELOCITY_READINGS = ("ground", "sway", "drift", "current")  # ``read_velocity``'s
 
 
 def read_velocity(reading: str, ground_velocity, heading, drift, xp=None):
     """(surge, sway, current (2,)) a vessel's plans start from, from its velocity over
     ground (2,) m/s ENU and ``heading`` (rad), as ``reading`` has it: ``"drift"`` (less the
-    ``drift_estimate``), ``"sway"`` (all of it through the water) or ``"ground"`` (the
+    ``drift_estimate``), ``"current"`` (less the ``current_filter``'s estimate), ``"sway"`` (all of it through the water) or ``"ground"`` (the
     speed along the heading, no sway, the rest a steady current). The simulator's check
     and the vehicle's read it alike."""
     xp = xp or namespace(ground_velocity, drift)
-    if reading == "drift":
+    if reading in ("drift", "current"):
         surge, sway = water_velocity(ground_velocity, heading, drift, xp)
         return surge, sway, drift
     surge, sway = water_velocity(ground_velocity, heading, xp.zeros_like(drift), xp)

@@ -464,6 +464,56 @@ def test_steady_leeway_is_the_sway_a_hull_settles_at_in_a_wind_and_leaves_the_cu
     assert np.linalg.norm(without - (current @ across) * across) > 0.1
 
 
+def test_current_filter_is_the_regularised_least_squares_of_its_readings_when_the_current_holds(monkeypatch):
+    """With no wander the Kalman filter's estimate and covariance are those of batch least
+    squares on every reading so far, with its prior as a Tikhonov term (an independent
+    closed form, to 1e-12): the cross-heading readings of 30 headings and a leeway taken out."""
+    monkeypatch.setattr(LA, "CURRENT_WANDER_MPS", 0.0)
+    rng = np.random.default_rng(3)
+    headings = rng.uniform(-math.pi, math.pi, 30)
+    grounds = rng.normal(0.0, 1.0, (30, 2))
+    leeways = rng.normal(0.0, 0.2, (30, 2))
+    estimate, covariance = LA.current_prior(np, np.float64)
+    rows, readings = [], []
+    for heading, ground, leeway in zip(headings, grounds, leeways):
+        estimate, covariance = LA.current_filter(estimate, covariance, ground, heading, 0.5, np, leeway)
+        across = np.array([-math.sin(heading), math.cos(heading)])
+        rows.append(across)
+        readings.append(across @ (ground - leeway))
+    a, z = np.array(rows), np.array(readings)
+    information = np.eye(2) / LA.CURRENT_PRIOR_MPS ** 2 + a.T @ a / LA.LATERAL_READING_MPS ** 2
+    np.testing.assert_allclose(covariance, np.linalg.inv(information), atol=1e-12)
+    np.testing.assert_allclose(estimate, np.linalg.solve(information, a.T @ z / LA.LATERAL_READING_MPS ** 2),
+                               atol=1e-12)
+
+
+def test_current_filter_knows_the_whole_current_after_a_turn_where_the_drift_average_forgets_it():
+    """A WAM-V (``vehicles.vessel_step``, a PD loop on its heading) holds one heading for
+    200 s in a 0.39 m/s current, turns 90 deg and holds the new one for 60 s. The current
+    filter, read every 0.5 s from the velocity over ground, then has the current whole to
+    0.05 m/s; ``drift_estimate`` has only the new heading's cross part, with what the first
+    leg told decayed (more than 0.2 m/s off; 0.29 measured)."""
+    from jaxnav.vehicles import ground_velocity, vessel_step
+
+    dynamics = get_preset("wamv").params.dynamics
+    current, wind = np.array([0.3, -0.25]), np.zeros(2)
+    state = VehicleState(pose=np.array([0.0, 0.0, 0.2]), velocity=np.zeros(3))
+    average = np.zeros(2)
+    estimate, covariance = LA.current_prior(np, np.float64)
+    for step in range(2600):
+        target = 0.2 if step < 2000 else 0.2 + math.pi / 2
+        turn = 200.0 * math.remainder(target - state.pose[2], math.tau) - 100.0 * state.velocity[2]
+        state = vessel_step(dynamics, state, np.array([60.0 - turn, 60.0 + turn]), wind, current, 0.1)
+        if step % 5 == 4:
+            ground, heading = ground_velocity(state, current), state.pose[2]
+            # The hull's own sway is part of each reading, as it is on the water.
+            average = LA.drift_estimate(average, ground, heading, 0.5)
+            estimate, covariance = LA.current_filter(estimate, covariance, ground, heading, 0.5, np)
+    assert np.linalg.norm(estimate - current) < 0.05  # 0.042: the hull's sway in the turn read as current
+    assert np.linalg.norm(average - current) > 0.2
+    assert np.all(np.linalg.eigvalsh(covariance) > 0)
+
+
 @pytest.mark.parametrize("known", [True, False])
 def test_predicted_futures_in_a_wind_are_the_simulators_where_the_wind_is_known(known):
     """The WAM-V at cruise on a clear leg in a 10 m/s quartering wind and a 0.3 m/s current,

@@ -549,12 +549,13 @@ def test_onboard_check_remembers_the_last_ticks_returns_and_estimates_the_drift(
         Autonomy(agent, "wamv", [(0.0, 0.0), (200.0, 0.0)], frame="enu", check=True, check_velocity="log")
 
 
-def test_onboard_check_given_the_wind_feels_it_and_leaves_its_leeway_out_of_the_drift(monkeypatch):
-    """``step(..., wind=...)`` on a WAM-V with the check: the drift estimate is fed the
-    velocity across the heading less ``lookahead.steady_leeway`` of that wind, and the
-    check's plans start with it (``Start.wind``), as the simulator's check with
-    ``CheckConfig(wind="truth")``; a wind that is not two finite numbers is flagged
-    (``wind_invalid``) and the check assumes none."""
+@pytest.mark.parametrize("velocity", ["drift", "current"])
+def test_onboard_check_given_the_wind_feels_it_and_leaves_its_leeway_out_of_the_drift(monkeypatch, velocity):
+    """``step(..., wind=...)`` on a WAM-V with the check: the drift estimate (or, with
+    ``check_velocity="current"``, the current filter) is fed the velocity across the heading
+    less ``lookahead.steady_leeway`` of that wind, and the check's plans start with it
+    (``Start.wind``), as the simulator's check with ``CheckConfig(wind="truth")``; a wind
+    that is not two finite numbers is flagged (``wind_invalid``) and the check assumes none."""
     from jaxnav import lookahead as LA
     from jaxnav.onboard import Agent, Autonomy
 
@@ -563,20 +564,26 @@ def test_onboard_check_given_the_wind_feels_it_and_leaves_its_leeway_out_of_the_
     monkeypatch.setattr(LA, "check_action", lambda kind, params, check, start, *a: (
         starts.append(start), plain(kind, params, check, start, *a))[1])
     agent = Agent(os.path.join(ROOT, "tests", "data", "agv_policy_s0.npz"))
-    auto = Autonomy(agent, "wamv", [(0.0, 0.0), (200.0, 0.0)], frame="enu", check=True)
+    auto = Autonomy(agent, "wamv", [(0.0, 0.0), (200.0, 0.0)], frame="enu", check=True, check_velocity=velocity)
     fov = auto.params.lidar.fov
     beams = 121
     ground, wind = np.array([1.5, 0.6]), np.array([2.0, 9.0])
-    expected = np.zeros(2)
+    expected, covariance = LA.current_prior(np, np.float64)
     for tick in range(3):
         t = tick * auto.agent_period_s
         out = auto.step(t, 0.0, 0.0, 90.0, 1.5, _wall_ranges((1.5 * t, 0.6 * t), 0.0, fov, beams, x=10.0), -fov / 2,
                         fov / (beams - 1), None, ground_velocity=tuple(ground), wind=tuple(wind))
         assert not out["diagnostics"]["wind_invalid"]
         leeway = LA.steady_leeway(auto.params.dynamics, wind, ground, 0.0, np)
-        expected = LA.drift_estimate(expected, ground, 0.0, auto.agent_period_s, np, leeway)
+        if velocity == "drift":
+            expected = LA.drift_estimate(expected, ground, 0.0, auto.agent_period_s, np, leeway)
+        else:
+            expected, covariance = LA.current_filter(expected, covariance, ground, 0.0, auto.agent_period_s, np,
+                                                     leeway)
     assert leeway[1] > 0.5  # the wind's share of the 0.6 m/s across the heading
+    assert np.any(expected != 0.0)
     np.testing.assert_allclose(auto.drift, expected, atol=1e-12)
+    np.testing.assert_allclose(auto.drift_cov, covariance, atol=1e-12)
     assert starts and all(np.array_equal(s.wind, wind) for s in starts)
     for bad in ((math.nan, 0.0), (1.0,), "east"):
         out = auto.step(3 * auto.agent_period_s, 0.0, 0.0, 90.0, 1.5, [np.inf] * beams, -fov / 2,

@@ -190,7 +190,7 @@ class Autonomy:
     obstacles (``lookahead.with_remembered``; None: ``lookahead.MEMORY_TICKS`` with the
     check, 0: none); check_velocity: how a vessel's check reads
     its velocity from ``ground_velocity`` (``evaluator.CheckConfig.velocity``: "ground",
-    "sway" or "drift"); check_closed: at ticks with the gate closed, the path follower's
+    "sway", "drift" or "current"); check_closed: at ticks with the gate closed, the path follower's
     course checked too (``evaluator.CheckConfig.closed``; None: the kind's
     ``lookahead.CheckScale.closed``, on for every kind); check_match_chains,
     check_trust_face_centres, check_measure_births: the check's tracker measures its
@@ -296,7 +296,8 @@ class Autonomy:
                              f"got {check_velocity!r}")
         self.check_velocity = check_velocity
         self.check_closed = self.check and (self.check_scale.closed if check_closed is None else bool(check_closed))
-        self.drift = np.zeros(2)  # the water's motion the check assumes ("drift")
+        # The water's motion the check assumes ("drift", "current") and the current filter's covariance.
+        self.drift, self.drift_cov = LA.current_prior(np, np.float64)
         self.wind = None  # the true wind (2,) m/s ENU the last call gave (vessels), or None
         self.drift_time = None
         self.last_clusters = None  # the last tracker step's returns and clusters, for the check
@@ -535,12 +536,16 @@ class Autonomy:
             self.memory.remember(seen, self.odometry, yaw)
         if tick and self.tracks is not None and self.fresh_raw_scan is not None:
             self._track(t, yaw)
-        if tick and self.check and self.check_velocity == "drift" and ground_velocity is not None:
+        if tick and self.check and self.check_velocity in ("drift", "current") and ground_velocity is not None:
             # Once a tick, as the simulator's check updates it at each decision.
             elapsed = self.agent_period_s if self.drift_time is None else t - self.drift_time
             ground = np.asarray(ground_velocity, np.float64)
             leeway = None if self.wind is None else LA.steady_leeway(self.params.dynamics, self.wind, ground, yaw, np)
-            self.drift = LA.drift_estimate(self.drift, ground, yaw, elapsed, np, leeway)
+            if self.check_velocity == "drift":
+                self.drift = LA.drift_estimate(self.drift, ground, yaw, elapsed, np, leeway)
+            else:
+                self.drift, self.drift_cov = LA.current_filter(self.drift, self.drift_cov, ground, yaw, elapsed, np,
+                                                               leeway)
             self.drift_time = t
         if tick and self.history is None:
             self.history = initial_history(sectors, self.scan_history, np)
