@@ -494,18 +494,14 @@ def make_checked_evaluator(vec: VecEnv, episodes: int, check: CheckConfig):
             if station is not None:
                 seen = state.replace(env=state.env._replace(
                     wind=station_wind(station, state.env.wind, t, check.wind_reading_noise)))
-            if kind == VESSEL and check.velocity in ("drift", "current"):
+            if kind == VESSEL and check.velocity in LA.ESTIMATED_DRIFT:
                 leeway = None
                 if check.wind != "none":
                     leeway = jax.vmap(LA.steady_leeway, (None, 0, 0, 0))(params.vehicle.dynamics, seen.env.wind,
                                                                           ground, pose[:, 2])
-                elapsed = env.agent_period_steps * CONTROL_DT_S
-                if check.velocity == "drift":
-                    drift = jax.vmap(LA.drift_estimate, (0, 0, 0, None, None, 0))(
-                        drift, ground, pose[:, 2], elapsed, jnp, leeway)
-                else:
-                    drift, drift_cov = jax.vmap(LA.current_filter, (0, 0, 0, 0, None, None, 0))(
-                        drift, drift_cov, ground, pose[:, 2], elapsed, jnp, leeway)
+                drift, drift_cov = jax.vmap(functools.partial(LA.update_drift, check.velocity),
+                                            (0, 0, 0, 0, None, None, 0))(
+                    drift, drift_cov, ground, pose[:, 2], env.agent_period_steps * CONTROL_DT_S, jnp, leeway)
             action, overridden = checked_where(checked_action, consulted, seen, obstacles, pose, ground, drift,
                                                proposal, params)
             action = jnp.where(consulted, action, proposal)

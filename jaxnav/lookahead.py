@@ -361,6 +361,18 @@ def current_filter(estimate, covariance, ground_velocity, heading, elapsed_s, xp
     return estimate, 0.5 * (covariance + covariance.T)
 
 
+ESTIMATED_DRIFT = ("drift", "current")  # the velocity readings that keep an estimate of the water's motion
+
+
+def update_drift(reading: str, estimate, covariance, ground_velocity, heading, elapsed_s, xp=None, leeway=None):
+    """One reading of the water's motion as ``reading`` (one of ``ESTIMATED_DRIFT``) keeps it:
+    ``drift_estimate`` (the covariance passed through) or ``current_filter``. The simulator's
+    check and the vehicle's update it alike. -> (estimate (2,), covariance (2, 2))."""
+    if reading == "drift":
+        return drift_estimate(estimate, ground_velocity, heading, elapsed_s, xp, leeway), covariance
+    return current_filter(estimate, covariance, ground_velocity, heading, elapsed_s, xp, leeway)
+
+
 def steady_leeway(dynamics, wind, ground_velocity, heading, xp=None):
     """The sway through the water (2,) m/s ENU, across the ``heading`` (rad), at which a
     vessel's linear and quadratic sway damping balance the wind's side force
@@ -395,11 +407,11 @@ VELOCITY_READINGS = ("ground", "sway", "drift", "current")  # ``read_velocity``'
 def read_velocity(reading: str, ground_velocity, heading, drift, xp=None):
     """(surge, sway, current (2,)) a vessel's plans start from, from its velocity over
     ground (2,) m/s ENU and ``heading`` (rad), as ``reading`` has it: ``"drift"`` (less the
-    ``drift_estimate``), ``"current"`` (less the ``current_filter``'s estimate), ``"sway"`` (all of it through the water) or ``"ground"`` (the
-    speed along the heading, no sway, the rest a steady current). The simulator's check
-    and the vehicle's read it alike."""
+    ``drift_estimate``), ``"current"`` (less the ``current_filter``'s estimate), ``"sway"``
+    (all of it through the water) or ``"ground"`` (the speed along the heading, no sway, the
+    rest a steady current). The simulator's check and the vehicle's read it alike."""
     xp = xp or namespace(ground_velocity, drift)
-    if reading in ("drift", "current"):
+    if reading in ESTIMATED_DRIFT:
         surge, sway = water_velocity(ground_velocity, heading, drift, xp)
         return surge, sway, drift
     surge, sway = water_velocity(ground_velocity, heading, xp.zeros_like(drift), xp)

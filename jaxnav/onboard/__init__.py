@@ -536,16 +536,13 @@ class Autonomy:
             self.memory.remember(seen, self.odometry, yaw)
         if tick and self.tracks is not None and self.fresh_raw_scan is not None:
             self._track(t, yaw)
-        if tick and self.check and self.check_velocity in ("drift", "current") and ground_velocity is not None:
+        if tick and self.check and self.check_velocity in LA.ESTIMATED_DRIFT and ground_velocity is not None:
             # Once a tick, as the simulator's check updates it at each decision.
             elapsed = self.agent_period_s if self.drift_time is None else t - self.drift_time
             ground = np.asarray(ground_velocity, np.float64)
             leeway = None if self.wind is None else LA.steady_leeway(self.params.dynamics, self.wind, ground, yaw, np)
-            if self.check_velocity == "drift":
-                self.drift = LA.drift_estimate(self.drift, ground, yaw, elapsed, np, leeway)
-            else:
-                self.drift, self.drift_cov = LA.current_filter(self.drift, self.drift_cov, ground, yaw, elapsed, np,
-                                                               leeway)
+            self.drift, self.drift_cov = LA.update_drift(self.check_velocity, self.drift, self.drift_cov, ground, yaw,
+                                                         elapsed, np, leeway)
             self.drift_time = t
         if tick and self.history is None:
             self.history = initial_history(sectors, self.scan_history, np)
